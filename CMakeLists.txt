@@ -1,0 +1,53 @@
+cmake_minimum_required(VERSION 3.25)
+project(motionprior VERSION 0.1.0 LANGUAGES CXX)
+
+# libtorch 1.13's headers are C++17.
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+
+option(MOTIONPRIOR_BUILD_TESTS "Build the GoogleTest suites" ON)
+option(MOTIONPRIOR_BUILD_BENCH "Build the benchmark programs" ON)
+
+# Project code is warning-clean under -Wall -Wextra; third-party headers are
+# included as SYSTEM so their warnings do not drown ours.
+set(MOTIONPRIOR_WARNINGS -Wall -Wextra)
+
+find_package(Torch REQUIRED)
+find_package(absl CONFIG REQUIRED)
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(spdlog CONFIG REQUIRED)
+find_package(CLI11 CONFIG REQUIRED)
+find_package(nlohmann_json CONFIG REQUIRED)
+find_package(ZLIB REQUIRED)
+# libzip's CMake config is broken on bookworm (it expects zipcmp): pkg-config.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(LIBZIP REQUIRED IMPORTED_TARGET libzip)
+
+# Torch's exported flags carry -D_GLIBCXX_USE_CXX11_ABI; keep them, and mark its
+# include folders SYSTEM.
+add_library(motionprior_torch INTERFACE)
+target_link_libraries(motionprior_torch INTERFACE ${TORCH_LIBRARIES})
+target_include_directories(motionprior_torch SYSTEM INTERFACE ${TORCH_INCLUDE_DIRS})
+
+# Every project target includes from the repository root: "core/body/body_model.h".
+function(motionprior_target_defaults target)
+  target_compile_options(${target} PRIVATE ${MOTIONPRIOR_WARNINGS})
+  target_include_directories(${target} PUBLIC ${PROJECT_SOURCE_DIR})
+endfunction()
+
+add_subdirectory(core)
+add_subdirectory(tools)
+
+if(MOTIONPRIOR_BUILD_TESTS)
+  find_package(GTest CONFIG REQUIRED)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(MOTIONPRIOR_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()

@@ -1,0 +1,5 @@
+add_library(motionprior_io STATIC npy.cc npz.cc npy_tensor.cc)
+motionprior_target_defaults(motionprior_io)
+target_link_libraries(motionprior_io
+  PUBLIC motionprior_util absl::status absl::statusor absl::strings
+  PRIVATE PkgConfig::LIBZIP)

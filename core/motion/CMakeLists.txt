@@ -1,0 +1,3 @@
+add_library(motionprior_motion STATIC body_motion.cc)
+motionprior_target_defaults(motionprior_motion)
+target_link_libraries(motionprior_motion PUBLIC motionprior_body motionprior_geometry absl::status absl::strings)

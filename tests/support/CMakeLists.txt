@@ -1,0 +1,3 @@
+add_library(motionprior_test_support STATIC test_support.cc)
+motionprior_target_defaults(motionprior_test_support)
+target_link_libraries(motionprior_test_support PUBLIC motionprior_body GTest::gtest)

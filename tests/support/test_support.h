@@ -1,0 +1,61 @@
+// File: test_support.h
+//
+// Helpers shared by motionprior's tests:
+// - SharedDataDir(): ../shared/data (or $MOTIONPRIOR_SHARED_DIR/data) when it
+//   exists; tests that need real data skip with MP_SKIP_WITHOUT_SHARED_DATA().
+// - TempDir: a fresh folder removed at scope exit.
+// - MakeBoxBodyModelData(): a small SMPL-layout body model made of boxes
+//   skinned to the 24-joint tree, so loader and LBS tests need no outside data.
+#ifndef MOTIONPRIOR_TESTS_SUPPORT_TEST_SUPPORT_H_
+#define MOTIONPRIOR_TESTS_SUPPORT_TEST_SUPPORT_H_
+
+#include <gtest/gtest.h>
+
+#include <optional>
+#include <string>
+
+#include "core/body/body_model.h"
+
+namespace motionprior::testing {
+
+// The shared data folder (containing mocap/ and body/), if present.
+std::optional<std::string> SharedDataDir();
+
+#define MP_SKIP_WITHOUT_SHARED_DATA(dir_var)                                                        \
+  const std::optional<std::string> dir_var##_opt = ::motionprior::testing::SharedDataDir();         \
+  if (!dir_var##_opt) GTEST_SKIP() << "../shared/data is missing (set MOTIONPRIOR_SHARED_DIR); "   \
+                                      "skipping a test that needs the real data";                  \
+  const std::string dir_var = *dir_var##_opt
+
+class TempDir {
+ public:
+  TempDir();
+  ~TempDir();
+  TempDir(const TempDir&) = delete;
+  TempDir& operator=(const TempDir&) = delete;
+  const std::string& path() const { return path_; }
+  std::string File(const std::string& name) const { return path_ + "/" + name; }
+
+ private:
+  std::string path_;
+};
+
+struct BoxModelOptions {
+  int num_betas = 4;
+  bool with_posedirs = false;
+  // Blend the weights of the boxes' far corners with the parent joint, so
+  // skinning mixes transforms (not only rigid parts).
+  bool blend_weights = true;
+};
+
+// 24 boxes (8 vertices each, 12 triangles) centred on the SMPL joints of a
+// T-posed body about 1.7 m tall; J_regressor averages each box's vertices, so
+// rest joints are exactly the box centres.
+body::BodyModelData MakeBoxBodyModelData(const BoxModelOptions& options = {});
+
+// Index of the first vertex of joint j's box (its 8 vertices follow).
+inline int64_t BoxFirstVertex(int64_t joint) { return joint * 8; }
+
+}  // namespace motionprior::testing
+
+#endif  // MOTIONPRIOR_TESTS_SUPPORT_TEST_SUPPORT_H_
