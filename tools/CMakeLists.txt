@@ -1,1 +1,9 @@
+# Offline programs: each parses flags, calls core, prints.
+add_executable(motionprior-body body_tool.cc)
+motionprior_target_defaults(motionprior-body)
+target_link_libraries(motionprior-body PRIVATE motionprior_body CLI11::CLI11 nlohmann_json::nlohmann_json spdlog::spdlog)
 
+
+add_executable(motionprior-build-body-model build_body_model.cc)
+motionprior_target_defaults(motionprior-build-body-model)
+target_link_libraries(motionprior-build-body-model PRIVATE motionprior_makehuman CLI11::CLI11)

@@ -2,16 +2,42 @@
 
 #include <ATen/ATen.h>
 
-#include "core/geometry/kinematics.h"
 
 namespace motionprior::body {
 namespace {
 
-// [B, T, J, 3, 4] skinning transforms G_j * [I | -J_rest_j].
-at::Tensor SkinningTransforms(const geometry::WorldTransforms& world, const at::Tensor& rest_joints) {
-  const at::Tensor rest = rest_joints.unsqueeze(1).unsqueeze(-1);  // [B, 1, J, 3, 1]
-  const at::Tensor t = world.translations.unsqueeze(-1) - at::matmul(world.rotations, rest);
-  return at::cat({world.rotations, t}, -1);
+struct Transforms {
+  at::Tensor world_rotations;  // G_R, world_from_joint rotations [B, T, J, 3, 3].
+  at::Tensor skinning;         // A_j = G_j * [I | -J_rest_j], [B, T, J, 3, 4].
+};
+
+// The skinning transforms by the recursion
+//   A_R_j = A_R_p * R_j,   A_t_j = A_t_p + A_R_p * (J_j - R_j * J_j),
+// rather than G_j composed with a translation by -J_j: at rest (R = I) every
+// A_t_j is then exactly zero, so the rest pose reproduces the template to the
+// last bit, and round-off does not grow with the depth of the tree.
+Transforms SkinningTransforms(const at::Tensor& local_rotations, const at::Tensor& rest_joints,
+                              const std::vector<int64_t>& parents) {
+  const int64_t num_joints = static_cast<int64_t>(parents.size());
+  const int64_t frames = local_rotations.size(1);
+  std::vector<at::Tensor> rotations(num_joints), translations(num_joints);
+  for (int64_t j = 0; j < num_joints; ++j) {
+    const at::Tensor r = local_rotations.select(2, j);                                  // [B, T, 3, 3]
+    const at::Tensor joint = rest_joints.select(1, j).unsqueeze(1).expand({-1, frames, -1});  // [B, T, 3]
+    const at::Tensor about_joint = joint - at::matmul(r, joint.unsqueeze(-1)).squeeze(-1);
+    const int64_t p = parents[j];
+    if (p < 0) {
+      rotations[j] = r;
+      translations[j] = about_joint;
+    } else {
+      rotations[j] = at::matmul(rotations[p], r);
+      translations[j] = translations[p] + at::matmul(rotations[p], about_joint.unsqueeze(-1)).squeeze(-1);
+    }
+  }
+  Transforms out;
+  out.world_rotations = at::stack(rotations, 2);
+  out.skinning = at::cat({out.world_rotations, at::stack(translations, 2).unsqueeze(-1)}, -1);
+  return out;
 }
 
 // Without pose offsets every frame of a sequence skins the same rest vertices,
@@ -47,19 +73,20 @@ at::Tensor SkinPerFrame(const at::Tensor& posed_vertices, const at::Tensor& weig
 
 SkinnedBody LinearBlendSkinning(const SkinningInputs& inputs, const std::vector<int64_t>& parents,
                                 bool compute_vertices) {
-  const at::Tensor local_translations = geometry::RestJointsToLocalTranslations(inputs.rest_joints, parents);
-  const geometry::WorldTransforms world =
-      geometry::ForwardKinematics(inputs.local_rotations, local_translations.unsqueeze(1), parents);
+  const Transforms transforms = SkinningTransforms(inputs.local_rotations, inputs.rest_joints, parents);
+  // Posed joint j = A_j applied to its rest position = A_t_j + A_R_j * J_j.
+  const at::Tensor rest = inputs.rest_joints.unsqueeze(1).unsqueeze(-1);  // [B, 1, J, 3, 1]
   SkinnedBody out;
-  out.joints = world.translations + inputs.translation.unsqueeze(-2);
+  out.joints = transforms.skinning.select(-1, 3) + at::matmul(transforms.world_rotations, rest).squeeze(-1) +
+               inputs.translation.unsqueeze(-2);
   if (!compute_vertices) return out;
 
-  const at::Tensor transforms = SkinningTransforms(world, inputs.rest_joints);
   at::Tensor vertices;
   if (inputs.pose_offsets.defined()) {
-    vertices = SkinPerFrame(inputs.shaped_vertices.unsqueeze(1) + inputs.pose_offsets, inputs.weights, transforms);
+    vertices = SkinPerFrame(inputs.shaped_vertices.unsqueeze(1) + inputs.pose_offsets, inputs.weights,
+                            transforms.skinning);
   } else {
-    vertices = SkinSharedRestPose(inputs.shaped_vertices, inputs.weights, transforms);
+    vertices = SkinSharedRestPose(inputs.shaped_vertices, inputs.weights, transforms.skinning);
   }
   out.vertices = vertices + inputs.translation.unsqueeze(-2);
   return out;

@@ -133,10 +133,10 @@ at::Tensor SixDToMatrix(const at::Tensor& six_d) {
   TORCH_CHECK_VALUE(six_d.size(-1) == 6, "6D rotation must be [..., 6], got ", six_d.sizes());
   const at::Tensor a1 = six_d.narrow(-1, 0, 3);
   const at::Tensor a2 = six_d.narrow(-1, 3, 3);
-  // Small epsilons keep degenerate inputs (zero vectors) finite.
-  const at::Tensor b1 = a1 / (a1.norm(2, -1, true) + 1e-12);
+  // Clamped norms keep degenerate inputs (zero vectors) finite.
+  const at::Tensor b1 = a1 / a1.norm(2, -1, true).clamp_min(1e-12);
   const at::Tensor u2 = a2 - (b1 * a2).sum(-1, true) * b1;
-  const at::Tensor b2 = u2 / (u2.norm(2, -1, true) + 1e-12);
+  const at::Tensor b2 = u2 / u2.norm(2, -1, true).clamp_min(1e-12);
   const at::Tensor b3 = at::cross(b1, b2, -1);
   return at::stack({b1, b2, b3}, -1);
 }

@@ -1,0 +1,1 @@
+motionprior_add_test(body_model_test SOURCES body_model_test.cc LIBS motionprior_body)

@@ -1,0 +1,1 @@
+motionprior_add_test(geometry_test SOURCES rotations_test.cc kinematics_test.cc LIBS motionprior_geometry)
