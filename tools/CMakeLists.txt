@@ -7,3 +7,7 @@ target_link_libraries(motionprior-body PRIVATE motionprior_body CLI11::CLI11 nlo
 add_executable(motionprior-build-body-model build_body_model.cc)
 motionprior_target_defaults(motionprior-build-body-model)
 target_link_libraries(motionprior-build-body-model PRIVATE motionprior_makehuman CLI11::CLI11)
+
+add_executable(motionprior-render-body render_body.cc)
+motionprior_target_defaults(motionprior-render-body)
+target_link_libraries(motionprior-render-body PRIVATE motionprior_makehuman motionprior_render CLI11::CLI11)
