@@ -34,24 +34,31 @@ int main(int argc, char** argv) {
   std::string model_path = "models/open_body.npz", out = "body.png", view = "front", pose = "tpose";
   std::vector<std::string> betas_list;
   bool mark_flipped = false;
+  double joint_radius = 0.10;
   render::RenderOptions options;
   CLI::App app{"Renders a body model to PNG."};
   app.add_option("--model", model_path, "SMPL-layout .npz")->capture_default_str();
   app.add_option("--out", out, "output PNG")->capture_default_str();
-  app.add_option("--view", view, "front or side")->capture_default_str();
+  app.add_option("--view", view, "front, side, back or below")->capture_default_str();
   app.add_option("--pose", pose, "tpose or large (deep knee bend, arms up)")->capture_default_str();
   app.add_option("--betas", betas_list, "comma-separated betas of one body; repeat for a row of bodies");
   app.add_option("--width", options.width, "pixels per body")->capture_default_str();
   app.add_option("--height", options.height, "pixels")->capture_default_str();
   app.add_flag("--mark-flipped", mark_flipped, "colour flipped triangles red and print how many");
+  app.add_option("--joint-radius", joint_radius, "metres: flips closer than this to a bent joint count as at the joint")
+      ->capture_default_str();
   CLI11_PARSE(app, argc, argv);
-  if (view != "front" && view != "side") return Fail(absl::InvalidArgumentError("--view must be front or side"));
+  if (view != "front" && view != "side" && view != "back" && view != "below") {
+    return Fail(absl::InvalidArgumentError("--view must be front, side, back or below"));
+  }
   if (pose != "tpose" && pose != "large") return Fail(absl::InvalidArgumentError("--pose must be tpose or large"));
   if (betas_list.empty()) betas_list.push_back("");
 
   absl::StatusOr<motionprior::body::BodyModel> model = motionprior::body::BodyModel::Load(model_path);
   if (!model.ok()) return Fail(model.status());
-  const render::Camera camera = view == "front" ? render::FrontCamera() : render::SideCamera();
+  render::Camera camera = view == "front" ? render::FrontCamera() : render::SideCamera();
+  if (view == "back") camera = render::Camera{{-1, 0, 0}, {0, 1, 0}, {0, 0, 1}};
+  if (view == "below") camera = render::Camera{{1, 0, 0}, {0, 0, 1}, {0, 1, 0}};
   mh::LocalRotations rotations;
   rotations.fill(Eigen::Matrix3d::Identity());
   if (pose == "large") rotations = mh::LargeTestPose();
@@ -71,7 +78,7 @@ int main(int argc, char** argv) {
     if (!posed.ok()) return Fail(posed.status());
     std::vector<char> flipped(posed->faces.size() / 3, 0);
     if (mark_flipped) {
-      absl::StatusOr<mh::FlipReport> report = mh::CountFlippedTriangles(*model, betas, rotations);
+      absl::StatusOr<mh::FlipReport> report = mh::CountFlippedTriangles(*model, betas, rotations, joint_radius);
       if (!report.ok()) return Fail(report.status());
       std::printf("betas [%s]: %s\n", text.c_str(), report->BriefReport().c_str());
       flipped = report->face_flipped;

@@ -88,11 +88,12 @@ absl::Status OpenBodyOptions::Validate() const {
 }
 
 std::string OpenBodySummary::BriefReport() const {
-  std::vector<std::string> ve;
+  std::vector<std::string> ve, each;
   double cumulative = 0;
   for (size_t k = 0; k < variance_explained.size() && k < 8; ++k) {
     cumulative += variance_explained[k];
-    ve.push_back(absl::StrFormat("%.1f", 100 * cumulative));
+    ve.push_back(absl::StrFormat("%.2f", 100 * cumulative));
+    each.push_back(absl::StrFormat("%.3f", 100 * variance_explained[k]));
   }
   return absl::StrCat(
       absl::StrFormat("open body model: %d shape samples (%d drawn, %d rejected for stature), sample stature "
@@ -103,7 +104,8 @@ std::string OpenBodySummary::BriefReport() const {
                       "(max %.3f mm)\n",
                       vertices, faces, full_vertices, full_faces, boundary_edges, reduction_chamfer_mm,
                       reduction_max_mm),
-      "variance explained, cumulative, first 8 components (%): ", absl::StrJoin(ve, " "), "\n",
+      "variance explained, first 8 components (%): ", absl::StrJoin(each, " "), "; cumulative ",
+      absl::StrJoin(ve, " "), "\n",
       absl::StrFormat("stature: mean body %.3f m; beta_1 = -2, 0, +2: %.3f %.3f %.3f m\n", mean_stature_m,
                       stature_beta1_m[0], stature_beta1_m[1], stature_beta1_m[2]),
       absl::StrFormat("upper arms: A-pose %.1f deg, T-pose mean body left %.2f right %.2f deg above horizontal\n",

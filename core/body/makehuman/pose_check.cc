@@ -3,6 +3,7 @@
 #include <ATen/ATen.h>
 
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <cmath>
 
 #include "absl/strings/str_cat.h"
@@ -38,8 +39,16 @@ LocalRotations LargeTestPose() {
 }
 
 std::string FlipReport::BriefReport() const {
-  return absl::StrFormat("%d of %d triangles flipped; %d of them farther than %.0f cm from every bent joint", flipped,
-                         faces, flipped_away_from_joints, 100 * joint_radius_m);
+  std::string out = absl::StrFormat("%d of %d triangles flipped; %d of them farther than %.0f cm from every bent joint",
+                                    flipped, faces, flipped_away_from_joints, 100 * joint_radius_m);
+  if (flipped_away_from_joints > 0) {
+    absl::StrAppend(&out, " (by dominant joint:");
+    for (int64_t j = 0; j < kSmplNumJoints; ++j) {
+      if (away_by_joint[j] > 0) absl::StrAppend(&out, " ", SmplJointNames()[j], " ", away_by_joint[j]);
+    }
+    absl::StrAppend(&out, ")");
+  }
+  return out;
 }
 
 absl::StatusOr<PosedVertices> PoseModel(const BodyModel& model, const std::vector<double>& betas,
@@ -115,7 +124,14 @@ absl::StatusOr<FlipReport> CountFlippedTriangles(const BodyModel& model, const s
         if ((point(rest.vertices, v) - point(rest.joints, j)).norm() < joint_radius_m) near = true;
       }
     }
-    if (!near) ++report.flipped_away_from_joints;
+    if (!near) {
+      ++report.flipped_away_from_joints;
+      std::array<double, kSmplNumJoints> sum{};
+      for (int64_t v : {a, b, c}) {
+        for (int64_t j = 0; j < kSmplNumJoints; ++j) sum[j] += w[v * kSmplNumJoints + j];
+      }
+      ++report.away_by_joint[std::max_element(sum.begin(), sum.end()) - sum.begin()];
+    }
   }
   return report;
 }

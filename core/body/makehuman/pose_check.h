@@ -33,6 +33,8 @@ struct FlipReport {
   int64_t flipped_away_from_joints = 0;  // no vertex within joint_radius_m of a bent joint (rest pose)
   double joint_radius_m = 0.0;
   std::vector<char> face_flipped;        // [F]
+  // Flips away from the bent joints, by the joint with the largest weight on the triangle.
+  std::array<int64_t, kSmplNumJoints> away_by_joint{};
   std::string BriefReport() const;
 };
 

@@ -138,7 +138,12 @@ TEST_F(OpenModelTest, LargePoseFlipsFewTrianglesAwayFromTheJoints) {
     ASSERT_TRUE(report.ok()) << report.status();
     std::printf("beta_1 = %+.0f: %s\n", b1, report->BriefReport().c_str());
     EXPECT_LT(report->flipped, report->faces / 50);                    // < 2 % in all
-    EXPECT_LT(report->flipped_away_from_joints, report->faces / 100);  // < 1 % away from bent joints
+    EXPECT_LT(report->flipped_away_from_joints, report->faces / 100);  // < 1 % beyond 10 cm (the crotch fold)
+    absl::StatusOr<makehuman::FlipReport> far =
+        makehuman::CountFlippedTriangles(*model_, {b1}, makehuman::LargeTestPose(), 0.15);
+    ASSERT_TRUE(far.ok()) << far.status();
+    std::printf("  within 15 cm: %s\n", far->BriefReport().c_str());
+    EXPECT_LE(far->flipped_away_from_joints, 4) << far->BriefReport();
   }
 }
 
