@@ -1,0 +1,1 @@
+motionprior_add_test(render_test SOURCES render_test.cc LIBS motionprior_render)
