@@ -186,6 +186,8 @@ absl::StatusOr<BodyModel> BodyModel::Create(BodyModelData data, std::string name
                                  : static_cast<int64_t>(data.parents.size());
     model.fingerprint_ = Fingerprint(data);
     model.data_float_ = ToDType(data, at::kFloat);
+    model.sparse_weights_ = SparseSkinningWeights::FromDense(data.weights);
+    model.sparse_weights_float_ = SparseSkinningWeights::FromDense(model.data_float_.weights);
     model.data_ = std::move(data);
     model.name_ = std::move(name);
     return model;
@@ -213,6 +215,10 @@ absl::Status BodyModel::Save(const std::string& path) const {
 
 const BodyModelData& BodyModel::DataFor(at::ScalarType dtype) const {
   return dtype == at::kDouble ? data_ : data_float_;
+}
+
+const SparseSkinningWeights& BodyModel::SparseWeightsFor(at::ScalarType dtype) const {
+  return dtype == at::kDouble ? sparse_weights_ : sparse_weights_float_;
 }
 
 at::Tensor BodyModel::ShapedVertices(const at::Tensor& betas) const {
@@ -253,13 +259,16 @@ PosedBody BodyModel::Forward(const at::Tensor& betas, const at::Tensor& local_ro
   inputs.local_rotations = rotations;
   inputs.translation = translation.to(dtype);
   inputs.weights = d.weights;
+  inputs.sparse_weights = SparseWeightsFor(dtype);
   if (d.posedirs.defined() && options.compute_vertices) {
     const at::Tensor eye = at::eye(3, rotations.options());
     const at::Tensor features = (rotations.narrow(2, 1, num_joints() - 1) - eye).flatten(2);  // [B, T, 9(J-1)]
     const at::Tensor dirs = d.posedirs.reshape({num_vertices() * 3, 9 * (num_joints() - 1)});
     inputs.pose_offsets = at::matmul(features, dirs.t()).view({batch, frames, num_vertices(), 3});
   }
-  const SkinnedBody skinned = LinearBlendSkinning(inputs, d.parents, options.compute_vertices);
+  const SkinnedBody skinned = options.reference_skinning
+                                  ? LinearBlendSkinningReference(inputs, d.parents, options.compute_vertices)
+                                  : LinearBlendSkinning(inputs, d.parents, options.compute_vertices);
   return {skinned.vertices, skinned.joints};
 }
 

@@ -23,6 +23,7 @@
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
+#include "core/body/lbs_kernel.h"
 #include "core/io/npz.h"
 
 namespace motionprior::body {
@@ -46,6 +47,10 @@ struct PosedBody {
 struct PoseOptions {
   // Skin the mesh; false computes the joints only (much cheaper).
   bool compute_vertices = true;
+  // Skin with the dense reference implementation (LinearBlendSkinningReference)
+  // instead of the sparse kernel: same result to round-off, several times
+  // slower. For tests and benchmarks.
+  bool reference_skinning = false;
 };
 
 class BodyModel {
@@ -98,9 +103,13 @@ class BodyModel {
                                   const at::Tensor& translation) const;
   // The model's arrays in the dtype of a call (float32 copies are cached).
   const BodyModelData& DataFor(at::ScalarType dtype) const;
+  const SparseSkinningWeights& SparseWeightsFor(at::ScalarType dtype) const;
 
   BodyModelData data_;
   BodyModelData data_float_;
+  // data_.weights and data_float_.weights in sparse form, built once.
+  SparseSkinningWeights sparse_weights_;
+  SparseSkinningWeights sparse_weights_float_;
   std::string name_;
   std::string fingerprint_;
   int64_t num_body_joints_ = 0;

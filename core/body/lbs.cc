@@ -69,16 +69,35 @@ at::Tensor SkinPerFrame(const at::Tensor& posed_vertices, const at::Tensor& weig
   return at::matmul(rotation, posed_vertices.unsqueeze(-1)).squeeze(-1) + offset;
 }
 
+// Posed joint j = A_j applied to its rest position = A_t_j + A_R_j * J_j.
+at::Tensor PosedJoints(const Transforms& transforms, const SkinningInputs& inputs) {
+  const at::Tensor rest = inputs.rest_joints.unsqueeze(1).unsqueeze(-1);  // [B, 1, J, 3, 1]
+  return transforms.skinning.select(-1, 3) + at::matmul(transforms.world_rotations, rest).squeeze(-1) +
+         inputs.translation.unsqueeze(-2);
+}
+
 }  // namespace
 
 SkinnedBody LinearBlendSkinning(const SkinningInputs& inputs, const std::vector<int64_t>& parents,
                                 bool compute_vertices) {
   const Transforms transforms = SkinningTransforms(inputs.local_rotations, inputs.rest_joints, parents);
-  // Posed joint j = A_j applied to its rest position = A_t_j + A_R_j * J_j.
-  const at::Tensor rest = inputs.rest_joints.unsqueeze(1).unsqueeze(-1);  // [B, 1, J, 3, 1]
   SkinnedBody out;
-  out.joints = transforms.skinning.select(-1, 3) + at::matmul(transforms.world_rotations, rest).squeeze(-1) +
-               inputs.translation.unsqueeze(-2);
+  out.joints = PosedJoints(transforms, inputs);
+  if (!compute_vertices) return out;
+  const SparseSkinningWeights sparse = inputs.sparse_weights.defined()
+                                           ? inputs.sparse_weights
+                                           : SparseSkinningWeights::FromDense(inputs.weights);
+  const at::Tensor rest = inputs.pose_offsets.defined() ? inputs.shaped_vertices.unsqueeze(1) + inputs.pose_offsets
+                                                        : inputs.shaped_vertices.unsqueeze(1);
+  out.vertices = SkinVertices(rest, transforms.skinning, inputs.translation, sparse);
+  return out;
+}
+
+SkinnedBody LinearBlendSkinningReference(const SkinningInputs& inputs, const std::vector<int64_t>& parents,
+                                         bool compute_vertices) {
+  const Transforms transforms = SkinningTransforms(inputs.local_rotations, inputs.rest_joints, parents);
+  SkinnedBody out;
+  out.joints = PosedJoints(transforms, inputs);
   if (!compute_vertices) return out;
 
   at::Tensor vertices;

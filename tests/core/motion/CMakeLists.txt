@@ -1,0 +1,1 @@
+motionprior_add_test(motion_real_data_test SOURCES real_data_test.cc LIBS motionprior_motion)

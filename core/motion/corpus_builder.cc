@@ -1,0 +1,225 @@
+#include "core/motion/corpus_builder.h"
+
+#include <chrono>
+#include <filesystem>
+#include <set>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "core/motion/manifest.h"
+#include "core/motion/resample.h"
+#include "core/util/status_macros.h"
+
+namespace motionprior::motion {
+namespace {
+
+// Union-find over subject keys.
+class Groups {
+ public:
+  std::string Find(const std::string& key) {
+    auto it = parent_.find(key);
+    if (it == parent_.end()) {
+      parent_[key] = key;
+      return key;
+    }
+    if (it->second == key) return key;
+    const std::string root = Find(it->second);
+    parent_[key] = root;
+    return root;
+  }
+  void Join(const std::string& a, const std::string& b) {
+    const std::string ra = Find(a), rb = Find(b);
+    if (ra != rb) parent_[ra] = rb;
+  }
+
+ private:
+  std::map<std::string, std::string> parent_;
+};
+
+std::string ClipName(const std::string& path) {
+  std::string name = path;
+  for (const char* ext : {".gz", ".bvh", ".amc", ".npz"}) {
+    if (name.size() > strlen(ext) && name.compare(name.size() - strlen(ext), strlen(ext), ext) == 0) {
+      name.resize(name.size() - strlen(ext));
+    }
+  }
+  return name;
+}
+
+double ClipMinutes(const BodyMotion& m) { return (m.duration() + (m.fps > 0 ? 1.0 / m.fps : 0.0)) / 60.0; }
+
+}  // namespace
+
+absl::Status CorpusBuildOptions::Validate() const {
+  if (manifest_path.empty() && amass_files.empty()) {
+    return absl::InvalidArgumentError("CorpusBuildOptions: give a manifest or AMASS files");
+  }
+  if (!(fps >= 0)) return absl::InvalidArgumentError("CorpusBuildOptions.fps must be >= 0");
+  if (max_clips < 0) return absl::InvalidArgumentError("CorpusBuildOptions.max_clips must be >= 0");
+  MP_RETURN_IF_ERROR(retarget.Validate());
+  return amass.Validate();
+}
+
+std::string CorpusBuildSummary::QualityReport() const {
+  std::string out = absl::StrFormat("%-16s %6s %10s %10s %14s %14s\n", "rig", "clips", "mean deg", "max deg",
+                                    "struct. mean", "struct. max");
+  for (const auto& [rig, bones] : quality) {
+    double sum = 0, max = 0, s_sum = 0, s_max = 0;
+    int64_t count = 0, s_count = 0;
+    for (const auto& [name, b] : bones) {
+      if (b.structural) {
+        s_sum += b.sum_degrees;
+        s_count += b.count;
+        s_max = std::max(s_max, b.max_degrees);
+      } else {
+        sum += b.sum_degrees;
+        count += b.count;
+        max = std::max(max, b.max_degrees);
+      }
+    }
+    const auto clips = quality_clips.find(rig);
+    absl::StrAppendFormat(&out, "%-16s %6d %10.4f %10.4f %14.2f %14.2f\n", rig,
+                          clips == quality_clips.end() ? 0 : clips->second, count ? sum / count : 0.0, max,
+                          s_count ? s_sum / s_count : 0.0, s_max);
+  }
+  return out;
+}
+
+std::string CorpusBuildSummary::BriefReport() const {
+  std::string out = absl::StrFormat("%d manifest rows, %d source frames, %.1f s\n", rows, source_frames, seconds);
+  absl::StrAppend(&out, "by split:\n");
+  for (const auto& [k, v] : by_split) absl::StrAppendFormat(&out, "  %-28s %5d clips %8.2f min\n", k, v.first, v.second);
+  absl::StrAppend(&out, "by rig:\n");
+  for (const auto& [k, v] : by_rig) absl::StrAppendFormat(&out, "  %-28s %5d clips %8.2f min\n", k, v.first, v.second);
+  absl::StrAppend(&out, "by split/rig:\n");
+  for (const auto& [k, v] : by_split_rig) {
+    absl::StrAppendFormat(&out, "  %-28s %5d clips %8.2f min\n", k, v.first, v.second);
+  }
+  absl::StrAppend(&out, "retargeting (bone direction error, degrees; structural = rigid pelvis/chest offsets):\n",
+                  QualityReport());
+  absl::StrAppendFormat(&out, "skipped: %d\n", skipped.size());
+  for (const SkippedClip& s : skipped) absl::StrAppend(&out, "  ", s.path, ": ", s.reason, "\n");
+  return out;
+}
+
+absl::StatusOr<Corpus> BuildCorpus(const CorpusBuildOptions& options, const body::BodyModel& model,
+                                   CorpusBuildSummary* summary, const CorpusProgress& progress) {
+  MP_RETURN_IF_ERROR(options.Validate());
+  const auto start_time = std::chrono::steady_clock::now();
+  CorpusBuildSummary local_summary;
+  CorpusBuildSummary& sum = summary != nullptr ? *summary : local_summary;
+  sum = CorpusBuildSummary{};
+
+  std::vector<ManifestRow> rows;
+  std::string data_dir = options.data_dir;
+  if (!options.manifest_path.empty()) {
+    MP_ASSIGN_OR_RETURN(rows, ReadManifest(options.manifest_path));
+    if (data_dir.empty()) data_dir = std::filesystem::path(options.manifest_path).parent_path().string();
+  }
+  for (const std::string& file : options.amass_files) {
+    ManifestRow row;
+    row.path = std::filesystem::absolute(file).string();
+    row.format = "amass";
+    row.dataset = "AMASS";
+    row.rig = "amass";
+    row.subject = std::filesystem::path(file).parent_path().filename().string();
+    row.take = std::filesystem::path(file).stem().string();
+    rows.push_back(std::move(row));
+  }
+  if (options.max_clips > 0 && static_cast<int64_t>(rows.size()) > options.max_clips) rows.resize(options.max_clips);
+  sum.rows = static_cast<int64_t>(rows.size());
+
+  // Split groups.
+  Groups groups;
+  std::map<std::string, std::string> key_of_path;
+  for (const ManifestRow& row : rows) {
+    groups.Find(row.SubjectKey());
+    key_of_path[row.path] = row.SubjectKey();
+  }
+  for (const ManifestRow& row : rows) {
+    if (row.same_take_as.empty()) continue;
+    // same_take_as may name the file without its .gz.
+    for (const std::string& candidate : {row.same_take_as, row.same_take_as + ".gz"}) {
+      auto it = key_of_path.find(candidate);
+      if (it != key_of_path.end()) groups.Join(row.SubjectKey(), it->second);
+    }
+  }
+  for (const auto& [a, b] : options.linked_subjects) groups.Join(a, b);
+  std::set<std::string> validation_groups, test_groups;
+  for (const std::string& s : options.validation_subjects) validation_groups.insert(groups.Find(s));
+  for (const std::string& s : options.test_subjects) test_groups.insert(groups.Find(s));
+
+  MP_ASSIGN_OR_RETURN(JointMapLibrary maps, JointMapLibrary::Load(options.joint_map_dir));
+  MP_ASSIGN_OR_RETURN(RetargetTarget target, RetargetTarget::FromBodyModel(model));
+  ClipImporter importer(&maps, &target, options.retarget, options.amass);
+
+  Corpus corpus;
+  corpus.body_model = model.name();
+  corpus.body_model_fingerprint = model.fingerprint();
+  corpus.fps = options.fps;
+  for (size_t i = 0; i < rows.size(); ++i) {
+    const ManifestRow& row = rows[i];
+    if (progress) progress(static_cast<int64_t>(i), static_cast<int64_t>(rows.size()), row.path);
+    ClipRequest request;
+    request.path = std::filesystem::path(row.path).is_absolute() ? row.path : data_dir + "/" + row.path;
+    auto format = ParseMotionFormat(row.format);
+    if (!format.ok()) {
+      sum.skipped.push_back({row.path, std::string(format.status().message())});
+      continue;
+    }
+    request.format = *format;
+    request.rig = row.rig;
+    request.fps = row.fps;
+    RetargetSummary retarget_summary;
+    absl::StatusOr<BodyMotion> motion = importer.Import(request, &retarget_summary);
+    if (motion.ok() && options.fps > 0) {
+      const std::string name = motion->name;
+      motion = ResampleToFps(*motion, options.fps);
+      if (motion.ok()) motion->name = name;
+    }
+    if (!motion.ok()) {
+      sum.skipped.push_back({row.path, std::string(motion.status().message())});
+      continue;
+    }
+    sum.source_frames += retarget_summary.frames;
+    ClipInfo info;
+    info.name = ClipName(row.path);
+    motion->name = info.name;
+    info.dataset = row.dataset;
+    info.subject = row.subject;
+    info.rig = row.rig;
+    info.take = row.take;
+    info.description = row.description;
+    info.source_path = row.path;
+    const std::string group = groups.Find(row.SubjectKey());
+    info.split = validation_groups.count(group) ? Split::kValidation
+                 : test_groups.count(group)     ? Split::kTest
+                                                : Split::kTrain;
+    const double minutes = ClipMinutes(*motion);
+    for (auto* table_key : {&sum.by_split[SplitName(info.split)], &sum.by_rig[row.rig],
+                            &sum.by_split_rig[absl::StrCat(SplitName(info.split), "/", row.rig)]}) {
+      table_key->first += 1;
+      table_key->second += minutes;
+    }
+    if (!retarget_summary.bones.empty()) {
+      auto& bones = sum.quality[row.rig];
+      for (const BoneError& b : retarget_summary.bones) {
+        auto [it, inserted] = bones.try_emplace(b.name, b);
+        if (!inserted) it->second.Merge(b);
+      }
+      sum.quality_clips[row.rig] += 1;
+    }
+    corpus.clips.push_back(*std::move(motion));
+    corpus.info.push_back(std::move(info));
+  }
+  if (progress) progress(static_cast<int64_t>(rows.size()), static_cast<int64_t>(rows.size()), "");
+  sum.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_time).count();
+  if (corpus.clips.empty()) {
+    return absl::FailedPreconditionError(absl::StrCat("no clip could be imported (", sum.skipped.size(),
+                                                      " skipped; first: ",
+                                                      sum.skipped.empty() ? "" : sum.skipped[0].reason, ")"));
+  }
+  return corpus;
+}
+
+}  // namespace motionprior::motion

@@ -1,0 +1,438 @@
+#include "core/motion/retarget.h"
+
+#include <ATen/ATen.h>
+
+#include <Eigen/Dense>
+#include <cmath>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "core/body/smpl_skeleton.h"
+#include "core/util/status_macros.h"
+#include "core/util/torch_boundary.h"
+
+namespace motionprior::motion {
+namespace {
+
+constexpr int64_t kJ = body::kSmplNumJoints;
+constexpr double kRadToDeg = 180.0 / M_PI;
+// Bones shorter than this (metres) have no usable direction.
+constexpr double kMinBoneLength = 1e-4;
+// The child along each SMPL joint's main chain (-1: a leaf of the 24 joints).
+constexpr std::array<int64_t, kJ> kPrimaryChild = {3,  4,  5,  6,  7,  8,  9,  10, 11, 12, -1, -1,
+                                                   15, 16, 17, -1, 18, 19, 20, 21, 22, 23, -1, -1};
+using Vec3 = Eigen::Vector3d;
+using Mat3 = Eigen::Matrix3d;
+using Joints = std::array<Vec3, kJ>;
+
+Mat3 ShortestRotation(const Vec3& from, const Vec3& to) {
+  return Eigen::Quaterniond::FromTwoVectors(from, to).toRotationMatrix();
+}
+
+// Rotation taking `from` onto `to`; a bone pointing more than 150 degrees away
+// is first turned half-way round about `flip_axis` (made perpendicular to it),
+// which picks the twist a bone-local rig's bind pose has instead of an
+// arbitrary one.
+Mat3 CalibrationRotation(const Vec3& from, const Vec3& to, const Vec3& flip_axis) {
+  const Vec3 a = from.normalized(), b = to.normalized();
+  if (a.dot(b) > std::cos(150.0 / kRadToDeg)) return ShortestRotation(a, b);
+  Vec3 axis = flip_axis - flip_axis.dot(a) * a;
+  if (axis.norm() < 1e-6) axis = a.unitOrthogonal();
+  const Mat3 flip = Eigen::AngleAxisd(M_PI, axis.normalized()).toRotationMatrix();
+  return ShortestRotation(flip * a, b) * flip;
+}
+
+// Orthonormal frame whose first axis is `primary` and second lies in the plane
+// of `primary` and `secondary`; false when they are (nearly) parallel.
+bool FrameFromTwoVectors(const Vec3& primary, const Vec3& secondary, Mat3* frame) {
+  const Vec3 e1 = primary.normalized();
+  Vec3 e2 = secondary - secondary.dot(e1) * e1;
+  if (e2.norm() < 1e-3 * secondary.norm() || e2.norm() < 1e-9) return false;
+  e2.normalize();
+  frame->col(0) = e1;
+  frame->col(1) = e2;
+  frame->col(2) = e1.cross(e2);
+  return true;
+}
+
+double AngleDegrees(const Vec3& a, const Vec3& b) {
+  return std::atan2(a.cross(b).norm(), a.dot(b)) * kRadToDeg;
+}
+
+struct BonePair {
+  int64_t from = 0, to = 0;
+  bool structural = false;
+};
+
+}  // namespace
+
+absl::Status RetargetOptions::Validate() const {
+  if (num_betas < 0) return absl::InvalidArgumentError("RetargetOptions.num_betas must be >= 0");
+  if (!(beta_regularization >= 0)) return absl::InvalidArgumentError("RetargetOptions.beta_regularization must be >= 0");
+  if (!(max_abs_beta > 0)) return absl::InvalidArgumentError("RetargetOptions.max_abs_beta must be > 0");
+  if (!(fps >= 0) || !std::isfinite(fps)) return absl::InvalidArgumentError("RetargetOptions.fps must be >= 0");
+  return absl::OkStatus();
+}
+
+void BoneError::Merge(const BoneError& other) {
+  count += other.count;
+  sum_degrees += other.sum_degrees;
+  max_degrees = std::max(max_degrees, other.max_degrees);
+}
+
+double RetargetSummary::MeanDegrees() const {
+  double sum = 0;
+  int64_t count = 0;
+  for (const BoneError& b : bones) {
+    if (b.structural) continue;
+    sum += b.sum_degrees;
+    count += b.count;
+  }
+  return count > 0 ? sum / count : 0.0;
+}
+
+double RetargetSummary::MaxDegrees() const {
+  double max = 0;
+  for (const BoneError& b : bones) {
+    if (!b.structural) max = std::max(max, b.max_degrees);
+  }
+  return max;
+}
+
+std::string RetargetSummary::BriefReport() const {
+  return absl::StrFormat(
+      "%s [%s]: %d frames at %.3f fps, %.5f m/unit, legs %.3f m -> %.3f m (displacement x%.3f), bone length rms "
+      "%.1f mm; bone direction error mean %.3f deg, max %.3f deg",
+      source, rig, frames, fps, metres_per_unit, source_leg_length, target_leg_length, translation_scale,
+      bone_length_rms * 1000, MeanDegrees(), MaxDegrees());
+}
+
+absl::StatusOr<RetargetTarget> RetargetTarget::FromBodyModel(const body::BodyModel& model) {
+  return CatchTorchErrors("RetargetTarget::FromBodyModel", [&]() -> absl::StatusOr<RetargetTarget> {
+    const auto& parents = model.data().parents;
+    if (model.num_joints() < body::kSmplNumBodyJoints) {
+      return absl::InvalidArgumentError(absl::StrCat(model.name(), ": has ", model.num_joints(),
+                                                     " joints; retargeting needs the SMPL tree (>= 22)"));
+    }
+    for (int64_t j = 0; j < body::kSmplNumBodyJoints; ++j) {
+      if (parents[j] != body::SmplParents()[j]) {
+        return absl::InvalidArgumentError(absl::StrCat(model.name(), ": joint ", j, " has parent ", parents[j],
+                                                       ", the SMPL tree has ", body::SmplParents()[j]));
+      }
+    }
+    RetargetTarget target;
+    target.model_name = model.name();
+    target.has_hands = model.num_joints() == kJ && parents[22] == 20 && parents[23] == 21;
+    target.num_betas = model.num_betas();
+    const at::Tensor betas = at::zeros({model.num_betas()}, at::kDouble);
+    const at::Tensor rest = model.RestJoints(model.ShapedVertices(betas)).contiguous();  // [J, 3]
+    const int64_t s = model.num_betas();
+    at::Tensor dirs;  // [J, 3, S]
+    if (s > 0) {
+      const at::Tensor shapedirs = model.data().shapedirs.to(at::kDouble).reshape({model.num_vertices(), 3 * s});
+      dirs = at::matmul(model.data().j_regressor.to(at::kDouble), shapedirs).reshape({-1, 3, s}).contiguous();
+    }
+    const int64_t used = std::min<int64_t>(kJ, model.num_joints());
+    for (int64_t j = 0; j < kJ; ++j) {
+      const int64_t src = j < used ? j : body::SmplParents()[j];  // SMPL-H: no 22/23.
+      const double* r = rest.data_ptr<double>() + src * 3;
+      target.rest_joints[j] = Vec3(r[0], r[1], r[2]);
+      target.joint_shape_dirs[j] = Eigen::MatrixXd::Zero(3, s);
+      for (int64_t a = 0; a < 3 && s > 0; ++a) {
+        for (int64_t k = 0; k < s; ++k) target.joint_shape_dirs[j](a, k) = dirs.data_ptr<double>()[(src * 3 + a) * s + k];
+      }
+    }
+    return target;
+  });
+}
+
+std::array<Eigen::Vector3d, body::kSmplNumJoints> RetargetTarget::RestJoints(const Eigen::VectorXd& betas) const {
+  Joints joints = rest_joints;
+  const int64_t s = std::min<int64_t>(betas.size(), num_betas);
+  if (s == 0) return joints;
+  for (int64_t j = 0; j < kJ; ++j) joints[j] += joint_shape_dirs[j].leftCols(s) * betas.head(s);
+  return joints;
+}
+
+absl::StatusOr<BodyMotion> Retarget(const SkeletonMotion& m, const JointMap& map, const RetargetTarget& target,
+                                    const RetargetOptions& options, RetargetSummary* summary) {
+  MP_RETURN_IF_ERROR(options.Validate());
+  MP_RETURN_IF_ERROR(ValidateSkeletonMotion(m));
+  const auto& smpl_names = body::SmplJointNames();
+  const auto& smpl_parents = body::SmplParents();
+
+  // Resolve the map against the file.
+  std::array<int64_t, kJ> src;
+  src.fill(-1);
+  for (int64_t k = 0; k < kJ; ++k) {
+    if (map.joints[k].empty()) continue;
+    if ((k == 22 || k == 23) && !target.has_hands) continue;
+    const std::optional<int64_t> j = m.FindJoint(map.joints[k]);
+    if (!j) {
+      return absl::InvalidArgumentError(absl::StrCat(map.source, ": joint '", map.joints[k], "' (mapped to SMPL '",
+                                                     smpl_names[k], "') is not in ", m.source));
+    }
+    src[k] = *j;
+  }
+  // Effective child along each chain: the first mapped joint below k.
+  std::array<int64_t, kJ> child;
+  for (int64_t k = 0; k < kJ; ++k) {
+    int64_t c = kPrimaryChild[k];
+    while (c >= 0 && src[c] < 0) c = kPrimaryChild[c];
+    child[k] = src[k] >= 0 ? c : -1;
+  }
+  const int64_t trim = options.trim_start_frames >= 0 ? options.trim_start_frames : map.trim_start_frames;
+  const int64_t frames = m.num_frames - trim;
+  if (frames < 2) {
+    return absl::InvalidArgumentError(absl::StrCat(m.source, ": ", m.num_frames, " frames, ", trim,
+                                                   " trimmed: fewer than 2 left"));
+  }
+  const double unit = map.units_to_metres ? *map.units_to_metres
+                      : m.metres_per_unit > 0 ? m.metres_per_unit
+                                              : 0.01;
+  const double fps = options.fps > 0 ? options.fps : m.fps;
+  const Mat3 axes = map.source_to_target;
+
+  // 1. Source world pose of the mapped joints, every frame.
+  std::vector<Joints> positions(frames);
+  std::vector<std::array<Mat3, kJ>> rotations(frames);
+  SkeletonPose pose;
+  for (int64_t f = 0; f < frames; ++f) {
+    ComputePose(m, f + trim, &pose);
+    for (int64_t k = 0; k < kJ; ++k) {
+      if (src[k] < 0) continue;
+      positions[f][k] = axes * pose.positions[src[k]] * unit;
+      rotations[f][k] = axes * pose.rotations[src[k]];
+    }
+  }
+  // 2. Reference pose: zero rotations below the pelvis, frame-0 rotations above.
+  std::vector<Mat3> reference_local(m.num_joints(), Mat3::Identity());
+  for (int64_t j = m.parents[src[body::kPelvis]]; j >= 0; j = m.parents[j]) reference_local[j] = m.rotation(trim, j);
+  ComputePoseWith(m, reference_local, m.root_positions[trim], &pose);
+  Joints ref_positions;
+  std::array<Mat3, kJ> ref_rotations;
+  for (int64_t k = 0; k < kJ; ++k) {
+    if (src[k] < 0) continue;
+    ref_positions[k] = axes * pose.positions[src[k]] * unit;
+    ref_rotations[k] = axes * pose.rotations[src[k]];
+  }
+
+  // Bones: primary chains, then the structural offsets.
+  std::vector<BonePair> bones;
+  for (int64_t k = 0; k < kJ; ++k) {
+    if (child[k] >= 0) bones.push_back({k, child[k], false});
+  }
+  // With both hips mapped the pelvis is solved from the hip line, so its
+  // spine offset is as rigid (structural) as the hip offsets.
+  const bool hips_mapped = src[body::kLeftHip] >= 0 && src[body::kRightHip] >= 0;
+  if (hips_mapped) {
+    for (BonePair& b : bones) b.structural |= b.from == body::kPelvis;
+  }
+  for (auto [from, to] : {std::pair<int64_t, int64_t>{0, 1}, {0, 2}, {9, 13}, {9, 14}}) {
+    if (src[from] >= 0 && src[to] >= 0 && child[from] != to) bones.push_back({from, to, true});
+  }
+  std::vector<double> source_length(bones.size(), 0.0);
+  for (size_t b = 0; b < bones.size(); ++b) {
+    for (int64_t f = 0; f < frames; ++f) {
+      source_length[b] += (positions[f][bones[b].to] - positions[f][bones[b].from]).norm();
+    }
+    source_length[b] /= frames;
+  }
+
+  // 3. Shape: fit beta to the bone lengths.
+  const int64_t s = std::min<int64_t>(options.num_betas, target.num_betas);
+  Eigen::VectorXd betas = Eigen::VectorXd::Zero(s);
+  auto residuals = [&](const Joints& joints, double* rms) {
+    double sum = 0;
+    int64_t n = 0;
+    for (size_t b = 0; b < bones.size(); ++b) {
+      if (source_length[b] < kMinBoneLength) continue;
+      const double r = (joints[bones[b].to] - joints[bones[b].from]).norm() - source_length[b];
+      sum += r * r;
+      ++n;
+    }
+    *rms = n > 0 ? std::sqrt(sum / n) : 0.0;
+  };
+  if (options.fit_betas && s > 0) {
+    for (int iteration = 0; iteration < 4; ++iteration) {
+      const Joints joints = target.RestJoints(betas);
+      Eigen::MatrixXd normal = options.beta_regularization * Eigen::MatrixXd::Identity(s, s);
+      Eigen::VectorXd rhs = -options.beta_regularization * betas;
+      for (size_t b = 0; b < bones.size(); ++b) {
+        if (source_length[b] < kMinBoneLength) continue;
+        const Vec3 v = joints[bones[b].to] - joints[bones[b].from];
+        if (v.norm() < kMinBoneLength) continue;
+        const Eigen::RowVectorXd row = v.normalized().transpose() *
+            (target.joint_shape_dirs[bones[b].to].leftCols(s) - target.joint_shape_dirs[bones[b].from].leftCols(s));
+        normal += row.transpose() * row;
+        rhs -= row.transpose() * (v.norm() - source_length[b]);
+      }
+      betas += normal.ldlt().solve(rhs);
+      betas = betas.cwiseMax(-options.max_abs_beta).cwiseMin(options.max_abs_beta);
+    }
+  }
+  const Joints rest = target.RestJoints(betas);
+  double length_rms = 0;
+  residuals(rest, &length_rms);
+
+  // Leg lengths (hip->knee->ankle, mean of the mapped sides) set the scale.
+  double source_leg = 0, target_leg = 0;
+  int sides = 0;
+  for (auto [hip, knee, ankle] : {std::array<int64_t, 3>{1, 4, 7}, std::array<int64_t, 3>{2, 5, 8}}) {
+    if (src[hip] < 0 || src[knee] < 0 || src[ankle] < 0) continue;
+    double length = 0;
+    for (int64_t f = 0; f < frames; ++f) {
+      length += (positions[f][knee] - positions[f][hip]).norm() + (positions[f][ankle] - positions[f][knee]).norm();
+    }
+    source_leg += length / frames;
+    target_leg += (rest[knee] - rest[hip]).norm() + (rest[ankle] - rest[knee]).norm();
+    ++sides;
+  }
+  double scale = 1.0;
+  if (sides > 0) {
+    source_leg /= sides;
+    target_leg /= sides;
+    if (options.scale_translation_by_legs && source_leg > kMinBoneLength) scale = target_leg / source_leg;
+  }
+
+  // 4. Calibration of every mapped joint against the T-pose.
+  std::array<Mat3, kJ> calibration;
+  for (int64_t k = 0; k < kJ; ++k) {
+    if (src[k] < 0) continue;
+    calibration[k] = ref_rotations[k].transpose();
+    const int64_t c = child[k];
+    if (c < 0) continue;
+    const Vec3 t = rest[c] - rest[k], r = ref_positions[c] - ref_positions[k];
+    if (t.norm() < kMinBoneLength || r.norm() < kMinBoneLength) continue;
+    calibration[k] = ref_rotations[k].transpose() * CalibrationRotation(t, r, map.flip_axis);
+  }
+  // The pelvis: its frame from the hip line (first axis) and the spine.
+  const Vec3 rest_hip_line = rest[body::kLeftHip] - rest[body::kRightHip];
+  // The spine's reference direction: the highest mapped spine joint (a first
+  // spine joint may sit on the root, as CMU's LowerBack does).
+  int64_t spine = -1;
+  for (int64_t k : {body::kSpine3, body::kSpine2, body::kSpine1, body::kNeck}) {
+    if (spine < 0 && src[k] >= 0 && (ref_positions[k] - ref_positions[0]).norm() > kMinBoneLength) spine = k;
+  }
+  if (hips_mapped && spine >= 0) {
+    Mat3 rest_frame, ref_frame;
+    if (FrameFromTwoVectors(rest_hip_line, rest[spine] - rest[0], &rest_frame) &&
+        FrameFromTwoVectors(ref_positions[body::kLeftHip] - ref_positions[body::kRightHip],
+                            ref_positions[spine] - ref_positions[0], &ref_frame)) {
+      calibration[0] = ref_rotations[0].transpose() * ref_frame * rest_frame.transpose();
+    }
+  }
+  const Vec3 rest_hip_centre = 0.5 * (rest[body::kLeftHip] + rest[body::kRightHip]);
+
+  // 5. Per-frame solve.
+  std::vector<float> rot6d(frames * body::kNumModelledJoints * 6);
+  std::vector<float> translation(frames * 3), timestamps(frames);
+  const auto& modelled = body::ModelledJoints();
+  std::vector<BoneError> errors(bones.size());
+  for (size_t b = 0; b < bones.size(); ++b) {
+    errors[b].name = absl::StrCat(smpl_names[bones[b].from], "->", smpl_names[bones[b].to]);
+    errors[b].structural = bones[b].structural;
+  }
+  std::array<Mat3, kJ> world, local;
+  for (int64_t f = 0; f < frames; ++f) {
+    const Joints& p = positions[f];
+    for (int64_t k = 0; k < kJ; ++k) {
+      const int64_t parent = smpl_parents[k];
+      const Mat3 parent_world = parent < 0 ? Mat3::Identity() : world[parent];
+      if (src[k] < 0) {
+        world[k] = parent_world;
+      } else {
+        const Mat3 r0 = rotations[f][k] * calibration[k];
+        world[k] = r0;
+        const int64_t c = child[k];
+        const Vec3 hip_line = p[body::kLeftHip] - p[body::kRightHip];
+        if (k == body::kPelvis && hips_mapped && hip_line.norm() > kMinBoneLength &&
+            rest_hip_line.norm() > kMinBoneLength) {
+          // Orientation from the source pelvis, turned so the hip line matches.
+          world[k] = ShortestRotation(r0 * rest_hip_line, hip_line) * r0;
+        } else if (c >= 0 && (p[c] - p[k]).norm() > kMinBoneLength && (rest[c] - rest[k]).norm() > kMinBoneLength) {
+          world[k] = ShortestRotation(r0 * (rest[c] - rest[k]), p[c] - p[k]) * r0;
+        }
+      }
+      local[k] = parent < 0 ? world[k] : Mat3(parent_world.transpose() * world[k]);
+    }
+    float* out = &rot6d[f * body::kNumModelledJoints * 6];
+    for (int64_t i = 0; i < body::kNumModelledJoints; ++i) {
+      const Mat3& r = local[modelled[i]];
+      for (int a = 0; a < 3; ++a) {
+        out[i * 6 + a] = static_cast<float>(r(a, 0));
+        out[i * 6 + 3 + a] = static_cast<float>(r(a, 1));
+      }
+    }
+    // Rigs put their root at different heights (CMU: the lower back, SMPL:
+    // near the hip line): anchor the hip centre where the rig has both hips.
+    const Vec3 gamma = hips_mapped ? Vec3(scale * 0.5 * (p[body::kLeftHip] + p[body::kRightHip]) -
+                                          world[0] * (rest_hip_centre - rest[0]) - rest[0])
+                                   : Vec3(scale * p[0] - rest[0]);
+    for (int a = 0; a < 3; ++a) translation[f * 3 + a] = static_cast<float>(gamma[a]);
+    timestamps[f] = static_cast<float>(f / fps);
+
+    // Quality: target FK of the stored (float, Gram-Schmidt) rotations.
+    std::array<Mat3, kJ> check_world;
+    Joints x;
+    for (int64_t k = 0; k < kJ; ++k) {
+      Mat3 r = local[k];
+      const auto it = std::find(modelled.begin(), modelled.end(), k);
+      if (it == modelled.end()) {
+        r = Mat3::Identity();
+      } else {
+        const float* six = &out[(it - modelled.begin()) * 6];
+        const Vec3 c0 = Vec3(six[0], six[1], six[2]).normalized();
+        Vec3 c1 = Vec3(six[3], six[4], six[5]);
+        c1 = (c1 - c1.dot(c0) * c0).normalized();
+        r.col(0) = c0;
+        r.col(1) = c1;
+        r.col(2) = c0.cross(c1);
+      }
+      const int64_t parent = smpl_parents[k];
+      if (parent < 0) {
+        check_world[k] = r;
+        x[k] = rest[k] + gamma;
+      } else {
+        check_world[k] = check_world[parent] * r;
+        x[k] = x[parent] + check_world[parent] * (rest[k] - rest[parent]);
+      }
+    }
+    for (size_t b = 0; b < bones.size(); ++b) {
+      const Vec3 source_dir = p[bones[b].to] - p[bones[b].from];
+      if (source_dir.norm() < kMinBoneLength) continue;
+      const double angle = AngleDegrees(x[bones[b].to] - x[bones[b].from], source_dir);
+      errors[b].count += 1;
+      errors[b].sum_degrees += angle;
+      errors[b].max_degrees = std::max(errors[b].max_degrees, angle);
+    }
+  }
+
+  if (summary != nullptr) {
+    summary->source = m.source;
+    summary->rig = map.rig;
+    summary->frames = frames;
+    summary->fps = fps;
+    summary->metres_per_unit = unit;
+    summary->translation_scale = scale;
+    summary->source_leg_length = source_leg;
+    summary->target_leg_length = target_leg;
+    summary->bone_length_rms = length_rms;
+    summary->betas.assign(betas.data(), betas.data() + betas.size());
+    summary->bones = errors;
+  }
+  return CatchTorchErrors("Retarget", [&]() -> absl::StatusOr<BodyMotion> {
+    BodyMotion motion;
+    std::vector<float> beta_values(betas.data(), betas.data() + betas.size());
+    motion.betas = at::tensor(beta_values, at::kFloat).reshape({s});
+    motion.rotations = at::from_blob(rot6d.data(), {frames, body::kNumModelledJoints, 6}, at::kFloat).clone();
+    motion.translation = at::from_blob(translation.data(), {frames, 3}, at::kFloat).clone();
+    motion.timestamps = at::from_blob(timestamps.data(), {frames}, at::kFloat).clone();
+    motion.fps = fps;
+    motion.name = m.source;
+    MP_RETURN_IF_ERROR(ValidateBodyMotion(motion));
+    return motion;
+  });
+}
+
+}  // namespace motionprior::motion

@@ -1,0 +1,116 @@
+// File: retarget.h
+//
+// Retargeting a SkeletonMotion (any rig) onto the SMPL 24-joint tree of any
+// SMPL-family BodyModel, with a JointMap (joint_map.h), giving a BodyMotion.
+//
+// Method (per frame, all in the target's axes: Y up, metres):
+// 1. Forward kinematics of the source from its root, so extra root joints,
+//    zero-length joints and bone-local offsets need no special cases.
+// 2. A reference pose of the source: every local rotation zero except the
+//    joints above the mapped pelvis (their frame-0 rotations, e.g. a constant
+//    Z-up-to-Y-up root). For each mapped SMPL joint k with a mapped child c
+//    along its chain, a constant calibration Q_k turns the SMPL rest bone
+//    t_kc (T-pose) onto the source's reference bone: the shortest rotation,
+//    or for a bone pointing the opposite way (bone-local rigs), a half turn
+//    about the map's flip_axis first. Q_k carries the source frame's twist.
+// 3. Per frame, R_k = Swing(R0 t_kc -> s_kc) * R0 with R0 = G_k * Q_k (G_k the
+//    source joint's world rotation): bone directions match the source
+//    exactly, twist follows the source. The pelvis keeps the source root's
+//    orientation (calibrated at the reference pose with the hip line and the
+//    spine), turned so the hip line (left minus right hip) matches exactly.
+//    SMPL joints the map leaves out stay at rest under their parent.
+// 4. beta: fitted (ridge least squares, a few Gauss-Newton steps) so the
+//    model's rest bone lengths match the source's mean bone lengths. gamma
+//    places the model's hip centre at s * the source's hip centre (rigs put
+//    their root at different heights), s = model leg length / source leg
+//    length, so feet keep their stride and the floor stays at y = 0.
+// Quality: for every mapped bone, the angle between its direction in the
+// source and in the retargeted motion (target FK of the float32 result).
+// "Structural" offsets, rigid inside the SMPL pelvis or chest (pelvis->hips,
+// pelvis->spine1 when the pelvis is solved from the hips, spine3->collars),
+// cannot all match a rig of other proportions; they measure the two rigs'
+// differences and are reported apart.
+#ifndef MOTIONPRIOR_CORE_MOTION_RETARGET_H_
+#define MOTIONPRIOR_CORE_MOTION_RETARGET_H_
+
+#include <array>
+#include <string>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "core/body/body_model.h"
+#include "core/motion/body_motion.h"
+#include "core/motion/joint_map.h"
+#include "core/motion/skeleton_motion.h"
+
+namespace motionprior::motion {
+
+// The parts of a body model that retargeting needs, extracted once (cheap to
+// reuse across thousands of clips).
+struct RetargetTarget {
+  std::string model_name;
+  std::array<Eigen::Vector3d, body::kSmplNumJoints> rest_joints;  // At beta = 0.
+  // d rest_joints / d beta, per joint [3, S].
+  std::array<Eigen::MatrixXd, body::kSmplNumJoints> joint_shape_dirs;
+  int64_t num_betas = 0;
+  bool has_hands = true;  // Joints 22/23 are SMPL hands (false for SMPL-H).
+
+  static absl::StatusOr<RetargetTarget> FromBodyModel(const body::BodyModel& model);
+  std::array<Eigen::Vector3d, body::kSmplNumJoints> RestJoints(const Eigen::VectorXd& betas) const;
+};
+
+struct RetargetOptions {
+  // Shape coefficients in the result (at most the model's); METHOD.md uses 8.
+  int num_betas = 8;
+  // Fit beta to the source bone lengths; false keeps beta = 0.
+  bool fit_betas = true;
+  // Ridge weight on |beta|^2 (metres^2 per unit beta^2) in the fit.
+  double beta_regularization = 1e-4;
+  // |beta_i| is clamped to this after the fit.
+  double max_abs_beta = 4.0;
+  // Overrides the file's frame rate when > 0 (the manifest's true fps).
+  double fps = 0.0;
+  // Frames to drop at the start; -1 uses the joint map's trim_start_frames.
+  int64_t trim_start_frames = -1;
+  // Scale the root displacement by the leg-length ratio (else 1).
+  bool scale_translation_by_legs = true;
+
+  absl::Status Validate() const;
+};
+
+struct BoneError {
+  std::string name;  // "left_knee->left_ankle"
+  bool structural = false;
+  int64_t count = 0;
+  double sum_degrees = 0.0;
+  double max_degrees = 0.0;
+  double mean() const { return count > 0 ? sum_degrees / count : 0.0; }
+  void Merge(const BoneError& other);
+};
+
+struct RetargetSummary {
+  std::string source;
+  std::string rig;
+  int64_t frames = 0;
+  double fps = 0.0;
+  double metres_per_unit = 0.0;
+  double translation_scale = 1.0;
+  double source_leg_length = 0.0;  // metres
+  double target_leg_length = 0.0;  // metres
+  double bone_length_rms = 0.0;    // metres, after the beta fit
+  std::vector<double> betas;
+  std::vector<BoneError> bones;
+  // Over the non-structural bones: mean of all angles, and the largest.
+  double MeanDegrees() const;
+  double MaxDegrees() const;
+  std::string BriefReport() const;
+};
+
+// Retargets `source` with `map` onto `target`. Errors name the source file,
+// the map file and the joint (e.g. a map naming a joint the file lacks).
+absl::StatusOr<BodyMotion> Retarget(const SkeletonMotion& source, const JointMap& map, const RetargetTarget& target,
+                                    const RetargetOptions& options, RetargetSummary* summary = nullptr);
+
+}  // namespace motionprior::motion
+
+#endif  // MOTIONPRIOR_CORE_MOTION_RETARGET_H_

@@ -1,0 +1,112 @@
+// motionprior-build-corpus: manifest (+ AMASS files) -> one corpus .npz.
+//
+//   motionprior-build-corpus --manifest ../shared/data/mocap/manifest.csv
+//       --model models/open_body.npz --out build/corpus/corpus_v1.npz
+//
+// Imports and retargets every row (progress bar on stderr), splits by subject
+// (same-take rows and linked subjects together), resamples to --fps, writes
+// the corpus and prints clips/minutes per split and rig, the retargeting
+// quality per rig and the skipped files with their reasons.
+#include <malloc.h>
+#include <unistd.h>
+
+#include <CLI/CLI.hpp>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+
+#include "absl/strings/str_split.h"
+#include "core/body/body_model.h"
+#include "core/motion/corpus.h"
+#include "core/motion/corpus_builder.h"
+
+namespace mm = motionprior::motion;
+
+namespace {
+
+void ProgressBar(int64_t done, int64_t total, const std::string& current) {
+  if (!isatty(STDERR_FILENO) && done != total && done % 20 != 0) return;
+  const int width = 30;
+  const int filled = total > 0 ? static_cast<int>(width * done / total) : width;
+  std::fprintf(stderr, "\r[%s%s] %4lld/%lld %-48.48s", std::string(filled, '#').c_str(),
+               std::string(width - filled, '.').c_str(), static_cast<long long>(done), static_cast<long long>(total),
+               current.c_str());
+  if (done == total) std::fprintf(stderr, "\n");
+  std::fflush(stderr);
+}
+
+std::vector<std::string> SplitList(const std::string& s) {
+  return absl::StrSplit(s, ',', absl::SkipWhitespace());
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  mallopt(M_MMAP_THRESHOLD, 32 << 20);
+  mallopt(M_TRIM_THRESHOLD, 1 << 30);
+  CLI::App app{"Build the motionprior training corpus from a mocap manifest"};
+  mm::CorpusBuildOptions options;
+  options.manifest_path = "../shared/data/mocap/manifest.csv";
+  std::string model_path = "models/open_body.npz";
+  std::string out_path = "build/corpus/corpus_v1.npz";
+  std::string validation = "HDM05:mm,CMU:05", test, links = "CMU:60=CMU:61", amass_dir;
+  bool no_fit_betas = false;
+  app.add_option("--manifest", options.manifest_path, "manifest CSV (empty: none)");
+  app.add_option("--data_dir", options.data_dir, "folder of the manifest's paths (default: the manifest's folder)");
+  app.add_option("--model", model_path, "body model .npz (SMPL layout)");
+  app.add_option("--joint_maps", options.joint_map_dir, "folder of <rig>.json joint maps");
+  app.add_option("--out", out_path, "corpus file to write");
+  app.add_option("--fps", options.fps, "corpus frame rate (0: native rates)");
+  app.add_option("--validation_subjects", validation, "comma-separated dataset:subject keys held out for validation");
+  app.add_option("--test_subjects", test, "comma-separated dataset:subject keys held out for test");
+  app.add_option("--link_subjects", links, "comma-separated a=b pairs of subjects kept in one split");
+  app.add_option("--amass_dir", amass_dir, "folder searched (recursively) for AMASS .npz files to add");
+  app.add_option("--max_clips", options.max_clips, "import at most this many rows (0: all)");
+  app.add_option("--num_betas", options.retarget.num_betas, "shape coefficients per clip");
+  app.add_flag("--no_fit_betas", no_fit_betas, "keep beta = 0 instead of fitting bone lengths");
+  CLI11_PARSE(app, argc, argv);
+  options.retarget.fit_betas = !no_fit_betas;
+  options.amass.num_betas = options.retarget.num_betas;
+  options.validation_subjects = SplitList(validation);
+  options.test_subjects = SplitList(test);
+  options.linked_subjects.clear();
+  for (const std::string& pair : SplitList(links)) {
+    std::vector<std::string> ab = absl::StrSplit(pair, '=');
+    if (ab.size() != 2) {
+      std::fprintf(stderr, "--link_subjects: '%s' is not a=b\n", pair.c_str());
+      return 2;
+    }
+    options.linked_subjects.emplace_back(ab[0], ab[1]);
+  }
+  if (!amass_dir.empty()) {
+    std::error_code error;
+    for (const auto& e : std::filesystem::recursive_directory_iterator(amass_dir, error)) {
+      if (e.path().extension() == ".npz") options.amass_files.push_back(e.path().string());
+    }
+    std::sort(options.amass_files.begin(), options.amass_files.end());
+  }
+  auto model = motionprior::body::BodyModel::Load(model_path);
+  if (!model.ok()) {
+    std::fprintf(stderr, "%s\n", std::string(model.status().message()).c_str());
+    return 1;
+  }
+  mm::CorpusBuildSummary summary;
+  auto corpus = mm::BuildCorpus(options, *model, &summary, ProgressBar);
+  if (!corpus.ok()) {
+    std::fprintf(stderr, "%s\n%s", std::string(corpus.status().message()).c_str(), summary.BriefReport().c_str());
+    return 1;
+  }
+  std::error_code error;
+  if (std::filesystem::path(out_path).has_parent_path()) {
+    std::filesystem::create_directories(std::filesystem::path(out_path).parent_path(), error);
+  }
+  if (absl::Status s = mm::WriteCorpus(*corpus, out_path); !s.ok()) {
+    std::fprintf(stderr, "%s\n", std::string(s.message()).c_str());
+    return 1;
+  }
+  std::printf("wrote %s: %zu clips at %s, body model %s\n", out_path.c_str(), corpus->clips.size(),
+              options.fps > 0 ? (std::to_string(options.fps) + " fps").c_str() : "native fps",
+              corpus->body_model.c_str());
+  std::printf("%s", summary.BriefReport().c_str());
+  return 0;
+}

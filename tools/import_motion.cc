@@ -1,0 +1,98 @@
+// motionprior-import: one capture file -> BodyMotion .npz / BVH in the body
+// skeleton / OBJ frames, with the retargeting quality report.
+//
+//   motionprior-import ../shared/data/mocap/cmu_mb/02_01.bvh.gz --rig cmu_mb
+//       --npz out/02_01.npz --bvh out/02_01_smpl.bvh --obj_dir out/02_01_obj --every_nth 10
+#include <CLI/CLI.hpp>
+#include <cstdio>
+
+#include "core/body/body_model.h"
+#include "core/motion/body_motion_io.h"
+#include "core/motion/bvh_export.h"
+#include "core/motion/clip_importer.h"
+#include "core/motion/mesh_export.h"
+#include "core/motion/resample.h"
+
+namespace mm = motionprior::motion;
+
+namespace {
+
+int Fail(const absl::Status& status) {
+  std::fprintf(stderr, "motionprior-import: %s\n", std::string(status.message()).c_str());
+  return 1;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"Import one motion file (BVH, ASF/AMC, AMASS .npz) onto the body model"};
+  mm::ClipRequest request;
+  std::string format, model_path = "models/open_body.npz", joint_maps = mm::DefaultJointMapDir();
+  std::string npz_out, bvh_out, obj_dir;
+  double resample_fps = 0, bvh_scale = 1.0;
+  int every_nth = 1;
+  mm::RetargetOptions retarget;
+  bool no_fit_betas = false, per_bone = false;
+  app.add_option("input", request.path, "motion file (.bvh[.gz], .amc[.gz], AMASS .npz)")->required();
+  app.add_option("--rig", request.rig, "joint map name (e.g. cmu_mb, cmu_daz, cmu_iclone_cc, hdm05)");
+  app.add_option("--format", format, "bvh, amc or amass (default: from the file name)");
+  app.add_option("--asf", request.asf_path, "ASF skeleton of an AMC file (default: found beside it or in ../asf)");
+  app.add_option("--fps", request.fps, "true frame rate, overriding the file's header");
+  app.add_option("--trim", retarget.trim_start_frames, "frames to drop at the start (-1: the joint map's value)");
+  app.add_option("--model", model_path, "body model .npz");
+  app.add_option("--joint_maps", joint_maps, "folder of <rig>.json joint maps");
+  app.add_option("--resample_fps", resample_fps, "resample the result to this rate (0: keep)");
+  app.add_option("--npz", npz_out, "write the BodyMotion here (.npz)");
+  app.add_option("--bvh", bvh_out, "write the motion as BVH in the body skeleton");
+  app.add_option("--bvh_scale", bvh_scale, "BVH length unit per metre (100: centimetres)");
+  app.add_option("--obj_dir", obj_dir, "write a mesh (OBJ) per frame into this folder");
+  app.add_option("--every_nth", every_nth, "with --obj_dir: every n-th frame");
+  app.add_flag("--no_fit_betas", no_fit_betas, "keep beta = 0");
+  app.add_flag("--per_bone", per_bone, "print the error of every bone");
+  CLI11_PARSE(app, argc, argv);
+  retarget.fit_betas = !no_fit_betas;
+  auto parsed_format = mm::ParseMotionFormat(format);
+  if (!parsed_format.ok()) return Fail(parsed_format.status());
+  request.format = *parsed_format;
+
+  auto model = motionprior::body::BodyModel::Load(model_path);
+  if (!model.ok()) return Fail(model.status());
+  auto target = mm::RetargetTarget::FromBodyModel(*model);
+  if (!target.ok()) return Fail(target.status());
+  auto maps = mm::JointMapLibrary::Load(joint_maps);
+  if (!maps.ok()) return Fail(maps.status());
+  mm::ClipImporter importer(&*maps, &*target, retarget);
+  mm::RetargetSummary summary;
+  auto motion = importer.Import(request, &summary);
+  if (!motion.ok()) return Fail(motion.status());
+  std::printf("%s\n", summary.BriefReport().c_str());
+  if (per_bone) {
+    for (const mm::BoneError& b : summary.bones) {
+      std::printf("  %-30s %s mean %7.3f max %7.3f deg\n", b.name.c_str(), b.structural ? "(structural)" : "            ",
+                  b.mean(), b.max_degrees);
+    }
+  }
+  if (resample_fps > 0) {
+    auto resampled = mm::ResampleToFps(*motion, resample_fps);
+    if (!resampled.ok()) return Fail(resampled.status());
+    motion = std::move(resampled);
+  }
+  if (!npz_out.empty()) {
+    if (absl::Status s = mm::WriteBodyMotionNpz(npz_out, *motion); !s.ok()) return Fail(s);
+    std::printf("wrote %s (%lld frames)\n", npz_out.c_str(), static_cast<long long>(motion->num_frames()));
+  }
+  if (!bvh_out.empty()) {
+    mm::BvhExportOptions options;
+    options.unit_scale = bvh_scale;
+    if (absl::Status s = mm::WriteBodyMotionBvh(bvh_out, *motion, *model, options); !s.ok()) return Fail(s);
+    std::printf("wrote %s\n", bvh_out.c_str());
+  }
+  if (!obj_dir.empty()) {
+    mm::MeshSequenceOptions options;
+    options.every_nth = every_nth;
+    auto written = mm::WriteMeshSequence(obj_dir, *motion, *model, options);
+    if (!written.ok()) return Fail(written.status());
+    std::printf("wrote %lld meshes to %s\n", static_cast<long long>(*written), obj_dir.c_str());
+  }
+  return 0;
+}
