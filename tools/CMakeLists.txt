@@ -11,3 +11,12 @@ target_link_libraries(motionprior-build-body-model PRIVATE motionprior_makehuman
 add_executable(motionprior-render-body render_body.cc)
 motionprior_target_defaults(motionprior-render-body)
 target_link_libraries(motionprior-render-body PRIVATE motionprior_makehuman motionprior_render CLI11::CLI11)
+
+# Motion import and the training corpus (issue 4).
+add_executable(motionprior-import import_motion.cc)
+motionprior_target_defaults(motionprior-import)
+target_link_libraries(motionprior-import PRIVATE motionprior_motion CLI11::CLI11)
+
+add_executable(motionprior-build-corpus build_corpus.cc)
+motionprior_target_defaults(motionprior-build-corpus)
+target_link_libraries(motionprior-build-corpus PRIVATE motionprior_motion CLI11::CLI11 absl::strings)
