@@ -1,9 +1,26 @@
 // LBS speed: forward and forward+backward for 16 sequences x 100 frames on a
 // body model of ~7,000 vertices (the training batch of METHOD.md).
 //
-//   build/release/bench/lbs_bench [--model models/open_body.npz]
+//   build/release/bench/lbs_bench [--model models/open_body.npz] [--heap]
 // Without --model (or when the file is missing) it uses a synthetic model of
 // 6,890 vertices (SMPL's count) with SMPL-like sparse weights.
+//
+// *Reference rows run the dense ATen formulation (LinearBlendSkinningReference)
+// for comparison. BM_LossOnly times the benchmark's own loss,
+// square().mean().backward(), on a leaf of the vertices' shape: it is part of
+// BM_LbsForwardBackward and is not LBS.
+//
+// A [16, 100, 6890, 3] float tensor is 132 MB. glibc serves such blocks with a
+// fresh mmap each time, and on this VM the first write to each 4 KiB page
+// (a page fault) costs about as much as skinning it. --heap sets
+// mallopt(M_MMAP_MAX, 0) so big blocks are reused from the heap instead, which
+// is what a training loop that allocates the same shapes every step sees.
+//
+// "Time" is wall-clock; "CPU" is the whole process's CPU time (both threads),
+// which moves less than wall time when other jobs share the 2 cores.
+//
+// Run under load with OMP_WAIT_POLICY=passive: spinning OpenMP workers
+// otherwise steal the cores that the other worker needs.
 #include <benchmark/benchmark.h>
 #include <malloc.h>
 #include <torch/torch.h>
@@ -12,6 +29,7 @@
 #include <filesystem>
 
 #include "core/body/body_model.h"
+#include "core/body/lbs_kernel.h"
 #include "core/body/smpl_skeleton.h"
 #include "core/geometry/rotations.h"
 
@@ -96,6 +114,34 @@ void BM_LbsForwardBackward(benchmark::State& state) {
   state.SetLabel(model.name());
 }
 
+void BM_LbsForwardReference(benchmark::State& state) {
+  const BodyModel& model = Model();
+  const Batch batch = MakeBatch(state.range(0), state.range(1), false);
+  torch::NoGradGuard no_grad;
+  for (auto _ : state) {
+    auto out = model.Forward(batch.betas, batch.rotations, batch.translation, {.reference_skinning = true});
+    benchmark::DoNotOptimize(out.vertices.data_ptr());
+  }
+}
+
+void BM_LbsForwardBackwardReference(benchmark::State& state) {
+  const BodyModel& model = Model();
+  const Batch batch = MakeBatch(state.range(0), state.range(1), true);
+  for (auto _ : state) {
+    auto out = model.Forward(batch.betas, batch.rotations, batch.translation, {.reference_skinning = true});
+    out.vertices.square().mean().backward();
+  }
+}
+
+void BM_LossOnly(benchmark::State& state) {
+  const BodyModel& model = Model();
+  const at::Tensor vertices =
+      torch::randn({state.range(0), state.range(1), model.num_vertices(), 3}).requires_grad_(true);
+  for (auto _ : state) {
+    vertices.square().mean().backward();
+  }
+}
+
 void BM_JointsOnly(benchmark::State& state) {
   const BodyModel& model = Model();
   const Batch batch = MakeBatch(state.range(0), state.range(1), false);
@@ -106,9 +152,12 @@ void BM_JointsOnly(benchmark::State& state) {
   }
 }
 
-BENCHMARK(BM_LbsForward)->Args({16, 100})->Args({1, 30})->Unit(benchmark::kMillisecond)->UseRealTime();
-BENCHMARK(BM_LbsForwardBackward)->Args({16, 100})->Unit(benchmark::kMillisecond)->UseRealTime();
-BENCHMARK(BM_JointsOnly)->Args({16, 100})->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_LbsForward)->Args({16, 100})->Args({1, 30})->Unit(benchmark::kMillisecond)->UseRealTime()->MeasureProcessCPUTime();
+BENCHMARK(BM_LbsForwardBackward)->Args({16, 100})->Unit(benchmark::kMillisecond)->UseRealTime()->MeasureProcessCPUTime();
+BENCHMARK(BM_LbsForwardReference)->Args({16, 100})->Unit(benchmark::kMillisecond)->UseRealTime()->MeasureProcessCPUTime();
+BENCHMARK(BM_LbsForwardBackwardReference)->Args({16, 100})->Unit(benchmark::kMillisecond)->UseRealTime()->MeasureProcessCPUTime();
+BENCHMARK(BM_LossOnly)->Args({16, 100})->Unit(benchmark::kMillisecond)->UseRealTime()->MeasureProcessCPUTime();
+BENCHMARK(BM_JointsOnly)->Args({16, 100})->Unit(benchmark::kMillisecond)->UseRealTime()->MeasureProcessCPUTime();
 
 }  // namespace
 
@@ -117,14 +166,23 @@ int main(int argc, char** argv) {
   mallopt(M_MMAP_THRESHOLD, 32 << 20);
   mallopt(M_TRIM_THRESHOLD, 1 << 30);
   torch::set_num_threads(2);
-  for (int i = 1; i < argc; ++i) {
+  for (int i = 1; i < argc;) {
+    int consumed = 0;
     if (std::strcmp(argv[i], "--model") == 0 && i + 1 < argc) {
       g_model_path = argv[i + 1];
-      for (int k = i; k + 2 <= argc; ++k) argv[k] = argv[k + 2];
-      argc -= 2;
-      break;
+      consumed = 2;
+    } else if (std::strcmp(argv[i], "--heap") == 0) {
+      mallopt(M_MMAP_MAX, 0);
+      consumed = 1;
     }
+    if (consumed == 0) {
+      ++i;
+      continue;
+    }
+    for (int k = i; k + consumed <= argc; ++k) argv[k] = argv[k + consumed];
+    argc -= consumed;
   }
+  benchmark::AddCustomContext("skinning kernel", motionprior::body::SkinningKernelIsa());
   benchmark::Initialize(&argc, argv);
   benchmark::RunSpecifiedBenchmarks();
   benchmark::Shutdown();

@@ -31,13 +31,16 @@ namespace {
 // lane, so a transform is 4 vector registers and a blend is 4 multiply-adds.
 template <typename S>
 struct Lanes;
+// V8 holds two columns side by side: one 256-bit register for float.
 template <>
 struct Lanes<float> {
   typedef float V4 __attribute__((vector_size(16)));
+  typedef float V8 __attribute__((vector_size(32)));
 };
 template <>
 struct Lanes<double> {
   typedef double V4 __attribute__((vector_size(32)));
+  typedef double V8 __attribute__((vector_size(64)));
 };
 
 // A zeroed array of n lane vectors, 64-byte aligned. (std::vector of a
@@ -101,37 +104,47 @@ MP_LBS_INLINE void Store3(S* p, const typename Lanes<S>::V4& v, bool may_spill) 
   }
 }
 
-// columns[4j + c] = column c of A_j (rotation columns 0..2, translation 3).
+// pairs[2j] = (column 0 | column 1) of A_j, pairs[2j + 1] = (column 2 |
+// translation), so blending a transform is 2 multiply-adds of 8 lanes.
 template <typename S>
-MP_LBS_INLINE void TransformColumns(const S* a, int64_t num_joints, typename Lanes<S>::V4* columns) {
+MP_LBS_INLINE void TransformColumnPairs(const S* a, int64_t num_joints, typename Lanes<S>::V8* pairs) {
+  using V8 = typename Lanes<S>::V8;
   for (int64_t j = 0; j < num_joints; ++j, a += 12) {
-    for (int c = 0; c < 4; ++c) columns[4 * j + c] = typename Lanes<S>::V4{a[c], a[4 + c], a[8 + c], S(0)};
+    pairs[2 * j] = V8{a[0], a[4], a[8], S(0), a[1], a[5], a[9], S(0)};
+    pairs[2 * j + 1] = V8{a[2], a[6], a[10], S(0), a[3], a[7], a[11], S(0)};
   }
 }
 
 template <typename S>
 MP_LBS_INLINE void ForwardFrames(const KernelArgs<S>& args, S* out, int64_t f_begin, int64_t f_end) {
   using V4 = typename Lanes<S>::V4;
+  using V8 = typename Lanes<S>::V8;
   const int64_t nv = args.num_vertices;
-  LaneBuffer<V4> columns(4 * args.num_joints);
+  // Locals, so the compiler need not reload them after every output store.
+  const int32_t* const offsets = args.offsets;
+  const int32_t* const joints = args.joints;
+  const S* const weights = args.weights;
+  LaneBuffer<V8> pairs(2 * args.num_joints);
   for (int64_t f = f_begin; f < f_end; ++f) {
-    TransformColumns(args.transforms + f * args.num_joints * 12, args.num_joints, columns.data());
+    TransformColumnPairs(args.transforms + f * args.num_joints * 12, args.num_joints, pairs.data());
     const V4 gamma = Load3(args.translation + 3 * f);
     const S* x = args.RestOfFrame(f);
     S* o = out + f * nv * 3;
-    const V4* cols = columns.data();
+    const V8* blocks = pairs.data();
     for (int64_t v = 0; v < nv; ++v) {
-      V4 m0 = {}, m1 = {}, m2 = {}, m3 = {};
-      for (int32_t i = args.offsets[v], end = args.offsets[v + 1]; i < end; ++i) {
-        const V4* c = cols + 4 * args.joints[i];
-        const S w = args.weights[i];
-        m0 += w * c[0];
-        m1 += w * c[1];
-        m2 += w * c[2];
-        m3 += w * c[3];
+      V8 m01 = {}, m23 = {};
+      for (int32_t i = offsets[v], end = offsets[v + 1]; i < end; ++i) {
+        const V8* c = blocks + 2 * joints[i];
+        const S w = weights[i];
+        m01 += w * c[0];
+        m23 += w * c[1];
       }
-      const V4 p = m0 * x[3 * v] + m1 * x[3 * v + 1] + m2 * x[3 * v + 2] + m3 + gamma;
-      Store3(o + 3 * v, p, v + 1 < nv);
+      const S x0 = x[3 * v], x1 = x[3 * v + 1], x2 = x[3 * v + 2];
+      // (M_0 x0 | M_1 x1) + (M_2 x2 | M_3), then the two halves summed.
+      const V8 p = m01 * V8{x0, x0, x0, x0, x1, x1, x1, x1} + m23 * V8{x2, x2, x2, x2, S(1), S(1), S(1), S(1)};
+      const V4 lo = __builtin_shufflevector(p, p, 0, 1, 2, 3);
+      const V4 hi = __builtin_shufflevector(p, p, 4, 5, 6, 7);
+      Store3(o + 3 * v, lo + hi + gamma, v + 1 < nv);
     }
   }
 }
@@ -154,6 +167,9 @@ MP_LBS_INLINE void BackwardFrames(const KernelArgs<S>& args, const S* grad, cons
                                   int64_t f_begin, int64_t f_end) {
   using V4 = typename Lanes<S>::V4;
   const int64_t nv = args.num_vertices, nj = args.num_joints;
+  const int32_t* const offsets = args.offsets;
+  const int32_t* const joints = args.joints;
+  const S* const weights = args.weights;
   LaneBuffer<V4> rows(3 * nj), grad_columns(4 * nj);
   for (int64_t f = f_begin; f < f_end; ++f) {
     const S* a = args.transforms + f * nj * 12;
@@ -172,9 +188,9 @@ MP_LBS_INLINE void BackwardFrames(const KernelArgs<S>& args, const S* grad, cons
       const S x0 = x[3 * v], x1 = x[3 * v + 1], x2 = x[3 * v + 2];
       const V4 outer0 = gv * x0, outer1 = gv * x1, outer2 = gv * x2;
       V4 r0 = {}, r1 = {}, r2 = {};
-      for (int32_t i = args.offsets[v], end = args.offsets[v + 1]; i < end; ++i) {
-        const int32_t j = args.joints[i];
-        const S w = args.weights[i];
+      for (int32_t i = offsets[v], end = offsets[v + 1]; i < end; ++i) {
+        const int32_t j = joints[i];
+        const S w = weights[i];
         if (kTransforms) {
           V4* gc = grad_columns.data() + 4 * j;
           gc[0] += w * outer0;
