@@ -1,0 +1,133 @@
+#include "core/motion/retarget.h"
+
+#include <gtest/gtest.h>
+
+#include "core/motion/bvh_export.h"
+#include "core/motion/bvh_import.h"
+#include "core/motion/joint_map.h"
+#include "tests/core/motion/motion_test_util.h"
+
+namespace motionprior::motion {
+namespace {
+
+// A joint map naming every SMPL joint by itself (a BVH in the body skeleton).
+std::string IdentityMapJson(const std::string& drop = "") {
+  std::string joints;
+  for (const auto name : body::SmplJointNames()) {
+    if (std::string(name) == drop) continue;
+    if (!joints.empty()) joints += ", ";
+    joints += "\"" + std::string(name) + "\": \"" + std::string(name) + "\"";
+  }
+  return "{\"rig\": \"smpl_bvh\", \"units_to_metres\": 1.0, \"joints\": {" + joints + "}}";
+}
+
+SkeletonMotion ExportedSkeleton(const body::BodyModel& model, const BodyMotion& motion) {
+  auto text = BodyMotionToBvh(motion, model);
+  EXPECT_TRUE(text.ok()) << text.status();
+  auto skeleton = ParseBvh(*text, "smpl.bvh");
+  EXPECT_TRUE(skeleton.ok()) << skeleton.status();
+  return *std::move(skeleton);
+}
+
+TEST(RetargetTest, SameSkeletonGivesTheMotionBack) {
+  const body::BodyModel model = BoxModel();
+  auto target = RetargetTarget::FromBodyModel(model);
+  ASSERT_TRUE(target.ok()) << target.status();
+  BodyMotion motion = RandomMotion(30, 30.0, 4, 3, 0.8);
+  motion.betas.zero_();
+  const SkeletonMotion skeleton = ExportedSkeleton(model, motion);
+  auto map = ParseJointMap(IdentityMapJson(), "identity.json");
+  ASSERT_TRUE(map.ok()) << map.status();
+  RetargetOptions options;
+  options.fit_betas = false;
+  RetargetSummary summary;
+  auto back = Retarget(skeleton, *map, *target, options, &summary);
+  ASSERT_TRUE(back.ok()) << back.status();
+  EXPECT_LT(summary.MaxDegrees(), 0.01);
+  EXPECT_NEAR(summary.translation_scale, 1.0, 1e-6);
+  // Twist included: every local rotation comes back.
+  EXPECT_LT(MaxRotationDifferenceDegrees(motion, *back), 0.05);
+  EXPECT_LT((motion.translation - back->translation).abs().max().item<double>(), 1e-4);
+}
+
+TEST(RetargetTest, FitsBetasToBoneLengths) {
+  const body::BodyModel model = BoxModel();
+  auto target = RetargetTarget::FromBodyModel(model);
+  ASSERT_TRUE(target.ok()) << target.status();
+  BodyMotion motion = RandomMotion(10, 30.0, 4, 5, 0.5);
+  motion.betas = at::tensor({0.8f, -0.5f, 0.3f, 0.2f});
+  const SkeletonMotion skeleton = ExportedSkeleton(model, motion);
+  auto map = ParseJointMap(IdentityMapJson(), "identity.json");
+  ASSERT_TRUE(map.ok());
+  RetargetOptions options;
+  options.beta_regularization = 1e-8;
+  RetargetSummary summary;
+  auto back = Retarget(skeleton, *map, *target, options, &summary);
+  ASSERT_TRUE(back.ok()) << back.status();
+  EXPECT_LT(summary.bone_length_rms, 2e-3) << summary.BriefReport();
+}
+
+TEST(RetargetTest, MissingSourceJointIsNamed) {
+  const body::BodyModel model = BoxModel();
+  auto target = RetargetTarget::FromBodyModel(model);
+  ASSERT_TRUE(target.ok());
+  const SkeletonMotion skeleton = ExportedSkeleton(model, RandomMotion(5, 30.0, 4, 1));
+  std::string json = IdentityMapJson();
+  const std::string entry = "\"left_knee\": \"left_knee\"";
+  json.replace(json.find(entry), entry.size(), "\"left_knee\": \"LeftKnee\"");
+  auto map = ParseJointMap(json, "maps/bad.json");
+  ASSERT_TRUE(map.ok()) << map.status();
+  auto result = Retarget(skeleton, *map, *target, RetargetOptions{});
+  ASSERT_FALSE(result.ok());
+  EXPECT_NE(std::string(result.status().message()).find("maps/bad.json: joint 'LeftKnee' (mapped to SMPL 'left_knee')"
+                                                        " is not in smpl.bvh"),
+            std::string::npos)
+      << result.status();
+}
+
+TEST(RetargetTest, UnmappedJointsStayAtRest) {
+  const body::BodyModel model = BoxModel();
+  auto target = RetargetTarget::FromBodyModel(model);
+  ASSERT_TRUE(target.ok());
+  const SkeletonMotion skeleton = ExportedSkeleton(model, RandomMotion(8, 30.0, 4, 2));
+  auto map = ParseJointMap(IdentityMapJson("spine2"), "no_spine2.json");
+  ASSERT_TRUE(map.ok());
+  RetargetSummary summary;
+  auto result = Retarget(skeleton, *map, *target, RetargetOptions{}, &summary);
+  ASSERT_TRUE(result.ok()) << result.status();
+  // spine2 (modelled index 6) is the identity; spine1 aligns spine1->spine3.
+  const at::Tensor spine2 = geometry::SixDToMatrix(result->rotations.select(1, 6).to(at::kDouble));
+  EXPECT_LT((spine2 - at::eye(3, at::kDouble)).abs().max().item<double>(), 1e-6);
+  bool found = false;
+  for (const BoneError& b : summary.bones) found |= b.name == "spine1->spine3";
+  EXPECT_TRUE(found);
+  EXPECT_LT(summary.MaxDegrees(), 0.01);
+}
+
+TEST(JointMapTest, ParseErrorsNameTheFileAndKey) {
+  EXPECT_NE(std::string(ParseJointMap("{", "a.json").status().message()).find("a.json: not valid JSON"),
+            std::string::npos);
+  auto status = ParseJointMap(R"({"rig": "x", "joints": {"pelvis": "Hips", "elbow": "E"}})", "b.json").status();
+  EXPECT_NE(std::string(status.message()).find("b.json: \"joints\" key \"elbow\" is not an SMPL joint"),
+            std::string::npos)
+      << status;
+  status = ParseJointMap(R"({"rig": "x", "joints": {"left_hip": "L"}})", "c.json").status();
+  EXPECT_NE(std::string(status.message()).find("must map \"pelvis\""), std::string::npos);
+  status = ParseJointMap(R"({"rig": "x", "unit": 1, "joints": {"pelvis": "P"}})", "d.json").status();
+  EXPECT_NE(std::string(status.message()).find("unknown key \"unit\""), std::string::npos);
+}
+
+TEST(JointMapTest, ShippedMapsLoadAndAliasesResolve) {
+  auto library = JointMapLibrary::Load(DefaultJointMapDir());
+  ASSERT_TRUE(library.ok()) << library.status();
+  for (const char* rig : {"cmu_mb", "cmu_daz", "cmu_daz2", "cmu_iclone_cc", "hdm05"}) {
+    auto map = library->Find(rig);
+    ASSERT_TRUE(map.ok()) << map.status();
+    EXPECT_FALSE((*map)->joints[body::kPelvis].empty());
+  }
+  EXPECT_EQ((*library->Find("cmu_daz2"))->trim_start_frames, 10);
+  EXPECT_FALSE(library->Find("unknown_rig").ok());
+}
+
+}  // namespace
+}  // namespace motionprior::motion
