@@ -78,7 +78,7 @@ std::string CorpusBuildSummary::QualityReport() const {
       }
     }
     const auto clips = quality_clips.find(rig);
-    absl::StrAppendFormat(&out, "%-16s %6d %10.4f %10.4f %14.2f %14.2f\n", rig,
+    absl::StrAppendFormat(&out, "%-16s %6d %10.5f %10.5f %14.2f %14.2f\n", rig,
                           clips == quality_clips.end() ? 0 : clips->second, count ? sum / count : 0.0, max,
                           s_count ? s_sum / s_count : 0.0, s_max);
   }

@@ -205,16 +205,15 @@ absl::StatusOr<BodyMotion> Retarget(const SkeletonMotion& m, const JointMap& map
       rotations[f][k] = axes * pose.rotations[src[k]];
     }
   }
-  // 2. Reference pose: zero rotations below the pelvis, frame-0 rotations above.
-  std::vector<Mat3> reference_local(m.num_joints(), Mat3::Identity());
-  for (int64_t j = m.parents[src[body::kPelvis]]; j >= 0; j = m.parents[j]) reference_local[j] = m.rotation(trim, j);
-  ComputePoseWith(m, reference_local, m.root_positions[trim], &pose);
-  Joints ref_positions;
-  std::array<Mat3, kJ> ref_rotations;
+  // 2. The zero pose (every local rotation identity, extra roots included):
+  // all joint frames coincide, so position differences are bone vectors in
+  // each joint's own frame.
+  std::vector<Mat3> zero_local(m.num_joints(), Mat3::Identity());
+  ComputePoseWith(m, zero_local, Vec3::Zero(), &pose);
+  const std::vector<Vec3> zero_positions = pose.positions;
+  Joints ref_positions;  // Zero-pose positions of the mapped joints (target axes, metres).
   for (int64_t k = 0; k < kJ; ++k) {
-    if (src[k] < 0) continue;
-    ref_positions[k] = axes * pose.positions[src[k]] * unit;
-    ref_rotations[k] = axes * pose.rotations[src[k]];
+    if (src[k] >= 0) ref_positions[k] = axes * zero_positions[src[k]] * unit;
   }
 
   // Bones: primary chains, then the structural offsets.
@@ -295,32 +294,45 @@ absl::StatusOr<BodyMotion> Retarget(const SkeletonMotion& m, const JointMap& map
     if (options.scale_translation_by_legs && source_leg > kMinBoneLength) scale = target_leg / source_leg;
   }
 
-  // 4. Calibration of every mapped joint against the T-pose.
-  std::array<Mat3, kJ> calibration;
-  for (int64_t k = 0; k < kJ; ++k) {
-    if (src[k] < 0) continue;
-    calibration[k] = ref_rotations[k].transpose();
-    const int64_t c = child[k];
-    if (c < 0) continue;
-    const Vec3 t = rest[c] - rest[k], r = ref_positions[c] - ref_positions[k];
-    if (t.norm() < kMinBoneLength || r.norm() < kMinBoneLength) continue;
-    calibration[k] = ref_rotations[k].transpose() * CalibrationRotation(t, r, map.flip_axis);
-  }
-  // The pelvis: its frame from the hip line (first axis) and the spine.
+  // 4. Calibration: pose the source in the target's T-pose, parents first.
+  // Each mapped joint turns its bone (seen through its parent's already
+  // corrected frame) onto the SMPL rest bone by the shortest rotation (or a
+  // half turn about flip_axis first, for bones pointing the other way), so a
+  // bone-local rig's bind frames are rebuilt the way they were made. The
+  // pelvis takes its frame from the hip line and the spine.
   const Vec3 rest_hip_line = rest[body::kLeftHip] - rest[body::kRightHip];
-  // The spine's reference direction: the highest mapped spine joint (a first
-  // spine joint may sit on the root, as CMU's LowerBack does).
-  int64_t spine = -1;
+  int64_t spine = -1;  // Highest mapped spine joint off the root (CMU's LowerBack sits on it).
   for (int64_t k : {body::kSpine3, body::kSpine2, body::kSpine1, body::kNeck}) {
     if (spine < 0 && src[k] >= 0 && (ref_positions[k] - ref_positions[0]).norm() > kMinBoneLength) spine = k;
   }
-  if (hips_mapped && spine >= 0) {
-    Mat3 rest_frame, ref_frame;
-    if (FrameFromTwoVectors(rest_hip_line, rest[spine] - rest[0], &rest_frame) &&
-        FrameFromTwoVectors(ref_positions[body::kLeftHip] - ref_positions[body::kRightHip],
-                            ref_positions[spine] - ref_positions[0], &ref_frame)) {
-      calibration[0] = ref_rotations[0].transpose() * ref_frame * rest_frame.transpose();
+  std::vector<int64_t> smpl_of(m.num_joints(), -1);
+  for (int64_t k = kJ - 1; k >= 0; --k) {
+    if (src[k] >= 0) smpl_of[src[k]] = k;
+  }
+  std::vector<Mat3> reference(m.num_joints());  // world_from_joint in the T-pose reference (target axes).
+  for (int64_t j = 0; j < m.num_joints(); ++j) {
+    reference[j] = m.parents[j] < 0 ? axes : reference[m.parents[j]];
+    const int64_t k = smpl_of[j];
+    if (k < 0) continue;
+    const auto bone = [&](int64_t from, int64_t to) {  // Zero-pose bone in j's frame, metres.
+      return Vec3((zero_positions[src[to]] - zero_positions[src[from]]) * unit);
+    };
+    Mat3 rest_frame, source_frame;
+    if (k == body::kPelvis && hips_mapped && spine >= 0 &&
+        FrameFromTwoVectors(rest_hip_line, rest[spine] - rest[0], &rest_frame) &&
+        FrameFromTwoVectors(reference[j] * bone(body::kRightHip, body::kLeftHip),
+                            reference[j] * bone(body::kPelvis, spine), &source_frame)) {
+      reference[j] = rest_frame * source_frame.transpose() * reference[j];
+    } else if (const int64_t c = child[k]; c >= 0) {
+      const Vec3 t = rest[c] - rest[k], r = reference[j] * bone(k, c);
+      if (t.norm() > kMinBoneLength && r.norm() > kMinBoneLength) {
+        reference[j] = CalibrationRotation(r, t, map.flip_axis) * reference[j];
+      }
     }
+  }
+  std::array<Mat3, kJ> calibration;
+  for (int64_t k = 0; k < kJ; ++k) {
+    if (src[k] >= 0) calibration[k] = reference[src[k]].transpose();
   }
   const Vec3 rest_hip_centre = 0.5 * (rest[body::kLeftHip] + rest[body::kRightHip]);
 
