@@ -4,3 +4,8 @@ add_executable(lbs_bench lbs_bench.cc)
 motionprior_target_defaults(lbs_bench)
 target_link_libraries(lbs_bench PRIVATE motionprior_body benchmark::benchmark)
 
+
+# Motion import + retarget throughput over the shared mocap corpus (issue 4).
+add_executable(import_bench import_bench.cc)
+motionprior_target_defaults(import_bench)
+target_link_libraries(import_bench PRIVATE motionprior_motion)
