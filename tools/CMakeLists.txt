@@ -15,8 +15,12 @@ target_link_libraries(motionprior-render-body PRIVATE motionprior_makehuman moti
 # Motion import and the training corpus (issue 4).
 add_executable(motionprior-import import_motion.cc)
 motionprior_target_defaults(motionprior-import)
-target_link_libraries(motionprior-import PRIVATE motionprior_motion CLI11::CLI11)
+target_link_libraries(motionprior-import PRIVATE motionprior_motion motionprior_render CLI11::CLI11)
 
 add_executable(motionprior-build-corpus build_corpus.cc)
 motionprior_target_defaults(motionprior-build-corpus)
 target_link_libraries(motionprior-build-corpus PRIVATE motionprior_motion CLI11::CLI11 absl::strings)
+
+add_executable(motionprior-train train.cc)
+motionprior_target_defaults(motionprior-train)
+target_link_libraries(motionprior-train PRIVATE motionprior_train CLI11::CLI11)

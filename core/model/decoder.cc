@@ -1,0 +1,113 @@
+#include "core/model/decoder.h"
+
+#include <torch/torch.h>
+
+#include "core/geometry/rotations.h"
+#include "core/model/time_features.h"
+
+namespace motionprior::model {
+namespace {
+
+constexpr int64_t kJoints = 20;
+
+// Rotates the root joint's 6D (both columns) and the translation by the angle
+// about the vertical axis, then adds the translation: rho * (theta, gamma).
+// rotations [..., 20, 6], translation [..., 3], angle/offset broadcastable.
+std::pair<torch::Tensor, torch::Tensor> ApplyRigid(const torch::Tensor& rotations, const torch::Tensor& translation,
+                                                   const torch::Tensor& angle, const torch::Tensor& offset) {
+  const torch::Tensor c = angle.cos(), s = angle.sin();
+  // R_y(a) (x, y, z) = (c x + s z, y, -s x + c z), applied to 3-vectors [..., 3].
+  auto rotate = [&](const torch::Tensor& v) {
+    const torch::Tensor x = v.select(-1, 0), y = v.select(-1, 1), z = v.select(-1, 2);
+    return torch::stack({c * x + s * z, y, -s * x + c * z}, -1);
+  };
+  const torch::Tensor root = rotations.select(-2, 0);  // [..., 6]
+  const torch::Tensor root_rotated = torch::cat({rotate(root.narrow(-1, 0, 3)), rotate(root.narrow(-1, 3, 3))}, -1);
+  const torch::Tensor out_rotations = torch::cat({root_rotated.unsqueeze(-2), rotations.narrow(-2, 1, kJoints - 1)}, -2);
+  return {out_rotations, rotate(translation) + offset};
+}
+
+torch::Tensor Orthonormalize6D(const torch::Tensor& six_d) {
+  return geometry::MatrixToSixD(geometry::SixDToMatrix(six_d));
+}
+
+}  // namespace
+
+MotionDecoderImpl::MotionDecoderImpl(const MotionPriorOptions& opts) : options(opts) {
+  const int64_t cond = options.latent_dim + options.num_betas + 1;
+  const int64_t w = options.decoder_width;
+  const int64_t time_features = 2 * FourierFeatureSize(options.num_frequencies);
+  seg_in_ = register_module("seg_in", torch::nn::Linear(cond, w / 2));
+  seg_hidden_ = register_module("seg_hidden", torch::nn::Linear(w / 2, w / 2));
+  seg_out_ = register_module("seg_out", torch::nn::Linear(w / 2, 5));
+  motion_code_ = register_module("motion_code", torch::nn::Linear(cond, w));
+  motion_time_ = register_module("motion_time", torch::nn::Linear(time_features, w));
+  motion_hidden_ = register_module("motion_hidden", torch::nn::ModuleList());
+  for (int64_t i = 1; i < options.decoder_layers; ++i) motion_hidden_->push_back(torch::nn::Linear(w, w));
+  motion_out_ = register_module("motion_out", torch::nn::Linear(w, kFrameFeatures));
+  // Start near "rest pose, no rigid offset": small output layers, so early
+  // training is not fighting random rotations.
+  torch::NoGradGuard no_grad;
+  seg_out_->weight.mul_(0.01);
+  seg_out_->bias.zero_();
+  motion_out_->weight.mul_(0.1);
+  motion_out_->bias.zero_();
+}
+
+std::pair<torch::Tensor, torch::Tensor> MotionDecoderImpl::Segment(const torch::Tensor& conditioning) {
+  const torch::Tensor seg = seg_out_(torch::gelu(seg_hidden_(torch::gelu(seg_in_(conditioning)))));  // [B, m, 5]
+  const int64_t m = options.num_primitives;
+  torch::Tensor durations;
+  if (options.fixed_segmentation) {
+    durations = torch::full({conditioning.size(0), m}, 1.0 / m, conditioning.options());
+  } else {
+    durations = torch::softmax(seg.select(-1, 0), -1);
+  }
+  return {durations, seg.narrow(-1, 1, 4)};
+}
+
+DecoderOutput MotionDecoderImpl::forward(const torch::Tensor& z, const torch::Tensor& betas,
+                                         const torch::Tensor& log_duration, const torch::Tensor& tau) {
+  const int64_t batch = z.size(0), m = options.num_primitives, n = tau.size(1);
+  const torch::Tensor conditioning =
+      torch::cat({z, betas.unsqueeze(1).expand({batch, m, betas.size(-1)}),
+                  log_duration.view({batch, 1, 1}).expand({batch, m, 1})},
+                 -1);  // [B, m, D + S + 1]
+  auto [durations, rigid] = Segment(conditioning);
+  const torch::Tensor starts = torch::cumsum(durations, -1) - durations;
+  const torch::Tensor centres = starts + durations / 2;
+
+  const torch::Tensor t = tau.unsqueeze(1);  // [B, 1, n]
+  const torch::Tensor half = (durations / 2).unsqueeze(-1).clamp_min(1e-4);  // [B, m, 1]
+  const torch::Tensor log_gaussians = -((t - centres.unsqueeze(-1)) / half).square();  // [B, m, n]
+  // Segment-local time, clamped: outside [-1, 2] the masks are ~0 anyway.
+  const torch::Tensor local = ((t - starts.unsqueeze(-1)) / (2 * half)).clamp(-1.0, 2.0);
+
+  const torch::Tensor time_features = torch::cat({FourierFeatures(t.expand({batch, m, n}), options.num_frequencies),
+                                                  FourierFeatures(local, options.num_frequencies)},
+                                                 -1);  // [B, m, n, F]
+  torch::Tensor h = torch::gelu(motion_code_(conditioning).unsqueeze(2) + motion_time_(time_features));
+  for (const auto& layer : *motion_hidden_) h = torch::gelu(layer->as<torch::nn::Linear>()->forward(h));
+  const torch::Tensor out = motion_out_(h);  // [B, m, n, 123]
+
+  const torch::Tensor identity = torch::tensor({1.0, 0.0, 0.0, 0.0, 1.0, 0.0}, out.options());
+  const torch::Tensor raw_rotations = out.narrow(-1, 0, kJoints * 6).unflatten(-1, {kJoints, 6}) + identity;
+  const torch::Tensor raw_translation = out.narrow(-1, kJoints * 6, 3);
+  const torch::Tensor angle = rigid.select(-1, 0).unsqueeze(-1);   // [B, m, 1], broadcast over n.
+  const torch::Tensor offset = rigid.narrow(-1, 1, 3).unsqueeze(2);  // [B, m, 1, 3]
+  auto [rotations_i, translation_i] = ApplyRigid(raw_rotations, raw_translation, angle, offset);
+  const torch::Tensor weights = torch::softmax(log_gaussians, 1);  // [B, m, n]
+
+  DecoderOutput result;
+  result.rotations = Orthonormalize6D((weights.unsqueeze(-1).unsqueeze(-1) * rotations_i).sum(1));
+  result.translation = (weights.unsqueeze(-1) * translation_i).sum(1);
+  result.primitive_rotations = Orthonormalize6D(rotations_i);
+  result.primitive_translation = translation_i;
+  result.gaussians = log_gaussians.exp();
+  result.blend_weights = weights;
+  result.durations = durations;
+  result.starts = starts;
+  return result;
+}
+
+}  // namespace motionprior::model

@@ -1,0 +1,61 @@
+#include "core/model/losses.h"
+
+#include <torch/torch.h>
+
+#include "core/body/smpl_skeleton.h"
+#include "core/model/motion_prior.h"
+#include "core/motion/body_motion.h"
+
+namespace motionprior::model {
+namespace {
+
+// Mean over valid frames of a per-frame quantity [B, n].
+torch::Tensor MaskedMean(const torch::Tensor& per_frame, const torch::Tensor& valid) {
+  return (per_frame * valid).sum() / valid.sum().clamp_min(1.0);
+}
+
+}  // namespace
+
+at::Tensor BodyJoints(const body::BodyModel& body, const at::Tensor& betas, const at::Tensor& rotations,
+                      const at::Tensor& translation) {
+  const at::Tensor full = motion::ModelledToSmplRotations(rotations);  // [B, n, 24, 3, 3]
+  const int64_t s = std::min<int64_t>(betas.size(-1), body.num_betas());
+  at::Tensor joints =
+      body.Forward(betas.narrow(-1, 0, s), full.narrow(2, 0, std::min<int64_t>(full.size(2), body.num_joints())),
+                   translation, {.compute_vertices = false})
+          .joints;
+  return joints.narrow(2, 0, body::kSmplNumBodyJoints);
+}
+
+LossTerms ComputeLosses(const MotionPriorImpl& model, const MotionBatch& target, const EncoderOutput& encoded,
+                        const DecoderOutput& decoded, const LossWeights& weights, const body::BodyModel* body) {
+  const torch::Tensor valid = target.valid();
+  const torch::Tensor scale = model.TranslationScale();
+  LossTerms terms;
+  terms.rotation = MaskedMean((decoded.rotations - target.rotations).square().sum({-1, -2}), valid);
+  terms.translation = MaskedMean(((decoded.translation - target.translation) * scale).square().sum(-1), valid);
+
+  // Per primitive, weighted by its own Gaussian mask.
+  const torch::Tensor rot_err =
+      (decoded.primitive_rotations - target.rotations.unsqueeze(1)).square().sum({-1, -2});  // [B, m, n]
+  const torch::Tensor trans_err =
+      ((decoded.primitive_translation - target.translation.unsqueeze(1)) * scale).square().sum(-1);
+  terms.segment = MaskedMean((decoded.gaussians * (rot_err + trans_err)).mean(1), valid);
+
+  const torch::Tensor log_var = 2.0 * encoded.log_sigma;
+  terms.kl = (0.5 * (encoded.mu.square() + log_var.exp() - 1.0 - log_var)).sum(-1).mean();
+  const double m = static_cast<double>(model.options.num_primitives);
+  terms.reg = (decoded.durations - 1.0 / m).square().sum(-1).mean();
+
+  terms.total = terms.rotation + terms.translation + weights.segment * terms.segment + weights.kl * terms.kl +
+                weights.reg * terms.reg;
+  if (body != nullptr) {
+    const torch::Tensor predicted = BodyJoints(*body, target.betas, decoded.rotations, decoded.translation);
+    const torch::Tensor truth = BodyJoints(*body, target.betas, target.rotations, target.translation).detach();
+    terms.joints = MaskedMean((predicted - truth).square().sum({-1, -2}), valid);
+    if (weights.joints_3d > 0) terms.total = terms.total + weights.joints_3d * terms.joints;
+  }
+  return terms;
+}
+
+}  // namespace motionprior::model

@@ -1,0 +1,109 @@
+#include "core/train/evaluation.h"
+
+#include <torch/torch.h>
+
+#include <chrono>
+#include <cmath>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "core/model/losses.h"
+#include "core/model/motion_batch.h"
+#include "core/train/window_sampler.h"
+#include "core/util/status_macros.h"
+#include "core/util/torch_boundary.h"
+
+namespace motionprior::train {
+
+absl::Status EvaluationOptions::Validate() const {
+  if (durations.empty()) return absl::InvalidArgumentError("evaluation: no durations");
+  for (double d : durations) {
+    if (!(d > 0)) return absl::InvalidArgumentError(absl::StrCat("evaluation: duration ", d, " must be positive"));
+  }
+  if (!(fps > 0)) return absl::InvalidArgumentError("evaluation: fps must be positive");
+  if (windows_per_clip < 1 || batch_size < 1) {
+    return absl::InvalidArgumentError("evaluation: windows_per_clip and batch_size must be >= 1");
+  }
+  return absl::OkStatus();
+}
+
+std::string EvaluationSummary::BriefReport() const {
+  std::string out = absl::StrFormat("MPJPE 3-5 s: %.1f mm |", mpjpe_3_to_5_mm);
+  for (const DurationResult& r : per_duration) absl::StrAppendFormat(&out, " %gs %.1f", r.seconds, r.mpjpe_mm);
+  absl::StrAppendFormat(&out, " (%.0f s)", seconds);
+  return out;
+}
+
+std::string EvaluationSummary::Csv() const {
+  std::string out = "seconds,windows,mpjpe_mm\n";
+  for (const DurationResult& r : per_duration) absl::StrAppendFormat(&out, "%g,%d,%.3f\n", r.seconds, r.windows, r.mpjpe_mm);
+  return out;
+}
+
+absl::StatusOr<std::pair<double, int64_t>> BatchMpjpe(model::MotionPriorImpl& prior, const body::BodyModel& body,
+                                                      const std::vector<motion::BodyMotion>& windows) {
+  std::vector<const motion::BodyMotion*> pointers;
+  for (const auto& w : windows) pointers.push_back(&w);
+  MP_ASSIGN_OR_RETURN(model::MotionBatch batch, model::MakeMotionBatch(pointers, prior.options.num_betas));
+  return CatchTorchErrors("BatchMpjpe", [&]() -> absl::StatusOr<std::pair<double, int64_t>> {
+    torch::NoGradGuard no_grad;
+    const model::EncoderOutput encoded = prior.Encode(batch);
+    const model::DecoderOutput decoded = prior.Decode(encoded.mu, batch.betas, batch.duration, batch.tau);
+    const torch::Tensor truth = model::BodyJoints(body, batch.betas, batch.rotations, batch.translation);
+    const torch::Tensor predicted = model::BodyJoints(body, batch.betas, decoded.rotations, decoded.translation);
+    const torch::Tensor valid = batch.valid();
+    const torch::Tensor per_frame = (predicted - truth).norm(2, -1).mean(-1);  // [B, n] metres
+    const torch::Tensor per_window = (per_frame * valid).sum(1) / valid.sum(1);
+    return std::pair<double, int64_t>{per_window.sum().item<double>() * 1000.0, batch.size()};
+  });
+}
+
+absl::StatusOr<EvaluationSummary> EvaluateReconstruction(model::MotionPriorImpl& prior, const body::BodyModel& body,
+                                                         const std::vector<motion::BodyMotion>& clips,
+                                                         const EvaluationOptions& options) {
+  MP_RETURN_IF_ERROR(options.Validate());
+  const auto start_time = std::chrono::steady_clock::now();
+  const bool was_training = prior.is_training();
+  prior.eval();
+  EvaluationSummary summary;
+  double sum_3_to_5 = 0.0;
+  int64_t count_3_to_5 = 0;
+  std::mt19937_64 unused_rng(0);
+  for (double seconds : options.durations) {
+    std::vector<motion::BodyMotion> windows;
+    for (const motion::BodyMotion& clip : clips) {
+      const double duration = clip.duration();
+      if (duration + 1e-6 < seconds) continue;
+      const int64_t count = options.windows_per_clip;
+      for (int64_t w = 0; w < count; ++w) {
+        const double start = count == 1 ? 0.0 : (duration - seconds) * w / (count - 1.0);
+        const int64_t frames = std::max<int64_t>(2, static_cast<int64_t>(std::llround(seconds * options.fps)) + 1);
+        motion::BodyMotion window = CutWindow(clip, start, seconds, frames, /*random=*/false, &unused_rng);
+        if (window.num_frames() >= 2) windows.push_back(std::move(window));
+        if (duration - seconds < 1e-6) break;  // Only one distinct window fits.
+      }
+    }
+    DurationResult result;
+    result.seconds = seconds;
+    double sum = 0.0;
+    for (size_t begin = 0; begin < windows.size(); begin += options.batch_size) {
+      const size_t end = std::min(windows.size(), begin + static_cast<size_t>(options.batch_size));
+      std::vector<motion::BodyMotion> chunk(windows.begin() + begin, windows.begin() + end);
+      MP_ASSIGN_OR_RETURN(auto part, BatchMpjpe(prior, body, chunk));
+      sum += part.first;
+      result.windows += part.second;
+    }
+    result.mpjpe_mm = result.windows > 0 ? sum / result.windows : std::nan("");
+    if (seconds >= 3.0 - 1e-9 && seconds <= 5.0 + 1e-9) {
+      sum_3_to_5 += sum;
+      count_3_to_5 += result.windows;
+    }
+    summary.per_duration.push_back(result);
+  }
+  summary.mpjpe_3_to_5_mm = count_3_to_5 > 0 ? sum_3_to_5 / count_3_to_5 : std::nan("");
+  summary.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_time).count();
+  if (was_training) prior.train();
+  return summary;
+}
+
+}  // namespace motionprior::train

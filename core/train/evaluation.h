@@ -1,0 +1,63 @@
+// File: evaluation.h
+//
+// Evaluation of the prior as in the paper (METHOD.md, "Evaluation of the
+// prior"; Fig. 4): windows of validation clips of a given duration, encoded
+// (z = mu) and decoded at the same timestamps; MPJPE in millimetres between
+// the 22 body joints of the input and of the reconstruction, averaged over
+// frames. Durations 0.2-8 s; training used 3-5 s.
+#ifndef MOTIONPRIOR_CORE_TRAIN_EVALUATION_H_
+#define MOTIONPRIOR_CORE_TRAIN_EVALUATION_H_
+
+#include <string>
+#include <vector>
+
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
+#include "core/body/body_model.h"
+#include "core/model/motion_prior.h"
+#include "core/motion/body_motion.h"
+
+namespace motionprior::train {
+
+struct EvaluationOptions {
+  // Window durations in seconds.
+  std::vector<double> durations = {0.2, 0.5, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 8.0};
+  // Frames per second of the evaluated windows (native frames, subsampled).
+  double fps = 30.0;
+  // Windows per clip and duration, spread evenly over the clip.
+  int64_t windows_per_clip = 4;
+  // Windows per forward pass.
+  int64_t batch_size = 32;
+
+  absl::Status Validate() const;
+};
+
+struct DurationResult {
+  double seconds = 0.0;
+  int64_t windows = 0;
+  double mpjpe_mm = 0.0;
+};
+
+struct EvaluationSummary {
+  std::vector<DurationResult> per_duration;
+  // Window-weighted mean over durations in [3, 5] s (the training range).
+  double mpjpe_3_to_5_mm = 0.0;
+  double seconds = 0.0;  // Wall time of the evaluation.
+
+  std::string BriefReport() const;
+  // "seconds,windows,mpjpe_mm" rows with a header.
+  std::string Csv() const;
+};
+
+absl::StatusOr<EvaluationSummary> EvaluateReconstruction(model::MotionPriorImpl& prior, const body::BodyModel& body,
+                                                         const std::vector<motion::BodyMotion>& clips,
+                                                         const EvaluationOptions& options);
+
+// MPJPE (mm) of one batch of windows: encode with z = mu, decode at the
+// input timestamps. Returns {sum of per-window MPJPE, windows}.
+absl::StatusOr<std::pair<double, int64_t>> BatchMpjpe(model::MotionPriorImpl& prior, const body::BodyModel& body,
+                                                      const std::vector<motion::BodyMotion>& windows);
+
+}  // namespace motionprior::train
+
+#endif  // MOTIONPRIOR_CORE_TRAIN_EVALUATION_H_

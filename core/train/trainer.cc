@@ -1,0 +1,293 @@
+#include "core/train/trainer.h"
+
+#include <torch/torch.h>
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "core/model/checkpoint.h"
+#include "core/model/motion_batch.h"
+#include "core/model/motion_prior.h"
+#include "core/train/evaluation.h"
+#include "core/util/status_macros.h"
+#include "core/util/torch_boundary.h"
+
+namespace motionprior::train {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double Seconds(Clock::time_point since) { return std::chrono::duration<double>(Clock::now() - since).count(); }
+
+std::string FormatDuration(double seconds) {
+  if (!(seconds >= 0) || seconds > 1e7) return "--";
+  const int64_t s = static_cast<int64_t>(seconds);
+  if (s >= 3600) return absl::StrFormat("%dh%02dm", s / 3600, (s / 60) % 60);
+  return absl::StrFormat("%dm%02ds", s / 60, s % 60);
+}
+
+void SetLearningRate(torch::optim::Adam& optimizer, double lr) {
+  for (auto& group : optimizer.param_groups()) static_cast<torch::optim::AdamOptions&>(group.options()).lr(lr);
+}
+
+double LearningRate(torch::optim::Adam& optimizer) {
+  return static_cast<torch::optim::AdamOptions&>(optimizer.param_groups()[0].options()).lr();
+}
+
+// Per-axis range of the root displacement over sampled training windows
+// (relative to each window's first frame, as the network sees it).
+absl::Status FitTranslationRange(model::MotionPriorImpl& prior, WindowSampler& sampler, int64_t windows) {
+  torch::Tensor low = torch::full({3}, 1e9), high = torch::full({3}, -1e9);
+  for (int64_t i = 0; i < windows; ++i) {
+    MP_ASSIGN_OR_RETURN(motion::BodyMotion w, sampler.Sample());
+    MP_ASSIGN_OR_RETURN(model::MotionBatch b, model::MakeMotionBatch({&w}, prior.options.num_betas));
+    const torch::Tensor t = b.translation[0];
+    low = torch::minimum(low, std::get<0>(t.min(0)));
+    high = torch::maximum(high, std::get<0>(t.max(0)));
+  }
+  prior.SetTranslationRange(low, high);
+  return absl::OkStatus();
+}
+
+struct Metrics {
+  double total = 0, rotation = 0, translation = 0, segment = 0, kl = 0, joints = 0;
+  int64_t count = 0;
+  void Add(const model::LossTerms& t) {
+    total += t.total.item<double>();
+    rotation += t.rotation.item<double>();
+    translation += t.translation.item<double>();
+    segment += t.segment.item<double>();
+    kl += t.kl.item<double>();
+    if (t.joints.defined()) joints += t.joints.item<double>();
+    ++count;
+  }
+  double Mean(double v) const { return count > 0 ? v / count : 0.0; }
+};
+
+}  // namespace
+
+absl::Status TrainOptions::Validate() const {
+  if (steps < 1 || batch_size < 1) return absl::InvalidArgumentError("steps and batch_size must be >= 1");
+  if (!(learning_rate > 0) || !(min_learning_rate > 0) || !(plateau_factor > 0 && plateau_factor < 1)) {
+    return absl::InvalidArgumentError("learning rates must be positive and plateau_factor in (0, 1)");
+  }
+  if (eval_every < 1 || checkpoint_every < 1 || log_every < 1 || validation_windows < 1) {
+    return absl::InvalidArgumentError("eval_every, checkpoint_every, log_every, validation_windows must be >= 1");
+  }
+  if (!(joints_3d_start >= 0 && joints_3d_start <= 1)) {
+    return absl::InvalidArgumentError("joints_3d_start must be in [0, 1]");
+  }
+  if (output_dir.empty()) return absl::InvalidArgumentError("output_dir is required");
+  return windows.Validate();
+}
+
+std::string TrainSummary::BriefReport() const {
+  return absl::StrFormat(
+      "trained steps %d..%d in %s (%.0f ms/step); final loss %.4f; best validation MPJPE %.1f mm at step %d (%s); "
+      "stopped: %s",
+      first_step, steps_done, FormatDuration(seconds), step_ms, final_loss, best_validation_mpjpe_mm, best_step,
+      best_checkpoint, stop_reason);
+}
+
+absl::StatusOr<TrainSummary> Train(const TrainOptions& options, const model::MotionPriorOptions& model_options,
+                                   const motion::Corpus& corpus, const body::BodyModel& body) {
+  MP_RETURN_IF_ERROR(options.Validate());
+  MP_RETURN_IF_ERROR(model_options.Validate());
+  const std::vector<motion::BodyMotion> train_clips = corpus.Clips(motion::Split::kTrain);
+  const std::vector<motion::BodyMotion> validation_clips = corpus.Clips(motion::Split::kValidation);
+  if (train_clips.empty()) return absl::FailedPreconditionError("the corpus has no training clips");
+  if (validation_clips.empty()) return absl::FailedPreconditionError("the corpus has no validation clips");
+  std::filesystem::create_directories(options.output_dir);
+  const std::string last_path = options.output_dir + "/last.ckpt";
+  const std::string best_path = options.output_dir + "/best.ckpt";
+  const std::string csv_path = options.output_dir + "/metrics.csv";
+
+  return CatchTorchErrors("Train", [&]() -> absl::StatusOr<TrainSummary> {
+    torch::manual_seed(options.seed);
+    WindowSampler sampler(&train_clips, &body, options.windows, options.seed);
+    model::MotionPrior prior(model_options);
+    model::CheckpointMetadata metadata;
+    metadata.model_version = options.model_version;
+    metadata.options = model_options;
+    metadata.body_model_name = body.name();
+    metadata.body_model_fingerprint = body.fingerprint();
+    metadata.notes = options.notes;
+    std::unique_ptr<torch::optim::Adam> optimizer_holder;
+
+    TrainSummary summary;
+    double best = std::numeric_limits<double>::infinity();
+    if (options.resume && std::filesystem::exists(last_path)) {
+      MP_ASSIGN_OR_RETURN(model::LoadedCheckpoint loaded, model::LoadCheckpoint(last_path, body.fingerprint()));
+      if (loaded.metadata.options.ToJson() != model_options.ToJson()) {
+        return absl::FailedPreconditionError(
+            absl::StrCat(last_path, ": was trained with other model options; use another output folder"));
+      }
+      prior = loaded.model;
+      prior->train();
+      optimizer_holder = std::make_unique<torch::optim::Adam>(prior->parameters(),
+                                                              torch::optim::AdamOptions(options.learning_rate));
+      MP_RETURN_IF_ERROR(model::LoadOptimizerState(last_path, optimizer_holder.get()));
+      summary.first_step = loaded.metadata.step;
+      metadata.training_seconds = loaded.metadata.training_seconds;
+      if (std::filesystem::exists(best_path)) {
+        auto best_loaded = model::LoadCheckpoint(best_path, body.fingerprint());
+        if (best_loaded.ok() && best_loaded->metadata.validation_mpjpe_mm > 0) {
+          summary.best_step = best_loaded->metadata.step;
+          best = best_loaded->metadata.validation_mpjpe_mm;
+        }
+      }
+      // Re-seed differently so a resumed run does not replay the same windows.
+      sampler.rng().seed(options.seed + static_cast<uint64_t>(summary.first_step));
+      fprintf(stderr, "resuming %s at step %ld (lr %.2e)\n", last_path.c_str(), static_cast<long>(summary.first_step),
+              LearningRate(*optimizer_holder));
+    } else {
+      MP_RETURN_IF_ERROR(FitTranslationRange(*prior, sampler, 512));
+      optimizer_holder = std::make_unique<torch::optim::Adam>(prior->parameters(),
+                                                              torch::optim::AdamOptions(options.learning_rate));
+      std::ofstream(csv_path) << "step,seconds,lr,loss,rotation,translation,segment,kl,joints,val_mpjpe_mm\n";
+    }
+
+    torch::optim::Adam& optimizer = *optimizer_holder;
+    // Fixed validation windows: same every evaluation, no augmentation.
+    std::vector<motion::BodyMotion> validation_windows;
+    {
+      WindowOptions fixed = options.windows;
+      fixed.max_speed_factor = 1.0;
+      fixed.random_rotation = false;
+      fixed.random_mirror = false;
+      WindowSampler validation_sampler(&validation_clips, &body, fixed, /*seed=*/12345);
+      for (int64_t i = 0; i < options.validation_windows; ++i) {
+        MP_ASSIGN_OR_RETURN(motion::BodyMotion w, validation_sampler.Sample());
+        validation_windows.push_back(std::move(w));
+      }
+    }
+    auto validate = [&]() -> absl::StatusOr<double> {
+      prior->eval();
+      double sum = 0;
+      int64_t count = 0;
+      for (size_t i = 0; i < validation_windows.size(); i += 32) {
+        std::vector<motion::BodyMotion> chunk(validation_windows.begin() + i,
+                                              validation_windows.begin() + std::min(validation_windows.size(), i + 32));
+        MP_ASSIGN_OR_RETURN(auto part, BatchMpjpe(*prior, body, chunk));
+        sum += part.first;
+        count += part.second;
+      }
+      prior->train();
+      return sum / std::max<int64_t>(1, count);
+    };
+
+    const auto start = Clock::now();
+    const double previous_seconds = metadata.training_seconds;
+    int64_t evaluations_without_gain = 0;
+    Metrics window_metrics;
+    prior->train();
+    int64_t step = summary.first_step;
+    summary.stop_reason = "reached the step count";
+    auto save_last = [&]() -> absl::Status {
+      metadata.step = step;
+      metadata.training_seconds = previous_seconds + Seconds(start);
+      return model::SaveCheckpoint(last_path, prior, metadata, &optimizer);
+    };
+    while (step < options.steps) {
+      if (options.should_stop && options.should_stop()) {
+        summary.stop_reason = "interrupted";
+        break;
+      }
+      if (options.max_seconds > 0 && Seconds(start) > options.max_seconds) {
+        summary.stop_reason = "time budget spent";
+        break;
+      }
+      std::vector<motion::BodyMotion> windows;
+      windows.reserve(options.batch_size);
+      for (int64_t i = 0; i < options.batch_size; ++i) {
+        MP_ASSIGN_OR_RETURN(motion::BodyMotion w, sampler.Sample());
+        windows.push_back(std::move(w));
+      }
+      std::vector<const motion::BodyMotion*> pointers;
+      for (const auto& w : windows) pointers.push_back(&w);
+      MP_ASSIGN_OR_RETURN(model::MotionBatch batch, model::MakeMotionBatch(pointers, model_options.num_betas));
+
+      model::LossWeights weights = options.loss;
+      const bool use_joints = step >= static_cast<int64_t>(options.joints_3d_start * options.steps);
+      weights.joints_3d = use_joints ? options.joints_3d_weight : 0.0;
+      const model::EncoderOutput encoded = prior->Encode(batch);
+      const torch::Tensor z = encoded.mu + torch::randn_like(encoded.mu) * encoded.log_sigma.exp();
+      const model::DecoderOutput decoded = prior->Decode(z, batch.betas, batch.duration, batch.tau);
+      const model::LossTerms terms =
+          model::ComputeLosses(*prior, batch, encoded, decoded, weights, use_joints ? &body : nullptr);
+      if (!std::isfinite(terms.total.item<double>())) {
+        return absl::InternalError(absl::StrCat("loss became non-finite at step ", step,
+                                                "; lower the learning rate or resume from ", last_path));
+      }
+      optimizer.zero_grad();
+      terms.total.backward();
+      if (options.gradient_clip > 0) torch::nn::utils::clip_grad_norm_(prior->parameters(), options.gradient_clip);
+      optimizer.step();
+      ++step;
+      window_metrics.Add(terms);
+      summary.final_loss = terms.total.item<double>();
+
+      const bool evaluate_now = step % options.eval_every == 0 || step == options.steps;
+      double val_mpjpe = std::nan("");
+      if (evaluate_now) {
+        MP_ASSIGN_OR_RETURN(val_mpjpe, validate());
+        if (val_mpjpe < best * 0.99) {
+          best = val_mpjpe;
+          summary.best_step = step;
+          evaluations_without_gain = 0;
+          metadata.step = step;
+          metadata.training_seconds = previous_seconds + Seconds(start);
+          metadata.validation_mpjpe_mm = val_mpjpe;
+          MP_RETURN_IF_ERROR(model::SaveCheckpoint(best_path, prior, metadata));
+        } else if (++evaluations_without_gain >= options.plateau_patience) {
+          const double lr = std::max(options.min_learning_rate, LearningRate(optimizer) * options.plateau_factor);
+          SetLearningRate(optimizer, lr);
+          evaluations_without_gain = 0;
+          fprintf(stderr, "\nvalidation MPJPE plateaued: learning rate -> %.2e\n", lr);
+        }
+      }
+      if (step % options.log_every == 0 || evaluate_now) {
+        std::ofstream(csv_path, std::ios::app)
+            << absl::StrFormat("%d,%.1f,%.3g,%.5f,%.5f,%.5f,%.5f,%.3f,%.6f,%s\n", step,
+                               previous_seconds + Seconds(start), LearningRate(optimizer),
+                               window_metrics.Mean(window_metrics.total), window_metrics.Mean(window_metrics.rotation),
+                               window_metrics.Mean(window_metrics.translation),
+                               window_metrics.Mean(window_metrics.segment), window_metrics.Mean(window_metrics.kl),
+                               window_metrics.Mean(window_metrics.joints),
+                               std::isnan(val_mpjpe) ? "" : absl::StrFormat("%.2f", val_mpjpe));
+        if (options.show_progress) {
+          const double elapsed = Seconds(start);
+          const double done = static_cast<double>(step - summary.first_step);
+          const double rate = done / std::max(elapsed, 1e-9);
+          const int width = 24;
+          const int filled = static_cast<int>(width * static_cast<double>(step) / options.steps);
+          fprintf(stderr, "\rstep %ld/%ld [%s%s] loss %.4f (rot %.4f trans %.4f seg %.4f kl %.1f) %.1f win/s ETA %s  best %.1f mm   ",
+                  static_cast<long>(step), static_cast<long>(options.steps), std::string(filled, '=').c_str(),
+                  std::string(width - filled, ' ').c_str(), window_metrics.Mean(window_metrics.total),
+                  window_metrics.Mean(window_metrics.rotation), window_metrics.Mean(window_metrics.translation),
+                  window_metrics.Mean(window_metrics.segment), window_metrics.Mean(window_metrics.kl),
+                  rate * options.batch_size, FormatDuration((options.steps - step) / std::max(rate, 1e-9)).c_str(),
+                  std::isinf(best) ? 0.0 : best);
+          if (evaluate_now) fprintf(stderr, "\n");
+        }
+        window_metrics = Metrics();
+      }
+      if (step % options.checkpoint_every == 0) MP_RETURN_IF_ERROR(save_last());
+    }
+    MP_RETURN_IF_ERROR(save_last());
+    if (options.show_progress) fprintf(stderr, "\n");
+    summary.steps_done = step;
+    summary.seconds = Seconds(start);
+    summary.step_ms = 1000.0 * summary.seconds / std::max<int64_t>(1, step - summary.first_step);
+    summary.best_validation_mpjpe_mm = std::isinf(best) ? std::nan("") : best;
+    summary.best_checkpoint = best_path;
+    summary.last_checkpoint = last_path;
+    return summary;
+  });
+}
+
+}  // namespace motionprior::train

@@ -1,0 +1,96 @@
+// File: trainer.h
+//
+// Training of the motion prior (METHOD.md, "Losses"; paper values in
+// comments): Adam with a plateau schedule on the validation MPJPE, the
+// lambda_3D schedule (0 for the first part of training, then on), random
+// 3-5 s windows of n frames at random timestamps with augmentation, a progress
+// line on stderr (loss terms, windows/s, ETA), metrics to CSV, checkpoints
+// (last.ckpt with optimizer state for resuming; best.ckpt by validation
+// MPJPE). Seeded: the same options and corpus give the same run.
+//
+//   TrainOptions options;  options.output_dir = "runs/default";
+//   MP_ASSIGN_OR_RETURN(TrainSummary s, Train(options, model_options, corpus, body));
+//   std::cerr << s.BriefReport();
+#ifndef MOTIONPRIOR_CORE_TRAIN_TRAINER_H_
+#define MOTIONPRIOR_CORE_TRAIN_TRAINER_H_
+
+#include <cstdint>
+#include <functional>
+#include <string>
+
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
+#include "core/body/body_model.h"
+#include "core/model/losses.h"
+#include "core/model/options.h"
+#include "core/motion/corpus.h"
+#include "core/train/window_sampler.h"
+
+namespace motionprior::train {
+
+struct TrainOptions {
+  // Optimizer steps in total (a resumed run continues up to this count).
+  int64_t steps = 20000;
+  // Windows per step (paper: 16).
+  int64_t batch_size = 16;
+  // Adam learning rate at the start (paper: 1e-4), divided by
+  // `plateau_factor` each time the validation MPJPE has not improved by 1% for
+  // `plateau_patience` evaluations, down to `min_learning_rate`.
+  double learning_rate = 2e-4;
+  double plateau_factor = 0.1;
+  int64_t plateau_patience = 6;
+  double min_learning_rate = 1e-6;
+  // Gradient-norm clip (0 = off).
+  double gradient_clip = 1.0;
+  // lambda_3D after `joints_3d_start` x steps (paper: 1 after half).
+  double joints_3d_weight = 1.0;
+  double joints_3d_start = 0.5;
+  // Other loss weights (lambda_KL, lambda_reg, segment); joints_3d there is ignored.
+  model::LossWeights loss;
+  WindowOptions windows;
+  // Validation: fixed windows of the validation split, every `eval_every` steps.
+  int64_t eval_every = 250;
+  int64_t validation_windows = 96;
+  // Save last.ckpt every `checkpoint_every` steps (and at the end).
+  int64_t checkpoint_every = 250;
+  int64_t log_every = 10;
+  uint64_t seed = 1;
+  // Where checkpoints and metrics.csv go (created if missing).
+  std::string output_dir;
+  // Continue from output_dir/last.ckpt when it exists.
+  bool resume = true;
+  // Stop after this much wall time (seconds; 0 = no limit), saving first.
+  double max_seconds = 0.0;
+  // Model version string recorded in checkpoints.
+  std::string model_version = "mp-prior-1";
+  // Free text for the checkpoint (data, split).
+  std::string notes;
+  // Polled between steps; returning true stops training (saving first).
+  std::function<bool()> should_stop;
+  // Progress line on stderr.
+  bool show_progress = true;
+
+  absl::Status Validate() const;
+};
+
+struct TrainSummary {
+  int64_t first_step = 0;
+  int64_t steps_done = 0;    // Total steps in the checkpoint.
+  double seconds = 0.0;      // Wall time of this run.
+  double step_ms = 0.0;      // Mean time per step in this run.
+  double final_loss = 0.0;
+  double best_validation_mpjpe_mm = 0.0;
+  int64_t best_step = 0;
+  std::string best_checkpoint;
+  std::string last_checkpoint;
+  std::string stop_reason;
+
+  std::string BriefReport() const;
+};
+
+absl::StatusOr<TrainSummary> Train(const TrainOptions& options, const model::MotionPriorOptions& model_options,
+                                   const motion::Corpus& corpus, const body::BodyModel& body);
+
+}  // namespace motionprior::train
+
+#endif  // MOTIONPRIOR_CORE_TRAIN_TRAINER_H_

@@ -1,0 +1,93 @@
+#include "core/train/window_sampler.h"
+
+#include <ATen/ATen.h>
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+
+#include "absl/strings/str_cat.h"
+#include "core/motion/augment.h"
+#include "core/util/status_macros.h"
+
+namespace motionprior::train {
+
+absl::Status WindowOptions::Validate() const {
+  if (!(min_seconds > 0 && max_seconds >= min_seconds)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("window seconds must satisfy 0 < min <= max, got ", min_seconds, " and ", max_seconds));
+  }
+  if (frames < 2) return absl::InvalidArgumentError(absl::StrCat("window frames must be >= 2, got ", frames));
+  if (!(max_speed_factor >= 1.0 && max_speed_factor <= 4.0)) {
+    return absl::InvalidArgumentError(absl::StrCat("max_speed_factor must be in [1, 4], got ", max_speed_factor));
+  }
+  return absl::OkStatus();
+}
+
+motion::BodyMotion CutWindow(const motion::BodyMotion& clip, double start, double seconds, int64_t max_frames,
+                             bool random, std::mt19937_64* rng) {
+  const at::Tensor t = clip.timestamps.to(at::kDouble);
+  const double t0 = clip.timestamps[0].item<double>() + start;
+  const at::Tensor inside = ((t >= t0 - 1e-9) & (t <= t0 + seconds + 1e-9)).nonzero().view(-1);
+  std::vector<int64_t> frames(inside.data_ptr<int64_t>(), inside.data_ptr<int64_t>() + inside.numel());
+  if (static_cast<int64_t>(frames.size()) > max_frames) {
+    std::vector<int64_t> chosen;
+    if (random) {
+      std::sample(frames.begin(), frames.end(), std::back_inserter(chosen), max_frames, *rng);
+    } else {
+      for (int64_t i = 0; i < max_frames; ++i) {
+        chosen.push_back(frames[static_cast<size_t>(std::llround(i * (frames.size() - 1.0) / (max_frames - 1.0)))]);
+      }
+    }
+    frames = std::move(chosen);
+  }
+  const at::Tensor index = at::tensor(frames, at::kLong);
+  motion::BodyMotion window;
+  window.betas = clip.betas;
+  window.rotations = clip.rotations.index_select(0, index);
+  window.translation = clip.translation.index_select(0, index);
+  window.timestamps = clip.timestamps.index_select(0, index);
+  window.fps = random ? 0.0 : clip.fps;
+  window.name = clip.name;
+  return window;
+}
+
+WindowSampler::WindowSampler(const std::vector<motion::BodyMotion>* clips, const body::BodyModel* body,
+                             WindowOptions options, uint64_t seed)
+    : clips_(clips), options_(options), rng_(seed) {
+  std::vector<double> durations;
+  for (const motion::BodyMotion& clip : *clips_) {
+    durations.push_back(std::max(clip.duration(), 1e-3));
+    const int64_t s = std::min<int64_t>(clip.betas.size(0), body->num_betas());
+    const at::Tensor betas = clip.betas.narrow(0, 0, s).to(at::kDouble).unsqueeze(0);
+    pelvis_rest_.push_back(body->RestJoints(body->ShapedVertices(betas))[0][0].to(at::kFloat));
+  }
+  clip_choice_ = std::discrete_distribution<size_t>(durations.begin(), durations.end());
+}
+
+absl::StatusOr<motion::BodyMotion> WindowSampler::Sample() {
+  const size_t c = clip_choice_(rng_);
+  const motion::BodyMotion& clip = (*clips_)[c];
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  const double speed = std::exp((2 * unit(rng_) - 1) * std::log(options_.max_speed_factor));
+  const double seconds = options_.min_seconds + unit(rng_) * (options_.max_seconds - options_.min_seconds);
+  // The window covers seconds * speed of the source; played `speed` times faster.
+  const double source_seconds = std::min(seconds * speed, clip.duration());
+  const double start = unit(rng_) * (clip.duration() - source_seconds);
+  motion::BodyMotion window = CutWindow(clip, start, source_seconds, options_.frames, /*random=*/true, &rng_);
+  if (window.num_frames() < 2) {
+    return absl::FailedPreconditionError(absl::StrCat(clip.name, ": window has fewer than 2 frames"));
+  }
+  if (speed != 1.0) {
+    MP_ASSIGN_OR_RETURN(window, motion::ScaleSpeed(window, speed));
+  }
+  if (options_.random_rotation) {
+    MP_ASSIGN_OR_RETURN(window, motion::RotateAboutVertical(window, 2 * M_PI * unit(rng_), pelvis_rest_[c]));
+  }
+  if (options_.random_mirror && unit(rng_) < 0.5) {
+    MP_ASSIGN_OR_RETURN(window, motion::MirrorLeftRight(window, pelvis_rest_[c]));
+  }
+  return window;
+}
+
+}  // namespace motionprior::train

@@ -1,0 +1,66 @@
+// File: window_sampler.h
+//
+// Training windows (METHOD.md, "Encoder": n = 100 frames sampled from 3-5 s
+// clips): a random window of a random duration, n frames at random (sorted,
+// non-uniform) timestamps within it, and the augmentations of the corpus
+// issue: speed scaling, rotation about the vertical axis, left/right mirror.
+#ifndef MOTIONPRIOR_CORE_TRAIN_WINDOW_SAMPLER_H_
+#define MOTIONPRIOR_CORE_TRAIN_WINDOW_SAMPLER_H_
+
+#include <ATen/core/Tensor.h>
+
+#include <random>
+#include <vector>
+
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
+#include "core/body/body_model.h"
+#include "core/motion/body_motion.h"
+
+namespace motionprior::train {
+
+struct WindowOptions {
+  // Window duration range in seconds (uniform).
+  double min_seconds = 3.0;
+  double max_seconds = 5.0;
+  // Frames per window, chosen at random among the window's frames.
+  int64_t frames = 100;
+  // Speed augmentation: play the window at a factor in [1/s, s] (1 = off).
+  double max_speed_factor = 1.2;
+  // Rotate each window by a uniform angle about the vertical axis.
+  bool random_rotation = true;
+  // Mirror left/right with probability 1/2.
+  bool random_mirror = true;
+
+  absl::Status Validate() const;
+};
+
+class WindowSampler {
+ public:
+  // `clips` must outlive the sampler; `body` gives each clip's rest pelvis
+  // (needed to mirror and rotate the displacement).
+  WindowSampler(const std::vector<motion::BodyMotion>* clips, const body::BodyModel* body, WindowOptions options,
+                uint64_t seed);
+
+  // One augmented window of a clip chosen with probability proportional to
+  // its duration.
+  absl::StatusOr<motion::BodyMotion> Sample();
+
+  std::mt19937_64& rng() { return rng_; }
+
+ private:
+  const std::vector<motion::BodyMotion>* clips_;
+  WindowOptions options_;
+  std::mt19937_64 rng_;
+  std::discrete_distribution<size_t> clip_choice_;
+  std::vector<at::Tensor> pelvis_rest_;  // Per clip, [3].
+};
+
+// The frames of `clip` with timestamps in [start, start + seconds], subsampled
+// to at most `max_frames` (evenly when `random` is false, else at random).
+motion::BodyMotion CutWindow(const motion::BodyMotion& clip, double start, double seconds, int64_t max_frames,
+                             bool random, std::mt19937_64* rng);
+
+}  // namespace motionprior::train
+
+#endif  // MOTIONPRIOR_CORE_TRAIN_WINDOW_SAMPLER_H_

@@ -1,0 +1,95 @@
+// motionprior-train: trains the motion prior on a corpus.
+//
+//   motionprior-train --corpus build/corpus_v1.npz --out runs/default
+//   motionprior-train --corpus ... --out runs/m1 --primitives 1 --latent-dim 1024   # ablation
+// Ctrl-C (SIGINT) or SIGTERM stops after the current step and saves
+// runs/.../last.ckpt; running the same command again resumes from it.
+#include <torch/torch.h>
+
+#include <CLI/CLI.hpp>
+#include <atomic>
+#include <csignal>
+
+#include "core/body/body_model.h"
+#include "core/motion/corpus.h"
+#include "core/train/trainer.h"
+#include "core/util/process_setup.h"
+
+namespace {
+std::atomic<bool> g_stop{false};
+void OnSignal(int) { g_stop = true; }
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"Trains the sequence-of-latent-primitives motion prior."};
+  std::string corpus_path = "build/corpus_v1.npz", body_path = "models/open_body.npz";
+  motionprior::train::TrainOptions options;
+  options.output_dir = "runs/default";
+  motionprior::model::MotionPriorOptions model;
+  int threads = 2;
+  double max_minutes = 0;
+  app.add_option("--corpus", corpus_path, "corpus file (motionprior-build-corpus)")->capture_default_str();
+  app.add_option("--body-model", body_path, "body model the corpus was retargeted to")->capture_default_str();
+  app.add_option("--out", options.output_dir, "folder for checkpoints and metrics.csv")->capture_default_str();
+  app.add_option("--steps", options.steps, "optimizer steps in total")->capture_default_str();
+  app.add_option("--batch", options.batch_size, "windows per step")->capture_default_str();
+  app.add_option("--lr", options.learning_rate, "initial Adam learning rate")->capture_default_str();
+  app.add_option("--frames", options.windows.frames, "frames per training window")->capture_default_str();
+  app.add_option("--joints-3d-weight", options.joints_3d_weight, "lambda_3D once enabled")->capture_default_str();
+  app.add_option("--joints-3d-start", options.joints_3d_start, "fraction of steps before lambda_3D is on")
+      ->capture_default_str();
+  app.add_option("--eval-every", options.eval_every, "steps between validations")->capture_default_str();
+  app.add_option("--checkpoint-every", options.checkpoint_every, "steps between checkpoints")->capture_default_str();
+  app.add_option("--log-every", options.log_every, "steps between progress/CSV lines")->capture_default_str();
+  app.add_option("--seed", options.seed, "random seed")->capture_default_str();
+  app.add_option("--max-minutes", max_minutes, "stop (and save) after this many minutes; 0 = no limit")
+      ->capture_default_str();
+  app.add_option("--threads", threads, "libtorch threads")->capture_default_str();
+  app.add_flag("--no-resume", [&](int64_t) { options.resume = false; }, "start over even if last.ckpt exists");
+  app.add_option("--model-version", options.model_version, "version string stored in checkpoints")
+      ->capture_default_str();
+  app.add_option("--primitives", model.num_primitives, "m: latent primitives")->capture_default_str();
+  app.add_option("--latent-dim", model.latent_dim, "D: size of each primitive's code")->capture_default_str();
+  app.add_option("--width", model.model_dim, "transformer width d")->capture_default_str();
+  app.add_option("--layers", model.num_layers, "transformer layers")->capture_default_str();
+  app.add_option("--heads", model.num_heads, "attention heads")->capture_default_str();
+  app.add_option("--ff", model.feedforward_dim, "transformer feed-forward size")->capture_default_str();
+  app.add_option("--decoder-width", model.decoder_width, "decoder MLP width")->capture_default_str();
+  app.add_option("--decoder-layers", model.decoder_layers, "decoder MLP hidden layers")->capture_default_str();
+  app.add_option("--dropout", model.dropout, "transformer dropout")->capture_default_str();
+  app.add_flag("--fixed-segmentation", model.fixed_segmentation, "ablation: delta_i = 1/m");
+  CLI11_PARSE(app, argc, argv);
+  motionprior::ConfigureProcess(argc, argv, threads);
+  options.max_seconds = max_minutes * 60.0;
+  std::signal(SIGINT, OnSignal);
+  std::signal(SIGTERM, OnSignal);
+  options.should_stop = [] { return g_stop.load(); };
+
+  auto body = motionprior::body::BodyModel::Load(body_path);
+  if (!body.ok()) {
+    fprintf(stderr, "motionprior-train: %s\n", body.status().ToString().c_str());
+    return 3;
+  }
+  auto corpus = motionprior::motion::LoadCorpus(corpus_path);
+  if (!corpus.ok()) {
+    fprintf(stderr, "motionprior-train: %s\n", corpus.status().ToString().c_str());
+    return 3;
+  }
+  if (!corpus->body_model_fingerprint.empty() && corpus->body_model_fingerprint != body->fingerprint()) {
+    fprintf(stderr, "motionprior-train: %s was retargeted to body model %s, not %s\n", corpus_path.c_str(),
+            corpus->body_model.c_str(), body_path.c_str());
+    return 2;
+  }
+  options.notes = "corpus " + corpus_path + "; train " + std::to_string(corpus->Minutes(motionprior::motion::Split::kTrain)) +
+                  " min; validation " + std::to_string(corpus->Minutes(motionprior::motion::Split::kValidation)) + " min";
+  fprintf(stderr, "corpus: %.1f min train, %.1f min validation; model %s\n",
+          corpus->Minutes(motionprior::motion::Split::kTrain), corpus->Minutes(motionprior::motion::Split::kValidation),
+          model.ToJson().c_str());
+  auto summary = motionprior::train::Train(options, model, *corpus, *body);
+  if (!summary.ok()) {
+    fprintf(stderr, "motionprior-train: %s\n", summary.status().ToString().c_str());
+    return 1;
+  }
+  fprintf(stderr, "%s\n", summary->BriefReport().c_str());
+  return 0;
+}
