@@ -1,0 +1,164 @@
+#include "core/model/prior_runtime.h"
+
+#include <torch/torch.h>
+
+#include "absl/strings/str_cat.h"
+#include "core/model/losses.h"
+#include "core/model/motion_batch.h"
+#include "core/util/status_macros.h"
+#include "core/util/torch_boundary.h"
+
+namespace motionprior::model {
+
+struct MotionPriorRuntime::State {
+  LoadedCheckpoint checkpoint;
+  body::BodyModel body;
+};
+
+MotionPriorRuntime::MotionPriorRuntime(std::unique_ptr<State> state) : state_(std::move(state)) {}
+MotionPriorRuntime::~MotionPriorRuntime() = default;
+
+absl::StatusOr<std::unique_ptr<MotionPriorRuntime>> MotionPriorRuntime::Load(const RuntimeOptions& options) {
+  MP_ASSIGN_OR_RETURN(body::BodyModel body, body::BodyModel::Load(options.body_model));
+  MP_ASSIGN_OR_RETURN(LoadedCheckpoint checkpoint,
+                      LoadCheckpoint(options.checkpoint,
+                                     options.require_matching_body_model ? body.fingerprint() : std::string()));
+  return Create(std::move(checkpoint), std::move(body));
+}
+
+absl::StatusOr<std::unique_ptr<MotionPriorRuntime>> MotionPriorRuntime::Create(LoadedCheckpoint checkpoint,
+                                                                               body::BodyModel body) {
+  if (checkpoint.model.is_empty()) return absl::InvalidArgumentError("MotionPriorRuntime: no network");
+  if (body.num_joints() < 22) {
+    return absl::InvalidArgumentError(absl::StrCat(body.name(), ": needs the SMPL body joints (22), has ",
+                                                   body.num_joints()));
+  }
+  checkpoint.model->eval();
+  auto state = std::make_unique<State>(State{std::move(checkpoint), std::move(body)});
+  return std::unique_ptr<MotionPriorRuntime>(new MotionPriorRuntime(std::move(state)));
+}
+
+const CheckpointMetadata& MotionPriorRuntime::metadata() const { return state_->checkpoint.metadata; }
+const body::BodyModel& MotionPriorRuntime::body_model() const { return state_->body; }
+int64_t MotionPriorRuntime::num_primitives() const { return metadata().options.num_primitives; }
+int64_t MotionPriorRuntime::latent_dim() const { return metadata().options.latent_dim; }
+
+absl::StatusOr<Latents> MotionPriorRuntime::Encode(const motion::BodyMotion& motion) const {
+  MP_ASSIGN_OR_RETURN(std::vector<Latents> latents, EncodeBatch({&motion}));
+  return std::move(latents[0]);
+}
+
+absl::StatusOr<std::vector<Latents>> MotionPriorRuntime::EncodeBatch(
+    const std::vector<const motion::BodyMotion*>& motions) const {
+  MP_ASSIGN_OR_RETURN(MotionBatch batch, MakeMotionBatch(motions, metadata().options.num_betas));
+  return CatchTorchErrors("Encode", [&]() -> absl::StatusOr<std::vector<Latents>> {
+    torch::NoGradGuard no_grad;
+    const EncoderOutput encoded = state_->checkpoint.model->Encode(batch);
+    std::vector<Latents> out;
+    for (int64_t i = 0; i < batch.size(); ++i) {
+      Latents l;
+      l.mu = encoded.mu[i].contiguous();
+      l.z = l.mu;
+      l.sigma = encoded.log_sigma[i].exp().contiguous();
+      l.betas = batch.betas[i].contiguous();
+      l.duration = batch.duration[i].item<double>();
+      l.start_time = batch.start_time[i].item<double>();
+      l.origin = batch.origin[i].contiguous();
+      out.push_back(std::move(l));
+    }
+    return out;
+  });
+}
+
+absl::Status MotionPriorRuntime::ValidateLatents(const Latents& l) const {
+  const int64_t m = num_primitives(), d = latent_dim(), s = metadata().options.num_betas;
+  auto check = [](const at::Tensor& t, std::vector<int64_t> shape, const char* field) -> absl::Status {
+    if (!t.defined() || t.sizes() != at::IntArrayRef(shape)) {
+      return absl::InvalidArgumentError(absl::StrCat(field, ": expected shape ", c10::str(at::IntArrayRef(shape)),
+                                                     ", got ", t.defined() ? c10::str(t.sizes()) : "nothing"));
+    }
+    if (!at::isfinite(t).all().item<bool>()) {
+      return absl::InvalidArgumentError(absl::StrCat(field, ": contains NaN or infinite values"));
+    }
+    return absl::OkStatus();
+  };
+  MP_RETURN_IF_ERROR(check(l.z, {m, d}, "z"));
+  MP_RETURN_IF_ERROR(check(l.betas, {s}, "betas"));
+  MP_RETURN_IF_ERROR(check(l.origin, {3}, "origin"));
+  if (!(std::isfinite(l.duration) && l.duration > 0)) {
+    return absl::InvalidArgumentError(absl::StrCat("duration: must be a positive number of seconds, got ", l.duration));
+  }
+  if (!std::isfinite(l.start_time)) return absl::InvalidArgumentError("start_time: must be finite");
+  return absl::OkStatus();
+}
+
+absl::StatusOr<DecodedMotion> MotionPriorRuntime::Decode(const Latents& latents, const at::Tensor& timestamps,
+                                                         const DecodeOptions& options) const {
+  MP_RETURN_IF_ERROR(ValidateLatents(latents));
+  return CatchTorchErrors("Decode", [&]() -> absl::StatusOr<DecodedMotion> {
+    if (!timestamps.defined() || timestamps.dim() != 1 || timestamps.size(0) == 0) {
+      return absl::InvalidArgumentError("timestamps: expected a non-empty [T] array of seconds");
+    }
+    const at::Tensor t = timestamps.to(at::kDouble);
+    if (!at::isfinite(t).all().item<bool>()) {
+      return absl::InvalidArgumentError("timestamps: contain NaN or infinite values");
+    }
+    if (t.size(0) > 1 && (t.narrow(0, 1, t.size(0) - 1) < t.narrow(0, 0, t.size(0) - 1)).any().item<bool>()) {
+      return absl::InvalidArgumentError("timestamps: must be sorted in non-decreasing order");
+    }
+    torch::NoGradGuard no_grad;
+    const at::Tensor tau = ((t - latents.start_time) / latents.duration).to(at::kFloat).unsqueeze(0);
+    const at::Tensor z = latents.z.to(at::kFloat).unsqueeze(0);
+    const at::Tensor betas = latents.betas.to(at::kFloat).unsqueeze(0);
+    const at::Tensor duration = at::full({1}, latents.duration, at::kFloat);
+    const DecoderOutput decoded = state_->checkpoint.model->Decode(z, betas, duration, tau);
+    DecodedMotion out;
+    out.motion.rotations = decoded.rotations[0].contiguous();
+    out.motion.translation = (decoded.translation[0] + latents.origin.to(at::kFloat)).contiguous();
+    out.motion.timestamps = t.to(at::kFloat);
+    out.motion.betas = latents.betas.to(at::kFloat);
+    if (options.joints) {
+      out.joints = BodyJoints(state_->body, betas, decoded.rotations, out.motion.translation.unsqueeze(0))[0];
+    }
+    if (options.vertices) {
+      const at::Tensor full = motion::ModelledToSmplRotations(decoded.rotations);
+      const int64_t s = std::min<int64_t>(betas.size(1), state_->body.num_betas());
+      const int64_t joints = std::min<int64_t>(full.size(2), state_->body.num_joints());
+      out.vertices = state_->body
+                         .Forward(betas.narrow(1, 0, s), full.narrow(2, 0, joints), out.motion.translation.unsqueeze(0))
+                         .vertices[0]
+                         .contiguous();
+    }
+    return out;
+  });
+}
+
+absl::StatusOr<std::vector<Latents>> MotionPriorRuntime::Sample(const SampleOptions& options) const {
+  if (options.count < 1) return absl::InvalidArgumentError("count: must be >= 1");
+  if (!(std::isfinite(options.duration) && options.duration > 0)) {
+    return absl::InvalidArgumentError("duration: must be a positive number of seconds");
+  }
+  if (!(options.temperature >= 0 && std::isfinite(options.temperature))) {
+    return absl::InvalidArgumentError("temperature: must be >= 0");
+  }
+  return CatchTorchErrors("Sample", [&]() -> absl::StatusOr<std::vector<Latents>> {
+    // A private generator: concurrent calls with the same seed give the same
+    // latents and do not disturb the global one.
+    auto generator = at::make_generator<at::CPUGeneratorImpl>(options.seed);
+    std::vector<Latents> out;
+    for (int64_t i = 0; i < options.count; ++i) {
+      Latents l;
+      l.z = at::normal(0.0, options.temperature, {num_primitives(), latent_dim()}, generator);
+      l.mu = at::zeros_like(l.z);
+      l.sigma = at::ones_like(l.z);
+      l.betas = at::zeros({metadata().options.num_betas}, at::kFloat);
+      l.duration = options.duration;
+      l.start_time = 0.0;
+      l.origin = at::zeros({3}, at::kFloat);
+      out.push_back(std::move(l));
+    }
+    return out;
+  });
+}
+
+}  // namespace motionprior::model

@@ -1,0 +1,113 @@
+// File: prior_runtime.h
+//
+// MotionPriorRuntime: a trained prior ready to serve. It owns the network (in
+// eval mode) and the body model it was trained with, and offers the
+// operations the service exposes, on plain tensors and with every argument
+// checked:
+//
+//   MP_ASSIGN_OR_RETURN(auto runtime, MotionPriorRuntime::Load({.checkpoint = "models/prior.ckpt",
+//                                                              .body_model = "models/open_body.npz"}));
+//   MP_ASSIGN_OR_RETURN(Latents latents, runtime->Encode(motion));
+//   MP_ASSIGN_OR_RETURN(DecodedMotion out, runtime->Decode(latents, timestamps, {.joints = true}));
+//
+// Time: a motion's timestamps are seconds on any clock; Encode records the
+// first one (start_time) and the duration T, and Decode takes timestamps on the
+// same clock, so Decode(Encode(m), m.timestamps) reconstructs m. Timestamps
+// outside [start_time, start_time + T] extrapolate (allowed, but the prior was
+// trained inside the clip).
+//
+// Thread safety: Encode, Decode and Sample may be called concurrently; they
+// run under NoGradGuard on a model that is never modified after Load.
+// This header is torch-free beyond <ATen/core/Tensor.h>.
+#ifndef MOTIONPRIOR_CORE_MODEL_PRIOR_RUNTIME_H_
+#define MOTIONPRIOR_CORE_MODEL_PRIOR_RUNTIME_H_
+
+#include <ATen/core/Tensor.h>
+
+#include <cstdint>
+#include <memory>
+#include <string>
+
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
+#include "core/body/body_model.h"
+#include "core/model/checkpoint.h"
+#include "core/motion/body_motion.h"
+
+namespace motionprior::model {
+
+// A motion's latent primitives and what travels with them.
+struct Latents {
+  at::Tensor z;          // [m, D]: the codes Decode uses (Encode sets z = mu).
+  at::Tensor mu;         // [m, D]
+  at::Tensor sigma;      // [m, D] (standard deviation, > 0)
+  at::Tensor betas;      // [S] body shape (S = the model's num_betas)
+  double duration = 0.0;    // T, seconds (> 0)
+  double start_time = 0.0;  // t_0, seconds
+  at::Tensor origin;     // [3] metres: (x_0, 0, z_0), the root's horizontal start
+};
+
+struct DecodeOptions {
+  bool joints = false;    // Also compute the 22 body joint positions.
+  bool vertices = false;  // Also compute mesh vertices (V x 3 per frame; large).
+};
+
+struct DecodedMotion {
+  motion::BodyMotion motion;  // rotations [T, 20, 6], translation [T, 3] (absolute), timestamps, betas.
+  at::Tensor joints;          // [T, 22, 3] metres, when requested.
+  at::Tensor vertices;        // [T, V, 3] metres, when requested.
+};
+
+struct RuntimeOptions {
+  std::string checkpoint;  // motionprior checkpoint (.ckpt)
+  std::string body_model;  // SMPL-layout .npz the checkpoint was trained with
+  // Refuse a body model whose fingerprint differs from the checkpoint's.
+  bool require_matching_body_model = true;
+};
+
+struct SampleOptions {
+  int64_t count = 1;
+  double duration = 4.0;  // seconds
+  uint64_t seed = 0;
+  double temperature = 1.0;  // Scales the standard deviation of the prior.
+};
+
+class MotionPriorRuntime {
+ public:
+  static absl::StatusOr<std::unique_ptr<MotionPriorRuntime>> Load(const RuntimeOptions& options);
+  // Wraps an already-loaded network (tests, tools).
+  static absl::StatusOr<std::unique_ptr<MotionPriorRuntime>> Create(LoadedCheckpoint checkpoint,
+                                                                    body::BodyModel body);
+  ~MotionPriorRuntime();
+
+  const CheckpointMetadata& metadata() const;
+  const body::BodyModel& body_model() const;
+  int64_t num_primitives() const;
+  int64_t latent_dim() const;
+
+  // `motion` must pass ValidateBodyMotion and have >= 2 frames over a positive
+  // duration. Its betas are cut or zero-padded to the model's num_betas.
+  absl::StatusOr<Latents> Encode(const motion::BodyMotion& motion) const;
+  // Several motions in one forward pass (padding handles unequal lengths).
+  absl::StatusOr<std::vector<Latents>> EncodeBatch(const std::vector<const motion::BodyMotion*>& motions) const;
+
+  // `timestamps` [T] seconds, finite, non-decreasing, T >= 1.
+  absl::StatusOr<DecodedMotion> Decode(const Latents& latents, const at::Tensor& timestamps,
+                                       const DecodeOptions& options = {}) const;
+
+  // Latents drawn from the model's latent prior N(0, I) per primitive, with
+  // betas 0 (the mean body), start_time 0 and origin 0.
+  absl::StatusOr<std::vector<Latents>> Sample(const SampleOptions& options) const;
+
+  // Checks a Latents against this model (shapes, finiteness, duration > 0).
+  absl::Status ValidateLatents(const Latents& latents) const;
+
+ private:
+  struct State;
+  explicit MotionPriorRuntime(std::unique_ptr<State> state);
+  std::unique_ptr<State> state_;
+};
+
+}  // namespace motionprior::model
+
+#endif  // MOTIONPRIOR_CORE_MODEL_PRIOR_RUNTIME_H_
