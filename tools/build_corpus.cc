@@ -11,6 +11,7 @@
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
+#include <chrono>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -51,6 +52,7 @@ int main(int argc, char** argv) {
   std::string out_path = "build/corpus/corpus_v1.npz";
   std::string validation = "HDM05:mm,CMU:05", test, links = "CMU:60=CMU:61", amass_dir;
   bool no_fit_betas = false;
+  std::string inspect;
   app.add_option("--manifest", options.manifest_path, "manifest CSV (empty: none)");
   app.add_option("--data_dir", options.data_dir, "folder of the manifest's paths (default: the manifest's folder)");
   app.add_option("--model", model_path, "body model .npz (SMPL layout)");
@@ -64,7 +66,24 @@ int main(int argc, char** argv) {
   app.add_option("--max_clips", options.max_clips, "import at most this many rows (0: all)");
   app.add_option("--num_betas", options.retarget.num_betas, "shape coefficients per clip");
   app.add_flag("--no_fit_betas", no_fit_betas, "keep beta = 0 instead of fitting bone lengths");
+  app.add_option("--inspect", inspect, "load this corpus file, print its splits and the load time, and exit");
   CLI11_PARSE(app, argc, argv);
+  if (!inspect.empty()) {
+    const auto start = std::chrono::steady_clock::now();
+    auto corpus = mm::LoadCorpus(inspect);
+    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    if (!corpus.ok()) {
+      std::fprintf(stderr, "%s\n", std::string(corpus.status().message()).c_str());
+      return 1;
+    }
+    std::printf("%s: %zu clips, body model %s, fps %g, loaded in %.2f s\n", inspect.c_str(), corpus->clips.size(),
+                corpus->body_model.c_str(), corpus->fps, seconds);
+    for (mm::Split split : {mm::Split::kTrain, mm::Split::kValidation, mm::Split::kTest}) {
+      std::printf("  %-10s %4zu clips %8lld frames %7.2f min\n", mm::SplitName(split), corpus->Indices(split).size(),
+                  static_cast<long long>(corpus->Frames(split)), corpus->Minutes(split));
+    }
+    return 0;
+  }
   options.retarget.fit_betas = !no_fit_betas;
   options.amass.num_betas = options.retarget.num_betas;
   options.validation_subjects = SplitList(validation);

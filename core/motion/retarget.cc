@@ -328,6 +328,9 @@ absl::StatusOr<BodyMotion> Retarget(const SkeletonMotion& m, const JointMap& map
       if (t.norm() > kMinBoneLength && r.norm() > kMinBoneLength) {
         reference[j] = CalibrationRotation(r, t, map.flip_axis) * reference[j];
       }
+    } else {
+      // No bone to align (the head): its zero-pose frame is the upright one.
+      reference[j] = axes;
     }
   }
   std::array<Mat3, kJ> calibration;

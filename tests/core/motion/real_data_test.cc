@@ -16,10 +16,12 @@
 namespace motionprior::motion {
 namespace {
 
-// The project's default body model when it is there, else the box model.
+// The project's default body model when it is there (found from this
+// source file's location), else the box model.
 body::BodyModel TestModel() {
-  for (const char* path : {"models/open_body.npz", "../models/open_body.npz", "../../models/open_body.npz",
-                           "../../../models/open_body.npz"}) {
+  std::string root = __FILE__;
+  root = root.substr(0, root.rfind("tests/core/motion/"));
+  for (const std::string& path : {root + "models/open_body.npz", std::string("models/open_body.npz")}) {
     if (std::filesystem::exists(path)) {
       auto model = body::BodyModel::Load(path);
       if (model.ok()) return *std::move(model);
