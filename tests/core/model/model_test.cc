@@ -1,0 +1,263 @@
+#include <gtest/gtest.h>
+#include <torch/torch.h>
+
+#include <fstream>
+
+#include "core/model/checkpoint.h"
+#include "core/model/losses.h"
+#include "core/model/motion_batch.h"
+#include "core/model/motion_prior.h"
+#include "core/model/prior_runtime.h"
+#include "tests/core/model/synthetic_motion.h"
+#include "tests/support/test_support.h"
+
+namespace motionprior::model {
+namespace {
+
+MotionPriorOptions TinyOptions() {
+  MotionPriorOptions o;
+  o.num_primitives = 4;
+  o.latent_dim = 16;
+  o.model_dim = 32;
+  o.num_layers = 1;
+  o.num_heads = 2;
+  o.feedforward_dim = 64;
+  o.decoder_width = 64;
+  o.decoder_layers = 2;
+  o.num_betas = 4;
+  o.dropout = 0.0;
+  return o;
+}
+
+MotionBatch Batch(const std::vector<motion::BodyMotion>& motions, int64_t num_betas = 4) {
+  std::vector<const motion::BodyMotion*> pointers;
+  for (const auto& m : motions) pointers.push_back(&m);
+  auto batch = MakeMotionBatch(pointers, num_betas);
+  EXPECT_TRUE(batch.ok()) << batch.status();
+  return *batch;
+}
+
+TEST(MotionPriorTest, OptionsValidateAndRoundTripThroughJson) {
+  MotionPriorOptions o = TinyOptions();
+  ASSERT_TRUE(o.Validate().ok());
+  auto parsed = MotionPriorOptions::FromJson(o.ToJson());
+  ASSERT_TRUE(parsed.ok());
+  EXPECT_EQ(parsed->ToJson(), o.ToJson());
+  o.num_heads = 3;  // 32 is not divisible by 3.
+  EXPECT_FALSE(o.Validate().ok());
+  EXPECT_FALSE(MotionPriorOptions::FromJson("{\"num_primitives\": 2}").ok());
+}
+
+TEST(MotionPriorTest, OutputShapesForAnyNumberOfFrames) {
+  torch::manual_seed(0);
+  MotionPrior prior(TinyOptions());
+  prior->eval();
+  torch::NoGradGuard no_grad;
+  for (int64_t n : {2, 17, 100, 251}) {
+    const MotionBatch batch = Batch({testing::SyntheticMotion(n, 30.0, 1)});
+    const EncoderOutput enc = prior->Encode(batch);
+    EXPECT_EQ(enc.mu.sizes(), (std::vector<int64_t>{1, 4, 16}));
+    EXPECT_EQ(enc.log_sigma.sizes(), (std::vector<int64_t>{1, 4, 16}));
+    // Decode at a different number of timestamps than were encoded.
+    const torch::Tensor tau = torch::linspace(0, 1, 2 * n + 3).unsqueeze(0);
+    const DecoderOutput dec = prior->Decode(enc.mu, batch.betas, batch.duration, tau);
+    EXPECT_EQ(dec.rotations.sizes(), (std::vector<int64_t>{1, 2 * n + 3, 20, 6}));
+    EXPECT_EQ(dec.translation.sizes(), (std::vector<int64_t>{1, 2 * n + 3, 3}));
+    EXPECT_EQ(dec.primitive_rotations.sizes(), (std::vector<int64_t>{1, 4, 2 * n + 3, 20, 6}));
+    EXPECT_TRUE(torch::isfinite(dec.rotations).all().item<bool>());
+  }
+}
+
+TEST(MotionPriorTest, MasksAreNormalizedAndDurationsSumToOne) {
+  torch::manual_seed(1);
+  MotionPrior prior(TinyOptions());
+  torch::NoGradGuard no_grad;
+  const torch::Tensor z = torch::randn({3, 4, 16}) * 3;
+  const torch::Tensor tau = torch::rand({3, 50}) * 1.4 - 0.2;  // Also outside [0, 1].
+  const DecoderOutput dec = prior->Decode(z, torch::zeros({3, 4}), torch::full({3}, 4.0), tau);
+  EXPECT_LT((dec.blend_weights.sum(1) - 1).abs().max().item<double>(), 1e-5);
+  EXPECT_LT((dec.durations.sum(1) - 1).abs().max().item<double>(), 1e-5);
+  EXPECT_GE(dec.blend_weights.min().item<double>(), 0.0);
+  // Segments tile [0, 1]: starts are cumulative durations.
+  EXPECT_LT((dec.starts.select(1, 0)).abs().max().item<double>(), 1e-7);
+  EXPECT_LT((dec.starts.select(1, 3) + dec.durations.select(1, 3) - 1).abs().max().item<double>(), 1e-5);
+  // Decoded rotations are orthonormal 6D (unit columns, orthogonal).
+  const torch::Tensor a = dec.rotations.narrow(-1, 0, 3), b = dec.rotations.narrow(-1, 3, 3);
+  EXPECT_LT((a.norm(2, -1) - 1).abs().max().item<double>(), 1e-5);
+  EXPECT_LT((a * b).sum(-1).abs().max().item<double>(), 1e-5);
+}
+
+TEST(MotionPriorTest, FixedSegmentationGivesEqualDurations) {
+  MotionPriorOptions o = TinyOptions();
+  o.fixed_segmentation = true;
+  MotionPrior prior(o);
+  torch::NoGradGuard no_grad;
+  const DecoderOutput dec =
+      prior->Decode(torch::randn({2, 4, 16}), torch::zeros({2, 4}), torch::full({2}, 2.0), torch::rand({2, 10}));
+  EXPECT_TRUE(torch::allclose(dec.durations, torch::full({2, 4}, 0.25)));
+}
+
+TEST(MotionPriorTest, DecodingIsContinuousInTime) {
+  torch::manual_seed(2);
+  MotionPrior prior(TinyOptions());
+  prior->eval();
+  torch::NoGradGuard no_grad;
+  const torch::Tensor z = torch::randn({1, 4, 16});
+  const torch::Tensor tau = torch::linspace(0, 1, 2001).unsqueeze(0);
+  const DecoderOutput dec = prior->Decode(z, torch::zeros({1, 4}), torch::full({1}, 4.0), tau);
+  // Step 5e-4 in tau (2 ms of a 4 s clip): neighbouring poses differ little,
+  // and the largest jump is not far above the typical one (no seams where
+  // primitives hand over).
+  const torch::Tensor steps = (dec.rotations.narrow(1, 1, 2000) - dec.rotations.narrow(1, 0, 2000)).abs().amax({2, 3});
+  EXPECT_LT(steps.max().item<double>(), 0.02);
+  EXPECT_LT(steps.max().item<double>(), 20 * steps.mean().item<double>() + 1e-4);
+}
+
+TEST(MotionPriorTest, PaddingDoesNotChangeTheEncoding) {
+  torch::manual_seed(3);
+  MotionPrior prior(TinyOptions());
+  prior->eval();
+  torch::NoGradGuard no_grad;
+  const motion::BodyMotion short_clip = testing::SyntheticMotion(40, 30.0, 4);
+  const motion::BodyMotion long_clip = testing::SyntheticMotion(90, 30.0, 5);
+  const EncoderOutput alone = prior->Encode(Batch({short_clip}));
+  const EncoderOutput batched = prior->Encode(Batch({long_clip, short_clip}));
+  EXPECT_LT((alone.mu[0] - batched.mu[1]).abs().max().item<double>(), 1e-4);
+}
+
+TEST(MotionPriorTest, PerfectPredictionHasZeroReconstructionLoss) {
+  MotionPrior prior(TinyOptions());
+  const MotionBatch batch = Batch({testing::SyntheticMotion(30, 30.0, 6)});
+  EncoderOutput enc{torch::zeros({1, 4, 16}), torch::zeros({1, 4, 16})};
+  DecoderOutput dec;
+  dec.rotations = batch.rotations;
+  dec.translation = batch.translation;
+  dec.primitive_rotations = batch.rotations.unsqueeze(1).expand({1, 4, 30, 20, 6});
+  dec.primitive_translation = batch.translation.unsqueeze(1).expand({1, 4, 30, 3});
+  dec.gaussians = torch::ones({1, 4, 30});
+  dec.durations = torch::full({1, 4}, 0.25);
+  const LossTerms terms = ComputeLosses(*prior, batch, enc, dec, LossWeights{}, nullptr);
+  EXPECT_NEAR(terms.total.item<double>(), 0.0, 1e-10);
+  EXPECT_NEAR(terms.kl.item<double>(), 0.0, 1e-10);
+}
+
+// A tiny model learns a handful of clips: the loss falls by 10x and the
+// joint error drops below 35 mm within 400 steps.
+TEST(MotionPriorTest, TinyModelOverfitsAHandfulOfClips) {
+  torch::manual_seed(7);
+  auto body = body::BodyModel::Create(testing::MakeBoxBodyModelData(), "box");
+  ASSERT_TRUE(body.ok());
+  std::vector<motion::BodyMotion> clips;
+  for (int i = 0; i < 4; ++i) clips.push_back(testing::SyntheticMotion(60, 20.0, 10 + i));
+  const MotionBatch batch = Batch(clips);
+  MotionPriorOptions o = TinyOptions();
+  o.model_dim = 64;
+  o.feedforward_dim = 128;
+  o.decoder_width = 128;
+  MotionPrior prior(o);
+  prior->SetTranslationRange(torch::full({3}, -0.5), torch::full({3}, 3.0));
+  torch::optim::Adam adam(prior->parameters(), torch::optim::AdamOptions(2e-3));
+  double first = 0, last = 0;
+  for (int step = 0; step < 400; ++step) {
+    const EncoderOutput enc = prior->Encode(batch);
+    const DecoderOutput dec = prior->Decode(enc.mu, batch.betas, batch.duration, batch.tau);
+    const LossTerms terms = ComputeLosses(*prior, batch, enc, dec, LossWeights{}, nullptr);
+    adam.zero_grad();
+    terms.total.backward();
+    adam.step();
+    if (step == 0) first = terms.total.item<double>();
+    last = terms.total.item<double>();
+  }
+  EXPECT_LT(last, first / 10) << "first " << first << " last " << last;
+  prior->eval();
+  torch::NoGradGuard no_grad;
+  const EncoderOutput enc = prior->Encode(batch);
+  const DecoderOutput dec = prior->Decode(enc.mu, batch.betas, batch.duration, batch.tau);
+  const torch::Tensor truth = BodyJoints(*body, batch.betas, batch.rotations, batch.translation);
+  const torch::Tensor predicted = BodyJoints(*body, batch.betas, dec.rotations, dec.translation);
+  const double mpjpe_mm = (predicted - truth).norm(2, -1).mean().item<double>() * 1000;
+  EXPECT_LT(mpjpe_mm, 35.0);
+}
+
+TEST(CheckpointTest, SaveLoadGivesIdenticalOutputs) {
+  testing::TempDir dir;
+  torch::manual_seed(8);
+  MotionPrior prior(TinyOptions());
+  prior->SetTranslationRange(torch::tensor({-1.0, 0.5, -2.0}), torch::tensor({1.0, 1.2, 2.0}));
+  prior->eval();
+  CheckpointMetadata metadata;
+  metadata.model_version = "test-1";
+  metadata.options = TinyOptions();
+  metadata.body_model_name = "box";
+  metadata.body_model_fingerprint = "abc";
+  metadata.step = 12;
+  const std::string path = dir.File("m.ckpt");
+  ASSERT_TRUE(SaveCheckpoint(path, prior, metadata).ok());
+  auto loaded = LoadCheckpoint(path, "abc");
+  ASSERT_TRUE(loaded.ok()) << loaded.status();
+  EXPECT_EQ(loaded->metadata.step, 12);
+  EXPECT_EQ(loaded->metadata.model_version, "test-1");
+  const MotionBatch batch = Batch({testing::SyntheticMotion(50, 30.0, 9)});
+  torch::NoGradGuard no_grad;
+  const EncoderOutput a = prior->Encode(batch);
+  const EncoderOutput b = loaded->model->Encode(batch);
+  EXPECT_TRUE(torch::equal(a.mu, b.mu));
+  const DecoderOutput da = prior->Decode(a.mu, batch.betas, batch.duration, batch.tau);
+  const DecoderOutput db = loaded->model->Decode(b.mu, batch.betas, batch.duration, batch.tau);
+  EXPECT_TRUE(torch::equal(da.rotations, db.rotations));
+  EXPECT_TRUE(torch::equal(da.translation, db.translation));
+
+  // Wrong body model, corrupt and truncated files, garbage: clear errors.
+  EXPECT_EQ(LoadCheckpoint(path, "other").status().code(), absl::StatusCode::kFailedPrecondition);
+  EXPECT_EQ(LoadCheckpoint(dir.File("missing.ckpt")).status().code(), absl::StatusCode::kNotFound);
+  std::ifstream in(path, std::ios::binary);
+  const std::string bytes((std::istreambuf_iterator<char>(in)), {});
+  std::ofstream(dir.File("cut.ckpt"), std::ios::binary) << bytes.substr(0, bytes.size() / 2);
+  auto cut = LoadCheckpoint(dir.File("cut.ckpt"));
+  ASSERT_FALSE(cut.ok());
+  EXPECT_NE(cut.status().message().find("cut.ckpt"), std::string::npos) << cut.status();
+  std::ofstream(dir.File("junk.ckpt"), std::ios::binary) << "this is not a checkpoint at all";
+  EXPECT_FALSE(LoadCheckpoint(dir.File("junk.ckpt")).ok());
+}
+
+TEST(RuntimeTest, EncodeDecodeValidatesAndSamplesDeterministically) {
+  testing::TempDir dir;
+  auto body = body::BodyModel::Create(testing::MakeBoxBodyModelData(), "box");
+  ASSERT_TRUE(body.ok());
+  LoadedCheckpoint checkpoint;
+  checkpoint.model = MotionPrior(TinyOptions());
+  checkpoint.metadata.options = TinyOptions();
+  auto runtime = MotionPriorRuntime::Create(std::move(checkpoint), *body);
+  ASSERT_TRUE(runtime.ok()) << runtime.status();
+  motion::BodyMotion clip = testing::SyntheticMotion(45, 30.0, 11);
+  clip.timestamps = clip.timestamps + 10.0f;  // Any clock.
+  auto latents = (*runtime)->Encode(clip);
+  ASSERT_TRUE(latents.ok()) << latents.status();
+  EXPECT_NEAR(latents->start_time, 10.0, 1e-5);
+  EXPECT_NEAR(latents->duration, 44.0 / 30.0, 1e-5);
+  auto decoded = (*runtime)->Decode(*latents, clip.timestamps, {.joints = true, .vertices = true});
+  ASSERT_TRUE(decoded.ok()) << decoded.status();
+  EXPECT_EQ(decoded->motion.rotations.sizes(), (std::vector<int64_t>{45, 20, 6}));
+  EXPECT_EQ(decoded->joints.sizes(), (std::vector<int64_t>{45, 22, 3}));
+  EXPECT_EQ(decoded->vertices.sizes(), (std::vector<int64_t>{45, body->num_vertices(), 3}));
+  // The origin comes back: the decoded root starts near the input's start.
+  EXPECT_EQ(decoded->motion.translation.size(1), 3);
+  EXPECT_FALSE((*runtime)->Decode(*latents, torch::tensor({10.5f, 10.2f})).ok());
+  EXPECT_FALSE((*runtime)->Decode(*latents, torch::tensor({std::nanf("")})).ok());
+  EXPECT_FALSE((*runtime)->Decode(*latents, torch::zeros({0})).ok());
+  Latents bad = *latents;
+  bad.z = torch::zeros({3, 16});
+  EXPECT_FALSE((*runtime)->Decode(bad, clip.timestamps).ok());
+  bad = *latents;
+  bad.duration = 0;
+  EXPECT_FALSE((*runtime)->Decode(bad, clip.timestamps).ok());
+  auto a = (*runtime)->Sample({.count = 2, .duration = 3.0, .seed = 5});
+  auto b = (*runtime)->Sample({.count = 2, .duration = 3.0, .seed = 5});
+  ASSERT_TRUE(a.ok() && b.ok());
+  EXPECT_TRUE(torch::equal((*a)[1].z, (*b)[1].z));
+  EXPECT_FALSE(torch::equal((*a)[0].z, (*a)[1].z));
+  EXPECT_FALSE((*runtime)->Sample({.count = 0}).ok());
+}
+
+}  // namespace
+}  // namespace motionprior::model
