@@ -23,6 +23,8 @@ find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(spdlog CONFIG REQUIRED)
 find_package(CLI11 CONFIG REQUIRED)
 find_package(nlohmann_json CONFIG REQUIRED)
+find_package(Protobuf REQUIRED)
+find_package(gRPC CONFIG REQUIRED)
 find_package(ZLIB REQUIRED)
 # libzip's CMake config is broken on bookworm (it expects zipcmp): pkg-config.
 find_package(PkgConfig REQUIRED)
@@ -42,6 +44,9 @@ endfunction()
 
 add_subdirectory(core)
 add_subdirectory(tools)
+add_subdirectory(proto)
+add_subdirectory(server)
+add_subdirectory(client)
 
 if(MOTIONPRIOR_BUILD_TESTS)
   find_package(GTest CONFIG REQUIRED)

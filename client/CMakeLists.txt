@@ -1,0 +1,1 @@
+# motionprior client

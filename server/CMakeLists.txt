@@ -1,0 +1,1 @@
+# motionprior server (filled in below)
