@@ -41,14 +41,15 @@ absl::Status WriteFilmStrip(const std::string& path, const mm::BodyMotion& motio
     const at::Tensor v = posed->vertices[0][0].to(at::kDouble).contiguous();
     const std::vector<double> vertices(v.data_ptr<double>(), v.data_ptr<double>() + v.numel());
     for (int row = 0; row < 2; ++row) {
-      auto image = render::RenderMesh(vertices, face_list, row == 0 ? render::FrontCamera() : render::SideCamera(),
-                                      options);
+      auto image =
+          render::RenderMesh(vertices, face_list, row == 0 ? render::FrontCamera() : render::SideCamera(), options);
       if (!image.ok()) return image.status();
       for (int y = 0; y < image->height; ++y) {
         std::copy(image->rgb.begin() + static_cast<size_t>(y) * image->width * 3,
                   image->rgb.begin() + static_cast<size_t>(y + 1) * image->width * 3,
                   strip.rgb.begin() + (static_cast<size_t>(row * options.height + y) * strip.width +
-                                       static_cast<size_t>(i) * options.width) * 3);
+                                       static_cast<size_t>(i) * options.width) *
+                                          3);
       }
     }
   }
@@ -107,8 +108,8 @@ int main(int argc, char** argv) {
   std::printf("%s\n", summary.BriefReport().c_str());
   if (per_bone) {
     for (const mm::BoneError& b : summary.bones) {
-      std::printf("  %-30s %s mean %7.3f max %7.3f deg\n", b.name.c_str(), b.structural ? "(structural)" : "            ",
-                  b.mean(), b.max_degrees);
+      std::printf("  %-30s %s mean %7.3f max %7.3f deg\n", b.name.c_str(),
+                  b.structural ? "(structural)" : "            ", b.mean(), b.max_degrees);
     }
   }
   if (resample_fps > 0) {

@@ -53,7 +53,8 @@ absl::StatusOr<BodyMotion> RotateAboutVertical(const BodyMotion& motion, double 
   MP_RETURN_IF_ERROR(CheckPelvis(pelvis_rest));
   if (!std::isfinite(angle)) return absl::InvalidArgumentError("RotateAboutVertical: angle is not finite");
   return CatchTorchErrors("RotateAboutVertical", [&]() -> absl::StatusOr<BodyMotion> {
-    const at::Tensor turn = geometry::AxisRotationMatrix(at::tensor(angle, at::kDouble), 'Y').to(at::kFloat).reshape({3, 3});
+    const at::Tensor turn =
+        geometry::AxisRotationMatrix(at::tensor(angle, at::kDouble), 'Y').to(at::kFloat).reshape({3, 3});
     BodyMotion out = motion;
     const at::Tensor root = geometry::SixDToMatrix(motion.rotations.select(1, 0));  // [T, 3, 3]
     at::Tensor rotations = motion.rotations.clone();

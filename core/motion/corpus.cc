@@ -15,9 +15,12 @@ namespace motionprior::motion {
 
 const char* SplitName(Split split) {
   switch (split) {
-    case Split::kTrain: return "train";
-    case Split::kValidation: return "validation";
-    case Split::kTest: return "test";
+    case Split::kTrain:
+      return "train";
+    case Split::kValidation:
+      return "validation";
+    case Split::kTest:
+      return "test";
   }
   return "?";
 }
@@ -75,8 +78,8 @@ absl::Status WriteCorpus(const Corpus& corpus, const std::string& path) {
       const BodyMotion& c = corpus.clips[i];
       MP_RETURN_IF_ERROR(ValidateBodyMotion(c));
       if (c.betas.size(0) != num_betas) {
-        return absl::InvalidArgumentError(absl::StrCat("WriteCorpus: clip ", c.name, " has ", c.betas.size(0),
-                                                       " betas, the first clip ", num_betas));
+        return absl::InvalidArgumentError(
+            absl::StrCat("WriteCorpus: clip ", c.name, " has ", c.betas.size(0), " betas, the first clip ", num_betas));
       }
       rotations.push_back(c.rotations.to(at::kFloat));
       translation.push_back(c.translation.to(at::kFloat));
@@ -118,12 +121,14 @@ absl::StatusOr<Corpus> LoadCorpus(const std::string& path) {
   MP_ASSIGN_OR_RETURN(io::NpzArchive archive, io::ReadNpz(path));
   MP_ASSIGN_OR_RETURN(const io::NpyArray* format, archive.Get("format"));
   if (format->StringAt(0) != "motionprior-corpus") {
-    return absl::InvalidArgumentError(absl::StrCat(path, ": not a motionprior corpus (format '", format->StringAt(0), "')"));
+    return absl::InvalidArgumentError(
+        absl::StrCat(path, ": not a motionprior corpus (format '", format->StringAt(0), "')"));
   }
   MP_ASSIGN_OR_RETURN(const io::NpyArray* version_array, archive.Get("version"));
   MP_ASSIGN_OR_RETURN(at::Tensor version, io::NpyToTensor(*version_array, path + ":version"));
   if (version.numel() != 1 || version.item<int64_t>() != kCorpusVersion) {
-    return absl::InvalidArgumentError(absl::StrCat(path, ": corpus version ", version.numel() ? version.item<int64_t>() : -1,
+    return absl::InvalidArgumentError(absl::StrCat(path, ": corpus version ",
+                                                   version.numel() ? version.item<int64_t>() : -1,
                                                    ", this program reads version ", kCorpusVersion));
   }
   return CatchTorchErrors("LoadCorpus", [&]() -> absl::StatusOr<Corpus> {

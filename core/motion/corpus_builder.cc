@@ -88,7 +88,8 @@ std::string CorpusBuildSummary::QualityReport() const {
 std::string CorpusBuildSummary::BriefReport() const {
   std::string out = absl::StrFormat("%d manifest rows, %d source frames, %.1f s\n", rows, source_frames, seconds);
   absl::StrAppend(&out, "by split:\n");
-  for (const auto& [k, v] : by_split) absl::StrAppendFormat(&out, "  %-28s %5d clips %8.2f min\n", k, v.first, v.second);
+  for (const auto& [k, v] : by_split)
+    absl::StrAppendFormat(&out, "  %-28s %5d clips %8.2f min\n", k, v.first, v.second);
   absl::StrAppend(&out, "by rig:\n");
   for (const auto& [k, v] : by_rig) absl::StrAppendFormat(&out, "  %-28s %5d clips %8.2f min\n", k, v.first, v.second);
   absl::StrAppend(&out, "by split/rig:\n");
@@ -215,9 +216,9 @@ absl::StatusOr<Corpus> BuildCorpus(const CorpusBuildOptions& options, const body
   if (progress) progress(static_cast<int64_t>(rows.size()), static_cast<int64_t>(rows.size()), "");
   sum.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_time).count();
   if (corpus.clips.empty()) {
-    return absl::FailedPreconditionError(absl::StrCat("no clip could be imported (", sum.skipped.size(),
-                                                      " skipped; first: ",
-                                                      sum.skipped.empty() ? "" : sum.skipped[0].reason, ")"));
+    return absl::FailedPreconditionError(
+        absl::StrCat("no clip could be imported (", sum.skipped.size(),
+                     " skipped; first: ", sum.skipped.empty() ? "" : sum.skipped[0].reason, ")"));
   }
   return corpus;
 }

@@ -55,9 +55,7 @@ bool FrameFromTwoVectors(const Vec3& primary, const Vec3& secondary, Mat3* frame
   return true;
 }
 
-double AngleDegrees(const Vec3& a, const Vec3& b) {
-  return std::atan2(a.cross(b).norm(), a.dot(b)) * kRadToDeg;
-}
+double AngleDegrees(const Vec3& a, const Vec3& b) { return std::atan2(a.cross(b).norm(), a.dot(b)) * kRadToDeg; }
 
 struct BonePair {
   int64_t from = 0, to = 0;
@@ -68,7 +66,8 @@ struct BonePair {
 
 absl::Status RetargetOptions::Validate() const {
   if (num_betas < 0) return absl::InvalidArgumentError("RetargetOptions.num_betas must be >= 0");
-  if (!(beta_regularization >= 0)) return absl::InvalidArgumentError("RetargetOptions.beta_regularization must be >= 0");
+  if (!(beta_regularization >= 0))
+    return absl::InvalidArgumentError("RetargetOptions.beta_regularization must be >= 0");
   if (!(max_abs_beta > 0)) return absl::InvalidArgumentError("RetargetOptions.max_abs_beta must be > 0");
   if (!(fps >= 0) || !std::isfinite(fps)) return absl::InvalidArgumentError("RetargetOptions.fps must be >= 0");
   return absl::OkStatus();
@@ -111,8 +110,8 @@ absl::StatusOr<RetargetTarget> RetargetTarget::FromBodyModel(const body::BodyMod
   return CatchTorchErrors("RetargetTarget::FromBodyModel", [&]() -> absl::StatusOr<RetargetTarget> {
     const auto& parents = model.data().parents;
     if (model.num_joints() < body::kSmplNumBodyJoints) {
-      return absl::InvalidArgumentError(absl::StrCat(model.name(), ": has ", model.num_joints(),
-                                                     " joints; retargeting needs the SMPL tree (>= 22)"));
+      return absl::InvalidArgumentError(
+          absl::StrCat(model.name(), ": has ", model.num_joints(), " joints; retargeting needs the SMPL tree (>= 22)"));
     }
     for (int64_t j = 0; j < body::kSmplNumBodyJoints; ++j) {
       if (parents[j] != body::SmplParents()[j]) {
@@ -139,7 +138,8 @@ absl::StatusOr<RetargetTarget> RetargetTarget::FromBodyModel(const body::BodyMod
       target.rest_joints[j] = Vec3(r[0], r[1], r[2]);
       target.joint_shape_dirs[j] = Eigen::MatrixXd::Zero(3, s);
       for (int64_t a = 0; a < 3 && s > 0; ++a) {
-        for (int64_t k = 0; k < s; ++k) target.joint_shape_dirs[j](a, k) = dirs.data_ptr<double>()[(src * 3 + a) * s + k];
+        for (int64_t k = 0; k < s; ++k)
+          target.joint_shape_dirs[j](a, k) = dirs.data_ptr<double>()[(src * 3 + a) * s + k];
       }
     }
     return target;
@@ -184,12 +184,10 @@ absl::StatusOr<BodyMotion> Retarget(const SkeletonMotion& m, const JointMap& map
   const int64_t trim = options.trim_start_frames >= 0 ? options.trim_start_frames : map.trim_start_frames;
   const int64_t frames = m.num_frames - trim;
   if (frames < 2) {
-    return absl::InvalidArgumentError(absl::StrCat(m.source, ": ", m.num_frames, " frames, ", trim,
-                                                   " trimmed: fewer than 2 left"));
+    return absl::InvalidArgumentError(
+        absl::StrCat(m.source, ": ", m.num_frames, " frames, ", trim, " trimmed: fewer than 2 left"));
   }
-  const double unit = map.units_to_metres ? *map.units_to_metres
-                      : m.metres_per_unit > 0 ? m.metres_per_unit
-                                              : 0.01;
+  const double unit = map.units_to_metres ? *map.units_to_metres : m.metres_per_unit > 0 ? m.metres_per_unit : 0.01;
   const double fps = options.fps > 0 ? options.fps : m.fps;
   const Mat3 axes = map.source_to_target;
 
@@ -261,7 +259,8 @@ absl::StatusOr<BodyMotion> Retarget(const SkeletonMotion& m, const JointMap& map
         if (source_length[b] < kMinBoneLength) continue;
         const Vec3 v = joints[bones[b].to] - joints[bones[b].from];
         if (v.norm() < kMinBoneLength) continue;
-        const Eigen::RowVectorXd row = v.normalized().transpose() *
+        const Eigen::RowVectorXd row =
+            v.normalized().transpose() *
             (target.joint_shape_dirs[bones[b].to].leftCols(s) - target.joint_shape_dirs[bones[b].from].leftCols(s));
         normal += row.transpose() * row;
         rhs -= row.transpose() * (v.norm() - source_length[b]);

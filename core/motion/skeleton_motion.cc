@@ -22,16 +22,16 @@ absl::Status ValidateSkeletonMotion(const SkeletonMotion& m) {
   if (m.parents[0] != -1) return absl::InvalidArgumentError(absl::StrCat(m.source, ": joint 0 must be the root"));
   for (int64_t j = 1; j < joints; ++j) {
     if (m.parents[j] < 0 || m.parents[j] >= j) {
-      return absl::InvalidArgumentError(
-          absl::StrCat(m.source, ": joint '", m.names[j], "' has parent ", m.parents[j], ", expected one in [0, ", j, ")"));
+      return absl::InvalidArgumentError(absl::StrCat(m.source, ": joint '", m.names[j], "' has parent ", m.parents[j],
+                                                     ", expected one in [0, ", j, ")"));
     }
   }
   if (m.num_frames <= 0) return absl::InvalidArgumentError(absl::StrCat(m.source, ": the motion has no frames"));
   if (static_cast<int64_t>(m.local_rotations.size()) != m.num_frames * joints ||
       static_cast<int64_t>(m.root_positions.size()) != m.num_frames ||
       (!m.joint_translations.empty() && static_cast<int64_t>(m.joint_translations.size()) != m.num_frames * joints)) {
-    return absl::InvalidArgumentError(absl::StrCat(m.source, ": per-frame arrays do not match ", m.num_frames,
-                                                   " frames x ", joints, " joints"));
+    return absl::InvalidArgumentError(
+        absl::StrCat(m.source, ": per-frame arrays do not match ", m.num_frames, " frames x ", joints, " joints"));
   }
   if (!(m.fps > 0.0) || !std::isfinite(m.fps)) {
     return absl::InvalidArgumentError(absl::StrCat(m.source, ": frame rate ", m.fps, " is not positive"));
@@ -83,8 +83,8 @@ void ComputePose(const SkeletonMotion& m, int64_t frame, SkeletonPose* pose) {
 absl::Status DropLeadingFrames(int64_t count, SkeletonMotion* m) {
   if (count <= 0) return absl::OkStatus();
   if (count >= m->num_frames) {
-    return absl::InvalidArgumentError(absl::StrCat(m->source, ": cannot drop ", count, " leading frames of ",
-                                                   m->num_frames));
+    return absl::InvalidArgumentError(
+        absl::StrCat(m->source, ": cannot drop ", count, " leading frames of ", m->num_frames));
   }
   const int64_t joints = m->num_joints();
   m->local_rotations.erase(m->local_rotations.begin(), m->local_rotations.begin() + count * joints);

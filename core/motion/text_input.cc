@@ -45,7 +45,8 @@ bool LineCursor::Next() {
   size_t end = text_.find('\n', pos_);
   if (end == absl::string_view::npos) end = text_.size();
   line_ = text_.substr(pos_, end - pos_);
-  while (!line_.empty() && (line_.back() == '\r' || line_.back() == ' ' || line_.back() == '\t')) line_.remove_suffix(1);
+  while (!line_.empty() && (line_.back() == '\r' || line_.back() == ' ' || line_.back() == '\t'))
+    line_.remove_suffix(1);
   pos_ = end + 1;
   ++line_number_;
   return true;

@@ -50,7 +50,8 @@ TEST(AugmentTest, RotateAboutVerticalTurnsJoints) {
   const BodyMotion m = RandomMotion(6, 30.0, 4, 13);
   auto turned = RotateAboutVertical(m, 0.7, PelvisRest(model, m));
   ASSERT_TRUE(turned.ok()) << turned.status();
-  const at::Tensor turn = geometry::AxisRotationMatrix(at::tensor(0.7, at::kDouble), 'Y').to(at::kFloat).reshape({3, 3});
+  const at::Tensor turn =
+      geometry::AxisRotationMatrix(at::tensor(0.7, at::kDouble), 'Y').to(at::kFloat).reshape({3, 3});
   const at::Tensor expected = at::matmul(Joints(model, m), turn.t());
   EXPECT_LT((Joints(model, *turned) - expected).abs().max().item<double>(), 1e-4);
 }
@@ -74,11 +75,12 @@ TEST(ResampleTest, KeepsPosesAtOriginalTimestamps) {
   ASSERT_TRUE(doubled.ok()) << doubled.status();
   ASSERT_EQ(doubled->num_frames(), 49);
   const at::Tensor even = at::arange(0, 49, 2, at::kLong);
-  EXPECT_LT(MaxRotationDifferenceDegrees(m, [&] {
-              BodyMotion e = *doubled;
-              e.rotations = doubled->rotations.index_select(0, even);
-              return e;
-            }()),
+  EXPECT_LT(MaxRotationDifferenceDegrees(m,
+                                         [&] {
+                                           BodyMotion e = *doubled;
+                                           e.rotations = doubled->rotations.index_select(0, even);
+                                           return e;
+                                         }()),
             1e-3);
   EXPECT_LT((doubled->translation.index_select(0, even) - m.translation).abs().max().item<double>(), 1e-5);
 }
@@ -91,7 +93,8 @@ TEST(ResampleTest, SlerpsHalfway) {
   m.rotations = geometry::MatrixToSixD(r).to(at::kFloat);
   auto half = ResampleAt(m, at::tensor({0.5f}));
   ASSERT_TRUE(half.ok()) << half.status();
-  const at::Tensor expected = geometry::AxisRotationMatrix(at::full({body::kNumModelledJoints}, M_PI / 4, at::kDouble), 'Z');
+  const at::Tensor expected =
+      geometry::AxisRotationMatrix(at::full({body::kNumModelledJoints}, M_PI / 4, at::kDouble), 'Z');
   EXPECT_LT((geometry::SixDToMatrix(half->rotations[0].to(at::kDouble)) - expected).abs().max().item<double>(), 1e-5);
   EXPECT_LT((half->translation[0] - 0.5 * (m.translation[0] + m.translation[1])).abs().max().item<double>(), 1e-6);
 }

@@ -3,8 +3,8 @@
 #include <gtest/gtest.h>
 
 #include <cstdio>
-#include <iostream>
 #include <filesystem>
+#include <iostream>
 
 #include "core/body/body_model.h"
 #include "core/motion/clip_importer.h"
@@ -54,11 +54,11 @@ class RealDataTest : public ::testing::Test {
 TEST_F(RealDataTest, EveryRigRetargetsWithinGoals) {
   MP_SKIP_WITHOUT_SHARED_DATA(shared);
   ClipImporter importer(&maps_, &target_);
-  for (const Case& c : {Case{"cmu_mb/02_01.bvh.gz", "cmu_mb", 0}, Case{"cmu_daz/60_01.bvh.gz", "cmu_daz", 60},
-                        Case{"cmu_daz2/02_02.bvh.gz", "cmu_daz2", 0},
-                        Case{"cmu_iclone_cc/01_08.bvh.gz", "cmu_iclone_cc", 0},
-                        Case{"cmu_iclone_cc/02_01.bvh.gz", "cmu_iclone_cc", 0},
-                        Case{"hdm05/amc/HDM_bd_lieDownFloor_001_120.amc.gz", "hdm05", 0}}) {
+  for (const Case& c :
+       {Case{"cmu_mb/02_01.bvh.gz", "cmu_mb", 0}, Case{"cmu_daz/60_01.bvh.gz", "cmu_daz", 60},
+        Case{"cmu_daz2/02_02.bvh.gz", "cmu_daz2", 0}, Case{"cmu_iclone_cc/01_08.bvh.gz", "cmu_iclone_cc", 0},
+        Case{"cmu_iclone_cc/02_01.bvh.gz", "cmu_iclone_cc", 0},
+        Case{"hdm05/amc/HDM_bd_lieDownFloor_001_120.amc.gz", "hdm05", 0}}) {
     SCOPED_TRACE(c.file);
     ClipRequest request{shared + "/mocap/" + c.file, MotionFormat::kAuto, c.rig, c.fps, ""};
     RetargetSummary summary;
@@ -153,9 +153,9 @@ TEST_F(RealDataTest, SameTakeInTwoRigsAgrees) {
   EXPECT_LT(mb_cc.mean().item<double>(), 25.0);
   EXPECT_LT(mb_daz.mean().item<double>(), 25.0);
   for (const char* take : {"02_02", "03_01", "06_01"}) {
-    const at::Tensor d = MedianLocalDifference(import((std::string("cmu_daz2/") + take + ".bvh.gz").c_str(), "cmu_daz2"),
-                                               import((std::string("cmu_iclone_cc/") + take + ".bvh.gz").c_str(),
-                                                      "cmu_iclone_cc"));
+    const at::Tensor d =
+        MedianLocalDifference(import((std::string("cmu_daz2/") + take + ".bvh.gz").c_str(), "cmu_daz2"),
+                              import((std::string("cmu_iclone_cc/") + take + ".bvh.gz").c_str(), "cmu_iclone_cc"));
     PrintDifference((std::string(take) + " cmu_daz2 vs cmu_iclone_cc").c_str(), d);
     EXPECT_LT(d.index_select(0, legs).max().item<double>(), 15.0);
     EXPECT_LT(d.mean().item<double>(), 25.0);
