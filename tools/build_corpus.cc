@@ -52,7 +52,7 @@ int main(int argc, char** argv) {
   std::string out_path = "build/corpus_v1.npz";
   std::string validation = "HDM05:mm,CMU:05", test, links = "CMU:60=CMU:61", amass_dir;
   bool no_fit_betas = false;
-  std::string inspect;
+  std::string inspect, quality_csv;
   app.add_option("--manifest", options.manifest_path, "manifest CSV (empty: none)");
   app.add_option("--data_dir", options.data_dir, "folder of the manifest's paths (default: the manifest's folder)");
   app.add_option("--model", model_path, "body model .npz (SMPL layout)");
@@ -66,6 +66,7 @@ int main(int argc, char** argv) {
   app.add_option("--max_clips", options.max_clips, "import at most this many rows (0: all)");
   app.add_option("--num_betas", options.retarget.num_betas, "shape coefficients per clip");
   app.add_flag("--no_fit_betas", no_fit_betas, "keep beta = 0 instead of fitting bone lengths");
+  app.add_option("--quality_csv", quality_csv, "write every clip's retargeting error (degrees) to this CSV");
   app.add_option("--inspect", inspect, "load this corpus file, print its splits and the load time, and exit");
   CLI11_PARSE(app, argc, argv);
   if (!inspect.empty()) {
@@ -127,5 +128,14 @@ int main(int argc, char** argv) {
               options.fps > 0 ? (std::to_string(options.fps) + " fps").c_str() : "native fps",
               corpus->body_model.c_str());
   std::printf("%s", summary.BriefReport().c_str());
+  if (!quality_csv.empty()) {
+    std::ofstream out(quality_csv);
+    out << summary.QualityCsv();
+    if (!out) {
+      std::fprintf(stderr, "cannot write %s\n", quality_csv.c_str());
+      return 1;
+    }
+    std::printf("wrote %s\n", quality_csv.c_str());
+  }
   return 0;
 }

@@ -85,6 +85,15 @@ std::string CorpusBuildSummary::QualityReport() const {
   return out;
 }
 
+std::string CorpusBuildSummary::QualityCsv() const {
+  std::string out = "path,rig,frames,mean_deg,max_deg,translation_scale,bone_length_rms_m\n";
+  for (const ClipQuality& q : clip_quality) {
+    absl::StrAppendFormat(&out, "%s,%s,%d,%.6f,%.6f,%.5f,%.5f\n", q.path, q.rig, q.frames, q.mean_degrees,
+                          q.max_degrees, q.translation_scale, q.bone_length_rms);
+  }
+  return out;
+}
+
 std::string CorpusBuildSummary::BriefReport() const {
   std::string out = absl::StrFormat("%d manifest rows, %d source frames, %.1f s\n", rows, source_frames, seconds);
   absl::StrAppend(&out, "by split:\n");
@@ -210,6 +219,9 @@ absl::StatusOr<Corpus> BuildCorpus(const CorpusBuildOptions& options, const body
       }
       sum.quality_clips[row.rig] += 1;
     }
+    sum.clip_quality.push_back({row.path, row.rig, retarget_summary.frames, retarget_summary.MeanDegrees(),
+                                retarget_summary.MaxDegrees(), retarget_summary.translation_scale,
+                                retarget_summary.bone_length_rms});
     corpus.clips.push_back(*std::move(motion));
     corpus.info.push_back(std::move(info));
   }

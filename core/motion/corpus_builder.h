@@ -57,6 +57,17 @@ struct SkippedClip {
   std::string reason;
 };
 
+// One clip's retargeting quality (non-structural bones), degrees.
+struct ClipQuality {
+  std::string path;
+  std::string rig;
+  int64_t frames = 0;
+  double mean_degrees = 0.0;
+  double max_degrees = 0.0;
+  double translation_scale = 1.0;
+  double bone_length_rms = 0.0;  // metres, after the beta fit
+};
+
 struct CorpusBuildSummary {
   int64_t rows = 0;
   std::vector<SkippedClip> skipped;
@@ -65,11 +76,14 @@ struct CorpusBuildSummary {
   // Retargeting quality by rig: bone errors merged over the rig's clips.
   std::map<std::string, std::map<std::string, BoneError>> quality;
   std::map<std::string, int64_t> quality_clips;
+  std::vector<ClipQuality> clip_quality;  // Every imported clip, in manifest order.
   double seconds = 0.0;
   int64_t source_frames = 0;
   std::string BriefReport() const;
   // "rig: mean X deg, max Y deg" over non-structural bones.
   std::string QualityReport() const;
+  // clip_quality as CSV (header: path,rig,frames,mean_deg,max_deg,translation_scale,bone_length_rms_m).
+  std::string QualityCsv() const;
 };
 
 using CorpusProgress = std::function<void(int64_t done, int64_t total, const std::string& current)>;

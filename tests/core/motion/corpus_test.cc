@@ -121,6 +121,9 @@ TEST(CorpusBuilderTest, BuildsSplitsAndSkipsBrokenFiles) {
   EXPECT_NE(summary.BriefReport().find("broken.bvh"), std::string::npos);
   EXPECT_EQ(summary.by_split.at("validation").first, 2);
   EXPECT_LT(summary.quality_clips.at("smpl_bvh"), 4);
+  ASSERT_EQ(summary.clip_quality.size(), 3u);
+  EXPECT_LT(summary.clip_quality[0].max_degrees, 0.01);
+  EXPECT_NE(summary.QualityCsv().find("c2.bvh.gz,smpl_bvh,61,"), std::string::npos) << summary.QualityCsv();
 }
 
 TEST(AmassImportTest, TakesBodyJointsAndTurnsZUpToYUp) {
