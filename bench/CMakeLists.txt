@@ -9,3 +9,7 @@ target_link_libraries(lbs_bench PRIVATE motionprior_body benchmark::benchmark)
 add_executable(import_bench import_bench.cc)
 motionprior_target_defaults(import_bench)
 target_link_libraries(import_bench PRIVATE motionprior_motion)
+
+add_executable(model_bench model_bench.cc)
+motionprior_target_defaults(model_bench)
+target_link_libraries(model_bench PRIVATE motionprior_model benchmark::benchmark)

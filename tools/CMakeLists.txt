@@ -24,3 +24,7 @@ target_link_libraries(motionprior-build-corpus PRIVATE motionprior_motion CLI11:
 add_executable(motionprior-train train.cc)
 motionprior_target_defaults(motionprior-train)
 target_link_libraries(motionprior-train PRIVATE motionprior_train CLI11::CLI11)
+
+add_executable(motionprior-evaluate evaluate.cc)
+motionprior_target_defaults(motionprior-evaluate)
+target_link_libraries(motionprior-evaluate PRIVATE motionprior_train motionprior_render CLI11::CLI11)

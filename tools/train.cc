@@ -36,6 +36,9 @@ int main(int argc, char** argv) {
   app.add_option("--lr", options.learning_rate, "initial Adam learning rate")->capture_default_str();
   app.add_option("--frames", options.windows.frames, "frames per training window")->capture_default_str();
   app.add_option("--joints-3d-weight", options.joints_3d_weight, "lambda_3D once enabled")->capture_default_str();
+  app.add_option("--translation-weight", options.loss.translation, "weight of the displacement terms, per m^2")
+      ->capture_default_str();
+  app.add_option("--kl-weight", options.loss.kl, "lambda_KL")->capture_default_str();
   app.add_option("--joints-3d-start", options.joints_3d_start, "fraction of steps before lambda_3D is on")
       ->capture_default_str();
   app.add_option("--eval-every", options.eval_every, "steps between validations")->capture_default_str();

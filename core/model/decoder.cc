@@ -3,29 +3,13 @@
 #include <torch/torch.h>
 
 #include "core/geometry/rotations.h"
+#include "core/model/motion_batch.h"
 #include "core/model/time_features.h"
 
 namespace motionprior::model {
 namespace {
 
 constexpr int64_t kJoints = 20;
-
-// Rotates the root joint's 6D (both columns) and the translation by the angle
-// about the vertical axis, then adds the translation: rho * (theta, gamma).
-// rotations [..., 20, 6], translation [..., 3], angle/offset broadcastable.
-std::pair<torch::Tensor, torch::Tensor> ApplyRigid(const torch::Tensor& rotations, const torch::Tensor& translation,
-                                                   const torch::Tensor& angle, const torch::Tensor& offset) {
-  const torch::Tensor c = angle.cos(), s = angle.sin();
-  // R_y(a) (x, y, z) = (c x + s z, y, -s x + c z), applied to 3-vectors [..., 3].
-  auto rotate = [&](const torch::Tensor& v) {
-    const torch::Tensor x = v.select(-1, 0), y = v.select(-1, 1), z = v.select(-1, 2);
-    return torch::stack({c * x + s * z, y, -s * x + c * z}, -1);
-  };
-  const torch::Tensor root = rotations.select(-2, 0);  // [..., 6]
-  const torch::Tensor root_rotated = torch::cat({rotate(root.narrow(-1, 0, 3)), rotate(root.narrow(-1, 3, 3))}, -1);
-  const torch::Tensor out_rotations = torch::cat({root_rotated.unsqueeze(-2), rotations.narrow(-2, 1, kJoints - 1)}, -2);
-  return {out_rotations, rotate(translation) + offset};
-}
 
 torch::Tensor Orthonormalize6D(const torch::Tensor& six_d) {
   return geometry::MatrixToSixD(geometry::SixDToMatrix(six_d));
@@ -67,7 +51,9 @@ std::pair<torch::Tensor, torch::Tensor> MotionDecoderImpl::Segment(const torch::
 }
 
 DecoderOutput MotionDecoderImpl::forward(const torch::Tensor& z, const torch::Tensor& betas,
-                                         const torch::Tensor& log_duration, const torch::Tensor& tau) {
+                                         const torch::Tensor& log_duration, const torch::Tensor& tau,
+                                         const torch::Tensor& translation_centre,
+                                         const torch::Tensor& translation_scale) {
   const int64_t batch = z.size(0), m = options.num_primitives, n = tau.size(1);
   const torch::Tensor conditioning =
       torch::cat({z, betas.unsqueeze(1).expand({batch, m, betas.size(-1)}),
@@ -92,10 +78,11 @@ DecoderOutput MotionDecoderImpl::forward(const torch::Tensor& z, const torch::Te
 
   const torch::Tensor identity = torch::tensor({1.0, 0.0, 0.0, 0.0, 1.0, 0.0}, out.options());
   const torch::Tensor raw_rotations = out.narrow(-1, 0, kJoints * 6).unflatten(-1, {kJoints, 6}) + identity;
-  const torch::Tensor raw_translation = out.narrow(-1, kJoints * 6, 3);
+  const torch::Tensor raw_translation = translation_centre + translation_scale * out.narrow(-1, kJoints * 6, 3);
   const torch::Tensor angle = rigid.select(-1, 0).unsqueeze(-1);   // [B, m, 1], broadcast over n.
-  const torch::Tensor offset = rigid.narrow(-1, 1, 3).unsqueeze(2);  // [B, m, 1, 3]
-  auto [rotations_i, translation_i] = ApplyRigid(raw_rotations, raw_translation, angle, offset);
+  const torch::Tensor offset = translation_scale * rigid.narrow(-1, 1, 3).unsqueeze(2);  // [B, m, 1, 3]
+  auto [rotations_i, turned_translation] = RotateRootAboutVertical(raw_rotations, raw_translation, angle);
+  const torch::Tensor translation_i = turned_translation + offset;
   const torch::Tensor weights = torch::softmax(log_gaussians, 1);  // [B, m, n]
 
   DecoderOutput result;

@@ -41,9 +41,13 @@ class MotionDecoderImpl : public torch::nn::Module {
   explicit MotionDecoderImpl(const MotionPriorOptions& options);
 
   // z [B, m, D], betas [B, S], log_duration [B], tau [B, n] (any values; the
-  // clip spans [0, 1]).
+  // clip spans [0, 1]). The network's displacement outputs are in normalized
+  // units; `translation_centre` and `translation_scale` [3] (metres, metres per
+  // unit) map them to metres, so several metres of travel need no large
+  // weights.
   DecoderOutput forward(const torch::Tensor& z, const torch::Tensor& betas, const torch::Tensor& log_duration,
-                        const torch::Tensor& tau);
+                        const torch::Tensor& tau, const torch::Tensor& translation_centre,
+                        const torch::Tensor& translation_scale);
 
   // Only the segmentation: durations delta [B, m] and rho parameters [B, m, 4]
   // (angle, translation).

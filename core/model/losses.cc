@@ -30,16 +30,15 @@ at::Tensor BodyJoints(const body::BodyModel& body, const at::Tensor& betas, cons
 LossTerms ComputeLosses(const MotionPriorImpl& model, const MotionBatch& target, const EncoderOutput& encoded,
                         const DecoderOutput& decoded, const LossWeights& weights, const body::BodyModel* body) {
   const torch::Tensor valid = target.valid();
-  const torch::Tensor scale = model.TranslationScale();
   LossTerms terms;
   terms.rotation = MaskedMean((decoded.rotations - target.rotations).square().sum({-1, -2}), valid);
-  terms.translation = MaskedMean(((decoded.translation - target.translation) * scale).square().sum(-1), valid);
+  terms.translation = MaskedMean((decoded.translation - target.translation).square().sum(-1), valid);
 
   // Per primitive, weighted by its own Gaussian mask.
   const torch::Tensor rot_err =
       (decoded.primitive_rotations - target.rotations.unsqueeze(1)).square().sum({-1, -2});  // [B, m, n]
   const torch::Tensor trans_err =
-      ((decoded.primitive_translation - target.translation.unsqueeze(1)) * scale).square().sum(-1);
+      weights.translation * (decoded.primitive_translation - target.translation.unsqueeze(1)).square().sum(-1);
   terms.segment = MaskedMean((decoded.gaussians * (rot_err + trans_err)).mean(1), valid);
 
   const torch::Tensor log_var = 2.0 * encoded.log_sigma;
@@ -47,7 +46,7 @@ LossTerms ComputeLosses(const MotionPriorImpl& model, const MotionBatch& target,
   const double m = static_cast<double>(model.options.num_primitives);
   terms.reg = (decoded.durations - 1.0 / m).square().sum(-1).mean();
 
-  terms.total = terms.rotation + terms.translation + weights.segment * terms.segment + weights.kl * terms.kl +
+  terms.total = terms.rotation + weights.translation * terms.translation + weights.segment * terms.segment + weights.kl * terms.kl +
                 weights.reg * terms.reg;
   if (body != nullptr) {
     const torch::Tensor predicted = BodyJoints(*body, target.betas, decoded.rotations, decoded.translation);

@@ -2,15 +2,18 @@
 //
 // The training objective of METHOD.md, "Losses":
 //   L = L_global + w_seg L_segment + lambda_KL L_KL + lambda_reg L_reg
-//   L_global  = mean over frames of |theta - theta_GT|^2 + |N(gamma) - N(gamma_GT)|^2
+//   L_global  = mean over frames of |theta - theta_GT|^2 + w_gamma |gamma - gamma_GT|^2
 //               + lambda_3D |J - J_GT|^2   (22 body joints through the body model, metres,
 //                                             summed over joints)
 //   L_segment = mean over frames of sum_j G_j(tau) (|rho_j theta_j - theta_GT|^2
-//               + |N(rho_j gamma_j) - N(gamma_GT)|^2) / m
+//               + w_gamma |rho_j gamma_j - gamma_GT|^2) / m
 //   L_KL      = mean over primitives of KL(N(mu, sigma) || N(0, I)) (summed over D)
 //   L_reg     = sum_j (delta_j - 1/m)^2
-// N() is the checkpoint's displacement normalization. Padded frames count
-// nowhere.
+// The displacement term is in metres with its own weight w_gamma rather than in
+// the [-1, 1] normalization the encoder's input uses (METHOD.md): normalized by
+// the corpus range (~20 m over 5 s of running), a 1 m error cost less than a
+// 10 degree joint error, and the first run learned the root path badly
+// (validation MPJPE 840 mm after 250 steps). Padded frames count nowhere.
 #ifndef MOTIONPRIOR_CORE_MODEL_LOSSES_H_
 #define MOTIONPRIOR_CORE_MODEL_LOSSES_H_
 
@@ -26,6 +29,7 @@ namespace motionprior::model {
 class MotionPriorImpl;
 
 struct LossWeights {
+  double translation = 100.0;  // w_gamma, per m^2: a 10 cm error costs 1, like a ~25 degree joint error.
   double segment = 1.0;   // Weight of L_segment.
   double kl = 1e-4;       // lambda_KL (paper: 1e-4).
   double reg = 0.01;      // lambda_reg (paper: 0.01).
@@ -35,7 +39,7 @@ struct LossWeights {
 struct LossTerms {
   at::Tensor total;
   at::Tensor rotation;     // Global 6D term.
-  at::Tensor translation;  // Global normalized-displacement term.
+  at::Tensor translation;  // Global displacement term, m^2 (unweighted).
   at::Tensor joints;       // Squared joint error summed over joints (m^2), when a body model is given.
   at::Tensor segment;
   at::Tensor kl;

@@ -33,7 +33,8 @@ EncoderOutput MotionPriorImpl::Encode(const MotionBatch& batch) {
 
 DecoderOutput MotionPriorImpl::Decode(const torch::Tensor& z, const torch::Tensor& betas,
                                       const torch::Tensor& duration, const torch::Tensor& tau) {
-  return decoder(z, betas, duration.log(), tau);
+  return decoder(z, betas, duration.log(), tau, (translation_high + translation_low) / 2,
+                 (translation_high - translation_low) / 2);
 }
 
 }  // namespace motionprior::model

@@ -23,8 +23,9 @@ class MotionPriorImpl : public torch::nn::Module {
  public:
   explicit MotionPriorImpl(const MotionPriorOptions& options);
 
-  // Sets the training-set range of the root displacement per axis (metres);
-  // inputs and losses use it to map displacement to [-1, 1].
+  // Sets the root displacement values (metres, per axis) that map to -1 and +1
+  // in the encoder's input and the decoder's output (training sets them to
+  // mean -/+ one standard deviation).
   void SetTranslationRange(const torch::Tensor& low, const torch::Tensor& high);
   // [..., 3] metres -> [..., 3] normalized.
   torch::Tensor NormalizeTranslation(const torch::Tensor& metres) const;

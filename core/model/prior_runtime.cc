@@ -64,6 +64,7 @@ absl::StatusOr<std::vector<Latents>> MotionPriorRuntime::EncodeBatch(
       l.duration = batch.duration[i].item<double>();
       l.start_time = batch.start_time[i].item<double>();
       l.origin = batch.origin[i].contiguous();
+      l.heading = batch.heading[i].item<double>();
       out.push_back(std::move(l));
     }
     return out;
@@ -89,6 +90,7 @@ absl::Status MotionPriorRuntime::ValidateLatents(const Latents& l) const {
     return absl::InvalidArgumentError(absl::StrCat("duration: must be a positive number of seconds, got ", l.duration));
   }
   if (!std::isfinite(l.start_time)) return absl::InvalidArgumentError("start_time: must be finite");
+  if (!std::isfinite(l.heading)) return absl::InvalidArgumentError("heading: must be finite");
   return absl::OkStatus();
 }
 
@@ -112,16 +114,20 @@ absl::StatusOr<DecodedMotion> MotionPriorRuntime::Decode(const Latents& latents,
     const at::Tensor betas = latents.betas.to(at::kFloat).unsqueeze(0);
     const at::Tensor duration = at::full({1}, latents.duration, at::kFloat);
     const DecoderOutput decoded = state_->checkpoint.model->Decode(z, betas, duration, tau);
+    // Undo the batch's canonicalization: heading first, then the start position.
+    auto [rotations, translation] = RotateRootAboutVertical(decoded.rotations[0], decoded.translation[0],
+                                                            at::full({}, latents.heading, at::kFloat));
     DecodedMotion out;
-    out.motion.rotations = decoded.rotations[0].contiguous();
-    out.motion.translation = (decoded.translation[0] + latents.origin.to(at::kFloat)).contiguous();
+    out.motion.rotations = rotations.contiguous();
+    out.motion.translation = (translation + latents.origin.to(at::kFloat)).contiguous();
     out.motion.timestamps = t.to(at::kFloat);
     out.motion.betas = latents.betas.to(at::kFloat);
     if (options.joints) {
-      out.joints = BodyJoints(state_->body, betas, decoded.rotations, out.motion.translation.unsqueeze(0))[0];
+      out.joints = BodyJoints(state_->body, betas, out.motion.rotations.unsqueeze(0),
+                              out.motion.translation.unsqueeze(0))[0];
     }
     if (options.vertices) {
-      const at::Tensor full = motion::ModelledToSmplRotations(decoded.rotations);
+      const at::Tensor full = motion::ModelledToSmplRotations(out.motion.rotations.unsqueeze(0));
       const int64_t s = std::min<int64_t>(betas.size(1), state_->body.num_betas());
       const int64_t joints = std::min<int64_t>(full.size(2), state_->body.num_joints());
       out.vertices = state_->body

@@ -45,6 +45,7 @@ struct Latents {
   double duration = 0.0;    // T, seconds (> 0)
   double start_time = 0.0;  // t_0, seconds
   at::Tensor origin;     // [3] metres: (x_0, 0, z_0), the root's horizontal start
+  double heading = 0.0;  // radians about +Y: the first frame's facing direction (0 = facing +Z)
 };
 
 struct DecodeOptions {
@@ -96,7 +97,7 @@ class MotionPriorRuntime {
                                        const DecodeOptions& options = {}) const;
 
   // Latents drawn from the model's latent prior N(0, I) per primitive, with
-  // betas 0 (the mean body), start_time 0 and origin 0.
+  // betas 0 (the mean body), start_time 0, origin 0 and heading 0.
   absl::StatusOr<std::vector<Latents>> Sample(const SampleOptions& options) const;
 
   // Checks a Latents against this model (shapes, finiteness, duration > 0).

@@ -38,18 +38,22 @@ double LearningRate(torch::optim::Adam& optimizer) {
   return static_cast<torch::optim::AdamOptions&>(optimizer.param_groups()[0].options()).lr();
 }
 
-// Per-axis range of the root displacement over sampled training windows
-// (relative to each window's first frame, as the network sees it).
+// Per-axis statistics of the root displacement over sampled training windows
+// (as the network sees it: relative to each window's first frame, facing +Z).
+// The normalization maps mean -/+ one standard deviation to -1/+1 rather than
+// min/max to -1/+1 (METHOD.md's wording): the min/max of a corpus with running
+// spans ~30 m, so the decoder's displacement output had a resolution of
+// centimetres per 1e-3 units and the first runs learned the root path slowly.
 absl::Status FitTranslationRange(model::MotionPriorImpl& prior, WindowSampler& sampler, int64_t windows) {
-  torch::Tensor low = torch::full({3}, 1e9), high = torch::full({3}, -1e9);
+  std::vector<torch::Tensor> all;
   for (int64_t i = 0; i < windows; ++i) {
     MP_ASSIGN_OR_RETURN(motion::BodyMotion w, sampler.Sample());
     MP_ASSIGN_OR_RETURN(model::MotionBatch b, model::MakeMotionBatch({&w}, prior.options.num_betas));
-    const torch::Tensor t = b.translation[0];
-    low = torch::minimum(low, std::get<0>(t.min(0)));
-    high = torch::maximum(high, std::get<0>(t.max(0)));
+    all.push_back(b.translation[0]);
   }
-  prior.SetTranslationRange(low, high);
+  const torch::Tensor frames = torch::cat(all, 0);
+  const torch::Tensor mean = frames.mean(0), std = frames.std(0).clamp_min(0.02);
+  prior.SetTranslationRange(mean - std, mean + std);
   return absl::OkStatus();
 }
 

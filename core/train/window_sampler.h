@@ -27,8 +27,10 @@ struct WindowOptions {
   int64_t frames = 100;
   // Speed augmentation: play the window at a factor in [1/s, s] (1 = off).
   double max_speed_factor = 1.2;
-  // Rotate each window by a uniform angle about the vertical axis.
-  bool random_rotation = true;
+  // Rotate each window by a uniform angle about the vertical axis. Off by
+  // default: MakeMotionBatch turns every window to face +Z at its first frame,
+  // which undoes any such rotation exactly.
+  bool random_rotation = false;
   // Mirror left/right with probability 1/2.
   bool random_mirror = true;
 

@@ -155,7 +155,8 @@ TEST(MotionPriorTest, TinyModelOverfitsAHandfulOfClips) {
   o.feedforward_dim = 128;
   o.decoder_width = 128;
   MotionPrior prior(o);
-  prior->SetTranslationRange(torch::full({3}, -0.5), torch::full({3}, 3.0));
+  const torch::Tensor frames = batch.translation.flatten(0, 1);
+  prior->SetTranslationRange(frames.mean(0) - frames.std(0), frames.mean(0) + frames.std(0));
   torch::optim::Adam adam(prior->parameters(), torch::optim::AdamOptions(2e-3));
   double first = 0, last = 0;
   for (int step = 0; step < 400; ++step) {

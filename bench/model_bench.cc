@@ -1,0 +1,117 @@
+// Motion prior speed: training step (batch 16 x 100 frames, forward + backward
+// + Adam, with the lambda_3D joint term) and single-sequence encode and decode
+// latency, for the paper-sized configuration (d 256, 4 layers, decoder 3 x 512)
+// and the shipped one (d 128, 3 layers, decoder 3 x 256).
+//
+//   build/release/bench/model_bench [--benchmark_filter=Encode]
+#include <benchmark/benchmark.h>
+#include <torch/torch.h>
+
+#include "core/body/body_model.h"
+#include "core/geometry/rotations.h"
+#include "core/model/losses.h"
+#include "core/model/motion_batch.h"
+#include "core/model/motion_prior.h"
+#include "core/util/process_setup.h"
+
+namespace {
+
+using motionprior::model::MotionPriorOptions;
+
+MotionPriorOptions Config(int64_t which) {
+  MotionPriorOptions o;
+  if (which == 1) {  // Shipped configuration.
+    o.model_dim = 128;
+    o.num_layers = 3;
+    o.feedforward_dim = 512;
+    o.decoder_width = 256;
+  }
+  return o;
+}
+
+std::string ConfigName(int64_t which) { return which == 1 ? "shipped d128" : "paper d256"; }
+
+// Smooth random motions [B, n] at random sorted timestamps over 4 s.
+motionprior::model::MotionBatch RandomBatch(int64_t batch, int64_t frames) {
+  std::vector<motionprior::motion::BodyMotion> motions;
+  for (int64_t b = 0; b < batch; ++b) {
+    motionprior::motion::BodyMotion m;
+    m.timestamps = std::get<0>(torch::sort(torch::rand({frames}) * 4.0));
+    m.rotations = motionprior::geometry::MatrixToSixD(
+        motionprior::geometry::AxisAngleToMatrix(0.3 * torch::sin(m.timestamps.view({-1, 1, 1}) + torch::randn({1, 20, 3}))));
+    m.translation = torch::randn({frames, 3}) * 0.1;
+    m.betas = torch::zeros({8});
+    motions.push_back(m);
+  }
+  std::vector<const motionprior::motion::BodyMotion*> pointers;
+  for (const auto& m : motions) pointers.push_back(&m);
+  return *motionprior::model::MakeMotionBatch(pointers, 8);
+}
+
+const motionprior::body::BodyModel& Body() {
+  static const motionprior::body::BodyModel body = [] {
+    auto loaded = motionprior::body::BodyModel::Load("models/open_body.npz");
+    if (!loaded.ok()) {
+      fprintf(stderr, "%s (run from the repository root)\n", loaded.status().ToString().c_str());
+      std::exit(1);
+    }
+    return *std::move(loaded);
+  }();
+  return body;
+}
+
+void BM_TrainStep(benchmark::State& state) {
+  torch::manual_seed(0);
+  motionprior::model::MotionPrior prior(Config(state.range(0)));
+  torch::optim::Adam adam(prior->parameters(), torch::optim::AdamOptions(1e-4));
+  const auto batch = RandomBatch(16, 100);
+  motionprior::model::LossWeights weights;
+  weights.joints_3d = 1.0;
+  for (auto _ : state) {
+    const auto enc = prior->Encode(batch);
+    const auto z = enc.mu + torch::randn_like(enc.mu) * enc.log_sigma.exp();
+    const auto dec = prior->Decode(z, batch.betas, batch.duration, batch.tau);
+    const auto terms = motionprior::model::ComputeLosses(*prior, batch, enc, dec, weights, &Body());
+    adam.zero_grad();
+    terms.total.backward();
+    adam.step();
+  }
+  state.SetLabel(ConfigName(state.range(0)) + ", batch 16 x 100 frames");
+}
+
+void BM_Encode(benchmark::State& state) {
+  torch::manual_seed(0);
+  motionprior::model::MotionPrior prior(Config(state.range(0)));
+  prior->eval();
+  const auto batch = RandomBatch(1, state.range(1));
+  torch::NoGradGuard no_grad;
+  for (auto _ : state) benchmark::DoNotOptimize(prior->Encode(batch).mu.data_ptr());
+  state.SetLabel(ConfigName(state.range(0)) + ", 1 x " + std::to_string(state.range(1)) + " frames");
+}
+
+void BM_Decode(benchmark::State& state) {
+  torch::manual_seed(0);
+  motionprior::model::MotionPrior prior(Config(state.range(0)));
+  prior->eval();
+  torch::NoGradGuard no_grad;
+  const auto z = torch::randn({1, 8, 256});
+  const auto tau = torch::linspace(0, 1, state.range(1)).unsqueeze(0);
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(prior->Decode(z, torch::zeros({1, 8}), torch::full({1}, 4.0), tau).rotations.data_ptr());
+  }
+  state.SetLabel(ConfigName(state.range(0)) + ", " + std::to_string(state.range(1)) + " timestamps");
+}
+
+BENCHMARK(BM_TrainStep)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(3.0);
+BENCHMARK(BM_Encode)->Args({0, 100})->Args({1, 100})->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_Decode)->Args({0, 30})->Args({1, 30})->Args({1, 1000})->Unit(benchmark::kMillisecond)->UseRealTime();
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  motionprior::ConfigureProcess(argc, argv, 2);
+  benchmark::Initialize(&argc, argv);
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}

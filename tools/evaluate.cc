@@ -1,0 +1,107 @@
+// motionprior-evaluate: MPJPE of trained priors against clip duration on a
+// corpus split (the paper's Fig. 4), as CSV, a PNG plot and a Markdown table.
+//
+//   motionprior-evaluate --checkpoint models/prior.ckpt --corpus build/corpus_v1.npz \
+//       --csv docs/eval/mpjpe_vs_duration.csv --png docs/images/mpjpe_vs_duration.png
+//   motionprior-evaluate --checkpoint a.ckpt --label "m=8" --checkpoint b.ckpt --label "m=1" --markdown table.md
+#include <CLI/CLI.hpp>
+#include <fstream>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "core/body/body_model.h"
+#include "core/model/checkpoint.h"
+#include "core/motion/corpus.h"
+#include "core/render/plot.h"
+#include "core/train/evaluation.h"
+#include "core/util/process_setup.h"
+
+namespace {
+
+int Fail(const absl::Status& status) {
+  fprintf(stderr, "motionprior-evaluate: %s\n", status.ToString().c_str());
+  return status.code() == absl::StatusCode::kNotFound ? 3 : 2;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"Evaluates trained motion priors: MPJPE (mm) against clip duration."};
+  std::vector<std::string> checkpoints, labels;
+  std::string corpus_path = "build/corpus_v1.npz", body_path = "models/open_body.npz", split_name = "validation";
+  std::string csv_path, png_path, markdown_path;
+  motionprior::train::EvaluationOptions options;
+  int threads = 2;
+  app.add_option("--checkpoint", checkpoints, "checkpoint(s) to evaluate")->required();
+  app.add_option("--label", labels, "a label per checkpoint (default: its file name)");
+  app.add_option("--corpus", corpus_path, "corpus file")->capture_default_str();
+  app.add_option("--body-model", body_path, "body model")->capture_default_str();
+  app.add_option("--split", split_name, "train, validation or test")->capture_default_str();
+  app.add_option("--durations", options.durations, "window durations in seconds");
+  app.add_option("--fps", options.fps, "frame rate of the evaluated windows")->capture_default_str();
+  app.add_option("--windows-per-clip", options.windows_per_clip, "windows per clip and duration")
+      ->capture_default_str();
+  app.add_option("--csv", csv_path, "write label,seconds,windows,mpjpe_mm rows here");
+  app.add_option("--png", png_path, "write a plot of MPJPE against duration here");
+  app.add_option("--markdown", markdown_path, "write a Markdown table here");
+  app.add_option("--threads", threads, "libtorch threads")->capture_default_str();
+  CLI11_PARSE(app, argc, argv);
+  motionprior::ConfigureProcess(argc, argv, threads);
+  if (!labels.empty() && labels.size() != checkpoints.size()) {
+    return Fail(absl::InvalidArgumentError("give one --label per --checkpoint"));
+  }
+
+  auto body = motionprior::body::BodyModel::Load(body_path);
+  if (!body.ok()) return Fail(body.status());
+  auto corpus = motionprior::motion::LoadCorpus(corpus_path);
+  if (!corpus.ok()) return Fail(corpus.status());
+  auto split = motionprior::motion::ParseSplit(split_name);
+  if (!split.ok()) return Fail(split.status());
+  const std::vector<motionprior::motion::BodyMotion> clips = corpus->Clips(*split);
+  fprintf(stderr, "%zu %s clips, %.1f min\n", clips.size(), split_name.c_str(), corpus->Minutes(*split));
+
+  std::string csv = "label,seconds,windows,mpjpe_mm\n";
+  std::string markdown = "| model | params | steps | MPJPE 3-5 s (mm) |";
+  for (double d : options.durations) absl::StrAppendFormat(&markdown, " %g s |", d);
+  markdown += "\n|---|---|---|---|";
+  for (size_t i = 0; i < options.durations.size(); ++i) markdown += "---|";
+  markdown += "\n";
+  std::vector<motionprior::render::PlotSeries> series;
+  static const uint8_t kColors[][3] = {{31, 119, 180}, {214, 39, 40}, {44, 160, 44}, {255, 127, 14}, {148, 103, 189}};
+  for (size_t c = 0; c < checkpoints.size(); ++c) {
+    auto loaded = motionprior::model::LoadCheckpoint(checkpoints[c], body->fingerprint());
+    if (!loaded.ok()) return Fail(loaded.status());
+    const std::string label = labels.empty() ? checkpoints[c] : labels[c];
+    auto summary = motionprior::train::EvaluateReconstruction(*loaded->model, *body, clips, options);
+    if (!summary.ok()) return Fail(summary.status());
+    fprintf(stderr, "%s: %s\n", label.c_str(), summary->BriefReport().c_str());
+    int64_t params = 0;
+    for (const auto& p : loaded->model->parameters()) params += p.numel();
+    absl::StrAppendFormat(&markdown, "| %s | %.2f M | %d | %.1f |", label, params / 1e6, loaded->metadata.step,
+                          summary->mpjpe_3_to_5_mm);
+    motionprior::render::PlotSeries s;
+    s.label = label;
+    std::copy(kColors[c % 5], kColors[c % 5] + 3, s.rgb);
+    for (const auto& r : summary->per_duration) {
+      absl::StrAppendFormat(&csv, "%s,%g,%d,%.3f\n", label, r.seconds, r.windows, r.mpjpe_mm);
+      absl::StrAppendFormat(&markdown, " %.1f |", r.mpjpe_mm);
+      s.x.push_back(r.seconds);
+      s.y.push_back(r.mpjpe_mm);
+    }
+    markdown += "\n";
+    series.push_back(std::move(s));
+  }
+  printf("%s", markdown.c_str());
+  if (!csv_path.empty()) std::ofstream(csv_path) << csv;
+  if (!markdown_path.empty()) std::ofstream(markdown_path) << markdown;
+  if (!png_path.empty()) {
+    motionprior::render::PlotOptions plot;
+    plot.title = absl::StrCat("Reconstruction error on the ", split_name, " split");
+    plot.x_label = "clip duration (s)";
+    plot.y_label = "MPJPE (mm)";
+    auto image = motionprior::render::LinePlot(series, plot);
+    if (!image.ok()) return Fail(image.status());
+    if (auto s = motionprior::render::WritePng(png_path, *image); !s.ok()) return Fail(s);
+  }
+  return 0;
+}
