@@ -1,1 +1,12 @@
-# motionprior server (filled in below)
+# The gRPC service: conversion layer, service, health/reflection, server life
+# cycle (motionprior_server_lib) and the motionprior-server program.
+add_library(motionprior_server_lib STATIC grpc_status.cc server_config.cc convert.cc work_limiter.cc request_log.cc
+            motion_prior_service.cc server.cc)
+motionprior_target_defaults(motionprior_server_lib)
+target_link_libraries(motionprior_server_lib
+  PUBLIC motionprior_proto motionprior_model gRPC::grpc++ absl::status absl::statusor absl::strings
+  PRIVATE gRPC::grpc++_reflection spdlog::spdlog nlohmann_json::nlohmann_json)
+
+add_executable(motionprior-server main.cc)
+motionprior_target_defaults(motionprior-server)
+target_link_libraries(motionprior-server PRIVATE motionprior_server_lib CLI11::CLI11 spdlog::spdlog)

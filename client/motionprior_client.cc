@@ -1,0 +1,213 @@
+#include "client/motionprior_client.h"
+
+#include <grpcpp/create_channel.h>
+#include <grpcpp/grpcpp.h>
+
+#include <algorithm>
+#include <chrono>
+#include <random>
+#include <thread>
+
+#include "absl/strings/str_cat.h"
+#include "client/wire.h"
+#include "grpc/health/v1/health.grpc.pb.h"
+#include "motionprior/v1/motion_prior.grpc.pb.h"
+
+namespace motionprior::client {
+namespace {
+
+using Clock = std::chrono::system_clock;
+
+absl::Status FromGrpc(const grpc::Status& status) {
+  if (status.ok()) return absl::OkStatus();
+  return absl::Status(static_cast<absl::StatusCode>(status.error_code()), status.error_message());
+}
+
+Clock::time_point DeadlineIn(double seconds) {
+  return Clock::now() + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(seconds));
+}
+
+}  // namespace
+
+int64_t FloatArray::NumElements() const {
+  int64_t n = 1;
+  for (int64_t d : shape) n *= d;
+  return n;
+}
+
+const char* RotationFormatName(RotationFormat format) {
+  switch (format) {
+    case RotationFormat::kAxisAngle:
+      return "axis_angle";
+    case RotationFormat::kMatrix:
+      return "matrix";
+    default:
+      return "6d";
+  }
+}
+
+absl::StatusOr<RotationFormat> ParseRotationFormat(const std::string& name) {
+  if (name == "6d" || name == "six_d") return RotationFormat::kSixD;
+  if (name == "axis_angle" || name == "aa") return RotationFormat::kAxisAngle;
+  if (name == "matrix") return RotationFormat::kMatrix;
+  return absl::InvalidArgumentError(absl::StrCat("rotation format \"", name, "\": expected 6d, axis_angle or matrix"));
+}
+
+int RotationWidth(RotationFormat format) {
+  return format == RotationFormat::kAxisAngle ? 3 : format == RotationFormat::kMatrix ? 9 : 6;
+}
+
+const char* HealthStatusName(HealthStatus status) {
+  switch (status) {
+    case HealthStatus::kServing:
+      return "SERVING";
+    case HealthStatus::kNotServing:
+      return "NOT_SERVING";
+    case HealthStatus::kServiceUnknown:
+      return "SERVICE_UNKNOWN";
+    default:
+      return "UNKNOWN";
+  }
+}
+
+absl::Status ClientOptions::Validate() const {
+  if (target.empty()) return absl::InvalidArgumentError("target: must be host:port");
+  if (!(timeout_s > 0)) return absl::InvalidArgumentError("timeout_s: must be > 0");
+  if (max_attempts < 1) return absl::InvalidArgumentError("max_attempts: must be >= 1");
+  if (!(initial_backoff_s >= 0 && backoff_multiplier >= 1 && max_backoff_s >= initial_backoff_s)) {
+    return absl::InvalidArgumentError("backoff: need initial_backoff_s >= 0, backoff_multiplier >= 1, "
+                                      "max_backoff_s >= initial_backoff_s");
+  }
+  if (max_message_bytes < 1024) return absl::InvalidArgumentError("max_message_bytes: must be >= 1024");
+  return absl::OkStatus();
+}
+
+struct MotionPriorClient::Impl {
+  ClientOptions options;
+  std::shared_ptr<grpc::Channel> channel;
+  std::unique_ptr<v1::MotionPrior::Stub> stub;
+  std::unique_ptr<grpc::health::v1::Health::Stub> health;
+
+  // Runs `rpc(context)` until it succeeds, fails with a code other than
+  // UNAVAILABLE, runs out of attempts or the call's deadline passes.
+  template <typename Rpc>
+  absl::Status Call(const CallOptions& call, bool retry, Rpc&& rpc) const {
+    const Clock::time_point deadline = DeadlineIn(call.timeout_s > 0 ? call.timeout_s : options.timeout_s);
+    double backoff = options.initial_backoff_s;
+    thread_local std::minstd_rand jitter(std::random_device{}());
+    for (int attempt = 1;; ++attempt) {
+      grpc::ClientContext context;
+      context.set_deadline(deadline);
+      if (!call.request_id.empty()) context.AddMetadata("x-request-id", call.request_id);
+      const grpc::Status status = rpc(&context);
+      if (status.ok() || !retry || status.error_code() != grpc::StatusCode::UNAVAILABLE ||
+          attempt >= options.max_attempts) {
+        return FromGrpc(status);
+      }
+      const double sleep_s = backoff * std::uniform_real_distribution<double>(0.8, 1.2)(jitter);
+      if (DeadlineIn(sleep_s) >= deadline) return FromGrpc(status);
+      std::this_thread::sleep_for(std::chrono::duration<double>(sleep_s));
+      backoff = std::min(backoff * options.backoff_multiplier, options.max_backoff_s);
+    }
+  }
+};
+
+MotionPriorClient::MotionPriorClient(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+MotionPriorClient::~MotionPriorClient() = default;
+
+absl::StatusOr<std::unique_ptr<MotionPriorClient>> MotionPriorClient::Connect(const ClientOptions& options) {
+  if (absl::Status s = options.Validate(); !s.ok()) return s;
+  auto impl = std::make_unique<Impl>();
+  impl->options = options;
+  grpc::ChannelArguments args;
+  args.SetMaxReceiveMessageSize(options.max_message_bytes);
+  args.SetMaxSendMessageSize(options.max_message_bytes);
+  impl->channel = grpc::CreateCustomChannel(options.target, grpc::InsecureChannelCredentials(), args);
+  if (impl->channel == nullptr) return absl::InvalidArgumentError(absl::StrCat("target ", options.target, ": bad"));
+  impl->stub = v1::MotionPrior::NewStub(impl->channel);
+  impl->health = grpc::health::v1::Health::NewStub(impl->channel);
+  return std::unique_ptr<MotionPriorClient>(new MotionPriorClient(std::move(impl)));
+}
+
+absl::StatusOr<ModelInfo> MotionPriorClient::GetModelInfo(const CallOptions& call) const {
+  v1::ModelInfo response;
+  absl::Status s = impl_->Call(call, true, [&](grpc::ClientContext* c) {
+    return impl_->stub->GetModelInfo(c, v1::GetModelInfoRequest(), &response);
+  });
+  if (!s.ok()) return s;
+  return FromProto(response);
+}
+
+absl::StatusOr<HealthStatus> MotionPriorClient::Health(const std::string& service, const CallOptions& call) const {
+  grpc::health::v1::HealthCheckRequest request;
+  request.set_service(service);
+  grpc::health::v1::HealthCheckResponse response;
+  absl::Status s = impl_->Call(call, false, [&](grpc::ClientContext* c) {
+    return impl_->health->Check(c, request, &response);
+  });
+  if (absl::IsNotFound(s)) return HealthStatus::kServiceUnknown;
+  if (!s.ok()) return s;
+  switch (response.status()) {
+    case grpc::health::v1::HealthCheckResponse::SERVING:
+      return HealthStatus::kServing;
+    case grpc::health::v1::HealthCheckResponse::NOT_SERVING:
+      return HealthStatus::kNotServing;
+    case grpc::health::v1::HealthCheckResponse::SERVICE_UNKNOWN:
+      return HealthStatus::kServiceUnknown;
+    default:
+      return HealthStatus::kUnknown;
+  }
+}
+
+absl::StatusOr<Latents> MotionPriorClient::Encode(const PoseSequence& motion, const CallOptions& call) const {
+  v1::EncodeRequest request;
+  ToProto(motion, request.mutable_motion());
+  v1::EncodeResponse response;
+  absl::Status s = impl_->Call(call, true, [&](grpc::ClientContext* c) { return impl_->stub->Encode(c, request, &response); });
+  if (!s.ok()) return s;
+  return FromProto(response.latents());
+}
+
+absl::StatusOr<DecodedMotion> MotionPriorClient::Decode(const Latents& latents, const std::vector<double>& timestamps_s,
+                                                        const DecodeOutputs& outputs, const CallOptions& call) const {
+  v1::DecodeRequest request;
+  ToProto(latents, request.mutable_latents());
+  request.mutable_timestamps_s()->Assign(timestamps_s.begin(), timestamps_s.end());
+  ToProto(outputs, request.mutable_outputs());
+  v1::DecodeResponse response;
+  absl::Status s = impl_->Call(call, true, [&](grpc::ClientContext* c) { return impl_->stub->Decode(c, request, &response); });
+  if (!s.ok()) return s;
+  return FromProto(response.decoded());
+}
+
+absl::StatusOr<DecodedMotion> MotionPriorClient::DecodeAtFps(const Latents& latents, double fps,
+                                                             const DecodeOutputs& outputs,
+                                                             const CallOptions& call) const {
+  v1::DecodeRequest request;
+  ToProto(latents, request.mutable_latents());
+  request.set_fps(fps);
+  ToProto(outputs, request.mutable_outputs());
+  v1::DecodeResponse response;
+  absl::Status s = impl_->Call(call, true, [&](grpc::ClientContext* c) { return impl_->stub->Decode(c, request, &response); });
+  if (!s.ok()) return s;
+  return FromProto(response.decoded());
+}
+
+absl::StatusOr<SampleResult> MotionPriorClient::Sample(const SampleRequest& in, const CallOptions& call) const {
+  v1::SampleRequest request;
+  request.set_count(in.count);
+  request.set_duration_s(in.duration_s);
+  request.set_seed(in.seed);
+  if (in.temperature) request.set_temperature(*in.temperature);
+  request.set_decode_fps(in.decode_fps);
+  ToProto(in.decode_outputs, request.mutable_decode_outputs());
+  v1::SampleResponse response;
+  absl::Status s = impl_->Call(call, true, [&](grpc::ClientContext* c) { return impl_->stub->Sample(c, request, &response); });
+  if (!s.ok()) return s;
+  SampleResult out;
+  for (const v1::Latents& l : response.latents()) out.latents.push_back(FromProto(l));
+  for (const v1::DecodedMotion& d : response.decoded()) out.decoded.push_back(FromProto(d));
+  return out;
+}
+
+}  // namespace motionprior::client

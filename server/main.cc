@@ -1,0 +1,70 @@
+// motionprior-server: serves a trained motion prior over gRPC
+// (motionprior.v1.MotionPrior, grpc.health.v1, reflection).
+//
+//   motionprior-server                                   # models/prior.ckpt + models/open_body.npz on 127.0.0.1:50051
+//   motionprior-server --config server.json --address 0.0.0.0:50051
+//
+// Flags override the config file, which overrides the defaults.
+// Exit codes: 0 clean shutdown, 1 could not load or serve, 2 bad flags/config.
+#include <spdlog/spdlog.h>
+
+#include <CLI/CLI.hpp>
+#include <iostream>
+#include <thread>
+
+#include "core/util/process_setup.h"
+#include "server/server.h"
+#include "server/server_config.h"
+
+int main(int argc, char** argv) {
+  // Passive OpenMP waits and the malloc settings; torch threads are set per
+  // worker by the WorkLimiter once the config is known.
+  motionprior::ConfigureProcess(argc, argv, 0);
+  namespace ms = motionprior::server;
+  CLI::App app("motionprior-server: the motion-prior gRPC service");
+  std::string config_path;
+  ms::ServerConfig flags;
+  app.add_option("--config", config_path, "JSON config file (keys as the flags; limits in an object \"limits\")");
+  auto* address = app.add_option("--address", flags.address, "host:port to listen on (port 0: any free port)");
+  auto* checkpoint = app.add_option("--checkpoint", flags.checkpoint, "trained prior (.ckpt)");
+  auto* body = app.add_option("--body_model", flags.body_model, "body model .npz the prior was trained with");
+  auto* workers = app.add_option("--workers", flags.workers, "requests running tensor work at once (0: one per core)");
+  auto* threads = app.add_option("--torch_threads", flags.torch_threads, "libtorch threads per request (0: cores / workers)");
+  auto* grace = app.add_option("--shutdown_grace_s", flags.shutdown_grace_s, "seconds running calls get on SIGTERM");
+  auto* level = app.add_option("--log_level", flags.log_level, "trace, debug, info, warn, error, off");
+  auto* max_frames = app.add_option("--max_frames", flags.limits.max_frames, "frames per Encode request");
+  auto* max_ts = app.add_option("--max_timestamps", flags.limits.max_timestamps, "timestamps per Decode request");
+  auto* max_vertices = app.add_option("--max_vertices", flags.limits.max_vertices, "frames x vertices per response");
+  auto* max_bytes = app.add_option("--max_message_bytes", flags.limits.max_message_bytes, "bytes per message");
+  CLI11_PARSE(app, argc, argv);
+
+  ms::ServerConfig config;
+  if (!config_path.empty()) {
+    if (absl::Status s = ms::LoadServerConfigFile(config_path, &config); !s.ok()) {
+      std::cerr << "motionprior-server: " << s.message() << "\n";
+      return 2;
+    }
+  }
+  // Only the flags given on the command line override the file.
+  if (*address) config.address = flags.address;
+  if (*checkpoint) config.checkpoint = flags.checkpoint;
+  if (*body) config.body_model = flags.body_model;
+  if (*workers) config.workers = flags.workers;
+  if (*threads) config.torch_threads = flags.torch_threads;
+  if (*grace) config.shutdown_grace_s = flags.shutdown_grace_s;
+  if (*level) config.log_level = flags.log_level;
+  if (*max_frames) config.limits.max_frames = flags.limits.max_frames;
+  if (*max_ts) config.limits.max_timestamps = flags.limits.max_timestamps;
+  if (*max_vertices) config.limits.max_vertices = flags.limits.max_vertices;
+  if (*max_bytes) config.limits.max_message_bytes = flags.limits.max_message_bytes;
+  if (absl::Status s = config.Validate(); !s.ok()) {
+    std::cerr << "motionprior-server: " << s.message() << "\n";
+    return 2;
+  }
+  spdlog::set_level(spdlog::level::from_str(config.log_level));
+  if (absl::Status s = ms::RunServer(config); !s.ok()) {
+    spdlog::error("{}", std::string(s.message()));
+    return 1;
+  }
+  return 0;
+}

@@ -1,0 +1,144 @@
+#include "server/motion_prior_service.h"
+
+#include <ATen/ATen.h>
+
+#include "absl/strings/str_cat.h"
+#include "core/body/smpl_skeleton.h"
+#include "core/motion/bvh_export.h"
+#include "core/util/status_macros.h"
+#include "server/convert.h"
+#include "server/request_log.h"
+
+namespace motionprior::server {
+
+MotionPriorService::MotionPriorService(const ServiceLimits& limits, WorkLimiter* limiter)
+    : limits_(limits), limiter_(limiter) {}
+
+void MotionPriorService::SetModel(std::shared_ptr<const model::MotionPriorRuntime> runtime) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  runtime_ = std::move(runtime);
+}
+
+absl::StatusOr<std::shared_ptr<const model::MotionPriorRuntime>> MotionPriorService::Runtime() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (runtime_ == nullptr) return absl::UnavailableError("the model is still loading; retry shortly");
+  return runtime_;
+}
+
+grpc::Status MotionPriorService::Encode(grpc::ServerContext* context, const v1::EncodeRequest* request,
+                                        v1::EncodeResponse* response) {
+  RequestLog log(context, "Encode");
+  return log.Finish(DoEncode(context, *request, response));
+}
+
+grpc::Status MotionPriorService::Decode(grpc::ServerContext* context, const v1::DecodeRequest* request,
+                                        v1::DecodeResponse* response) {
+  RequestLog log(context, "Decode");
+  return log.Finish(DoDecode(context, *request, response));
+}
+
+grpc::Status MotionPriorService::Sample(grpc::ServerContext* context, const v1::SampleRequest* request,
+                                        v1::SampleResponse* response) {
+  RequestLog log(context, "Sample");
+  return log.Finish(DoSample(context, *request, response));
+}
+
+grpc::Status MotionPriorService::GetModelInfo(grpc::ServerContext* context, const v1::GetModelInfoRequest*,
+                                              v1::ModelInfo* response) {
+  RequestLog log(context, "GetModelInfo");
+  return log.Finish(DoGetModelInfo(response));
+}
+
+absl::Status MotionPriorService::DoEncode(grpc::ServerContext* context, const v1::EncodeRequest& request,
+                                          v1::EncodeResponse* response) {
+  MP_ASSIGN_OR_RETURN(auto runtime, Runtime());
+  if (!request.has_motion()) return absl::InvalidArgumentError("motion: missing");
+  MP_ASSIGN_OR_RETURN(motion::BodyMotion motion, BodyMotionFromProto(request.motion(), limits_, "motion"));
+  std::unique_ptr<WorkLimiter::Permit> permit;
+  MP_RETURN_IF_ERROR(limiter_->Acquire(context, &permit));
+  MP_ASSIGN_OR_RETURN(model::Latents latents, runtime->Encode(motion));
+  LatentsToProto(latents, runtime->metadata().model_version, response->mutable_latents());
+  return absl::OkStatus();
+}
+
+absl::Status MotionPriorService::DecodeInto(const model::MotionPriorRuntime& runtime, const model::Latents& latents,
+                                            const at::Tensor& timestamps, double fps,
+                                            const v1::DecodeOutputs& outputs, v1::DecodedMotion* out) {
+  MP_ASSIGN_OR_RETURN(model::DecodedMotion decoded,
+                      runtime.Decode(latents, timestamps, DecodeOptionsFromProto(outputs)));
+  decoded.motion.fps = fps;
+  if (outputs.bvh()) {
+    MP_ASSIGN_OR_RETURN(*out->mutable_bvh(), motion::BodyMotionToBvh(decoded.motion, runtime.body_model()));
+  }
+  return DecodedToProto(decoded, timestamps, outputs.rotation_format(), out);
+}
+
+absl::Status MotionPriorService::DoDecode(grpc::ServerContext* context, const v1::DecodeRequest& request,
+                                          v1::DecodeResponse* response) {
+  MP_ASSIGN_OR_RETURN(auto runtime, Runtime());
+  if (!request.has_latents()) return absl::InvalidArgumentError("latents: missing");
+  MP_ASSIGN_OR_RETURN(model::Latents latents, LatentsFromProto(request.latents(), ShapeOf(*runtime), limits_, "latents"));
+  MP_ASSIGN_OR_RETURN(at::Tensor timestamps, DecodeTimestampsFromProto(request, latents, limits_));
+  MP_RETURN_IF_ERROR(CheckDecodeOutputs(request.outputs(), timestamps.size(0), runtime->body_model().num_vertices(),
+                                        limits_, "outputs"));
+  std::unique_ptr<WorkLimiter::Permit> permit;
+  MP_RETURN_IF_ERROR(limiter_->Acquire(context, &permit));
+  return DecodeInto(*runtime, latents, timestamps, request.fps(), request.outputs(), response->mutable_decoded());
+}
+
+absl::Status MotionPriorService::DoSample(grpc::ServerContext* context, const v1::SampleRequest& request,
+                                          v1::SampleResponse* response) {
+  MP_ASSIGN_OR_RETURN(auto runtime, Runtime());
+  MP_ASSIGN_OR_RETURN(model::SampleOptions options, SampleOptionsFromProto(request, limits_));
+  at::Tensor timestamps;
+  if (request.decode_fps() > 0) {
+    MP_ASSIGN_OR_RETURN(timestamps, UniformTimestamps(0.0, options.duration, request.decode_fps(), limits_, "decode_fps"));
+    MP_RETURN_IF_ERROR(CheckDecodeOutputs(request.decode_outputs(), timestamps.size(0) * options.count,
+                                          runtime->body_model().num_vertices(), limits_, "decode_outputs"));
+  }
+  std::unique_ptr<WorkLimiter::Permit> permit;
+  MP_RETURN_IF_ERROR(limiter_->Acquire(context, &permit));
+  MP_ASSIGN_OR_RETURN(std::vector<model::Latents> samples, runtime->Sample(options));
+  for (const model::Latents& latents : samples) {
+    LatentsToProto(latents, runtime->metadata().model_version, response->add_latents());
+    if (!timestamps.defined()) continue;
+    MP_RETURN_IF_ERROR(CheckCallAlive(context));  // Stop between samples once the caller is gone.
+    MP_RETURN_IF_ERROR(DecodeInto(*runtime, latents, timestamps, request.decode_fps(), request.decode_outputs(),
+                                  response->add_decoded()));
+  }
+  return absl::OkStatus();
+}
+
+absl::Status MotionPriorService::DoGetModelInfo(v1::ModelInfo* response) {
+  MP_ASSIGN_OR_RETURN(auto runtime, Runtime());
+  const model::CheckpointMetadata& meta = runtime->metadata();
+  const body::BodyModel& body = runtime->body_model();
+  response->set_model_version(meta.model_version);
+  response->set_num_primitives(meta.options.num_primitives);
+  response->set_latent_dim(meta.options.latent_dim);
+  response->set_num_betas(meta.options.num_betas);
+  for (int64_t j : body::ModelledJoints()) response->add_pose_joint_names(std::string(body::SmplJointNames()[j]));
+  for (int64_t j = 0; j < body::kSmplNumBodyJoints; ++j) {
+    response->add_output_joint_names(std::string(body::SmplJointNames()[j]));
+  }
+  v1::BodyModelInfo* b = response->mutable_body_model();
+  b->set_name(body.name());
+  b->set_fingerprint(body.fingerprint());
+  b->set_num_vertices(body.num_vertices());
+  b->set_num_joints(body.num_joints());
+  b->set_num_betas(body.num_betas());
+  v1::Limits* l = response->mutable_limits();
+  l->set_max_frames(limits_.max_frames);
+  l->set_max_timestamps(limits_.max_timestamps);
+  l->set_max_vertices(limits_.max_vertices);
+  l->set_max_message_bytes(limits_.max_message_bytes);
+  l->set_max_sample_count(limits_.max_sample_count);
+  l->set_max_duration_s(limits_.max_duration_s);
+  response->set_training_step(meta.step);
+  response->set_validation_mpjpe_mm(meta.validation_mpjpe_mm);
+  response->set_notes(meta.notes);
+  response->set_server_version(kServerVersion);
+  return absl::OkStatus();
+}
+
+}  // namespace motionprior::server

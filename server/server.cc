@@ -1,0 +1,124 @@
+#include "server/server.h"
+
+#include <grpcpp/ext/proto_server_reflection_plugin.h>
+#include <grpcpp/health_check_service_interface.h>
+#include <grpcpp/server_builder.h>
+#include <signal.h>
+#include <spdlog/spdlog.h>
+
+#include <chrono>
+#include <filesystem>
+#include <thread>
+
+#include "absl/strings/str_cat.h"
+#include "core/util/status_macros.h"
+
+namespace motionprior::server {
+namespace {
+
+int Cores() { return std::max(1u, std::thread::hardware_concurrency()); }
+
+}  // namespace
+
+MotionPriorServer::MotionPriorServer(const ServerConfig& config)
+    : config_(config),
+      limiter_(config.ResolvedWorkers(Cores()), config.ResolvedTorchThreads(Cores())),
+      service_(config.limits, &limiter_) {}
+
+MotionPriorServer::~MotionPriorServer() { Shutdown(0); }
+
+absl::StatusOr<std::unique_ptr<MotionPriorServer>> MotionPriorServer::Start(const ServerConfig& config) {
+  MP_RETURN_IF_ERROR(config.Validate());
+  spdlog::set_level(spdlog::level::from_str(config.log_level));
+  std::unique_ptr<MotionPriorServer> server(new MotionPriorServer(config));
+  grpc::EnableDefaultHealthCheckService(true);
+  grpc::reflection::InitProtoReflectionServerBuilderPlugin();
+  grpc::ServerBuilder builder;
+  builder.AddListeningPort(config.address, grpc::InsecureServerCredentials(), &server->port_);
+  builder.RegisterService(&server->service_);
+  const int max_bytes = static_cast<int>(config.limits.max_message_bytes);
+  builder.SetMaxReceiveMessageSize(max_bytes);
+  builder.SetMaxSendMessageSize(max_bytes);
+  // Keepalive: ping idle connections every keepalive_time_ms (milliseconds),
+  // drop them when a ping is not answered within keepalive_timeout_ms.
+  builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_TIME_MS, config.keepalive_time_ms);
+  builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_TIMEOUT_MS, config.keepalive_timeout_ms);
+  server->server_ = builder.BuildAndStart();
+  if (server->server_ == nullptr || server->port_ == 0) {
+    return absl::UnavailableError(absl::StrCat("cannot listen on ", config.address, " (in use or not an address)"));
+  }
+  grpc::HealthCheckServiceInterface* health = server->server_->GetHealthCheckService();
+  health->SetServingStatus(false);  // Everything NOT_SERVING until SetModel.
+  health->SetServingStatus(kServiceName, false);
+  spdlog::info("listening on port {} ({} workers x {} torch threads); health NOT_SERVING until the model is loaded",
+               server->port_, server->limiter_.workers(), server->limiter_.torch_threads());
+  return server;
+}
+
+void MotionPriorServer::SetModel(std::shared_ptr<const model::MotionPriorRuntime> runtime) {
+  service_.SetModel(std::move(runtime));
+  grpc::HealthCheckServiceInterface* health = server_->GetHealthCheckService();
+  health->SetServingStatus(true);
+  health->SetServingStatus(kServiceName, true);
+}
+
+void MotionPriorServer::Shutdown(double grace_s) {
+  std::lock_guard<std::mutex> lock(shutdown_mutex_);
+  if (shut_down_ || server_ == nullptr) return;
+  shut_down_ = true;
+  // Health first, so load balancers stop sending before the port closes.
+  server_->GetHealthCheckService()->Shutdown();
+  const auto deadline = std::chrono::system_clock::now() +
+                        std::chrono::microseconds(static_cast<int64_t>(grace_s * 1e6));
+  server_->Shutdown(deadline);
+}
+
+void MotionPriorServer::Wait() {
+  if (server_ != nullptr) server_->Wait();
+}
+
+absl::Status RunServer(const ServerConfig& config) {
+  // SIGTERM / SIGINT are taken by a dedicated thread with sigwait; block them
+  // here so that every thread started later inherits the mask.
+  sigset_t signals;
+  sigemptyset(&signals);
+  sigaddset(&signals, SIGTERM);
+  sigaddset(&signals, SIGINT);
+  sigaddset(&signals, SIGUSR2);  // RunServer's own wake-up call to the signal thread.
+  pthread_sigmask(SIG_BLOCK, &signals, nullptr);
+  for (const std::string& path : {config.checkpoint, config.body_model}) {
+    if (!std::filesystem::exists(path)) {
+      return absl::NotFoundError(absl::StrCat(path, ": not found. The server needs a trained checkpoint (--checkpoint,"
+                                              " default models/prior.ckpt, made by motionprior-train) and its body "
+                                              "model (--body_model, default models/open_body.npz)"));
+    }
+  }
+  MP_ASSIGN_OR_RETURN(std::unique_ptr<MotionPriorServer> server, MotionPriorServer::Start(config));
+  std::thread signal_thread([&server, &signals, grace = config.shutdown_grace_s] {
+    int signal = 0;
+    sigwait(&signals, &signal);
+    if (signal == SIGUSR2) return;  // Woken up by RunServer itself.
+    spdlog::info("signal {}: shutting down (grace {} s)", signal, grace);
+    server->Shutdown(grace);
+  });
+  const auto load_start = std::chrono::steady_clock::now();
+  absl::StatusOr<std::unique_ptr<model::MotionPriorRuntime>> runtime =
+      model::MotionPriorRuntime::Load({.checkpoint = config.checkpoint, .body_model = config.body_model});
+  if (runtime.ok()) {
+    const model::CheckpointMetadata& meta = (*runtime)->metadata();
+    spdlog::info("model {} loaded in {:.2f} s (m={}, D={}, body {}); health SERVING", meta.model_version,
+                 std::chrono::duration<double>(std::chrono::steady_clock::now() - load_start).count(),
+                 meta.options.num_primitives, meta.options.latent_dim, (*runtime)->body_model().name());
+    server->SetModel(std::shared_ptr<const model::MotionPriorRuntime>(std::move(*runtime)));
+  } else {
+    server->Shutdown(0);
+  }
+  server->Wait();
+  // The signal thread may still be waiting: wake it with the private signal.
+  pthread_kill(signal_thread.native_handle(), SIGUSR2);
+  signal_thread.join();
+  spdlog::info("server stopped");
+  return runtime.ok() ? absl::OkStatus() : runtime.status();
+}
+
+}  // namespace motionprior::server

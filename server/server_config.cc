@@ -1,0 +1,125 @@
+#include "server/server_config.h"
+
+#include <algorithm>
+#include <fstream>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+
+#include "absl/strings/str_cat.h"
+#include "core/util/status_macros.h"
+
+namespace motionprior::server {
+namespace {
+
+absl::Status Positive(double value, const char* field) {
+  if (!(value > 0)) return absl::InvalidArgumentError(absl::StrCat(field, ": must be > 0, got ", value));
+  return absl::OkStatus();
+}
+
+template <typename T>
+absl::Status Read(const nlohmann::json& object, const char* key, const std::string& where, T* out) {
+  auto it = object.find(key);
+  if (it == object.end()) return absl::OkStatus();
+  try {
+    *out = it->get<T>();
+  } catch (const nlohmann::json::exception& e) {
+    return absl::InvalidArgumentError(absl::StrCat(where, ": key \"", key, "\": ", e.what()));
+  }
+  return absl::OkStatus();
+}
+
+absl::Status RejectUnknown(const nlohmann::json& object, std::initializer_list<const char*> known,
+                           const std::string& where) {
+  for (auto it = object.begin(); it != object.end(); ++it) {
+    if (std::none_of(known.begin(), known.end(), [&](const char* k) { return it.key() == k; })) {
+      return absl::InvalidArgumentError(absl::StrCat(where, ": unknown key \"", it.key(), "\""));
+    }
+  }
+  return absl::OkStatus();
+}
+
+}  // namespace
+
+absl::Status ServiceLimits::Validate() const {
+  MP_RETURN_IF_ERROR(Positive(max_frames, "limits.max_frames"));
+  MP_RETURN_IF_ERROR(Positive(max_timestamps, "limits.max_timestamps"));
+  MP_RETURN_IF_ERROR(Positive(max_vertices, "limits.max_vertices"));
+  MP_RETURN_IF_ERROR(Positive(max_sample_count, "limits.max_sample_count"));
+  MP_RETURN_IF_ERROR(Positive(max_duration_s, "limits.max_duration_s"));
+  if (max_message_bytes < 1024 || max_message_bytes > (int64_t{1} << 31) - 1) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("limits.max_message_bytes: must be in [1024, 2^31 - 1], got ", max_message_bytes));
+  }
+  return absl::OkStatus();
+}
+
+absl::Status ServerConfig::Validate() const {
+  if (address.empty()) return absl::InvalidArgumentError("address: must be host:port");
+  if (checkpoint.empty()) return absl::InvalidArgumentError("checkpoint: must name a .ckpt file");
+  if (body_model.empty()) return absl::InvalidArgumentError("body_model: must name a body model .npz");
+  if (workers < 0) return absl::InvalidArgumentError(absl::StrCat("workers: must be >= 0, got ", workers));
+  if (torch_threads < 0) {
+    return absl::InvalidArgumentError(absl::StrCat("torch_threads: must be >= 0, got ", torch_threads));
+  }
+  if (!(shutdown_grace_s >= 0)) return absl::InvalidArgumentError("shutdown_grace_s: must be >= 0");
+  MP_RETURN_IF_ERROR(Positive(keepalive_time_ms, "keepalive_time_ms"));
+  MP_RETURN_IF_ERROR(Positive(keepalive_timeout_ms, "keepalive_timeout_ms"));
+  return limits.Validate();
+}
+
+int ServerConfig::ResolvedWorkers(int cores) const { return workers > 0 ? workers : std::max(1, cores); }
+
+int ServerConfig::ResolvedTorchThreads(int cores) const {
+  return torch_threads > 0 ? torch_threads : std::max(1, cores / ResolvedWorkers(cores));
+}
+
+absl::Status ApplyServerConfigJson(const std::string& json_text, const std::string& source, ServerConfig* config) {
+  nlohmann::json root;
+  try {
+    root = nlohmann::json::parse(json_text);
+  } catch (const nlohmann::json::exception& e) {
+    return absl::InvalidArgumentError(absl::StrCat(source, ": not valid JSON: ", e.what()));
+  }
+  if (!root.is_object()) return absl::InvalidArgumentError(absl::StrCat(source, ": expected a JSON object"));
+  MP_RETURN_IF_ERROR(RejectUnknown(root,
+                                   {"address", "checkpoint", "body_model", "workers", "torch_threads",
+                                    "shutdown_grace_s", "keepalive_time_ms", "keepalive_timeout_ms", "log_level",
+                                    "limits"},
+                                   source));
+  MP_RETURN_IF_ERROR(Read(root, "address", source, &config->address));
+  MP_RETURN_IF_ERROR(Read(root, "checkpoint", source, &config->checkpoint));
+  MP_RETURN_IF_ERROR(Read(root, "body_model", source, &config->body_model));
+  MP_RETURN_IF_ERROR(Read(root, "workers", source, &config->workers));
+  MP_RETURN_IF_ERROR(Read(root, "torch_threads", source, &config->torch_threads));
+  MP_RETURN_IF_ERROR(Read(root, "shutdown_grace_s", source, &config->shutdown_grace_s));
+  MP_RETURN_IF_ERROR(Read(root, "keepalive_time_ms", source, &config->keepalive_time_ms));
+  MP_RETURN_IF_ERROR(Read(root, "keepalive_timeout_ms", source, &config->keepalive_timeout_ms));
+  MP_RETURN_IF_ERROR(Read(root, "log_level", source, &config->log_level));
+  if (auto it = root.find("limits"); it != root.end()) {
+    const std::string where = source + ": limits";
+    if (!it->is_object()) return absl::InvalidArgumentError(absl::StrCat(where, ": expected an object"));
+    MP_RETURN_IF_ERROR(RejectUnknown(*it,
+                                     {"max_frames", "max_timestamps", "max_vertices", "max_message_bytes",
+                                      "max_sample_count", "max_duration_s"},
+                                     where));
+    ServiceLimits& l = config->limits;
+    MP_RETURN_IF_ERROR(Read(*it, "max_frames", where, &l.max_frames));
+    MP_RETURN_IF_ERROR(Read(*it, "max_timestamps", where, &l.max_timestamps));
+    MP_RETURN_IF_ERROR(Read(*it, "max_vertices", where, &l.max_vertices));
+    MP_RETURN_IF_ERROR(Read(*it, "max_message_bytes", where, &l.max_message_bytes));
+    MP_RETURN_IF_ERROR(Read(*it, "max_sample_count", where, &l.max_sample_count));
+    MP_RETURN_IF_ERROR(Read(*it, "max_duration_s", where, &l.max_duration_s));
+  }
+  return absl::OkStatus();
+}
+
+absl::Status LoadServerConfigFile(const std::string& path, ServerConfig* config) {
+  std::ifstream in(path);
+  if (!in) return absl::NotFoundError(absl::StrCat(path, ": cannot open the config file"));
+  std::stringstream text;
+  text << in.rdbuf();
+  return ApplyServerConfigJson(text.str(), path, config);
+}
+
+}  // namespace motionprior::server

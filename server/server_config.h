@@ -1,0 +1,73 @@
+// File: server_config.h
+//
+// ServerConfig: everything motionprior-server can be told, with defaults that
+// serve the shipped model on loopback. Read from a JSON file (keys = field
+// names, unknown keys rejected so typos do not go unnoticed) and then
+// overridden by command-line flags:
+//
+//   {"address": "0.0.0.0:50051", "checkpoint": "models/prior.ckpt",
+//    "limits": {"max_frames": 20000}, "workers": 2}
+#ifndef MOTIONPRIOR_SERVER_SERVER_CONFIG_H_
+#define MOTIONPRIOR_SERVER_SERVER_CONFIG_H_
+
+#include <cstdint>
+#include <string>
+
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
+
+namespace motionprior::server {
+
+// Request limits (reported by GetModelInfo). Exceeding one is
+// RESOURCE_EXHAUSTED naming the field.
+struct ServiceLimits {
+  // Frames in one Encode request (the encoder is quadratic in T).
+  int64_t max_frames = 10000;
+  // Timestamps in one Decode request, and frames per decoded Sample.
+  int64_t max_timestamps = 100000;
+  // Frames x V vertex positions in one response (12 bytes each).
+  int64_t max_vertices = 4000000;
+  // Bytes in one request or response message (gRPC's own limit is set to it).
+  int64_t max_message_bytes = 64 << 20;
+  // Motions in one Sample request.
+  int64_t max_sample_count = 64;
+  // Longest clip Sample or Decode accepts (duration_s), seconds.
+  double max_duration_s = 600.0;
+
+  absl::Status Validate() const;
+};
+
+struct ServerConfig {
+  // host:port to listen on; port 0 picks a free port (tests).
+  std::string address = "127.0.0.1:50051";
+  // The trained prior and the body model it was trained with.
+  std::string checkpoint = "models/prior.ckpt";
+  std::string body_model = "models/open_body.npz";
+  // Requests doing tensor work at once (a semaphore; others queue, honouring
+  // their deadline). 0: one per core.
+  int workers = 0;
+  // libtorch intra-op threads per request; workers x torch_threads should not
+  // exceed the cores. 0: cores / workers (at least 1).
+  int torch_threads = 0;
+  // Seconds running requests get to finish on SIGTERM / SIGINT.
+  double shutdown_grace_s = 5.0;
+  // HTTP/2 keepalive ping period and timeout, milliseconds.
+  int keepalive_time_ms = 60000;
+  int keepalive_timeout_ms = 20000;
+  // spdlog level: trace, debug, info, warn, error, off.
+  std::string log_level = "info";
+  ServiceLimits limits;
+
+  absl::Status Validate() const;
+  // workers / torch_threads with 0 resolved against `cores`.
+  int ResolvedWorkers(int cores) const;
+  int ResolvedTorchThreads(int cores) const;
+};
+
+// Overlays the keys present in the JSON text onto `config`.
+absl::Status ApplyServerConfigJson(const std::string& json_text, const std::string& source, ServerConfig* config);
+absl::Status LoadServerConfigFile(const std::string& path, ServerConfig* config);
+
+}  // namespace motionprior::server
+
+#endif  // MOTIONPRIOR_SERVER_SERVER_CONFIG_H_

@@ -1,0 +1,487 @@
+// End-to-end tests of motionprior-server's service: a real gRPC server on an
+// ephemeral loopback port, the real client library, a real (tiny, trained)
+// checkpoint. Answers are compared with core's MotionPriorRuntime.
+#include <gtest/gtest.h>
+#include <torch/torch.h>
+
+#include <atomic>
+#include <cmath>
+#include <thread>
+
+#include "client/motionprior_client.h"
+#include "core/geometry/rotations.h"
+#include "core/model/prior_runtime.h"
+#include "server/server.h"
+#include "tests/server/tiny_prior.h"
+#include "tests/support/test_support.h"
+
+namespace motionprior {
+namespace {
+
+namespace cl = ::motionprior::client;
+
+cl::FloatArray ToArray(const at::Tensor& t) {
+  const at::Tensor c = t.to(at::kFloat).contiguous();
+  cl::FloatArray a;
+  a.shape.assign(c.sizes().begin(), c.sizes().end());
+  a.values.assign(c.data_ptr<float>(), c.data_ptr<float>() + c.numel());
+  return a;
+}
+
+at::Tensor ToTensor(const cl::FloatArray& a) {
+  return torch::tensor(a.values).reshape(a.shape);
+}
+
+cl::PoseSequence ToSequence(const motion::BodyMotion& m) {
+  cl::PoseSequence s;
+  s.rotations = ToArray(m.rotations);
+  s.translation_m = ToArray(m.translation);
+  const at::Tensor t = m.timestamps.to(at::kDouble).contiguous();
+  s.timestamps_s.assign(t.data_ptr<double>(), t.data_ptr<double>() + t.numel());
+  s.betas = ToArray(m.betas).values;
+  s.fps = m.fps;
+  s.name = m.name;
+  return s;
+}
+
+cl::Latents ToClientLatents(const model::Latents& l) {
+  cl::Latents c;
+  c.z = ToArray(l.z);
+  c.betas = ToArray(l.betas).values;
+  c.origin_m = ToArray(l.origin).values;
+  c.duration_s = l.duration;
+  c.start_time_s = l.start_time;
+  c.heading_rad = l.heading;
+  return c;
+}
+
+double MaxAbsDiff(const at::Tensor& a, const at::Tensor& b) {
+  EXPECT_EQ(a.sizes(), b.sizes());
+  if (a.sizes() != b.sizes()) return 1e9;
+  return (a.to(at::kDouble) - b.to(at::kDouble)).abs().max().item<double>();
+}
+
+class ServiceTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = new testing::TempDir();
+    auto files = testing::WriteTinyPrior(dir_->path());
+    ASSERT_TRUE(files.ok()) << files.status();
+    files_ = *files;
+    auto reference = model::MotionPriorRuntime::Load({.checkpoint = files_.checkpoint, .body_model = files_.body_model});
+    ASSERT_TRUE(reference.ok()) << reference.status();
+    reference_ = reference->release();
+    server::ServerConfig config;
+    config.address = "127.0.0.1:0";
+    config.checkpoint = files_.checkpoint;
+    config.body_model = files_.body_model;
+    config.log_level = "warn";
+    config.limits.max_frames = 2000;
+    config.limits.max_timestamps = 5000;
+    config.limits.max_vertices = 50000;
+    config.limits.max_message_bytes = 4 << 20;
+    config.limits.max_sample_count = 8;
+    limits_ = config.limits;
+    auto server = server::MotionPriorServer::Start(config);
+    ASSERT_TRUE(server.ok()) << server.status();
+    server_ = server->release();
+    // The server gets its own runtime, loaded from the files like in production.
+    auto served = model::MotionPriorRuntime::Load({.checkpoint = files_.checkpoint, .body_model = files_.body_model});
+    ASSERT_TRUE(served.ok()) << served.status();
+    server_->SetModel(std::shared_ptr<const model::MotionPriorRuntime>(std::move(*served)));
+  }
+  static void TearDownTestSuite() {
+    delete server_;
+    delete reference_;
+    delete dir_;
+  }
+
+  static std::unique_ptr<cl::MotionPriorClient> NewClient(int attempts = 3) {
+    cl::ClientOptions options;
+    options.target = "127.0.0.1:" + std::to_string(server_->port());
+    options.max_attempts = attempts;
+    options.timeout_s = 20;
+    auto client = cl::MotionPriorClient::Connect(options);
+    EXPECT_TRUE(client.ok()) << client.status();
+    return std::move(*client);
+  }
+
+  static testing::TempDir* dir_;
+  static testing::TinyPriorFiles files_;
+  static model::MotionPriorRuntime* reference_;
+  static server::MotionPriorServer* server_;
+  static server::ServiceLimits limits_;
+};
+
+testing::TempDir* ServiceTest::dir_ = nullptr;
+testing::TinyPriorFiles ServiceTest::files_;
+model::MotionPriorRuntime* ServiceTest::reference_ = nullptr;
+server::MotionPriorServer* ServiceTest::server_ = nullptr;
+server::ServiceLimits ServiceTest::limits_;
+
+TEST_F(ServiceTest, HealthIsServingAndModelInfoDescribesTheCheckpoint) {
+  auto client = NewClient();
+  EXPECT_EQ(*client->Health(""), cl::HealthStatus::kServing);
+  EXPECT_EQ(*client->Health(server::kServiceName), cl::HealthStatus::kServing);
+  EXPECT_EQ(*client->Health("no.such.Service"), cl::HealthStatus::kServiceUnknown);
+  absl::StatusOr<cl::ModelInfo> info = client->GetModelInfo();
+  ASSERT_TRUE(info.ok()) << info.status();
+  EXPECT_EQ(info->model_version, "test-tiny-1");
+  EXPECT_EQ(info->num_primitives, 4);
+  EXPECT_EQ(info->latent_dim, 16);
+  EXPECT_EQ(info->num_betas, 4);
+  ASSERT_EQ(info->pose_joint_names.size(), 20u);
+  EXPECT_EQ(info->pose_joint_names[0], "pelvis");
+  EXPECT_EQ(info->output_joint_names.size(), 22u);
+  EXPECT_EQ(info->body_model.num_vertices, 24 * 8);
+  EXPECT_EQ(info->limits.max_frames, 2000);
+  EXPECT_EQ(info->limits.max_message_bytes, 4 << 20);
+  EXPECT_EQ(info->training_step, 5);
+}
+
+TEST_F(ServiceTest, EncodeDecodeRoundTripMatchesCore) {
+  auto client = NewClient();
+  const motion::BodyMotion m = testing::MakeTestMotion(60, 30.0, 11);
+  absl::StatusOr<cl::Latents> latents = client->Encode(ToSequence(m));
+  ASSERT_TRUE(latents.ok()) << latents.status();
+  absl::StatusOr<model::Latents> expected = reference_->Encode(m);
+  ASSERT_TRUE(expected.ok()) << expected.status();
+  EXPECT_LT(MaxAbsDiff(ToTensor(latents->z), expected->z), 1e-5);
+  EXPECT_LT(MaxAbsDiff(ToTensor(latents->mu), expected->mu), 1e-5);
+  EXPECT_LT(MaxAbsDiff(ToTensor(latents->sigma), expected->sigma), 1e-5);
+  EXPECT_NEAR(latents->duration_s, expected->duration, 1e-6);
+  EXPECT_NEAR(latents->start_time_s, expected->start_time, 1e-9);
+  EXPECT_NEAR(latents->heading_rad, expected->heading, 1e-9);
+  EXPECT_EQ(latents->model_version, "test-tiny-1");
+  ASSERT_EQ(latents->origin_m.size(), 3u);
+
+  std::vector<double> timestamps(latents->duration_s > 0 ? 60 : 0);
+  for (int i = 0; i < 60; ++i) timestamps[i] = m.timestamps[i].item<double>();
+  absl::StatusOr<cl::DecodedMotion> decoded = client->Decode(*latents, timestamps, {.joints = true});
+  ASSERT_TRUE(decoded.ok()) << decoded.status();
+  absl::StatusOr<model::DecodedMotion> core_decoded =
+      reference_->Decode(*expected, m.timestamps, {.joints = true});
+  ASSERT_TRUE(core_decoded.ok()) << core_decoded.status();
+  EXPECT_LT(MaxAbsDiff(ToTensor(decoded->motion.rotations), core_decoded->motion.rotations), 1e-5);
+  EXPECT_LT(MaxAbsDiff(ToTensor(decoded->motion.translation_m), core_decoded->motion.translation), 1e-5);
+  EXPECT_LT(MaxAbsDiff(ToTensor(decoded->joints_m), core_decoded->joints), 1e-5);
+  EXPECT_EQ(decoded->motion.timestamps_s.size(), 60u);
+  EXPECT_TRUE(decoded->vertices_m.values.empty());
+}
+
+TEST_F(ServiceTest, EncodeAcceptsAxisAngleAndMatrices) {
+  auto client = NewClient();
+  const motion::BodyMotion m = testing::MakeTestMotion(45, 30.0, 12);
+  absl::StatusOr<cl::Latents> six_d = client->Encode(ToSequence(m));
+  ASSERT_TRUE(six_d.ok()) << six_d.status();
+  const at::Tensor matrices = geometry::SixDToMatrix(m.rotations);
+  cl::PoseSequence as_matrix = ToSequence(m);
+  as_matrix.rotation_format = cl::RotationFormat::kMatrix;
+  as_matrix.rotations = ToArray(matrices);
+  cl::PoseSequence as_axis_angle = ToSequence(m);
+  as_axis_angle.rotation_format = cl::RotationFormat::kAxisAngle;
+  as_axis_angle.rotations = ToArray(geometry::MatrixToAxisAngle(matrices));
+  for (const cl::PoseSequence& s : {as_matrix, as_axis_angle}) {
+    absl::StatusOr<cl::Latents> l = client->Encode(s);
+    ASSERT_TRUE(l.ok()) << l.status();
+    EXPECT_LT(MaxAbsDiff(ToTensor(l->z), ToTensor(six_d->z)), 1e-4) << cl::RotationFormatName(s.rotation_format);
+  }
+}
+
+TEST_F(ServiceTest, DecodeAtNonUniformTimestampsMatchesCoreInEveryFormat) {
+  auto client = NewClient();
+  const motion::BodyMotion m = testing::MakeTestMotion(50, 25.0, 13);
+  absl::StatusOr<model::Latents> core_latents = reference_->Encode(m);
+  ASSERT_TRUE(core_latents.ok());
+  // Irregular, with a repeat and extrapolation on both sides of the clip.
+  const std::vector<double> timestamps = {-0.3, 0.0, 0.013, 0.2, 0.2, 0.77, 1.01, 1.5, 1.96, 2.4};
+  const at::Tensor t = torch::tensor(timestamps, torch::kDouble);
+  absl::StatusOr<model::DecodedMotion> expected = reference_->Decode(*core_latents, t, {.joints = true, .vertices = true});
+  ASSERT_TRUE(expected.ok()) << expected.status();
+  const at::Tensor expected_matrix = geometry::SixDToMatrix(expected->motion.rotations);
+  for (cl::RotationFormat format : {cl::RotationFormat::kSixD, cl::RotationFormat::kMatrix,
+                                    cl::RotationFormat::kAxisAngle}) {
+    absl::StatusOr<cl::DecodedMotion> d = client->Decode(
+        ToClientLatents(*core_latents), timestamps, {.rotation_format = format, .joints = true, .vertices = true});
+    ASSERT_TRUE(d.ok()) << d.status();
+    EXPECT_EQ(d->motion.timestamps_s, timestamps);
+    EXPECT_EQ(d->motion.rotation_format, format);
+    const at::Tensor r = ToTensor(d->motion.rotations);
+    if (format == cl::RotationFormat::kSixD) {
+      EXPECT_LT(MaxAbsDiff(r, expected->motion.rotations), 1e-5);
+    } else if (format == cl::RotationFormat::kMatrix) {
+      EXPECT_LT(MaxAbsDiff(r, expected_matrix), 1e-5);
+    } else {
+      EXPECT_LT(MaxAbsDiff(geometry::AxisAngleToMatrix(r), expected_matrix), 1e-4);
+    }
+    EXPECT_LT(MaxAbsDiff(ToTensor(d->joints_m), expected->joints), 1e-5);
+    EXPECT_LT(MaxAbsDiff(ToTensor(d->vertices_m), expected->vertices), 1e-5);
+  }
+}
+
+TEST_F(ServiceTest, DecodeAtFpsCoversTheClipAndWritesBvh) {
+  auto client = NewClient();
+  const motion::BodyMotion m = testing::MakeTestMotion(31, 30.0, 14);  // 1 s
+  absl::StatusOr<cl::Latents> latents = client->Encode(ToSequence(m));
+  ASSERT_TRUE(latents.ok());
+  absl::StatusOr<cl::DecodedMotion> d = client->DecodeAtFps(*latents, 10.0, {.bvh = true});
+  ASSERT_TRUE(d.ok()) << d.status();
+  ASSERT_EQ(d->motion.timestamps_s.size(), 11u);
+  EXPECT_NEAR(d->motion.timestamps_s.front(), latents->start_time_s, 1e-9);
+  EXPECT_NEAR(d->motion.timestamps_s.back(), latents->start_time_s + 1.0, 1e-6);
+  EXPECT_EQ(d->motion.rotations.shape, (std::vector<int64_t>{11, 20, 6}));
+  EXPECT_EQ(d->bvh.rfind("HIERARCHY", 0), 0u);
+  EXPECT_NE(d->bvh.find("Frames: 11"), std::string::npos);
+}
+
+TEST_F(ServiceTest, SampleIsReproducibleAndMatchesCore) {
+  auto client = NewClient();
+  cl::SampleRequest request;
+  request.count = 3;
+  request.duration_s = 2.0;
+  request.seed = 42;
+  request.decode_fps = 5.0;
+  request.decode_outputs.joints = true;
+  absl::StatusOr<cl::SampleResult> a = client->Sample(request);
+  absl::StatusOr<cl::SampleResult> b = client->Sample(request);
+  ASSERT_TRUE(a.ok()) << a.status();
+  ASSERT_TRUE(b.ok());
+  ASSERT_EQ(a->latents.size(), 3u);
+  ASSERT_EQ(a->decoded.size(), 3u);
+  auto expected = reference_->Sample({.count = 3, .duration = 2.0, .seed = 42});
+  ASSERT_TRUE(expected.ok());
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_EQ(a->latents[i].z.values, b->latents[i].z.values);
+    EXPECT_LT(MaxAbsDiff(ToTensor(a->latents[i].z), (*expected)[i].z), 1e-6)
+        << "sample " << i << ": " << a->latents[i].z.values[0] << " vs " << (*expected)[i].z[0][0].item<float>()
+        << " / " << (*expected)[0].z[0][0].item<float>() << " " << (*expected)[1].z[0][0].item<float>();
+    EXPECT_EQ(a->decoded[i].motion.timestamps_s.size(), 11u);
+    EXPECT_EQ(a->decoded[i].joints_m.shape, (std::vector<int64_t>{11, 22, 3}));
+  }
+  EXPECT_NE(a->latents[0].z.values, a->latents[1].z.values);
+  request.seed = 43;
+  EXPECT_NE(client->Sample(request)->latents[0].z.values, a->latents[0].z.values);
+}
+
+TEST_F(ServiceTest, ThirtyTwoConcurrentClientsGetIdenticalAnswers) {
+  const motion::BodyMotion m = testing::MakeTestMotion(40, 30.0, 15);
+  auto first = NewClient();
+  absl::StatusOr<cl::Latents> latents = first->Encode(ToSequence(m));
+  ASSERT_TRUE(latents.ok());
+  std::vector<double> timestamps;
+  for (int i = 0; i < 30; ++i) timestamps.push_back(i / 30.0);
+  absl::StatusOr<cl::DecodedMotion> expected = first->Decode(*latents, timestamps, {.joints = true});
+  ASSERT_TRUE(expected.ok());
+  constexpr int kClients = 32, kCalls = 100;
+  std::atomic<int> ok{0}, identical{0};
+  std::vector<std::string> errors(kClients);
+  std::vector<std::thread> threads;
+  for (int c = 0; c < kClients; ++c) {
+    threads.emplace_back([&, c] {
+      auto client = NewClient();
+      for (int i = 0; i < kCalls; ++i) {
+        // Mix Decode and Encode: both must be deterministic under load.
+        if (i % 10 == 9) {
+          absl::StatusOr<cl::Latents> l = client->Encode(ToSequence(m));
+          if (!l.ok()) { errors[c] = l.status().ToString(); continue; }
+          ++ok;
+          if (l->z.values == latents->z.values) ++identical;
+          continue;
+        }
+        absl::StatusOr<cl::DecodedMotion> d = client->Decode(*latents, timestamps, {.joints = true});
+        if (!d.ok()) { errors[c] = d.status().ToString(); continue; }
+        ++ok;
+        if (d->motion.rotations.values == expected->motion.rotations.values &&
+            d->joints_m.values == expected->joints_m.values &&
+            d->motion.translation_m.values == expected->motion.translation_m.values) {
+          ++identical;
+        }
+      }
+    });
+  }
+  for (auto& t : threads) t.join();
+  for (int c = 0; c < kClients; ++c) EXPECT_EQ(errors[c], "") << "client " << c;
+  EXPECT_EQ(ok.load(), kClients * kCalls);
+  EXPECT_EQ(identical.load(), kClients * kCalls);
+}
+
+// Bad input: the right code, a message naming the field, and the server keeps serving.
+struct BadCase {
+  std::string what;
+  absl::StatusCode code;
+  std::string field;  // Must appear in the message.
+};
+
+class BadInputTest : public ServiceTest {
+ protected:
+  void Expect(const absl::Status& status, const BadCase& c) {
+    EXPECT_EQ(status.code(), c.code) << c.what << ": " << status;
+    EXPECT_NE(std::string(status.message()).find(c.field), std::string::npos)
+        << c.what << ": message \"" << status.message() << "\" does not name " << c.field;
+  }
+  void TearDown() override {
+    auto client = NewClient();
+    EXPECT_EQ(*client->Health(server::kServiceName), cl::HealthStatus::kServing);
+    EXPECT_TRUE(client->Encode(ToSequence(testing::MakeTestMotion(20, 30.0, 1))).ok());
+  }
+};
+
+TEST_F(BadInputTest, EncodeRejectsBadMotions) {
+  auto client = NewClient();
+  const cl::PoseSequence good = ToSequence(testing::MakeTestMotion(30, 30.0, 2));
+  auto with = [&](auto mutate) {
+    cl::PoseSequence s = good;
+    mutate(s);
+    return client->Encode(s).status();
+  };
+  const absl::StatusCode kInvalid = absl::StatusCode::kInvalidArgument;
+  Expect(with([](cl::PoseSequence& s) { s.rotations.values[40] = NAN; }),
+         {"NaN rotation", kInvalid, "motion.rotations.values[40]"});
+  Expect(with([](cl::PoseSequence& s) { s.translation_m.values[5] = INFINITY; }),
+         {"infinite translation", kInvalid, "motion.translation_m.values[5]"});
+  Expect(with([](cl::PoseSequence& s) { s.timestamps_s[3] = NAN; }), {"NaN time", kInvalid, "motion.timestamps_s[3]"});
+  Expect(with([](cl::PoseSequence& s) { s = {}; }), {"empty", kInvalid, "motion.timestamps_s"});
+  Expect(with([](cl::PoseSequence& s) { s.timestamps_s.pop_back(); }),
+         {"fewer timestamps than frames", kInvalid, "motion.translation_m.shape"});
+  Expect(with([](cl::PoseSequence& s) {
+           s.translation_m.shape[0] -= 1;
+           s.translation_m.values.resize(s.translation_m.values.size() - 3);
+         }),
+         {"fewer translations", kInvalid, "motion.translation_m.shape"});
+  Expect(with([](cl::PoseSequence& s) { s.rotations.values.pop_back(); }),
+         {"values short of the shape", kInvalid, "motion.rotations.values"});
+  Expect(with([](cl::PoseSequence& s) { std::swap(s.timestamps_s[4], s.timestamps_s[5]); }),
+         {"unsorted", kInvalid, "motion.timestamps_s[5]"});
+  Expect(with([](cl::PoseSequence& s) { s.rotations.shape = {30, 20, 3}; }),
+         {"shape vs format", kInvalid, "motion.rotations.shape"});
+  Expect(with([](cl::PoseSequence& s) {
+           s.rotation_format = cl::RotationFormat::kMatrix;
+           s.rotations.shape = {30, 20, 3, 3};
+           s.rotations.values.assign(30 * 20 * 9, 0.5f);
+         }),
+         {"not rotation matrices", kInvalid, "motion.rotations: frame 0, joint 0 (pelvis)"});
+  Expect(with([](cl::PoseSequence& s) { std::fill(s.rotations.values.begin(), s.rotations.values.begin() + 6, 0.f); }),
+         {"degenerate 6D", kInvalid, "motion.rotations: frame 0, joint 0"});
+  Expect(with([](cl::PoseSequence& s) { s.betas[1] = NAN; }), {"NaN betas", kInvalid, "motion.betas[1]"});
+}
+
+TEST_F(BadInputTest, EncodeEnforcesLimits) {
+  auto client = NewClient();
+  const cl::PoseSequence huge = ToSequence(testing::MakeTestMotion(limits_.max_frames + 1, 100.0, 3));
+  Expect(client->Encode(huge).status(),
+         {"too many frames", absl::StatusCode::kResourceExhausted, "limits.max_frames"});
+  // Over the message size: gRPC's own limit, RESOURCE_EXHAUSTED before the service runs.
+  cl::PoseSequence bloated = ToSequence(testing::MakeTestMotion(30, 30.0, 4));
+  bloated.name.assign(5 << 20, 'x');
+  const absl::Status s = client->Encode(bloated).status();
+  EXPECT_EQ(s.code(), absl::StatusCode::kResourceExhausted) << s;
+}
+
+TEST_F(BadInputTest, DecodeRejectsBadLatentsAndTimestamps) {
+  auto client = NewClient();
+  absl::StatusOr<cl::Latents> good = client->Encode(ToSequence(testing::MakeTestMotion(30, 30.0, 5)));
+  ASSERT_TRUE(good.ok());
+  const std::vector<double> ts = {0.0, 0.1, 0.2};
+  auto with = [&](auto mutate, std::vector<double> t = {0.0, 0.1, 0.2}, cl::DecodeOutputs o = {}) {
+    cl::Latents l = *good;
+    mutate(l);
+    return client->Decode(l, t, o).status();
+  };
+  auto none = [](cl::Latents&) {};
+  const absl::StatusCode kInvalid = absl::StatusCode::kInvalidArgument;
+  const absl::StatusCode kExhausted = absl::StatusCode::kResourceExhausted;
+  Expect(with([](cl::Latents& l) { l.z.values[7] = NAN; }), {"NaN z", kInvalid, "latents.z.values[7]"});
+  Expect(with([](cl::Latents& l) { l.z.shape = {4, 17}; }), {"wrong D", kInvalid, "latents.z.shape: expected [4, 16]"});
+  Expect(with([](cl::Latents& l) { l.z = {}; }), {"no z", kInvalid, "latents.z.shape"});
+  Expect(with([](cl::Latents& l) { l.betas.push_back(0.f); }), {"wrong S", kInvalid, "latents.betas"});
+  Expect(with([](cl::Latents& l) { l.origin_m.pop_back(); }), {"short origin", kInvalid, "latents.origin_m"});
+  Expect(with([](cl::Latents& l) { l.duration_s = 0; }), {"zero duration", kInvalid, "latents.duration_s"});
+  Expect(with([](cl::Latents& l) { l.duration_s = NAN; }), {"NaN duration", kInvalid, "latents.duration_s"});
+  Expect(with(none, {0.0, 0.2, 0.1}), {"unsorted", kInvalid, "timestamps_s[2]"});
+  Expect(with(none, {0.0, NAN}), {"NaN time", kInvalid, "timestamps_s[1]"});
+  Expect(with(none, {}), {"no timestamps", kInvalid, "timestamps_s"});
+  Expect(with(none, std::vector<double>(limits_.max_timestamps + 1, 0.5)),
+         {"too many timestamps", kExhausted, "limits.max_timestamps"});
+  Expect(with(none, {0.0, 1e6}), {"far extrapolation", kExhausted, "limits.max_duration_s"});
+  Expect(with(none, std::vector<double>(1000, 0.5), {.vertices = true}),
+         {"too many vertices", kExhausted, "outputs.vertices"});
+  Expect(client->DecodeAtFps(*good, 1e6).status(), {"huge fps grid", kExhausted, "fps"});
+  Expect(client->DecodeAtFps(*good, -3).status(), {"negative fps", kInvalid, "fps"});
+  (void)ts;
+}
+
+cl::SampleRequest MakeSample(int count, double duration_s = 4.0, std::optional<double> temperature = std::nullopt,
+                             double decode_fps = 0.0) {
+  cl::SampleRequest r;
+  r.count = count;
+  r.duration_s = duration_s;
+  r.temperature = temperature;
+  r.decode_fps = decode_fps;
+  return r;
+}
+
+TEST_F(BadInputTest, SampleRejectsBadRequests) {
+  auto client = NewClient();
+  const absl::StatusCode kInvalid = absl::StatusCode::kInvalidArgument;
+  Expect(client->Sample(MakeSample(0)).status(), {"count 0", kInvalid, "count"});
+  Expect(client->Sample(MakeSample(100)).status(), {"count over", absl::StatusCode::kResourceExhausted, "count"});
+  Expect(client->Sample(MakeSample(1, -1)).status(), {"negative duration", kInvalid, "duration_s"});
+  Expect(client->Sample(MakeSample(1, 4.0, -2.0)).status(), {"negative temperature", kInvalid, "temperature"});
+  Expect(client->Sample(MakeSample(1, 4.0, std::nullopt, -30)).status(), {"negative fps", kInvalid, "decode_fps"});
+}
+
+TEST_F(BadInputTest, ExpiredDeadlineIsDeadlineExceeded) {
+  auto client = NewClient();
+  cl::CallOptions call;
+  call.timeout_s = 1e-6;
+  absl::Status s = client->Encode(ToSequence(testing::MakeTestMotion(30, 30.0, 6)), call).status();
+  EXPECT_EQ(s.code(), absl::StatusCode::kDeadlineExceeded) << s;
+}
+
+TEST(ServerLifecycleTest, NotServingUntilTheModelIsSetThenServingThenStopped) {
+  testing::TempDir dir;
+  auto files = testing::WriteTinyPrior(dir.path(), 0);
+  ASSERT_TRUE(files.ok()) << files.status();
+  server::ServerConfig config;
+  config.address = "127.0.0.1:0";
+  config.checkpoint = files->checkpoint;
+  config.body_model = files->body_model;
+  auto server = server::MotionPriorServer::Start(config);
+  ASSERT_TRUE(server.ok()) << server.status();
+  cl::ClientOptions options;
+  options.target = "127.0.0.1:" + std::to_string((*server)->port());
+  options.max_attempts = 1;
+  auto client = cl::MotionPriorClient::Connect(options);
+  ASSERT_TRUE(client.ok());
+  EXPECT_EQ(*(*client)->Health(""), cl::HealthStatus::kNotServing);
+  EXPECT_EQ(*(*client)->Health(server::kServiceName), cl::HealthStatus::kNotServing);
+  const absl::Status loading = (*client)->GetModelInfo().status();
+  EXPECT_EQ(loading.code(), absl::StatusCode::kUnavailable) << loading;
+  auto runtime = model::MotionPriorRuntime::Load({.checkpoint = files->checkpoint, .body_model = files->body_model});
+  ASSERT_TRUE(runtime.ok());
+  (*server)->SetModel(std::shared_ptr<const model::MotionPriorRuntime>(std::move(*runtime)));
+  EXPECT_EQ(*(*client)->Health(server::kServiceName), cl::HealthStatus::kServing);
+  EXPECT_TRUE((*client)->GetModelInfo().ok());
+  (*server)->Shutdown(1.0);
+  (*server)->Wait();
+  EXPECT_FALSE((*client)->GetModelInfo().ok());
+}
+
+TEST(ServerConfigTest, JsonOverlaysDefaultsAndRejectsUnknownKeys) {
+  server::ServerConfig config;
+  ASSERT_TRUE(server::ApplyServerConfigJson(R"({"address": "0.0.0.0:6000", "limits": {"max_frames": 7}})", "test",
+                                            &config)
+                  .ok());
+  EXPECT_EQ(config.address, "0.0.0.0:6000");
+  EXPECT_EQ(config.limits.max_frames, 7);
+  EXPECT_EQ(config.checkpoint, "models/prior.ckpt");
+  const absl::Status typo = server::ApplyServerConfigJson(R"({"adress": "x"})", "test", &config);
+  EXPECT_NE(std::string(typo.message()).find("adress"), std::string::npos) << typo;
+  const absl::Status bad = server::ApplyServerConfigJson(R"({"workers": "two"})", "test", &config);
+  EXPECT_NE(std::string(bad.message()).find("workers"), std::string::npos) << bad;
+  config.limits.max_frames = 0;
+  EXPECT_NE(std::string(config.Validate().message()).find("limits.max_frames"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace motionprior
