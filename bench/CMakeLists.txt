@@ -13,3 +13,8 @@ target_link_libraries(import_bench PRIVATE motionprior_motion)
 add_executable(model_bench model_bench.cc)
 motionprior_target_defaults(model_bench)
 target_link_libraries(model_bench PRIVATE motionprior_model benchmark::benchmark)
+
+# Service latency / throughput through the client library (issue 6); needs a running server.
+add_executable(service_load service_load.cc)
+motionprior_target_defaults(service_load)
+target_link_libraries(service_load PRIVATE motionprior_client CLI11::CLI11 absl::strings)

@@ -10,9 +10,13 @@ add_library(motionprior_npz_lite STATIC ${PROJECT_SOURCE_DIR}/core/io/npy.cc ${P
 motionprior_target_defaults(motionprior_npz_lite)
 target_link_libraries(motionprior_npz_lite PUBLIC absl::status absl::statusor absl::strings PRIVATE PkgConfig::LIBZIP)
 
-# The motionprior CLI (file formats in cli/motion_files.h).
-if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/cli/main.cc)
-add_executable(motionprior cli/main.cc cli/motion_files.cc)
+# The CLI's file formats (cli/motion_files.h), also used by
+# tools/motionprior-encode-file.
+add_library(motionprior_cli_files STATIC cli/motion_files.cc)
+motionprior_target_defaults(motionprior_cli_files)
+target_link_libraries(motionprior_cli_files PUBLIC motionprior_client motionprior_npz_lite nlohmann_json::nlohmann_json)
+
+# The motionprior CLI.
+add_executable(motionprior cli/main.cc)
 motionprior_target_defaults(motionprior)
-target_link_libraries(motionprior PRIVATE motionprior_client motionprior_npz_lite CLI11::CLI11 nlohmann_json::nlohmann_json)
-endif()
+target_link_libraries(motionprior PRIVATE motionprior_cli_files CLI11::CLI11)

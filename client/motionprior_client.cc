@@ -122,6 +122,14 @@ absl::StatusOr<std::unique_ptr<MotionPriorClient>> MotionPriorClient::Connect(co
   grpc::ChannelArguments args;
   args.SetMaxReceiveMessageSize(options.max_message_bytes);
   args.SetMaxSendMessageSize(options.max_message_bytes);
+  if (options.own_connection) args.SetInt(GRPC_ARG_USE_LOCAL_SUBCHANNEL_POOL, 1);
+  // Reconnect at the pace of our own retries: gRPC's default reconnect
+  // backoff (1 s growing to 120 s) would make every retry of a call fail fast
+  // while a server restarts.
+  const int initial_ms = std::max(20, static_cast<int>(options.initial_backoff_s * 1000));
+  args.SetInt(GRPC_ARG_INITIAL_RECONNECT_BACKOFF_MS, initial_ms);
+  args.SetInt(GRPC_ARG_MIN_RECONNECT_BACKOFF_MS, initial_ms);
+  args.SetInt(GRPC_ARG_MAX_RECONNECT_BACKOFF_MS, std::max(initial_ms, static_cast<int>(options.max_backoff_s * 1000)));
   impl->channel = grpc::CreateCustomChannel(options.target, grpc::InsecureChannelCredentials(), args);
   if (impl->channel == nullptr) return absl::InvalidArgumentError(absl::StrCat("target ", options.target, ": bad"));
   impl->stub = v1::MotionPrior::NewStub(impl->channel);

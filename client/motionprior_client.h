@@ -141,6 +141,9 @@ struct ClientOptions {
   double max_backoff_s = 2.0;
   // Largest message sent or received, bytes (match the server's limit).
   int max_message_bytes = 64 << 20;
+  // Open a TCP connection of this client's own instead of sharing gRPC's
+  // process-wide one to the same target (load generators, tests).
+  bool own_connection = false;
   absl::Status Validate() const;
 };
 

@@ -28,3 +28,8 @@ target_link_libraries(motionprior-train PRIVATE motionprior_train CLI11::CLI11)
 add_executable(motionprior-evaluate evaluate.cc)
 motionprior_target_defaults(motionprior-evaluate)
 target_link_libraries(motionprior-evaluate PRIVATE motionprior_train motionprior_render CLI11::CLI11)
+
+# Capture file / corpus clip -> latents through a running server (issue 6; links core for the importers).
+add_executable(motionprior-encode-file encode_file.cc)
+motionprior_target_defaults(motionprior-encode-file)
+target_link_libraries(motionprior-encode-file PRIVATE motionprior_motion motionprior_cli_files CLI11::CLI11)

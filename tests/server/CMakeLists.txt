@@ -8,3 +8,14 @@ motionprior_add_test(service_e2e_test
 add_executable(make_test_prior make_test_prior.cc tiny_prior.cc)
 motionprior_target_defaults(make_test_prior)
 target_link_libraries(make_test_prior PRIVATE motionprior_model motionprior_test_support CLI11::CLI11)
+
+motionprior_add_test(server_process_test
+  SOURCES server_process_test.cc tiny_prior.cc
+  LIBS motionprior_model motionprior_client)
+target_compile_definitions(server_process_test PRIVATE MOTIONPRIOR_SERVER_BINARY="$<TARGET_FILE:motionprior-server>")
+add_dependencies(server_process_test motionprior-server)
+
+# The client library, its CLI and the load program must not pull in libtorch.
+add_test(NAME client_links_no_torch
+  COMMAND sh -c "for b in \"$1\" \"$2\"; do if ldd \"$b\" | grep -i torch; then echo \"$b links libtorch\"; exit 1; fi; done"
+          sh $<TARGET_FILE:motionprior> $<$<TARGET_EXISTS:service_load>:$<TARGET_FILE:service_load>>)

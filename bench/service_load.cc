@@ -1,0 +1,185 @@
+// service_load: latency and throughput of a running motionprior-server,
+// measured through the client library (so it includes serialization and the
+// loopback network), for
+//   Decode: 1 s at 30 fps (31 timestamps) with joint positions,
+//   Encode: a 100-frame motion,
+// with 1, 8 and 32 concurrent clients (each its own connection and thread).
+//
+//   motionprior-server --checkpoint ... &      # or deploy/run.sh
+//   build/release/bench/service_load --target 127.0.0.1:50051 --seconds 5
+//
+// Prints p50 / p99 latency (ms) and throughput (calls/s) per row, and the
+// machine's load average (other processes share the cores).
+#include <CLI/CLI.hpp>
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <thread>
+#include <vector>
+
+#include "absl/strings/numbers.h"
+#include "absl/strings/str_split.h"
+#include "client/motionprior_client.h"
+
+namespace {
+
+namespace cl = ::motionprior::client;
+using Clock = std::chrono::steady_clock;
+
+// A smooth walk-like motion: every joint bends about x, the root moves forward.
+cl::PoseSequence MakeMotion(int frames, double fps) {
+  cl::PoseSequence s;
+  s.rotations.shape = {frames, 20, 6};
+  s.translation_m.shape = {frames, 3};
+  for (int f = 0; f < frames; ++f) {
+    const double t = f / fps;
+    s.timestamps_s.push_back(t);
+    for (int j = 0; j < 20; ++j) {
+      const double a = 0.3 * std::sin(2.0 * t + j);
+      const float col[6] = {1, 0, 0, 0, static_cast<float>(std::cos(a)), static_cast<float>(std::sin(a))};
+      s.rotations.values.insert(s.rotations.values.end(), col, col + 6);
+    }
+    s.translation_m.values.insert(s.translation_m.values.end(),
+                                  {static_cast<float>(0.8 * t), 0.0f, static_cast<float>(0.1 * t)});
+  }
+  s.fps = fps;
+  return s;
+}
+
+struct Row {
+  double p50_ms = 0, p99_ms = 0, throughput = 0;
+  int64_t calls = 0, errors = 0;
+};
+
+double Percentile(std::vector<double>& v, double q) {
+  if (v.empty()) return 0;
+  const size_t k = std::min(v.size() - 1, static_cast<size_t>(q * (v.size() - 1) + 0.5));
+  std::nth_element(v.begin(), v.begin() + k, v.end());
+  return v[k];
+}
+
+// Runs `call` from `clients` threads for `seconds` (after `warmup_s`).
+template <typename Call>
+Row Measure(const cl::ClientOptions& options, int clients, double warmup_s, double seconds, Call call) {
+  std::vector<std::vector<double>> latencies(clients);
+  std::atomic<int64_t> errors{0};
+  std::atomic<bool> measuring{false}, stop{false};
+  std::vector<std::thread> threads;
+  for (int c = 0; c < clients; ++c) {
+    threads.emplace_back([&, c] {
+      auto client = cl::MotionPriorClient::Connect(options);
+      if (!client.ok()) {
+        ++errors;
+        return;
+      }
+      while (!stop.load()) {
+        const auto start = Clock::now();
+        const bool ok = call(**client);
+        const double ms = std::chrono::duration<double, std::milli>(Clock::now() - start).count();
+        if (!measuring.load()) continue;
+        if (ok) {
+          latencies[c].push_back(ms);
+        } else {
+          ++errors;
+        }
+      }
+    });
+  }
+  std::this_thread::sleep_for(std::chrono::duration<double>(warmup_s));
+  measuring = true;
+  const auto start = Clock::now();
+  std::this_thread::sleep_for(std::chrono::duration<double>(seconds));
+  measuring = false;
+  const double wall = std::chrono::duration<double>(Clock::now() - start).count();
+  stop = true;
+  for (auto& t : threads) t.join();
+  std::vector<double> all;
+  for (auto& l : latencies) all.insert(all.end(), l.begin(), l.end());
+  Row row;
+  row.calls = static_cast<int64_t>(all.size());
+  row.errors = errors.load();
+  row.throughput = all.size() / wall;
+  row.p50_ms = Percentile(all, 0.50);
+  row.p99_ms = Percentile(all, 0.99);
+  return row;
+}
+
+std::string LoadAverage() {
+  std::ifstream in("/proc/loadavg");
+  std::string a, b, c;
+  in >> a >> b >> c;
+  return a + " " + b + " " + c;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app("service_load: Decode / Encode latency and throughput of a motionprior-server");
+  cl::ClientOptions options;
+  options.own_connection = true;
+  options.max_attempts = 1;
+  double seconds = 5.0, warmup_s = 1.0;
+  std::string clients_text = "1,8,32";
+  app.add_option("--target", options.target, "server host:port");
+  app.add_option("--seconds", seconds, "measured seconds per row");
+  app.add_option("--warmup_s", warmup_s, "unmeasured seconds before each row");
+  app.add_option("--clients", clients_text, "comma-separated client counts");
+  CLI11_PARSE(app, argc, argv);
+  std::vector<int> client_counts;
+  for (absl::string_view s : absl::StrSplit(clients_text, ',')) {
+    int n = 0;
+    if (!absl::SimpleAtoi(s, &n) || n < 1) {
+      std::fprintf(stderr, "service_load: --clients: \"%s\" is not a positive count\n", std::string(s).c_str());
+      return 2;
+    }
+    client_counts.push_back(n);
+  }
+
+  auto probe = cl::MotionPriorClient::Connect(options);
+  if (!probe.ok()) return 1;
+  cl::CallOptions patient;
+  patient.timeout_s = 30;  // The server may still be loading.
+  absl::StatusOr<cl::ModelInfo> info = (*probe)->GetModelInfo(patient);
+  if (!info.ok()) {
+    std::fprintf(stderr, "service_load: %s: %s\n", options.target.c_str(), std::string(info.status().message()).c_str());
+    return 1;
+  }
+  const cl::PoseSequence motion = MakeMotion(100, 30.0);
+  absl::StatusOr<cl::Latents> latents = (*probe)->Encode(motion);
+  if (!latents.ok()) {
+    std::fprintf(stderr, "service_load: Encode: %s\n", std::string(latents.status().message()).c_str());
+    return 1;
+  }
+  cl::Latents one_second = *latents;
+  one_second.duration_s = 1.0;
+  std::vector<double> timestamps;
+  for (int k = 0; k <= 30; ++k) timestamps.push_back(latents->start_time_s + k / 30.0);
+  const cl::DecodeOutputs joints{.joints = true};
+
+  std::printf("service_load: %s, model %s (m=%lld, D=%lld, body %lld vertices), %u cores, load average %s\n",
+              options.target.c_str(), info->model_version.c_str(), (long long)info->num_primitives,
+              (long long)info->latent_dim, (long long)info->body_model.num_vertices,
+              std::thread::hardware_concurrency(), LoadAverage().c_str());
+  std::printf("%-40s %8s %9s %9s %11s %8s\n", "call", "clients", "p50 ms", "p99 ms", "calls/s", "errors");
+  auto print = [](const char* what, int clients, const Row& r) {
+    std::printf("%-40s %8d %9.3f %9.3f %11.1f %8lld\n", what, clients, r.p50_ms, r.p99_ms, r.throughput,
+                (long long)r.errors);
+    std::fflush(stdout);
+  };
+  for (int clients : client_counts) {
+    print("Decode 1 s @ 30 fps (31 t), joints", clients,
+          Measure(options, clients, warmup_s, seconds, [&](const cl::MotionPriorClient& c) {
+            return c.Decode(one_second, timestamps, joints).ok();
+          }));
+  }
+  for (int clients : client_counts) {
+    print("Encode 100 frames", clients, Measure(options, clients, warmup_s, seconds, [&](const cl::MotionPriorClient& c) {
+            return c.Encode(motion).ok();
+          }));
+  }
+  std::printf("load average after: %s\n", LoadAverage().c_str());
+  return 0;
+}

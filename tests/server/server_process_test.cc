@@ -1,0 +1,131 @@
+// motionprior-server as a process: it refuses to start without its model
+// (exit 1, a message naming the file), serves once loaded, and exits 0 after
+// SIGTERM or SIGINT.
+#include <gtest/gtest.h>
+#include <netinet/in.h>
+#include <signal.h>
+#include <sys/socket.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+#include <thread>
+
+#include "client/motionprior_client.h"
+#include "tests/server/tiny_prior.h"
+#include "tests/support/test_support.h"
+
+namespace motionprior {
+namespace {
+
+namespace cl = ::motionprior::client;
+
+int FreePort() {
+  const int fd = socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in address{};
+  address.sin_family = AF_INET;
+  address.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  address.sin_port = 0;
+  bind(fd, reinterpret_cast<sockaddr*>(&address), sizeof(address));
+  socklen_t size = sizeof(address);
+  getsockname(fd, reinterpret_cast<sockaddr*>(&address), &size);
+  close(fd);
+  return ntohs(address.sin_port);
+}
+
+// Starts the server with `args`, output to `log`; returns its pid.
+pid_t StartServer(const std::vector<std::string>& args, const std::string& log) {
+  const pid_t pid = fork();
+  if (pid == 0) {
+    std::freopen(log.c_str(), "w", stdout);
+    std::freopen(log.c_str(), "a", stderr);
+    std::vector<char*> argv;
+    std::string binary = MOTIONPRIOR_SERVER_BINARY;
+    argv.push_back(binary.data());
+    for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+    argv.push_back(nullptr);
+    execv(binary.c_str(), argv.data());
+    _exit(127);
+  }
+  return pid;
+}
+
+int WaitExit(pid_t pid, double timeout_s) {
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+  int status = 0;
+  while (waitpid(pid, &status, WNOHANG) == 0) {
+    if (std::chrono::steady_clock::now() > deadline) {
+      kill(pid, SIGKILL);
+      waitpid(pid, &status, 0);
+      return -1;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+}
+
+std::string ReadAll(const std::string& path) {
+  std::ifstream in(path);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+TEST(ServerProcessTest, MissingCheckpointExitsWithAClearMessage) {
+  testing::TempDir dir;
+  const pid_t pid = StartServer({"--checkpoint", dir.File("none.ckpt"), "--address", "127.0.0.1:0"}, dir.File("log"));
+  EXPECT_EQ(WaitExit(pid, 30), 1);
+  const std::string log = ReadAll(dir.File("log"));
+  EXPECT_NE(log.find(dir.File("none.ckpt") + ": not found"), std::string::npos) << log;
+}
+
+TEST(ServerProcessTest, BadConfigExitsWithCode2) {
+  testing::TempDir dir;
+  std::ofstream(dir.File("bad.json")) << R"({"limits": {"max_frame": 3}})";
+  const pid_t pid = StartServer({"--config", dir.File("bad.json")}, dir.File("log"));
+  EXPECT_EQ(WaitExit(pid, 30), 2);
+  EXPECT_NE(ReadAll(dir.File("log")).find("max_frame"), std::string::npos);
+}
+
+class ServesUntilSignal : public ::testing::TestWithParam<int> {};
+
+TEST_P(ServesUntilSignal, ServesThenExitsCleanly) {
+  testing::TempDir dir;
+  auto files = testing::WriteTinyPrior(dir.path(), 0);
+  ASSERT_TRUE(files.ok()) << files.status();
+  const int port = FreePort();
+  std::ofstream(dir.File("server.json")) << "{\"address\": \"127.0.0.1:" << port << "\", \"workers\": 1, \"shutdown_grace_s\": 1}";
+  const pid_t pid = StartServer({"--config", dir.File("server.json"), "--checkpoint", files->checkpoint,
+                                 "--body_model", files->body_model},
+                                dir.File("log"));
+  cl::ClientOptions options;
+  options.target = "127.0.0.1:" + std::to_string(port);
+  options.max_attempts = 1;
+  auto client = cl::MotionPriorClient::Connect(options);
+  ASSERT_TRUE(client.ok());
+  bool serving = false;
+  for (int i = 0; i < 300 && !serving; ++i) {
+    absl::StatusOr<cl::HealthStatus> h = (*client)->Health();
+    serving = h.ok() && *h == cl::HealthStatus::kServing;
+    if (!serving) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  ASSERT_TRUE(serving) << ReadAll(dir.File("log"));
+  absl::StatusOr<cl::ModelInfo> info = (*client)->GetModelInfo();
+  ASSERT_TRUE(info.ok()) << info.status();
+  EXPECT_EQ(info->model_version, "test-tiny-1");
+  ASSERT_EQ(kill(pid, GetParam()), 0);
+  EXPECT_EQ(WaitExit(pid, 30), 0) << ReadAll(dir.File("log"));
+  const std::string log = ReadAll(dir.File("log"));
+  EXPECT_NE(log.find("shutting down"), std::string::npos) << log;
+  EXPECT_NE(log.find("method=GetModelInfo"), std::string::npos) << log;
+  EXPECT_NE(log.find("server stopped"), std::string::npos) << log;
+  EXPECT_FALSE((*client)->Health().ok());
+}
+
+INSTANTIATE_TEST_SUITE_P(Signals, ServesUntilSignal, ::testing::Values(SIGTERM, SIGINT));
+
+}  // namespace
+}  // namespace motionprior

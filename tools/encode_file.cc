@@ -1,0 +1,132 @@
+// motionprior-encode-file: encodes a capture file or a corpus clip through a
+// running motionprior-server. Unlike the light `motionprior` CLI it links
+// core (the BVH / ASF-AMC / AMASS importers and retargeting need libtorch);
+// the network call goes through the client library.
+//
+//   motionprior-encode-file walk.bvh --rig cmu_mb -o walk_latents.npz
+//   motionprior-encode-file 02_01.amc --rig cmu_asf -o latents.json
+//   motionprior-encode-file amass/run.npz -o latents.npz             # AMASS .npz: no rig needed
+//   motionprior-encode-file --corpus build/corpus_v1.npz --clip cmu_daz/60_01 -o latents.npz
+//
+// Exit codes as `motionprior` (0 ok, 1 error, 2 invalid input, 3 not found,
+// 4 server unavailable, 5 over a server limit).
+#include <CLI/CLI.hpp>
+#include <cstdio>
+
+#include "client/cli/motion_files.h"
+#include "client/motionprior_client.h"
+#include "core/body/body_model.h"
+#include "core/motion/body_motion_io.h"
+#include "core/motion/clip_importer.h"
+#include "core/motion/corpus.h"
+
+namespace {
+
+namespace cl = ::motionprior::client;
+namespace mm = ::motionprior::motion;
+
+int Fail(const absl::Status& s) {
+  std::fprintf(stderr, "motionprior-encode-file: %s\n", std::string(s.message()).c_str());
+  switch (s.code()) {
+    case absl::StatusCode::kInvalidArgument:
+    case absl::StatusCode::kFailedPrecondition:
+      return 2;
+    case absl::StatusCode::kNotFound:
+      return 3;
+    case absl::StatusCode::kUnavailable:
+    case absl::StatusCode::kDeadlineExceeded:
+      return 4;
+    case absl::StatusCode::kResourceExhausted:
+      return 5;
+    default:
+      return 1;
+  }
+}
+
+cl::FloatArray ToArray(const at::Tensor& t) {
+  const at::Tensor c = t.to(at::kFloat).contiguous();
+  cl::FloatArray a;
+  a.shape.assign(c.sizes().begin(), c.sizes().end());
+  a.values.assign(c.data_ptr<float>(), c.data_ptr<float>() + c.numel());
+  return a;
+}
+
+cl::PoseSequence ToSequence(const mm::BodyMotion& m) {
+  cl::PoseSequence s;
+  s.rotations = ToArray(m.rotations);
+  s.translation_m = ToArray(m.translation);
+  const cl::FloatArray t = ToArray(m.timestamps);
+  s.timestamps_s.assign(t.values.begin(), t.values.end());
+  s.betas = ToArray(m.betas).values;
+  s.fps = m.fps;
+  s.name = m.name;
+  return s;
+}
+
+absl::StatusOr<mm::BodyMotion> FromCorpus(const std::string& corpus_path, const std::string& clip) {
+  absl::StatusOr<mm::Corpus> corpus = mm::LoadCorpus(corpus_path);
+  if (!corpus.ok()) return corpus.status();
+  for (size_t i = 0; i < corpus->info.size(); ++i) {
+    if (corpus->info[i].name == clip) return corpus->clips[i];
+  }
+  return absl::NotFoundError(corpus_path + ": no clip named \"" + clip + "\"");
+}
+
+absl::StatusOr<mm::BodyMotion> FromFile(const mm::ClipRequest& request, const std::string& model_path,
+                                        const std::string& joint_maps) {
+  absl::StatusOr<motionprior::body::BodyModel> model = motionprior::body::BodyModel::Load(model_path);
+  if (!model.ok()) return model.status();
+  absl::StatusOr<mm::RetargetTarget> target = mm::RetargetTarget::FromBodyModel(*model);
+  if (!target.ok()) return target.status();
+  absl::StatusOr<mm::JointMapLibrary> maps = mm::JointMapLibrary::Load(joint_maps);
+  if (!maps.ok()) return maps.status();
+  mm::ClipImporter importer(&*maps, &*target);
+  return importer.Import(request);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app("motionprior-encode-file: BVH / ASF-AMC / AMASS file or corpus clip -> latents, via the server");
+  mm::ClipRequest request;
+  std::string format, model_path = "models/open_body.npz", joint_maps = mm::DefaultJointMapDir();
+  std::string corpus, clip, output, motion_out;
+  cl::ClientOptions options;
+  app.add_option("input", request.path, "motion file (.bvh[.gz], .amc[.gz], AMASS .npz)");
+  app.add_option("--rig", request.rig, "joint map name for BVH / AMC (e.g. cmu_mb, cmu_daz, hdm05)");
+  app.add_option("--format", format, "bvh, amc or amass (default: from the file name)");
+  app.add_option("--fps", request.fps, "true frame rate, overriding the file's");
+  app.add_option("--model", model_path, "body model to retarget onto (the server's)");
+  app.add_option("--joint_maps", joint_maps, "folder of <rig>.json joint maps");
+  app.add_option("--corpus", corpus, "corpus file (motionprior-build-corpus) instead of an input file");
+  app.add_option("--clip", clip, "with --corpus: the clip's name, e.g. cmu_daz/60_01");
+  app.add_option("-o,--output", output, "latents file (.npz or .json)")->required();
+  app.add_option("--motion_out", motion_out, "also write the imported motion (BodyMotion .npz)");
+  app.add_option("--target", options.target, "server host:port");
+  app.add_option("--timeout_s", options.timeout_s, "deadline of the Encode call, seconds");
+  CLI11_PARSE(app, argc, argv);
+  if (request.path.empty() == corpus.empty()) {
+    return Fail(absl::InvalidArgumentError("give an input file or --corpus with --clip"));
+  }
+  absl::StatusOr<mm::BodyMotion> motion;
+  if (!corpus.empty()) {
+    motion = FromCorpus(corpus, clip);
+  } else {
+    absl::StatusOr<mm::MotionFormat> parsed = mm::ParseMotionFormat(format);
+    if (!parsed.ok()) return Fail(parsed.status());
+    request.format = *parsed;
+    motion = FromFile(request, model_path, joint_maps);
+  }
+  if (!motion.ok()) return Fail(motion.status());
+  if (!motion_out.empty()) {
+    if (absl::Status s = mm::WriteBodyMotionNpz(motion_out, *motion); !s.ok()) return Fail(s);
+  }
+  auto client = cl::MotionPriorClient::Connect(options);
+  if (!client.ok()) return Fail(client.status());
+  absl::StatusOr<cl::Latents> latents = (*client)->Encode(ToSequence(*motion));
+  if (!latents.ok()) return Fail(latents.status());
+  if (absl::Status s = motionprior::cli::WriteLatentsFile(output, *latents); !s.ok()) return Fail(s);
+  std::printf("%s: %lld frames (%.2f s) -> %s\n", motion->name.c_str(), (long long)motion->num_frames(),
+              motion->duration(), output.c_str());
+  return 0;
+}
