@@ -158,6 +158,7 @@ int main(int argc, char** argv) {
   std::vector<double> timestamps;
   for (int k = 0; k <= 30; ++k) timestamps.push_back(latents->start_time_s + k / 30.0);
   const cl::DecodeOutputs joints{.joints = true};
+  const cl::DecodeOutputs poses_only;
 
   std::printf("service_load: %s, model %s (m=%lld, D=%lld, body %lld vertices), %u cores, load average %s\n",
               options.target.c_str(), info->model_version.c_str(), (long long)info->num_primitives,
@@ -175,6 +176,11 @@ int main(int argc, char** argv) {
             return c.Decode(one_second, timestamps, joints).ok();
           }));
   }
+  // Without joint positions, to separate the decoder from forward kinematics.
+  print("Decode 1 s @ 30 fps (31 t), poses only", client_counts.front(),
+        Measure(options, client_counts.front(), warmup_s, seconds, [&](const cl::MotionPriorClient& c) {
+          return c.Decode(one_second, timestamps, poses_only).ok();
+        }));
   for (int clients : client_counts) {
     print("Encode 100 frames", clients, Measure(options, clients, warmup_s, seconds, [&](const cl::MotionPriorClient& c) {
             return c.Encode(motion).ok();
