@@ -1,7 +1,7 @@
 // LBS speed: forward and forward+backward for 16 sequences x 100 frames on a
 // body model of ~7,000 vertices (the training batch of METHOD.md).
 //
-//   build/release/bench/lbs_bench [--model models/open_body.npz] [--heap]
+//   build/release/bench/lbs_bench [--model models/open_body.npz] [--mmap]
 // Without --model (or when the file is missing) it uses a synthetic model of
 // 6,890 vertices (SMPL's count) with SMPL-like sparse weights.
 //
@@ -12,15 +12,14 @@
 //
 // A [16, 100, 6890, 3] float tensor is 132 MB. glibc serves such blocks with a
 // fresh mmap each time, and on this VM the first write to each 4 KiB page
-// (a page fault) costs about as much as skinning it. --heap sets
-// mallopt(M_MMAP_MAX, 0) so big blocks are reused from the heap instead, which
-// is what a training loop that allocates the same shapes every step sees.
+// (a page fault) costs about as much as skinning it. Like every motionprior
+// program, the bench starts with ConfigureProcess (core/util/process_setup.h),
+// which sets mallopt(M_MMAP_MAX, 0) so big blocks are reused from the heap and
+// OpenMP workers wait passively; --mmap restores glibc's default mmap use to
+// show the difference.
 //
 // "Time" is wall-clock; "CPU" is the whole process's CPU time (both threads),
 // which moves less than wall time when other jobs share the 2 cores.
-//
-// Run under load with OMP_WAIT_POLICY=passive: spinning OpenMP workers
-// otherwise steal the cores that the other worker needs.
 #include <benchmark/benchmark.h>
 #include <malloc.h>
 #include <torch/torch.h>
@@ -32,6 +31,7 @@
 #include "core/body/lbs_kernel.h"
 #include "core/body/smpl_skeleton.h"
 #include "core/geometry/rotations.h"
+#include "core/util/process_setup.h"
 
 namespace {
 
@@ -162,17 +162,14 @@ BENCHMARK(BM_JointsOnly)->Args({16, 100})->Unit(benchmark::kMillisecond)->UseRea
 }  // namespace
 
 int main(int argc, char** argv) {
-  // TOOLCHAIN.md: returning memory to the OS is slow on this VM.
-  mallopt(M_MMAP_THRESHOLD, 32 << 20);
-  mallopt(M_TRIM_THRESHOLD, 1 << 30);
-  torch::set_num_threads(2);
+  motionprior::ConfigureProcess(argc, argv, 2);
   for (int i = 1; i < argc;) {
     int consumed = 0;
     if (std::strcmp(argv[i], "--model") == 0 && i + 1 < argc) {
       g_model_path = argv[i + 1];
       consumed = 2;
-    } else if (std::strcmp(argv[i], "--heap") == 0) {
-      mallopt(M_MMAP_MAX, 0);
+    } else if (std::strcmp(argv[i], "--mmap") == 0) {
+      mallopt(M_MMAP_MAX, 65536);
       consumed = 1;
     }
     if (consumed == 0) {

@@ -1,7 +1,7 @@
 // motionprior-evaluate: MPJPE of trained priors against clip duration on a
 // corpus split (the paper's Fig. 4), as CSV, a PNG plot and a Markdown table.
 //
-//   motionprior-evaluate --checkpoint models/prior.ckpt --corpus build/corpus_v1.npz \
+//   motionprior-evaluate --checkpoint models/prior.ckpt --corpus build/corpus_v1.npz
 //       --csv docs/eval/mpjpe_vs_duration.csv --png docs/images/mpjpe_vs_duration.png
 //   motionprior-evaluate --checkpoint a.ckpt --label "m=8" --checkpoint b.ckpt --label "m=1" --markdown table.md
 #include <CLI/CLI.hpp>
@@ -60,10 +60,10 @@ int main(int argc, char** argv) {
   const std::vector<motionprior::motion::BodyMotion> clips = corpus->Clips(*split);
   fprintf(stderr, "%zu %s clips, %.1f min\n", clips.size(), split_name.c_str(), corpus->Minutes(*split));
 
-  std::string csv = "label,seconds,windows,mpjpe_mm\n";
-  std::string markdown = "| model | params | steps | MPJPE 3-5 s (mm) |";
+  std::string csv = "label,seconds,windows,mpjpe_mm,root_relative_mpjpe_mm\n";
+  std::string markdown = "| model | params | steps | MPJPE 3-5 s (mm) | root-relative 3-5 s (mm) |";
   for (double d : options.durations) absl::StrAppendFormat(&markdown, " %g s |", d);
-  markdown += "\n|---|---|---|---|";
+  markdown += "\n|---|---|---|---|---|";
   for (size_t i = 0; i < options.durations.size(); ++i) markdown += "---|";
   markdown += "\n";
   std::vector<motionprior::render::PlotSeries> series;
@@ -77,13 +77,14 @@ int main(int argc, char** argv) {
     fprintf(stderr, "%s: %s\n", label.c_str(), summary->BriefReport().c_str());
     int64_t params = 0;
     for (const auto& p : loaded->model->parameters()) params += p.numel();
-    absl::StrAppendFormat(&markdown, "| %s | %.2f M | %d | %.1f |", label, params / 1e6, loaded->metadata.step,
-                          summary->mpjpe_3_to_5_mm);
+    absl::StrAppendFormat(&markdown, "| %s | %.2f M | %d | %.1f | %.1f |", label, params / 1e6,
+                          loaded->metadata.step, summary->mpjpe_3_to_5_mm, summary->root_relative_mpjpe_3_to_5_mm);
     motionprior::render::PlotSeries s;
     s.label = label;
     std::copy(kColors[c % 5], kColors[c % 5] + 3, s.rgb);
     for (const auto& r : summary->per_duration) {
-      absl::StrAppendFormat(&csv, "%s,%g,%d,%.3f\n", label, r.seconds, r.windows, r.mpjpe_mm);
+      absl::StrAppendFormat(&csv, "%s,%g,%d,%.3f,%.3f\n", label, r.seconds, r.windows, r.mpjpe_mm,
+                            r.root_relative_mpjpe_mm);
       absl::StrAppendFormat(&markdown, " %.1f |", r.mpjpe_mm);
       s.x.push_back(r.seconds);
       s.y.push_back(r.mpjpe_mm);

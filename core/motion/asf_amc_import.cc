@@ -6,6 +6,7 @@
 #include "absl/strings/ascii.h"
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
+#include "core/io/gzip_file.h"
 #include "core/motion/text_input.h"
 #include "core/util/status_macros.h"
 
@@ -209,7 +210,7 @@ absl::StatusOr<AsfSkeleton> ParseAsf(absl::string_view text, absl::string_view s
 }
 
 absl::StatusOr<AsfSkeleton> ReadAsf(const std::string& path) {
-  MP_ASSIGN_OR_RETURN(std::string text, ReadMaybeGzippedFile(path));
+  MP_ASSIGN_OR_RETURN(std::string text, io::ReadMaybeGzippedFile(path));
   return ParseAsf(text, path);
 }
 
@@ -323,7 +324,7 @@ absl::StatusOr<SkeletonMotion> ParseAmc(absl::string_view text, const AsfSkeleto
 }
 
 absl::StatusOr<SkeletonMotion> ReadAmc(const std::string& path, const AsfSkeleton& skeleton, double fps) {
-  MP_ASSIGN_OR_RETURN(std::string text, ReadMaybeGzippedFile(path));
+  MP_ASSIGN_OR_RETURN(std::string text, io::ReadMaybeGzippedFile(path));
   return ParseAmc(text, skeleton, path, fps);
 }
 

@@ -6,6 +6,7 @@
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
+#include "core/io/gzip_file.h"
 #include "core/motion/text_input.h"
 #include "core/util/status_macros.h"
 
@@ -235,7 +236,7 @@ absl::StatusOr<SkeletonMotion> ParseBvh(absl::string_view text, absl::string_vie
 }
 
 absl::StatusOr<SkeletonMotion> ReadBvh(const std::string& path) {
-  MP_ASSIGN_OR_RETURN(std::string text, ReadMaybeGzippedFile(path));
+  MP_ASSIGN_OR_RETURN(std::string text, io::ReadMaybeGzippedFile(path));
   return ParseBvh(text, path);
 }
 

@@ -1,8 +1,5 @@
 #include "core/motion/text_input.h"
 
-#include <zlib.h>
-
-#include <cerrno>
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
@@ -11,34 +8,6 @@
 #include "absl/strings/str_split.h"
 
 namespace motionprior::motion {
-
-absl::StatusOr<std::string> ReadMaybeGzippedFile(const std::string& path) {
-  // gzread passes files without the gzip header through unchanged.
-  gzFile file = gzopen(path.c_str(), "rb");
-  if (file == nullptr) {
-    return absl::NotFoundError(absl::StrCat(path, ": cannot open (", std::strerror(errno), ")"));
-  }
-  gzbuffer(file, 1 << 17);
-  std::string out;
-  char buffer[1 << 16];
-  while (true) {
-    const int n = gzread(file, buffer, sizeof(buffer));
-    if (n < 0) {
-      int code = 0;
-      const std::string message = gzerror(file, &code);
-      gzclose(file);
-      return absl::DataLossError(absl::StrCat(path, ": read failed (", message, ")"));
-    }
-    if (n == 0) break;
-    out.append(buffer, n);
-  }
-  // A truncated gzip stream reads as a short file; gzclose reports it.
-  const int close_code = gzclose(file);
-  if (close_code != Z_OK && close_code != Z_BUF_ERROR) {
-    return absl::DataLossError(absl::StrCat(path, ": gzip stream is damaged (code ", close_code, ")"));
-  }
-  return out;
-}
 
 bool LineCursor::Next() {
   if (pos_ >= text_.size()) return false;

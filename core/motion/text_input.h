@@ -1,7 +1,7 @@
 // File: text_input.h
 //
-// Reading capture files: whole-file reads that transparently gunzip
-// (`*.bvh.gz`, `*.amc.gz`; plain files pass through), and a line cursor that
+// Reading capture files (whole files come from io::ReadMaybeGzippedFile in
+// core/io/gzip_file.h, which gunzips `*.bvh.gz`, `*.amc.gz`): a line cursor that
 // strips '\r' (CRLF files), tracks 1-based line numbers for messages and
 // splits on spaces and tabs. Bytes are kept as they are, so a Latin-1 byte in
 // a header (HDM05 AMC files) is harmless.
@@ -17,8 +17,6 @@
 
 namespace motionprior::motion {
 
-// The file's bytes, gunzipped when it starts with the gzip magic.
-absl::StatusOr<std::string> ReadMaybeGzippedFile(const std::string& path);
 
 class LineCursor {
  public:

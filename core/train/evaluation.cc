@@ -28,33 +28,43 @@ absl::Status EvaluationOptions::Validate() const {
 }
 
 std::string EvaluationSummary::BriefReport() const {
-  std::string out = absl::StrFormat("MPJPE 3-5 s: %.1f mm |", mpjpe_3_to_5_mm);
+  std::string out = absl::StrFormat("MPJPE 3-5 s: %.1f mm (root-relative %.1f) |", mpjpe_3_to_5_mm,
+                                    root_relative_mpjpe_3_to_5_mm);
   for (const DurationResult& r : per_duration) absl::StrAppendFormat(&out, " %gs %.1f", r.seconds, r.mpjpe_mm);
   absl::StrAppendFormat(&out, " (%.0f s)", seconds);
   return out;
 }
 
 std::string EvaluationSummary::Csv() const {
-  std::string out = "seconds,windows,mpjpe_mm\n";
-  for (const DurationResult& r : per_duration) absl::StrAppendFormat(&out, "%g,%d,%.3f\n", r.seconds, r.windows, r.mpjpe_mm);
+  std::string out = "seconds,windows,mpjpe_mm,root_relative_mpjpe_mm\n";
+  for (const DurationResult& r : per_duration) {
+    absl::StrAppendFormat(&out, "%g,%d,%.3f,%.3f\n", r.seconds, r.windows, r.mpjpe_mm, r.root_relative_mpjpe_mm);
+  }
   return out;
 }
 
-absl::StatusOr<std::pair<double, int64_t>> BatchMpjpe(model::MotionPriorImpl& prior, const body::BodyModel& body,
-                                                      const std::vector<motion::BodyMotion>& windows) {
+absl::StatusOr<MpjpeSums> BatchMpjpe(model::MotionPriorImpl& prior, const body::BodyModel& body,
+                                     const std::vector<motion::BodyMotion>& windows) {
   std::vector<const motion::BodyMotion*> pointers;
   for (const auto& w : windows) pointers.push_back(&w);
   MP_ASSIGN_OR_RETURN(model::MotionBatch batch, model::MakeMotionBatch(pointers, prior.options.num_betas));
-  return CatchTorchErrors("BatchMpjpe", [&]() -> absl::StatusOr<std::pair<double, int64_t>> {
+  return CatchTorchErrors("BatchMpjpe", [&]() -> absl::StatusOr<MpjpeSums> {
     torch::NoGradGuard no_grad;
     const model::EncoderOutput encoded = prior.Encode(batch);
     const model::DecoderOutput decoded = prior.Decode(encoded.mu, batch.betas, batch.duration, batch.tau);
     const torch::Tensor truth = model::BodyJoints(body, batch.betas, batch.rotations, batch.translation);
     const torch::Tensor predicted = model::BodyJoints(body, batch.betas, decoded.rotations, decoded.translation);
     const torch::Tensor valid = batch.valid();
-    const torch::Tensor per_frame = (predicted - truth).norm(2, -1).mean(-1);  // [B, n] metres
-    const torch::Tensor per_window = (per_frame * valid).sum(1) / valid.sum(1);
-    return std::pair<double, int64_t>{per_window.sum().item<double>() * 1000.0, batch.size()};
+    auto window_sum = [&](const torch::Tensor& a, const torch::Tensor& b) {
+      const torch::Tensor per_frame = (a - b).norm(2, -1).mean(-1);  // [B, n] metres
+      return ((per_frame * valid).sum(1) / valid.sum(1)).sum().item<double>() * 1000.0;
+    };
+    MpjpeSums sums;
+    sums.mpjpe_mm = window_sum(predicted, truth);
+    sums.root_relative_mpjpe_mm =
+        window_sum(predicted - predicted.narrow(2, 0, 1), truth - truth.narrow(2, 0, 1));
+    sums.windows = batch.size();
+    return sums;
   });
 }
 
@@ -66,8 +76,7 @@ absl::StatusOr<EvaluationSummary> EvaluateReconstruction(model::MotionPriorImpl&
   const bool was_training = prior.is_training();
   prior.eval();
   EvaluationSummary summary;
-  double sum_3_to_5 = 0.0;
-  int64_t count_3_to_5 = 0;
+  MpjpeSums sums_3_to_5;
   std::mt19937_64 unused_rng(0);
   for (double seconds : options.durations) {
     std::vector<motion::BodyMotion> windows;
@@ -85,22 +94,28 @@ absl::StatusOr<EvaluationSummary> EvaluateReconstruction(model::MotionPriorImpl&
     }
     DurationResult result;
     result.seconds = seconds;
-    double sum = 0.0;
+    MpjpeSums sums;
     for (size_t begin = 0; begin < windows.size(); begin += options.batch_size) {
       const size_t end = std::min(windows.size(), begin + static_cast<size_t>(options.batch_size));
       std::vector<motion::BodyMotion> chunk(windows.begin() + begin, windows.begin() + end);
-      MP_ASSIGN_OR_RETURN(auto part, BatchMpjpe(prior, body, chunk));
-      sum += part.first;
-      result.windows += part.second;
+      MP_ASSIGN_OR_RETURN(MpjpeSums part, BatchMpjpe(prior, body, chunk));
+      sums.mpjpe_mm += part.mpjpe_mm;
+      sums.root_relative_mpjpe_mm += part.root_relative_mpjpe_mm;
+      sums.windows += part.windows;
     }
-    result.mpjpe_mm = result.windows > 0 ? sum / result.windows : std::nan("");
+    result.windows = sums.windows;
+    result.mpjpe_mm = sums.windows > 0 ? sums.mpjpe_mm / sums.windows : std::nan("");
+    result.root_relative_mpjpe_mm = sums.windows > 0 ? sums.root_relative_mpjpe_mm / sums.windows : std::nan("");
     if (seconds >= 3.0 - 1e-9 && seconds <= 5.0 + 1e-9) {
-      sum_3_to_5 += sum;
-      count_3_to_5 += result.windows;
+      sums_3_to_5.mpjpe_mm += sums.mpjpe_mm;
+      sums_3_to_5.root_relative_mpjpe_mm += sums.root_relative_mpjpe_mm;
+      sums_3_to_5.windows += sums.windows;
     }
     summary.per_duration.push_back(result);
   }
-  summary.mpjpe_3_to_5_mm = count_3_to_5 > 0 ? sum_3_to_5 / count_3_to_5 : std::nan("");
+  const int64_t n = sums_3_to_5.windows;
+  summary.mpjpe_3_to_5_mm = n > 0 ? sums_3_to_5.mpjpe_mm / n : std::nan("");
+  summary.root_relative_mpjpe_3_to_5_mm = n > 0 ? sums_3_to_5.root_relative_mpjpe_mm / n : std::nan("");
   summary.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_time).count();
   if (was_training) prior.train();
   return summary;

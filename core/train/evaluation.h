@@ -36,16 +36,20 @@ struct DurationResult {
   double seconds = 0.0;
   int64_t windows = 0;
   double mpjpe_mm = 0.0;
+  // With both skeletons' pelvis moved to the same point per frame: the pose
+  // error without the root displacement error.
+  double root_relative_mpjpe_mm = 0.0;
 };
 
 struct EvaluationSummary {
   std::vector<DurationResult> per_duration;
   // Window-weighted mean over durations in [3, 5] s (the training range).
   double mpjpe_3_to_5_mm = 0.0;
+  double root_relative_mpjpe_3_to_5_mm = 0.0;
   double seconds = 0.0;  // Wall time of the evaluation.
 
   std::string BriefReport() const;
-  // "seconds,windows,mpjpe_mm" rows with a header.
+  // "seconds,windows,mpjpe_mm,root_relative_mpjpe_mm" rows with a header.
   std::string Csv() const;
 };
 
@@ -53,10 +57,16 @@ absl::StatusOr<EvaluationSummary> EvaluateReconstruction(model::MotionPriorImpl&
                                                          const std::vector<motion::BodyMotion>& clips,
                                                          const EvaluationOptions& options);
 
+struct MpjpeSums {
+  double mpjpe_mm = 0.0;                // Sum over windows of the per-window MPJPE.
+  double root_relative_mpjpe_mm = 0.0;  // Likewise, pelvis-aligned.
+  int64_t windows = 0;
+};
+
 // MPJPE (mm) of one batch of windows: encode with z = mu, decode at the
-// input timestamps. Returns {sum of per-window MPJPE, windows}.
-absl::StatusOr<std::pair<double, int64_t>> BatchMpjpe(model::MotionPriorImpl& prior, const body::BodyModel& body,
-                                                      const std::vector<motion::BodyMotion>& windows);
+// input timestamps.
+absl::StatusOr<MpjpeSums> BatchMpjpe(model::MotionPriorImpl& prior, const body::BodyModel& body,
+                                     const std::vector<motion::BodyMotion>& windows);
 
 }  // namespace motionprior::train
 

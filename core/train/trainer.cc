@@ -176,9 +176,9 @@ absl::StatusOr<TrainSummary> Train(const TrainOptions& options, const model::Mot
       for (size_t i = 0; i < validation_windows.size(); i += 32) {
         std::vector<motion::BodyMotion> chunk(validation_windows.begin() + i,
                                               validation_windows.begin() + std::min(validation_windows.size(), i + 32));
-        MP_ASSIGN_OR_RETURN(auto part, BatchMpjpe(*prior, body, chunk));
-        sum += part.first;
-        count += part.second;
+        MP_ASSIGN_OR_RETURN(MpjpeSums part, BatchMpjpe(*prior, body, chunk));
+        sum += part.mpjpe_mm;
+        count += part.windows;
       }
       prior->train();
       return sum / std::max<int64_t>(1, count);

@@ -7,7 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include "absl/strings/str_cat.h"
-#include "core/body/makehuman/text_file.h"
+#include "core/io/gzip_file.h"
 #include "core/util/status_macros.h"
 
 namespace motionprior::body::makehuman {
@@ -57,7 +57,7 @@ absl::Status LineError(const std::string& path, int64_t line, absl::string_view 
 }
 
 absl::StatusOr<nlohmann::json> ReadJson(const std::string& path) {
-  MP_ASSIGN_OR_RETURN(std::string text, ReadTextFile(path));
+  MP_ASSIGN_OR_RETURN(std::string text, io::ReadMaybeGzippedFile(path));
   nlohmann::json json = nlohmann::json::parse(text, nullptr, /*allow_exceptions=*/false);
   if (json.is_discarded()) return absl::InvalidArgumentError(absl::StrCat(path, ": not valid JSON"));
   return json;
@@ -66,7 +66,7 @@ absl::StatusOr<nlohmann::json> ReadJson(const std::string& path) {
 }  // namespace
 
 absl::StatusOr<ObjMesh> ReadObj(const std::string& path) {
-  MP_ASSIGN_OR_RETURN(std::string text, ReadTextFile(path));
+  MP_ASSIGN_OR_RETURN(std::string text, io::ReadMaybeGzippedFile(path));
   ObjMesh mesh;
   std::vector<Eigen::Vector3d> vertices;
   std::string group = "default";
@@ -114,7 +114,7 @@ absl::StatusOr<ObjMesh> ReadObj(const std::string& path) {
 }
 
 absl::StatusOr<Target> ReadTarget(const std::string& path) {
-  MP_ASSIGN_OR_RETURN(std::string text, ReadTextFile(path));
+  MP_ASSIGN_OR_RETURN(std::string text, io::ReadMaybeGzippedFile(path));
   std::vector<int32_t> ids;
   std::vector<Eigen::Vector3d> offsets;
   MP_RETURN_IF_ERROR(ForEachLine(text, [&](const char* p, const char* end, int64_t line) -> absl::Status {
@@ -138,7 +138,7 @@ absl::StatusOr<Target> ReadTarget(const std::string& path) {
 }
 
 absl::StatusOr<MirrorMap> ReadMirror(const std::string& path) {
-  MP_ASSIGN_OR_RETURN(std::string text, ReadTextFile(path));
+  MP_ASSIGN_OR_RETURN(std::string text, io::ReadMaybeGzippedFile(path));
   std::vector<std::pair<int64_t, std::pair<int64_t, char>>> rows;
   MP_RETURN_IF_ERROR(ForEachLine(text, [&](const char* p, const char* end, int64_t line) -> absl::Status {
     p = SkipSpace(p, end);

@@ -6,7 +6,7 @@
 #include <nlohmann/json.hpp>
 
 #include "absl/strings/str_cat.h"
-#include "core/body/makehuman/text_file.h"
+#include "core/io/gzip_file.h"
 #include "core/util/status_macros.h"
 
 namespace motionprior::body::makehuman {
@@ -20,7 +20,7 @@ struct JointMapping {
 };
 
 absl::StatusOr<JointMapping> ReadMapping(const std::string& path) {
-  MP_ASSIGN_OR_RETURN(std::string text, ReadTextFile(path));
+  MP_ASSIGN_OR_RETURN(std::string text, io::ReadMaybeGzippedFile(path));
   const nlohmann::json json = nlohmann::json::parse(text, nullptr, false);
   if (json.is_discarded() || !json.contains("joints") || !json["joints"].is_array() ||
       json["joints"].size() != kSmplNumJoints) {
