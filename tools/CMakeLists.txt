@@ -33,3 +33,7 @@ target_link_libraries(motionprior-evaluate PRIVATE motionprior_train motionprior
 add_executable(motionprior-encode-file encode_file.cc)
 motionprior_target_defaults(motionprior-encode-file)
 target_link_libraries(motionprior-encode-file PRIVATE motionprior_motion motionprior_cli_files CLI11::CLI11)
+
+add_executable(motionprior-corpus-stats corpus_stats.cc)
+motionprior_target_defaults(motionprior-corpus-stats)
+target_link_libraries(motionprior-corpus-stats PRIVATE motionprior_motion CLI11::CLI11)
