@@ -200,6 +200,12 @@ absl::StatusOr<motion::BodyMotion> BodyMotionFromProto(const v1::PoseSequence& s
 absl::StatusOr<model::Latents> LatentsFromProto(const v1::Latents& latents, const ModelShape& shape,
                                                 const ServiceLimits& limits, absl::string_view field) {
   model::Latents out;
+  if (!latents.model_version().empty() && latents.model_version() != shape.model_version) {
+    // Same sizes do not make codes of another model meaningful here.
+    return absl::FailedPreconditionError(absl::StrCat(field, ".model_version: the latents come from model \"",
+                                                      latents.model_version(), "\", this server runs \"",
+                                                      shape.model_version, "\" (clear the field to force)"));
+  }
   MP_RETURN_IF_ERROR(CheckArray(latents.z(), {shape.num_primitives, shape.latent_dim}, absl::StrCat(field, ".z")));
   out.z = ToTensor(latents.z().values().data(), {shape.num_primitives, shape.latent_dim});
   const std::string betas_field = absl::StrCat(field, ".betas");

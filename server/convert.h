@@ -45,7 +45,8 @@ absl::StatusOr<motion::BodyMotion> BodyMotionFromProto(const v1::PoseSequence& s
                                                        absl::string_view field);
 
 // Decode / Sample input; mu and sigma are ignored (not needed to decode);
-// empty betas mean the mean body (zeros).
+// empty betas mean the mean body (zeros). A model_version other than the
+// server's is FAILED_PRECONDITION (empty: not checked).
 absl::StatusOr<model::Latents> LatentsFromProto(const v1::Latents& latents, const ModelShape& shape,
                                                 const ServiceLimits& limits, absl::string_view field);
 void LatentsToProto(const model::Latents& latents, const std::string& model_version, v1::Latents* out);

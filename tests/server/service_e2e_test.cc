@@ -1,6 +1,8 @@
 // End-to-end tests of motionprior-server's service: a real gRPC server on an
 // ephemeral loopback port, the real client library, a real (tiny, trained)
 // checkpoint. Answers are compared with core's MotionPriorRuntime.
+#include <grpcpp/create_channel.h>
+#include <grpcpp/generic/generic_stub.h>
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
@@ -137,6 +139,50 @@ TEST_F(ServiceTest, HealthIsServingAndModelInfoDescribesTheCheckpoint) {
   EXPECT_EQ(info->limits.max_frames, 2000);
   EXPECT_EQ(info->limits.max_message_bytes, 4 << 20);
   EXPECT_EQ(info->training_step, 5);
+}
+
+// Server reflection lists the service: a raw ServerReflectionInfo call with a
+// hand-encoded ServerReflectionRequest {list_services: ""} (field 7).
+TEST_F(ServiceTest, ReflectionListsTheService) {
+  auto channel = grpc::CreateChannel("127.0.0.1:" + std::to_string(server_->port()), grpc::InsecureChannelCredentials());
+  grpc::GenericStub stub(channel);
+  grpc::ClientContext context;
+  context.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(10));
+  grpc::CompletionQueue cq;
+  auto call = stub.PrepareCall(&context, "/grpc.reflection.v1alpha.ServerReflection/ServerReflectionInfo", &cq);
+  auto wait = [&cq](intptr_t expected) {
+    void* tag = nullptr;
+    bool ok = false;
+    EXPECT_TRUE(cq.Next(&tag, &ok));
+    EXPECT_EQ(reinterpret_cast<intptr_t>(tag), expected);
+    return ok;
+  };
+  call->StartCall(reinterpret_cast<void*>(1));
+  ASSERT_TRUE(wait(1));
+  grpc::Slice request(std::string("\x3a\x00", 2));
+  grpc::ByteBuffer request_buffer(&request, 1);
+  call->Write(request_buffer, reinterpret_cast<void*>(2));
+  ASSERT_TRUE(wait(2));
+  call->WritesDone(reinterpret_cast<void*>(3));
+  ASSERT_TRUE(wait(3));
+  grpc::ByteBuffer response;
+  call->Read(&response, reinterpret_cast<void*>(4));
+  ASSERT_TRUE(wait(4));
+  std::vector<grpc::Slice> slices;
+  ASSERT_TRUE(response.Dump(&slices).ok());
+  std::string bytes;
+  for (const grpc::Slice& slice : slices) bytes.append(reinterpret_cast<const char*>(slice.begin()), slice.size());
+  EXPECT_NE(bytes.find(server::kServiceName), std::string::npos);
+  EXPECT_NE(bytes.find("grpc.health.v1.Health"), std::string::npos);
+  grpc::Status status;
+  call->Finish(&status, reinterpret_cast<void*>(5));
+  wait(5);
+  EXPECT_TRUE(status.ok()) << status.error_message();
+  cq.Shutdown();
+  void* tag;
+  bool ok;
+  while (cq.Next(&tag, &ok)) {
+  }
 }
 
 TEST_F(ServiceTest, EncodeDecodeRoundTripMatchesCore) {
@@ -395,6 +441,8 @@ TEST_F(BadInputTest, DecodeRejectsBadLatentsAndTimestamps) {
   Expect(with([](cl::Latents& l) { l.z = {}; }), {"no z", kInvalid, "latents.z.shape"});
   Expect(with([](cl::Latents& l) { l.betas.push_back(0.f); }), {"wrong S", kInvalid, "latents.betas"});
   Expect(with([](cl::Latents& l) { l.origin_m.pop_back(); }), {"short origin", kInvalid, "latents.origin_m"});
+  Expect(with([](cl::Latents& l) { l.model_version = "other-model"; }),
+         {"other model", absl::StatusCode::kFailedPrecondition, "latents.model_version"});
   Expect(with([](cl::Latents& l) { l.duration_s = 0; }), {"zero duration", kInvalid, "latents.duration_s"});
   Expect(with([](cl::Latents& l) { l.duration_s = NAN; }), {"NaN duration", kInvalid, "latents.duration_s"});
   Expect(with(none, {0.0, 0.2, 0.1}), {"unsorted", kInvalid, "timestamps_s[2]"});
