@@ -505,9 +505,21 @@ TEST(ServerLifecycleTest, NotServingUntilTheModelIsSetThenServingThenStopped) {
   EXPECT_EQ(*(*client)->Health(server::kServiceName), cl::HealthStatus::kNotServing);
   const absl::Status loading = (*client)->GetModelInfo().status();
   EXPECT_EQ(loading.code(), absl::StatusCode::kUnavailable) << loading;
+  // A patient client retries UNAVAILABLE with backoff and gets through once the model is there.
+  cl::ClientOptions patient_options = options;
+  patient_options.max_attempts = 50;
+  patient_options.initial_backoff_s = 0.02;
+  patient_options.max_backoff_s = 0.1;
+  auto patient = cl::MotionPriorClient::Connect(patient_options);
+  ASSERT_TRUE(patient.ok());
+  absl::StatusOr<cl::ModelInfo> patient_info = absl::UnknownError("not called");
+  std::thread waiting([&] { patient_info = (*patient)->GetModelInfo(); });
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
   auto runtime = model::MotionPriorRuntime::Load({.checkpoint = files->checkpoint, .body_model = files->body_model});
   ASSERT_TRUE(runtime.ok());
   (*server)->SetModel(std::shared_ptr<const model::MotionPriorRuntime>(std::move(*runtime)));
+  waiting.join();
+  EXPECT_TRUE(patient_info.ok()) << patient_info.status();
   EXPECT_EQ(*(*client)->Health(server::kServiceName), cl::HealthStatus::kServing);
   EXPECT_TRUE((*client)->GetModelInfo().ok());
   (*server)->Shutdown(1.0);
