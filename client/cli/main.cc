@@ -3,21 +3,26 @@
 //   motionprior info                                   # model version, m, D, joints, limits
 //   motionprior health                                 # SERVING / NOT_SERVING
 //   motionprior encode walk.npz -o walk_latents.npz    # motion (.npz/.json/.csv) -> latents
+//   motionprior encode 02_07.bvh.gz --rig cmu_iclone_cc -o l.npz   # via motionprior-encode-file
 //   motionprior decode walk_latents.npz --fps 30 -o walk.bvh
 //   motionprior decode walk_latents.npz --timestamps 0,0.1,0.37 --joints -o poses.csv
 //   motionprior sample --count 2 --duration_s 4 --seed 7 -o sample.bvh
 //
 // Common flags: --target host:port (default $MOTIONPRIOR_TARGET or
 // 127.0.0.1:50051), --timeout_s, --json (print the result as JSON on stdout).
-// File formats: client/cli/motion_files.h. BVH / AMC / AMASS input: use
-// motionprior-encode-file (a tool that links core's importers).
+// File formats: client/cli/motion_files.h. BVH / AMC / AMASS input and corpus
+// clips are handed to motionprior-encode-file (a tool that links core's
+// importers), found beside this program or on PATH.
 //
 // Exit codes: 0 success (health: SERVING); 1 other error; 2 bad usage or
 // invalid input (INVALID_ARGUMENT); 3 file not found; 4 server unreachable or
 // too slow (UNAVAILABLE, DEADLINE_EXCEEDED); 5 over a server limit
 // (RESOURCE_EXHAUSTED); 6 health: not serving.
+#include <unistd.h>
+
 #include <CLI/CLI.hpp>
 #include <cstdio>
+#include <filesystem>
 #include <cstdlib>
 #include <iostream>
 
@@ -112,7 +117,53 @@ int RunHealth(const Common& common, const std::string& service) {
   return *status == cl::HealthStatus::kServing ? kExitOk : kExitNotServing;
 }
 
-int RunEncode(const Common& common, const std::string& input, const std::string& output) {
+struct EncodeArgs {
+  std::string input, output, rig, corpus, clip;
+  double fps = 0;
+};
+
+// BVH / AMC / AMASS files and corpus clips need core's importers (libtorch),
+// which this light program does not link: they go to motionprior-encode-file,
+// looked up beside this program (build tree: ../tools/), then on $PATH.
+bool NeedsImporter(const EncodeArgs& a) {
+  const std::string ext = cli::Extension(a.input);
+  if (!a.corpus.empty() || ext == "bvh" || ext == "amc" || ext == "gz") return true;
+  if (ext != "npz") return false;
+  absl::StatusOr<cl::PoseSequence> probe = cli::ReadMotionFile(a.input);
+  return !probe.ok() && absl::IsNotFound(probe.status()) &&
+         probe.status().message().find("rotations") != absl::string_view::npos;  // AMASS: "poses", no "rotations".
+}
+
+int DelegateToImporter(const Common& common, const EncodeArgs& a) {
+  std::error_code error;
+  const std::filesystem::path self = std::filesystem::read_symlink("/proc/self/exe", error);
+  std::string tool = "motionprior-encode-file";
+  for (const std::filesystem::path& candidate : {self.parent_path() / tool, self.parent_path() / ".." / "tools" / tool}) {
+    if (!error && std::filesystem::exists(candidate)) tool = candidate.string();
+  }
+  std::vector<std::string> args = {tool, "--target", common.target, "--timeout_s", std::to_string(common.timeout_s)};
+  if (!a.input.empty()) args.push_back(a.input);
+  if (!a.output.empty()) args.insert(args.end(), {"-o", a.output});
+  if (!a.rig.empty()) args.insert(args.end(), {"--rig", a.rig});
+  if (a.fps > 0) args.insert(args.end(), {"--fps", std::to_string(a.fps)});
+  if (!a.corpus.empty()) args.insert(args.end(), {"--corpus", a.corpus, "--clip", a.clip});
+  std::vector<char*> argv;
+  for (std::string& s : args) argv.push_back(s.data());
+  argv.push_back(nullptr);
+  execvp(argv[0], argv.data());
+  return Fail(absl::NotFoundError(absl::StrCat(a.input, ": importing BVH / AMC / AMASS / corpus clips needs ",
+                                               "motionprior-encode-file, which was not found beside this program "
+                                               "or on PATH")));
+}
+
+int RunEncode(const Common& common, const EncodeArgs& a) {
+  if (NeedsImporter(a)) {
+    if (a.output.empty()) return Fail(absl::InvalidArgumentError("-o: give the latents file to write"));
+    return DelegateToImporter(common, a);
+  }
+  if (a.input.empty()) return Fail(absl::InvalidArgumentError("give a motion file (or --corpus with --clip)"));
+  const std::string& input = a.input;
+  const std::string& output = a.output;
   absl::StatusOr<cl::PoseSequence> motion = cli::ReadMotionFile(input);
   if (!motion.ok()) return Fail(motion.status());
   auto client = Connect(common);
@@ -251,10 +302,15 @@ int main(int argc, char** argv) {
   std::string service;
   CLI::App* health = app.add_subcommand("health", "grpc.health.v1 status (exit 0 when SERVING, 6 otherwise)");
   health->add_option("--service", service, "\"\" (the server) or motionprior.v1.MotionPrior");
-  std::string encode_input, encode_output;
-  CLI::App* encode = app.add_subcommand("encode", "motion file (.npz, .json, .csv) -> latents (.npz or .json)");
-  encode->add_option("input", encode_input, "motion file")->required();
-  encode->add_option("-o,--output", encode_output, "latents file (.npz or .json)");
+  EncodeArgs encode_args;
+  CLI::App* encode = app.add_subcommand(
+      "encode", "motion (.npz, .json, .csv; BVH / AMC / AMASS / corpus clip via motionprior-encode-file) -> latents");
+  encode->add_option("input", encode_args.input, "motion file");
+  encode->add_option("-o,--output", encode_args.output, "latents file (.npz or .json)");
+  encode->add_option("--rig", encode_args.rig, "BVH / AMC: joint map name (e.g. cmu_mb, cmu_daz, hdm05)");
+  encode->add_option("--fps", encode_args.fps, "BVH / AMC: true frame rate, overriding the file's");
+  encode->add_option("--corpus", encode_args.corpus, "corpus file instead of an input (with --clip)");
+  encode->add_option("--clip", encode_args.clip, "with --corpus: the clip's name, e.g. cmu_daz/60_01");
   DecodeArgs decode_args;
   CLI::App* decode = app.add_subcommand("decode", "latents + timestamps or --fps -> .bvh, .csv, .npz or .json");
   decode->add_option("latents", decode_args.latents, "latents file (.npz or .json)")->required();
@@ -282,7 +338,7 @@ int main(int argc, char** argv) {
   }
   if (*info) return RunInfo(common);
   if (*health) return RunHealth(common, service);
-  if (*encode) return RunEncode(common, encode_input, encode_output);
+  if (*encode) return RunEncode(common, encode_args);
   if (*decode) return RunDecode(common, decode_args);
   if (*sample) return RunSample(common, sample_args);
   return kExitInvalid;
