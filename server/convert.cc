@@ -266,7 +266,9 @@ absl::StatusOr<at::Tensor> UniformTimestamps(double start_time, double duration,
   if (!(std::isfinite(fps) && fps > 0)) {
     return absl::InvalidArgumentError(absl::StrCat(field, ": must be a positive frame rate, got ", fps));
   }
-  const double frames = std::floor(duration * fps + 1e-9) + 1;
+  // Durations travel as float32 inside core (1.3 s arrives as 1.2999999523 s):
+  // a frame within 1/1000 of a period of the end still counts.
+  const double frames = std::floor(duration * fps + 1e-3) + 1;
   if (frames > static_cast<double>(limits.max_timestamps)) {
     return absl::ResourceExhaustedError(absl::StrCat(field, ": ", fps, " fps over ", duration, " s gives ", frames,
                                                      " timestamps, over the limit of ", limits.max_timestamps,

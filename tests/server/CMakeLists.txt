@@ -19,3 +19,9 @@ add_dependencies(server_process_test motionprior-server)
 add_test(NAME client_links_no_torch
   COMMAND sh -c "for b in \"$1\" \"$2\"; do if ldd \"$b\" | grep -i torch; then echo \"$b links libtorch\"; exit 1; fi; done"
           sh $<TARGET_FILE:motionprior> $<$<TARGET_EXISTS:service_load>:$<TARGET_FILE:service_load>>)
+
+motionprior_add_test(cli_test
+  SOURCES cli_test.cc tiny_prior.cc
+  LIBS motionprior_server_lib)
+target_compile_definitions(cli_test PRIVATE MOTIONPRIOR_CLI_BINARY="$<TARGET_FILE:motionprior>")
+add_dependencies(cli_test motionprior)

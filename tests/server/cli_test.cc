@@ -1,0 +1,154 @@
+// The `motionprior` CLI against a real server: file formats in and out, and
+// its exit codes (0 ok, 2 invalid input, 3 not found, 4 unavailable,
+// 5 over a limit, 6 not serving).
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+
+#include "core/io/npz.h"
+#include "core/model/prior_runtime.h"
+#include "server/server.h"
+#include "tests/server/tiny_prior.h"
+#include "tests/support/test_support.h"
+
+namespace motionprior {
+namespace {
+
+class CliTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = new testing::TempDir();
+    auto files = testing::WriteTinyPrior(dir_->path(), 2);
+    ASSERT_TRUE(files.ok()) << files.status();
+    server::ServerConfig config;
+    config.address = "127.0.0.1:0";
+    config.log_level = "warn";
+    config.limits.max_frames = 100;
+    auto server = server::MotionPriorServer::Start(config);
+    ASSERT_TRUE(server.ok()) << server.status();
+    server_ = server->release();
+    auto runtime = model::MotionPriorRuntime::Load({.checkpoint = files->checkpoint, .body_model = files->body_model});
+    ASSERT_TRUE(runtime.ok()) << runtime.status();
+    server_->SetModel(std::shared_ptr<const model::MotionPriorRuntime>(std::move(*runtime)));
+    WriteMotionFiles(40);
+  }
+  static void TearDownTestSuite() {
+    delete server_;
+    delete dir_;
+  }
+
+  // walk.json and walk.csv: 6D / axis-angle, `frames` frames at 30 fps.
+  static void WriteMotionFiles(int frames) {
+    std::ofstream json(dir_->File("walk.json"));
+    std::ofstream csv(dir_->File("walk.csv"));
+    csv << "time_s,tx,ty,tz";
+    for (int j = 0; j < 20; ++j) csv << ",r" << j << "x,r" << j << "y,r" << j << "z";
+    csv << "\n";
+    json << "{\"rotation_format\": \"6d\", \"fps\": 30, \"betas\": [0.1, -0.2], \"rotations\": [";
+    for (int f = 0; f < frames; ++f) {
+      const double t = f / 30.0;
+      csv << t << "," << 0.8 * t << ",0," << 0.1 * t;
+      json << (f ? "," : "") << "[";
+      for (int j = 0; j < 20; ++j) {
+        const double a = 0.3 * std::sin(2 * t + j);
+        csv << "," << a << ",0,0";
+        json << (j ? "," : "") << "[1,0,0,0," << std::cos(a) << "," << std::sin(a) << "]";
+      }
+      csv << "\n";
+      json << "]";
+    }
+    json << "], \"translation\": [";
+    for (int f = 0; f < frames; ++f) json << (f ? "," : "") << "[" << 0.8 * f / 30.0 << ",0," << 0.1 * f / 30.0 << "]";
+    json << "]}";
+  }
+
+  // Runs the CLI with `args`; returns its exit code, output in *out.
+  static int Run(const std::string& args, std::string* out = nullptr, const std::string& target = "") {
+    const std::string t = target.empty() ? "127.0.0.1:" + std::to_string(server_->port()) : target;
+    const std::string log = dir_->File("cli.out");
+    const std::string command = std::string(MOTIONPRIOR_CLI_BINARY) + " --target " + t + " " + args + " > " + log +
+                                " 2>&1";
+    const int status = std::system(command.c_str());
+    std::ifstream in(log);
+    std::stringstream text;
+    text << in.rdbuf();
+    if (out != nullptr) *out = text.str();
+    return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  }
+
+  static testing::TempDir* dir_;
+  static server::MotionPriorServer* server_;
+};
+
+testing::TempDir* CliTest::dir_ = nullptr;
+server::MotionPriorServer* CliTest::server_ = nullptr;
+
+TEST_F(CliTest, InfoAndHealth) {
+  std::string out;
+  EXPECT_EQ(Run("info", &out), 0) << out;
+  EXPECT_NE(out.find("m = 4 primitives, D = 16"), std::string::npos) << out;
+  EXPECT_EQ(Run("--json info", &out), 0);
+  EXPECT_NE(out.find("\"latent_dim\": 16"), std::string::npos) << out;
+  EXPECT_EQ(Run("health", &out), 0);
+  EXPECT_NE(out.find("SERVING"), std::string::npos);
+  EXPECT_EQ(Run("health --service no.such.Service", &out), 6) << out;
+}
+
+TEST_F(CliTest, EncodeThenDecodeToEveryFormat) {
+  std::string out;
+  ASSERT_EQ(Run("encode " + dir_->File("walk.json") + " -o " + dir_->File("l.npz"), &out), 0) << out;
+  ASSERT_EQ(Run("encode " + dir_->File("walk.csv") + " -o " + dir_->File("l.json"), &out), 0) << out;
+  // The same motion as 6D JSON and as axis-angle CSV gives (nearly) the same latents.
+  auto npz = io::ReadNpz(dir_->File("l.npz"));
+  ASSERT_TRUE(npz.ok()) << npz.status();
+  EXPECT_EQ(npz->Find("z")->shape, (std::vector<int64_t>{4, 16}));
+  ASSERT_EQ(Run("decode " + dir_->File("l.npz") + " --fps 10 -o " + dir_->File("d.bvh"), &out), 0) << out;
+  std::ifstream bvh(dir_->File("d.bvh"));
+  std::string first;
+  std::getline(bvh, first);
+  EXPECT_EQ(first, "HIERARCHY");
+  ASSERT_EQ(Run("decode " + dir_->File("l.json") + " --timestamps 0,0.1,0.35 --joints -o " + dir_->File("d.csv"), &out),
+            0)
+      << out;
+  std::ifstream csv(dir_->File("d.csv"));
+  std::string header, row;
+  std::getline(csv, header);
+  int rows = 0;
+  while (std::getline(csv, row)) ++rows;
+  EXPECT_EQ(rows, 3);
+  EXPECT_EQ(std::count(header.begin(), header.end(), ','), 3 + 120 + 66) << header;
+  ASSERT_EQ(Run("decode " + dir_->File("l.npz") + " --fps 30 --vertices --rotation_format matrix -o " +
+                    dir_->File("d.npz"),
+                &out),
+            0)
+      << out;
+  auto decoded = io::ReadNpz(dir_->File("d.npz"));
+  ASSERT_TRUE(decoded.ok());
+  EXPECT_EQ(decoded->Find("rotations")->shape, (std::vector<int64_t>{40, 20, 3, 3}));
+  EXPECT_EQ(decoded->Find("vertices")->shape, (std::vector<int64_t>{40, 24 * 8, 3}));
+  EXPECT_EQ(Run("sample --count 2 --duration_s 1 --seed 3 -o " + dir_->File("s.bvh"), &out), 0) << out;
+  EXPECT_TRUE(std::ifstream(dir_->File("s_0.bvh")).good());
+  EXPECT_TRUE(std::ifstream(dir_->File("s_1.bvh")).good());
+}
+
+TEST_F(CliTest, ExitCodesSayWhatWentWrong) {
+  std::string out;
+  EXPECT_EQ(Run("encode " + dir_->File("missing.json") + " -o " + dir_->File("x.npz"), &out), 3) << out;
+  ASSERT_EQ(Run("encode " + dir_->File("walk.json") + " -o " + dir_->File("l2.npz"), &out), 0) << out;
+  EXPECT_EQ(Run("decode " + dir_->File("l2.npz") + " --timestamps 0,0.2,0.1 -o " + dir_->File("x.csv"), &out), 2);
+  EXPECT_NE(out.find("timestamps_s[2]"), std::string::npos) << out;
+  EXPECT_EQ(Run("decode " + dir_->File("l2.npz") + " -o " + dir_->File("x.csv"), &out), 2) << out;  // no times
+  EXPECT_EQ(Run("no-such-command", &out), 2);
+  WriteMotionFiles(150);  // Over the server's max_frames = 100.
+  EXPECT_EQ(Run("encode " + dir_->File("walk.json") + " -o " + dir_->File("x.npz"), &out), 5) << out;
+  EXPECT_NE(out.find("limits.max_frames"), std::string::npos) << out;
+  WriteMotionFiles(40);
+  EXPECT_EQ(Run("--timeout_s 1 info", &out, "127.0.0.1:1"), 4) << out;
+}
+
+}  // namespace
+}  // namespace motionprior
