@@ -170,6 +170,11 @@ int main(int argc, char** argv) {
                 (long long)r.errors);
     std::fflush(stdout);
   };
+  // The transport floor: a call that does no tensor work.
+  print("GetModelInfo (no tensor work)", client_counts.front(),
+        Measure(options, client_counts.front(), warmup_s, seconds, [&](const cl::MotionPriorClient& c) {
+          return c.GetModelInfo().ok();
+        }));
   for (int clients : client_counts) {
     print("Decode 1 s @ 30 fps (31 t), joints", clients,
           Measure(options, clients, warmup_s, seconds, [&](const cl::MotionPriorClient& c) {
