@@ -23,10 +23,11 @@ void WorkLimiter::Release() {
 
 absl::Status CheckCallAlive(grpc::ServerContext* context) {
   if (context == nullptr) return absl::OkStatus();
-  if (context->IsCancelled()) return absl::CancelledError("the call was cancelled or its deadline passed");
+  // The deadline first: a call past it is also marked cancelled.
   if (std::chrono::system_clock::now() >= context->deadline()) {
     return absl::DeadlineExceededError("the deadline passed before the work started");
   }
+  if (context->IsCancelled()) return absl::CancelledError("the client cancelled the call");
   return absl::OkStatus();
 }
 

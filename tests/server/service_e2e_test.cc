@@ -527,6 +527,49 @@ TEST(ServerLifecycleTest, NotServingUntilTheModelIsSetThenServingThenStopped) {
   EXPECT_FALSE((*client)->GetModelInfo().ok());
 }
 
+// One worker, many heavy calls with short deadlines: every call ends OK or
+// DEADLINE_EXCEEDED (queued calls give up at their deadline instead of
+// running late), and the server serves normally afterwards.
+TEST(ServerDeadlineTest, QueuedCallsEndAtTheirDeadline) {
+  testing::TempDir dir;
+  auto files = testing::WriteTinyPrior(dir.path(), 0);
+  ASSERT_TRUE(files.ok()) << files.status();
+  server::ServerConfig config;
+  config.address = "127.0.0.1:0";
+  config.workers = 1;
+  config.log_level = "error";
+  auto server = server::MotionPriorServer::Start(config);
+  ASSERT_TRUE(server.ok()) << server.status();
+  auto runtime = model::MotionPriorRuntime::Load({.checkpoint = files->checkpoint, .body_model = files->body_model});
+  ASSERT_TRUE(runtime.ok());
+  (*server)->SetModel(std::shared_ptr<const model::MotionPriorRuntime>(std::move(*runtime)));
+  cl::ClientOptions options;
+  options.target = "127.0.0.1:" + std::to_string((*server)->port());
+  auto client = cl::MotionPriorClient::Connect(options);
+  ASSERT_TRUE(client.ok());
+  absl::StatusOr<cl::Latents> latents = (*client)->Encode(ToSequence(testing::MakeTestMotion(30, 30.0, 9)));
+  ASSERT_TRUE(latents.ok());
+  std::vector<double> many(3000);
+  for (size_t i = 0; i < many.size(); ++i) many[i] = i * 1e-4;
+  std::vector<absl::StatusCode> codes(16);
+  std::vector<std::thread> threads;
+  for (size_t i = 0; i < codes.size(); ++i) {
+    threads.emplace_back([&, i] {
+      cl::CallOptions call;
+      call.timeout_s = 0.02;
+      codes[i] = (*client)->Decode(*latents, many, {.joints = true}, call).status().code();
+    });
+  }
+  for (auto& t : threads) t.join();
+  int expired = 0;
+  for (absl::StatusCode code : codes) {
+    EXPECT_TRUE(code == absl::StatusCode::kOk || code == absl::StatusCode::kDeadlineExceeded) << code;
+    expired += code == absl::StatusCode::kDeadlineExceeded;
+  }
+  std::printf("%d of %zu heavy calls ended at their 20 ms deadline\n", expired, codes.size());
+  EXPECT_TRUE((*client)->Decode(*latents, {0.0, 0.5}).ok());
+}
+
 TEST(ServerConfigTest, JsonOverlaysDefaultsAndRejectsUnknownKeys) {
   server::ServerConfig config;
   ASSERT_TRUE(server::ApplyServerConfigJson(R"({"address": "0.0.0.0:6000", "limits": {"max_frames": 7}})", "test",
