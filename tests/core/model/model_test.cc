@@ -178,6 +178,30 @@ TEST(MotionPriorTest, TinyModelOverfitsAHandfulOfClips) {
   const torch::Tensor predicted = BodyJoints(*body, batch.betas, dec.rotations, dec.translation);
   const double mpjpe_mm = (predicted - truth).norm(2, -1).mean().item<double>() * 1000;
   EXPECT_LT(mpjpe_mm, 35.0);
+
+  // Heading and start position are taken out before encoding and restored on
+  // decoding: the same clip turned by 90 degrees and moved gets the same codes
+  // and decodes, in absolute coordinates, to the turned and moved clip.
+  LoadedCheckpoint checkpoint;
+  checkpoint.model = prior;
+  checkpoint.metadata.options = o;
+  auto runtime = MotionPriorRuntime::Create(std::move(checkpoint), *body);
+  ASSERT_TRUE(runtime.ok()) << runtime.status();
+  motion::BodyMotion turned = clips[0];
+  auto [rotations, translation] =
+      RotateRootAboutVertical(clips[0].rotations, clips[0].translation, torch::full({}, M_PI / 2));
+  turned.rotations = rotations;
+  turned.translation = translation + torch::tensor({1.0f, 0.0f, 2.0f});
+  auto original_latents = (*runtime)->Encode(clips[0]);
+  auto turned_latents = (*runtime)->Encode(turned);
+  ASSERT_TRUE(original_latents.ok() && turned_latents.ok());
+  EXPECT_LT((original_latents->z - turned_latents->z).abs().max().item<double>(), 1e-3);
+  EXPECT_NEAR(turned_latents->heading - original_latents->heading, M_PI / 2, 1e-4);
+  auto decoded = (*runtime)->Decode(*turned_latents, turned.timestamps, {.joints = true});
+  ASSERT_TRUE(decoded.ok()) << decoded.status();
+  const torch::Tensor turned_truth = BodyJoints(*body, torch::zeros({1, 4}), turned.rotations.unsqueeze(0),
+                                                turned.translation.unsqueeze(0))[0];
+  EXPECT_LT((decoded->joints - turned_truth).norm(2, -1).mean().item<double>() * 1000, 50.0);
 }
 
 TEST(CheckpointTest, SaveLoadGivesIdenticalOutputs) {
