@@ -68,6 +68,20 @@ absl::StatusOr<MpjpeSums> BatchMpjpe(model::MotionPriorImpl& prior, const body::
   });
 }
 
+absl::StatusOr<MpjpeSums> WindowsMpjpe(model::MotionPriorImpl& prior, const body::BodyModel& body,
+                                       const std::vector<motion::BodyMotion>& windows, int64_t batch_size) {
+  MpjpeSums sums;
+  for (size_t begin = 0; begin < windows.size(); begin += static_cast<size_t>(batch_size)) {
+    const size_t end = std::min(windows.size(), begin + static_cast<size_t>(batch_size));
+    std::vector<motion::BodyMotion> chunk(windows.begin() + begin, windows.begin() + end);
+    MP_ASSIGN_OR_RETURN(MpjpeSums part, BatchMpjpe(prior, body, chunk));
+    sums.mpjpe_mm += part.mpjpe_mm;
+    sums.root_relative_mpjpe_mm += part.root_relative_mpjpe_mm;
+    sums.windows += part.windows;
+  }
+  return sums;
+}
+
 absl::StatusOr<EvaluationSummary> EvaluateReconstruction(model::MotionPriorImpl& prior, const body::BodyModel& body,
                                                          const std::vector<motion::BodyMotion>& clips,
                                                          const EvaluationOptions& options) {
@@ -94,15 +108,7 @@ absl::StatusOr<EvaluationSummary> EvaluateReconstruction(model::MotionPriorImpl&
     }
     DurationResult result;
     result.seconds = seconds;
-    MpjpeSums sums;
-    for (size_t begin = 0; begin < windows.size(); begin += options.batch_size) {
-      const size_t end = std::min(windows.size(), begin + static_cast<size_t>(options.batch_size));
-      std::vector<motion::BodyMotion> chunk(windows.begin() + begin, windows.begin() + end);
-      MP_ASSIGN_OR_RETURN(MpjpeSums part, BatchMpjpe(prior, body, chunk));
-      sums.mpjpe_mm += part.mpjpe_mm;
-      sums.root_relative_mpjpe_mm += part.root_relative_mpjpe_mm;
-      sums.windows += part.windows;
-    }
+    MP_ASSIGN_OR_RETURN(const MpjpeSums sums, WindowsMpjpe(prior, body, windows, options.batch_size));
     result.windows = sums.windows;
     result.mpjpe_mm = sums.windows > 0 ? sums.mpjpe_mm / sums.windows : std::nan("");
     result.root_relative_mpjpe_mm = sums.windows > 0 ? sums.root_relative_mpjpe_mm / sums.windows : std::nan("");

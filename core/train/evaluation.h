@@ -68,6 +68,10 @@ struct MpjpeSums {
 absl::StatusOr<MpjpeSums> BatchMpjpe(model::MotionPriorImpl& prior, const body::BodyModel& body,
                                      const std::vector<motion::BodyMotion>& windows);
 
+// BatchMpjpe over any number of windows, `batch_size` per forward pass.
+absl::StatusOr<MpjpeSums> WindowsMpjpe(model::MotionPriorImpl& prior, const body::BodyModel& body,
+                                       const std::vector<motion::BodyMotion>& windows, int64_t batch_size);
+
 }  // namespace motionprior::train
 
 #endif  // MOTIONPRIOR_CORE_TRAIN_EVALUATION_H_

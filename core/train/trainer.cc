@@ -171,17 +171,9 @@ absl::StatusOr<TrainSummary> Train(const TrainOptions& options, const model::Mot
     }
     auto validate = [&]() -> absl::StatusOr<double> {
       prior->eval();
-      double sum = 0;
-      int64_t count = 0;
-      for (size_t i = 0; i < validation_windows.size(); i += 32) {
-        std::vector<motion::BodyMotion> chunk(validation_windows.begin() + i,
-                                              validation_windows.begin() + std::min(validation_windows.size(), i + 32));
-        MP_ASSIGN_OR_RETURN(MpjpeSums part, BatchMpjpe(*prior, body, chunk));
-        sum += part.mpjpe_mm;
-        count += part.windows;
-      }
+      MP_ASSIGN_OR_RETURN(const MpjpeSums sums, WindowsMpjpe(*prior, body, validation_windows, /*batch_size=*/32));
       prior->train();
-      return sum / std::max<int64_t>(1, count);
+      return sums.mpjpe_mm / std::max<int64_t>(1, sums.windows);
     };
 
     const auto start = Clock::now();
