@@ -41,6 +41,9 @@ int main(int argc, char** argv) {
   app.add_option("--kl-weight", options.loss.kl, "lambda_KL")->capture_default_str();
   app.add_option("--joints-3d-start", options.joints_3d_start, "fraction of steps before lambda_3D is on")
       ->capture_default_str();
+  app.add_option("--betas-noise", options.windows.betas_noise,
+                 "std of Gaussian noise added to each window's betas (augmentation)")
+      ->capture_default_str();
   app.add_option("--eval-every", options.eval_every, "steps between validations")->capture_default_str();
   app.add_option("--checkpoint-every", options.checkpoint_every, "steps between checkpoints")->capture_default_str();
   app.add_option("--log-every", options.log_every, "steps between progress/CSV lines")->capture_default_str();

@@ -18,6 +18,9 @@ absl::Status WindowOptions::Validate() const {
         absl::StrCat("window seconds must satisfy 0 < min <= max, got ", min_seconds, " and ", max_seconds));
   }
   if (frames < 2) return absl::InvalidArgumentError(absl::StrCat("window frames must be >= 2, got ", frames));
+  if (!(betas_noise >= 0.0 && betas_noise <= 3.0)) {
+    return absl::InvalidArgumentError(absl::StrCat("betas_noise must be in [0, 3], got ", betas_noise));
+  }
   if (!(max_speed_factor >= 1.0 && max_speed_factor <= 4.0)) {
     return absl::InvalidArgumentError(absl::StrCat("max_speed_factor must be in [1, 4], got ", max_speed_factor));
   }
@@ -86,6 +89,13 @@ absl::StatusOr<motion::BodyMotion> WindowSampler::Sample() {
   }
   if (options_.random_mirror && unit(rng_) < 0.5) {
     MP_ASSIGN_OR_RETURN(window, motion::MirrorLeftRight(window, pelvis_rest_[c]));
+  }
+  if (options_.betas_noise > 0.0) {
+    std::normal_distribution<float> noise(0.0f, static_cast<float>(options_.betas_noise));
+    at::Tensor betas = window.betas.to(at::kFloat).clone();
+    float* b = betas.data_ptr<float>();
+    for (int64_t i = 0; i < betas.numel(); ++i) b[i] += noise(rng_);
+    window.betas = betas;
   }
   return window;
 }

@@ -33,6 +33,11 @@ struct WindowOptions {
   bool random_rotation = false;
   // Mirror left/right with probability 1/2.
   bool random_mirror = true;
+  // Gaussian noise (standard deviation, in the body model's shape units) added
+  // to each window's betas. With a few dozen subjects a clip's exact betas
+  // identify its subject, so the network can memorize per-subject motion
+  // through them; noise keeps beta a body shape rather than an identity code.
+  double betas_noise = 0.0;
 
   absl::Status Validate() const;
 };

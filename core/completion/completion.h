@@ -1,0 +1,128 @@
+// File: completion.h
+//
+// Motion completion from sparse, noisy point-cloud sequences (METHOD.md,
+// "Completion"; the paper's Table 1). Given unordered point clouds P_i at
+// timestamps tau_i, find latent primitives {z_j} and a body shape beta whose
+// decoded, skinned motion fits the clouds:
+//
+//   L = Chamfer(M(D({z_j}, beta, tau_i)), P_i)  +  lambda_prior |z - z_init|^2,
+//
+// starting from z_init given by the initialization encoder (a PointNet per
+// frame feeding the motion encoder's transformer design). The result is a
+// model::Latents, so it decodes at any timestamps (e.g. 30 fps) with
+// MotionPriorRuntime::Decode.
+//
+// In the style of Ceres: Options in, Summary out.
+//
+//   MP_ASSIGN_OR_RETURN(auto completer, MotionCompleter::Load(runtime.get(), "models/completion_encoder.ckpt"));
+//   CompletionOptions options;
+//   options.progress = [](const CompletionProgress& p) { ... };
+//   MP_ASSIGN_OR_RETURN(CompletionResult result, completer->Complete(clouds, options));
+//   MP_ASSIGN_OR_RETURN(auto motion, runtime->Decode(result.latents, timestamps_30fps));
+//
+// Thread safety: Complete may be called concurrently; each call owns its
+// optimization state. It runs on the calling thread (plus libtorch's intra-op
+// threads); the caller decides where (the service runs it as a job).
+// This header is torch-free beyond <ATen/core/Tensor.h>.
+#ifndef MOTIONPRIOR_CORE_COMPLETION_COMPLETION_H_
+#define MOTIONPRIOR_CORE_COMPLETION_COMPLETION_H_
+
+#include <ATen/core/Tensor.h>
+
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
+#include "core/model/prior_runtime.h"
+
+namespace motionprior::completion {
+
+// The observations: one unordered cloud per timestamp.
+struct PointCloudSequence {
+  std::vector<at::Tensor> points;  // per frame [P_f, 3] float32, metres, Y up
+  std::vector<double> timestamps;  // seconds, strictly increasing, one per frame
+};
+
+struct CompletionLimits {
+  int64_t max_frames = 600;
+  int64_t max_points_per_frame = 20000;
+  int64_t max_total_points = 4'000'000;
+  double max_duration_seconds = 60.0;
+};
+
+// Checks shapes, counts, finiteness, timestamp order and the limits; the
+// message names the frame and what is wrong (e.g. "frame 3: point 17 is NaN",
+// "timestamps[5] = 0.4 is not after timestamps[4] = 0.4").
+absl::Status ValidatePointClouds(const PointCloudSequence& clouds, const CompletionLimits& limits = {});
+
+struct CompletionProgress {
+  int64_t iteration = 0;       // 1-based, after the step
+  int64_t max_iterations = 0;
+  double loss = 0.0;           // L above (Chamfer in metres + prior term)
+  double chamfer_mm = 0.0;     // mean over frames, millimetres
+  double elapsed_seconds = 0.0;
+  double eta_seconds = 0.0;    // at the current rate, to max_iterations
+};
+
+struct CompletionOptions {
+  int64_t max_iterations = 100;
+  double learning_rate = 0.03;  // Adam, on z, beta, heading and origin
+  double prior_weight = 0.01;   // lambda_prior on |z - z_init|^2
+  // Stop when the loss has improved by less than this fraction over the last
+  // `patience` iterations.
+  double function_tolerance = 1e-3;
+  int64_t patience = 10;
+  bool optimize_betas = true;
+  // Called after every iteration on the calling thread.
+  std::function<void(const CompletionProgress&)> progress;
+  // Polled every iteration; returning true ends Complete with CANCELLED.
+  std::function<bool()> cancelled;
+};
+
+enum class TerminationType { kConverged, kMaxIterations };
+
+struct CompletionSummary {
+  TerminationType termination = TerminationType::kMaxIterations;
+  int64_t iterations = 0;
+  double initial_chamfer_mm = 0.0;  // at z_init
+  double final_chamfer_mm = 0.0;
+  double init_seconds = 0.0;        // initialization encoder
+  double total_seconds = 0.0;
+  std::string BriefReport() const;  // one line for logs
+};
+
+struct CompletionResult {
+  model::Latents latents;  // start_time = timestamps.front(), duration = back - front
+  CompletionSummary summary;
+};
+
+class MotionCompleter {
+ public:
+  // `runtime` must outlive the completer. `init_encoder_path`: the
+  // initialization encoder checkpoint trained for this prior (its prior
+  // version and body fingerprint are checked); empty means no encoder:
+  // z_init = 0 and the pose is found by optimization alone (slower, worse).
+  static absl::StatusOr<std::unique_ptr<MotionCompleter>> Load(const model::MotionPriorRuntime* runtime,
+                                                               const std::string& init_encoder_path);
+  ~MotionCompleter();
+
+  bool has_init_encoder() const;
+
+  // Validates `clouds` against `limits` first. Returns CANCELLED when
+  // options.cancelled() returned true.
+  absl::StatusOr<CompletionResult> Complete(const PointCloudSequence& clouds, const CompletionOptions& options,
+                                            const CompletionLimits& limits = {}) const;
+
+ private:
+  struct State;
+  explicit MotionCompleter(std::unique_ptr<State> state);
+  std::unique_ptr<State> state_;
+};
+
+}  // namespace motionprior::completion
+
+#endif  // MOTIONPRIOR_CORE_COMPLETION_COMPLETION_H_

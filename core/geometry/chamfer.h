@@ -1,0 +1,62 @@
+// File: chamfer.h
+//
+// Chamfer distance between observed point clouds and posed meshes (METHOD.md,
+// "Completion"): per frame,
+//
+//   C(P, V) = 1/2 (mean_{p in P} min_{v in V} |p - v|  +  mean_{v in V} min_{p in P} |v - p|),
+//
+// with V the mesh vertices (metres in, metres out; callers report mm).
+// Nearest neighbours are exact (KD-trees, nanoflann); they are found without
+// gradient and the distances are then computed with autograd, so the result
+// is differentiable with respect to the vertices (not the points).
+//
+//   MP_ASSIGN_OR_RETURN(PointCloudChamfer chamfer, PointCloudChamfer::Create(clouds));
+//   at::Tensor per_frame = chamfer.Distance(vertices);  // [F], differentiable in vertices
+//
+// The observed clouds are fixed for a whole optimization, so their KD-trees
+// are built once in Create; the vertices move every iteration, so their trees
+// are rebuilt per call (7,000 vertices take well under a millisecond).
+#ifndef MOTIONPRIOR_CORE_GEOMETRY_CHAMFER_H_
+#define MOTIONPRIOR_CORE_GEOMETRY_CHAMFER_H_
+
+#include <ATen/core/Tensor.h>
+
+#include <memory>
+#include <vector>
+
+#include "absl/status/statusor.h"
+
+namespace motionprior::geometry {
+
+class PointCloudChamfer {
+ public:
+  // `clouds`: one [P_f, 3] float32 or float64 tensor per frame, P_f >= 1,
+  // finite. Frames may have different point counts. Errors name the frame.
+  static absl::StatusOr<PointCloudChamfer> Create(const std::vector<at::Tensor>& clouds);
+  PointCloudChamfer(PointCloudChamfer&&) noexcept;
+  PointCloudChamfer& operator=(PointCloudChamfer&&) noexcept;
+  ~PointCloudChamfer();
+
+  int64_t num_frames() const;
+
+  // vertices [F, V, 3] (float32 or float64, may require grad; F = num_frames())
+  // -> [F] symmetric Chamfer distance per frame, in the vertices' dtype.
+  // Throws c10::Error on a shape mismatch (callers validate first).
+  at::Tensor Distance(const at::Tensor& vertices) const;
+
+  // The two one-sided terms separately, [F] each: points->mesh and mesh->points.
+  std::pair<at::Tensor, at::Tensor> OneSided(const at::Tensor& vertices) const;
+
+ private:
+  struct Trees;
+  explicit PointCloudChamfer(std::unique_ptr<Trees> trees);
+  std::unique_ptr<Trees> trees_;
+};
+
+// Exact reference by blocked brute force (tests, benchmarks): same definition,
+// one frame, points [P, 3], vertices [V, 3] -> scalar tensor (differentiable in vertices).
+at::Tensor ChamferBruteForce(const at::Tensor& points, const at::Tensor& vertices);
+
+}  // namespace motionprior::geometry
+
+#endif  // MOTIONPRIOR_CORE_GEOMETRY_CHAMFER_H_
