@@ -40,6 +40,7 @@ absl::StatusOr<std::unique_ptr<MotionPriorRuntime>> MotionPriorRuntime::Create(L
 
 const CheckpointMetadata& MotionPriorRuntime::metadata() const { return state_->checkpoint.metadata; }
 const body::BodyModel& MotionPriorRuntime::body_model() const { return state_->body; }
+const LoadedCheckpoint& MotionPriorRuntime::checkpoint() const { return state_->checkpoint; }
 int64_t MotionPriorRuntime::num_primitives() const { return metadata().options.num_primitives; }
 int64_t MotionPriorRuntime::latent_dim() const { return metadata().options.latent_dim; }
 

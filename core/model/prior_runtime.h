@@ -83,6 +83,10 @@ class MotionPriorRuntime {
 
   const CheckpointMetadata& metadata() const;
   const body::BodyModel& body_model() const;
+  // The network and its metadata, for callers that optimize through it (the
+  // completion differentiates the decoder with respect to its inputs). The
+  // module is in eval mode and must not be modified.
+  const LoadedCheckpoint& checkpoint() const;
   int64_t num_primitives() const;
   int64_t latent_dim() const;
 
