@@ -26,6 +26,7 @@ find_package(nlohmann_json CONFIG REQUIRED)
 find_package(Protobuf REQUIRED)
 find_package(gRPC CONFIG REQUIRED)
 find_package(ZLIB REQUIRED)
+find_package(nanoflann REQUIRED)
 # libzip's CMake config is broken on bookworm (it expects zipcmp): pkg-config.
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(LIBZIP REQUIRED IMPORTED_TARGET libzip)

@@ -1,3 +1,4 @@
-add_library(motionprior_geometry STATIC rotations.cc kinematics.cc)
+add_library(motionprior_geometry STATIC rotations.cc kinematics.cc surface_sampling.cc chamfer.cc)
 motionprior_target_defaults(motionprior_geometry)
-target_link_libraries(motionprior_geometry PUBLIC motionprior_torch absl::status absl::strings)
+target_link_libraries(motionprior_geometry PUBLIC motionprior_torch motionprior_util absl::status absl::strings
+                      PRIVATE nanoflann::nanoflann)

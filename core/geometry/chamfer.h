@@ -15,13 +15,22 @@
 //
 // The observed clouds are fixed for a whole optimization, so their KD-trees
 // are built once in Create; the vertices move every iteration, so their trees
-// are rebuilt per call (7,000 vertices take well under a millisecond).
+// are rebuilt per call (7,000 vertices take well under a millisecond). Frames
+// are searched in parallel (at::parallel_for); the result does not depend on
+// the thread count. Distance and OneSided are const and keep no state between
+// calls, so one object may serve concurrent callers.
+//
+// Each distance |d| is smoothed to sqrt(|d|^2 + eps^2) - eps with eps = 1e-6 m:
+// exactly 0 at d = 0, within 1 micrometre of |d| elsewhere, and with a finite
+// gradient at d = 0 (where the plain norm's gradient is NaN). ChamferBruteForce
+// uses the same definition.
 #ifndef MOTIONPRIOR_CORE_GEOMETRY_CHAMFER_H_
 #define MOTIONPRIOR_CORE_GEOMETRY_CHAMFER_H_
 
 #include <ATen/core/Tensor.h>
 
 #include <memory>
+#include <utility>
 #include <vector>
 
 #include "absl/status/statusor.h"
