@@ -13,6 +13,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_split.h"
 #include "absl/strings/strip.h"
+#include "client/cli/npy_values.h"
 #include "core/io/npz.h"
 #include "core/util/status_macros.h"
 
@@ -24,28 +25,6 @@ using client::RotationFormat;
 using nlohmann::json;
 
 constexpr int kJoints = 20;
-
-absl::StatusOr<std::vector<double>> NpyToDoubles(const io::NpyArray& a, const std::string& what) {
-  const int64_t n = a.NumElements();
-  std::vector<double> out(n);
-  for (int64_t i = 0; i < n; ++i) {
-    switch (a.dtype) {
-      case io::NpyDType::kFloat32: {
-        float v;
-        std::memcpy(&v, a.data.data() + 4 * i, 4);
-        out[i] = v;
-        break;
-      }
-      case io::NpyDType::kFloat64:
-        std::memcpy(&out[i], a.data.data() + 8 * i, 8);
-        break;
-      default:
-        return absl::InvalidArgumentError(absl::StrCat(what, ": expected float32 or float64, got ",
-                                                       io::NpyDTypeName(a.dtype)));
-    }
-  }
-  return out;
-}
 
 absl::StatusOr<FloatArray> NpyToFloatArray(const io::NpyArray& a, const std::string& what) {
   MP_ASSIGN_OR_RETURN(std::vector<double> v, NpyToDoubles(a, what));
@@ -236,28 +215,6 @@ absl::StatusOr<FloatArray> ArrayFromJson(const json& root, const char* key, cons
 }
 
 }  // namespace
-
-std::string Extension(const std::string& path) {
-  std::string ext = std::filesystem::path(path).extension().string();
-  if (!ext.empty()) ext = ext.substr(1);
-  return absl::AsciiStrToLower(ext);
-}
-
-absl::StatusOr<std::string> ReadTextFile(const std::string& path) {
-  if (!std::filesystem::exists(path)) return absl::NotFoundError(absl::StrCat(path, ": no such file"));
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return absl::NotFoundError(absl::StrCat(path, ": cannot open"));
-  std::stringstream text;
-  text << in.rdbuf();
-  return text.str();
-}
-
-absl::Status WriteTextFile(const std::string& path, const std::string& text) {
-  std::ofstream out(path, std::ios::binary);
-  out << text;
-  if (!out) return absl::PermissionDeniedError(absl::StrCat(path, ": cannot write"));
-  return absl::OkStatus();
-}
 
 absl::StatusOr<client::PoseSequence> ReadMotionFile(const std::string& path) {
   if (!std::filesystem::exists(path)) return absl::NotFoundError(absl::StrCat(path, ": no such file"));

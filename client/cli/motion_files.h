@@ -29,12 +29,10 @@
 #include <nlohmann/json.hpp>
 
 #include "absl/status/statusor.h"
+#include "client/cli/plain_files.h"
 #include "client/motionprior_client.h"
 
 namespace motionprior::cli {
-
-// The lower-case extension without the dot ("npz", "json", "csv", "bvh").
-std::string Extension(const std::string& path);
 
 absl::StatusOr<client::PoseSequence> ReadMotionFile(const std::string& path);
 
@@ -45,8 +43,6 @@ absl::Status WriteDecodedFile(const std::string& path, const client::DecodedMoti
 
 // Timestamps from "0,0.1,0.25" or a file of numbers (one per line or comma separated).
 absl::StatusOr<std::vector<double>> ParseTimestamps(const std::string& text, const std::string& source);
-absl::StatusOr<std::string> ReadTextFile(const std::string& path);
-absl::Status WriteTextFile(const std::string& path, const std::string& text);
 
 nlohmann::json LatentsToJson(const client::Latents& latents);
 nlohmann::json DecodedToJson(const client::DecodedMotion& decoded);

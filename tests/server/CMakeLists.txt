@@ -25,3 +25,8 @@ motionprior_add_test(cli_test
   LIBS motionprior_server_lib)
 target_compile_definitions(cli_test PRIVATE MOTIONPRIOR_CLI_BINARY="$<TARGET_FILE:motionprior>")
 add_dependencies(cli_test motionprior)
+
+# Completion input files (client/cli/point_cloud_files.h), no server needed.
+motionprior_add_test(point_cloud_files_test
+  SOURCES point_cloud_files_test.cc
+  LIBS motionprior_point_cloud_files)

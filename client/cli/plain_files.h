@@ -1,0 +1,24 @@
+// File: plain_files.h
+//
+// Whole-file reads and writes and file-name extensions for the CLI's file
+// formats (motion_files.h, point_cloud_files.h). Errors name the path.
+#ifndef MOTIONPRIOR_CLIENT_CLI_PLAIN_FILES_H_
+#define MOTIONPRIOR_CLIENT_CLI_PLAIN_FILES_H_
+
+#include <string>
+
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
+
+namespace motionprior::cli {
+
+// The lower-case extension without the dot ("npz", "json", "csv", "bvh").
+std::string Extension(const std::string& path);
+
+// The file's bytes (NOT_FOUND when missing or unreadable).
+absl::StatusOr<std::string> ReadTextFile(const std::string& path);
+absl::Status WriteTextFile(const std::string& path, const std::string& text);
+
+}  // namespace motionprior::cli
+
+#endif  // MOTIONPRIOR_CLIENT_CLI_PLAIN_FILES_H_
