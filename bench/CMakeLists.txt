@@ -18,3 +18,8 @@ target_link_libraries(model_bench PRIVATE motionprior_model benchmark::benchmark
 add_executable(service_load service_load.cc)
 motionprior_target_defaults(service_load)
 target_link_libraries(service_load PRIVATE motionprior_client CLI11::CLI11 absl::strings)
+
+# Chamfer distance for completion (issue 7): forward and forward+backward, 40 frames.
+add_executable(chamfer_bench chamfer_bench.cc)
+motionprior_target_defaults(chamfer_bench)
+target_link_libraries(chamfer_bench PRIVATE motionprior_body motionprior_geometry CLI11::CLI11)
