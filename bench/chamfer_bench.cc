@@ -9,7 +9,7 @@
 // The clouds are sampled (SampleSurface, 5 mm noise) from the rest mesh moved
 // 2 cm per frame; the "current estimate" vertices are the rest mesh plus 1 cm
 // noise, float32 and requiring grad as in the optimizer. Rows print the median
-// wall time of --reps calls. The brute-force reference (ChamferBruteForce,
+// wall time of --reps calls and, in brackets, the median process CPU time (all threads). The brute-force reference (ChamferBruteForce,
 // blocked, exact) runs on the first --brute-frames frames only and is also
 // printed scaled to 40 frames; its agreement with the KD-tree result is shown.
 #include <torch/torch.h>
@@ -18,6 +18,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <ctime>
 #include <optional>
 #include <vector>
 
@@ -32,16 +33,31 @@ using motionprior::geometry::ChamferBruteForce;
 using motionprior::geometry::PointCloudChamfer;
 using Clock = std::chrono::steady_clock;
 
+double ProcessCpuMs() {
+  timespec t;
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+  return t.tv_sec * 1e3 + t.tv_nsec * 1e-6;
+}
+
+// Median wall and process-CPU milliseconds of `reps` calls. CPU time (all
+// threads) moves less than wall time when other jobs share the cores.
+struct Timing {
+  double wall_ms = 0.0, cpu_ms = 0.0;
+};
+
 template <typename Fn>
-double MedianMs(int reps, Fn&& fn) {
-  std::vector<double> ms;
+Timing Median(int reps, Fn&& fn) {
+  std::vector<double> wall, cpu;
   for (int r = 0; r < reps; ++r) {
     const auto start = Clock::now();
+    const double cpu_start = ProcessCpuMs();
     fn();
-    ms.push_back(std::chrono::duration<double, std::milli>(Clock::now() - start).count());
+    cpu.push_back(ProcessCpuMs() - cpu_start);
+    wall.push_back(std::chrono::duration<double, std::milli>(Clock::now() - start).count());
   }
-  std::sort(ms.begin(), ms.end());
-  return ms[ms.size() / 2];
+  std::sort(wall.begin(), wall.end());
+  std::sort(cpu.begin(), cpu.end());
+  return {wall[wall.size() / 2], cpu[cpu.size() / 2]};
 }
 
 }  // namespace
@@ -74,26 +90,27 @@ int main(int argc, char** argv) {
 
   printf("chamfer_bench: %lld frames, %lld vertices, %d libtorch threads, median of %d calls\n",
          static_cast<long long>(kFrames), static_cast<long long>(num_vertices), at::get_num_threads(), reps);
-  printf("%8s %10s %10s %12s %12s %16s %14s %12s\n", "points", "sample ms", "create ms", "forward ms",
-         "fwd+bwd ms", "brute ms/frame", "brute 40f ms", "max rel err");
+  printf("%8s %10s %10s %18s %18s %16s %14s %12s\n", "points", "sample ms", "create ms", "forward ms (cpu)",
+         "fwd+bwd ms (cpu)", "brute ms/frame", "brute 40f ms", "max rel err");
   for (int64_t points : {int64_t{100}, int64_t{1000}, int64_t{10000}}) {
     motionprior::geometry::SurfaceSamplingOptions options;
     options.points_per_frame = points;
     options.noise_std = 0.005;
     at::Tensor clouds_tensor;
-    const double sample_ms = MedianMs(std::max(1, reps / 4), [&] {
+    const Timing sample = Median(std::max(1, reps / 4), [&] {
       clouds_tensor = *motionprior::geometry::SampleSurface(observed_meshes, faces, options);
     });
     const std::vector<at::Tensor> clouds = clouds_tensor.unbind(0);
     std::optional<PointCloudChamfer> chamfer;
-    const double create_ms = MedianMs(std::max(1, reps / 4), [&] { chamfer.emplace(*PointCloudChamfer::Create(clouds)); });
+    const Timing create =
+        Median(std::max(1, reps / 4), [&] { chamfer.emplace(*PointCloudChamfer::Create(clouds)); });
 
     at::Tensor distance;
-    const double forward_ms = MedianMs(reps, [&] {
+    const Timing forward = Median(reps, [&] {
       at::NoGradGuard no_grad;
       distance = chamfer->Distance(estimate);
     });
-    const double backward_ms = MedianMs(reps, [&] {
+    const Timing backward = Median(reps, [&] {
       estimate.mutable_grad() = at::Tensor();
       chamfer->Distance(estimate).sum().backward();
     });
@@ -103,18 +120,19 @@ int main(int argc, char** argv) {
       const int64_t n = std::min<int64_t>(brute_frames, kFrames);
       at::NoGradGuard no_grad;
       std::vector<double> reference(n);
-      brute_ms = MedianMs(1, [&] {
+      brute_ms = Median(1, [&] {
                    for (int64_t f = 0; f < n; ++f) {
                      reference[f] = ChamferBruteForce(clouds[f], estimate[f]).item<double>();
                    }
-                 }) /
+                 }).wall_ms /
                  n;
       for (int64_t f = 0; f < n; ++f) {
         max_rel_err = std::max(max_rel_err, std::abs(distance[f].item<double>() - reference[f]) / reference[f]);
       }
     }
-    printf("%8lld %10.2f %10.2f %12.2f %12.2f %16.2f %14.0f %12.1e\n", static_cast<long long>(points), sample_ms,
-           create_ms, forward_ms, backward_ms, brute_ms, brute_ms * kFrames, max_rel_err);
+    printf("%8lld %10.2f %10.2f %9.2f (%6.2f) %9.2f (%6.2f) %16.2f %14.0f %12.1e\n", static_cast<long long>(points),
+           sample.wall_ms, create.wall_ms, forward.wall_ms, forward.cpu_ms, backward.wall_ms, backward.cpu_ms,
+           brute_ms, brute_ms * kFrames, max_rel_err);
     fflush(stdout);
   }
   return 0;

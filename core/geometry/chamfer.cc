@@ -3,16 +3,17 @@
 #include <ATen/ATen.h>
 #include <ATen/Parallel.h>
 #include <c10/util/Exception.h>
+#include <torch/csrc/autograd/custom_function.h>
 
 #include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <limits>
-#include <nanoflann.hpp>
 #include <utility>
 
 #include "absl/status/status.h"
 #include "absl/strings/str_cat.h"
+#include "core/geometry/nearest_neighbors.h"
 #include "core/util/torch_boundary.h"
 
 namespace motionprior::geometry {
@@ -24,68 +25,11 @@ namespace {
 // from the mesh itself). The bias is below eps = 1 micrometre everywhere.
 constexpr double kSmoothingEps = 1e-6;
 
+// The indexes store positions and cell ids (up to ~4 per point) as uint32.
+constexpr int64_t kMaxSetSize = std::numeric_limits<uint32_t>::max() / 8;
+
 at::Tensor SmoothNorm(const at::Tensor& diff) {
   return (diff.square().sum(-1) + kSmoothingEps * kSmoothingEps).sqrt() - kSmoothingEps;
-}
-
-// n points [n, 3] (row-major doubles) seen by nanoflann.
-struct PointArray {
-  const double* xyz = nullptr;
-  size_t n = 0;
-  size_t kdtree_get_point_count() const { return n; }
-  double kdtree_get_pt(size_t i, size_t dim) const { return xyz[3 * i + dim]; }
-  template <class BoundingBox>
-  bool kdtree_get_bbox(BoundingBox&) const {
-    return false;
-  }
-};
-
-using KdTree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<double, PointArray>, PointArray,
-                                                   3, uint32_t>;
-// Small leaves: the trees are queried far more often than built.
-constexpr size_t kLeafSize = 12;
-
-// nanoflann result set for the single nearest neighbour, seeded with a
-// candidate: the search then only visits cells closer than that candidate.
-// Still exact (a closer point always replaces it), and much faster when the
-// candidate is good, as it is for consecutive queries that lie near each other.
-class NearestResult {
- public:
-  NearestResult(uint32_t candidate, double candidate_d2) : index_(candidate), d2_(candidate_d2) {}
-  bool addPoint(double d2, uint32_t index) {
-    if (d2 < d2_) {
-      d2_ = d2;
-      index_ = index;
-    }
-    return true;
-  }
-  double worstDist() const { return d2_; }
-  bool full() const { return true; }
-  uint32_t index() const { return index_; }
-
- private:
-  uint32_t index_;
-  double d2_;
-};
-
-double SquaredDistance(const double* a, const double* b) {
-  const double dx = a[0] - b[0], dy = a[1] - b[1], dz = a[2] - b[2];
-  return dx * dx + dy * dy + dz * dz;
-}
-
-// For each of `num_queries` queries (row-major [n, 3]) the index of its nearest
-// point in `tree` (over `targets`), plus `offset`, written to out[q].
-void NearestIndices(const KdTree& tree, const double* targets, const double* queries, int64_t num_queries,
-                    int64_t offset, int64_t* out) {
-  const nanoflann::SearchParams params;
-  uint32_t previous = 0;
-  for (int64_t q = 0; q < num_queries; ++q) {
-    const double* query = queries + 3 * q;
-    NearestResult result(previous, SquaredDistance(query, targets + 3 * static_cast<int64_t>(previous)));
-    tree.findNeighbors(result, query, params);
-    previous = result.index();
-    out[q] = offset + previous;
-  }
 }
 
 bool AllFinite(const double* data, int64_t count) {
@@ -95,17 +39,123 @@ bool AllFinite(const double* data, int64_t count) {
   return true;
 }
 
+// The distance terms of all frames in one pass, with a hand-written backward:
+// ATen ops would make ~10 passes over [F * V, 3] tensors and a graph of ~15
+// nodes per call. Inputs: vertices [F, V, 3], points [N, 3] (every frame's
+// cloud, concatenated), offsets [F + 1] into points, point_to_vertex [N] into
+// the flattened vertices, vertex_to_point [F * V] into points. Outputs [F]:
+// mean over each cloud of its points' distances to their nearest vertices, and
+// mean over each mesh of its vertices' distances to their nearest points.
+template <typename S>
+std::vector<at::Tensor> MatchedDistances(const at::Tensor& vertices, const at::Tensor& points,
+                                         const at::Tensor& offsets, const at::Tensor& point_to_vertex,
+                                         const at::Tensor& vertex_to_point) {
+  const int64_t num_frames = vertices.size(0), num_vertices = vertices.size(1);
+  const S* v = vertices.data_ptr<S>();
+  const S* p = points.data_ptr<S>();
+  const int64_t* off = offsets.data_ptr<int64_t>();
+  const int64_t* pv = point_to_vertex.data_ptr<int64_t>();
+  const int64_t* vp = vertex_to_point.data_ptr<int64_t>();
+  at::Tensor points_to_mesh = at::empty({num_frames}, vertices.options());
+  at::Tensor mesh_to_points = at::empty({num_frames}, vertices.options());
+  S* a = points_to_mesh.data_ptr<S>();
+  S* b = mesh_to_points.data_ptr<S>();
+  const S eps = static_cast<S>(kSmoothingEps);
+  auto smooth = [eps](const S* x, const S* y) {
+    const S dx = x[0] - y[0], dy = x[1] - y[1], dz = x[2] - y[2];
+    return std::sqrt(dx * dx + dy * dy + dz * dz + eps * eps) - eps;
+  };
+  at::parallel_for(0, num_frames, 1, [&](int64_t first, int64_t last) {
+    for (int64_t f = first; f < last; ++f) {
+      double sum = 0.0;  // double accumulators: 10,000 float terms lose ~3 digits otherwise
+      for (int64_t i = off[f]; i < off[f + 1]; ++i) sum += smooth(v + 3 * pv[i], p + 3 * i);
+      a[f] = static_cast<S>(sum / static_cast<double>(off[f + 1] - off[f]));
+      sum = 0.0;
+      for (int64_t k = f * num_vertices; k < (f + 1) * num_vertices; ++k) sum += smooth(v + 3 * k, p + 3 * vp[k]);
+      b[f] = static_cast<S>(sum / static_cast<double>(num_vertices));
+    }
+  });
+  return {points_to_mesh, mesh_to_points};
+}
+
+// d/dv of the two terms: each matched pair contributes (v - p) / sqrt(|v - p|^2 + eps^2)
+// times the frame's upstream gradient over the term's count.
+template <typename S>
+at::Tensor MatchedDistancesBackward(const at::Tensor& grad_points_to_mesh, const at::Tensor& grad_mesh_to_points,
+                                    const at::Tensor& vertices, const at::Tensor& points, const at::Tensor& offsets,
+                                    const at::Tensor& point_to_vertex, const at::Tensor& vertex_to_point) {
+  const int64_t num_frames = vertices.size(0), num_vertices = vertices.size(1);
+  at::Tensor grad = at::zeros_like(vertices);
+  const S* v = vertices.data_ptr<S>();
+  const S* p = points.data_ptr<S>();
+  const int64_t* off = offsets.data_ptr<int64_t>();
+  const int64_t* pv = point_to_vertex.data_ptr<int64_t>();
+  const int64_t* vp = vertex_to_point.data_ptr<int64_t>();
+  const S* ga = grad_points_to_mesh.defined() ? grad_points_to_mesh.data_ptr<S>() : nullptr;
+  const S* gb = grad_mesh_to_points.defined() ? grad_mesh_to_points.data_ptr<S>() : nullptr;
+  S* g = grad.data_ptr<S>();
+  const S eps2 = static_cast<S>(kSmoothingEps * kSmoothingEps);
+  // Adds scale * (x - y) / sqrt(|x - y|^2 + eps^2) to out.
+  auto add_direction = [eps2](const S* x, const S* y, S scale, S* out) {
+    const S d[3] = {x[0] - y[0], x[1] - y[1], x[2] - y[2]};
+    const S w = scale / std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2] + eps2);
+    for (int c = 0; c < 3; ++c) out[c] += w * d[c];
+  };
+  // A frame's points only match that frame's vertices, so frames write
+  // disjoint rows and can run in parallel.
+  at::parallel_for(0, num_frames, 1, [&](int64_t first, int64_t last) {
+    for (int64_t f = first; f < last; ++f) {
+      if (gb != nullptr) {
+        const S scale = gb[f] / static_cast<S>(num_vertices);
+        for (int64_t k = f * num_vertices; k < (f + 1) * num_vertices; ++k) {
+          add_direction(v + 3 * k, p + 3 * vp[k], scale, g + 3 * k);
+        }
+      }
+      if (ga != nullptr) {
+        const S scale = ga[f] / static_cast<S>(off[f + 1] - off[f]);
+        for (int64_t i = off[f]; i < off[f + 1]; ++i) add_direction(v + 3 * pv[i], p + 3 * i, scale, g + 3 * pv[i]);
+      }
+    }
+  });
+  return grad;
+}
+
+class MatchedDistancesFunction : public torch::autograd::Function<MatchedDistancesFunction> {
+ public:
+  static torch::autograd::variable_list forward(torch::autograd::AutogradContext* ctx, const at::Tensor& vertices,
+                                                const at::Tensor& points, const at::Tensor& offsets,
+                                                const at::Tensor& point_to_vertex,
+                                                const at::Tensor& vertex_to_point) {
+    ctx->save_for_backward({vertices, points, offsets, point_to_vertex, vertex_to_point});
+    return vertices.scalar_type() == at::kDouble
+               ? MatchedDistances<double>(vertices, points, offsets, point_to_vertex, vertex_to_point)
+               : MatchedDistances<float>(vertices, points, offsets, point_to_vertex, vertex_to_point);
+  }
+
+  static torch::autograd::variable_list backward(torch::autograd::AutogradContext* ctx,
+                                                 torch::autograd::variable_list grad_outputs) {
+    const auto saved = ctx->get_saved_variables();
+    const at::ScalarType dtype = saved[0].scalar_type();
+    auto prepare = [dtype](const at::Tensor& g) { return g.defined() ? g.to(dtype).contiguous() : g; };
+    const at::Tensor ga = prepare(grad_outputs[0]), gb = prepare(grad_outputs[1]);
+    at::Tensor grad;
+    if (ga.defined() || gb.defined()) {
+      grad = dtype == at::kDouble
+                 ? MatchedDistancesBackward<double>(ga, gb, saved[0], saved[1], saved[2], saved[3], saved[4])
+                 : MatchedDistancesBackward<float>(ga, gb, saved[0], saved[1], saved[2], saved[3], saved[4]);
+    }
+    return {grad, at::Tensor(), at::Tensor(), at::Tensor(), at::Tensor()};
+  }
+};
+
 }  // namespace
 
 struct PointCloudChamfer::Trees {
   int64_t num_points = 0;
-  std::vector<int64_t> offsets;  // F + 1 row offsets into `points`
-  at::Tensor points;             // [sum P_f, 3] float64, every frame's cloud in order
-  at::Tensor points_float;       // the same in float32, for float vertices
-  at::Tensor frame_of_point;     // [sum P_f] int64
-  at::Tensor inverse_counts;     // [F] float64, 1 / P_f
-  std::vector<PointArray> arrays;  // views into `points`; the trees keep references to them
-  std::vector<std::unique_ptr<KdTree>> trees;
+  at::Tensor offsets;        // [F + 1] int64 row offsets into `points`
+  at::Tensor points;         // [sum P_f, 3] float64, every frame's cloud in order
+  at::Tensor points_float;   // the same in float32, for float vertices
+  std::vector<std::unique_ptr<KdTreeIndex>> trees;  // one per frame, over its rows of `points`
 };
 
 PointCloudChamfer::PointCloudChamfer(std::unique_ptr<Trees> trees) : trees_(std::move(trees)) {}
@@ -122,7 +172,7 @@ absl::StatusOr<PointCloudChamfer> PointCloudChamfer::Create(const std::vector<at
     const int64_t num_frames = static_cast<int64_t>(clouds.size());
     std::vector<at::Tensor> doubles;
     doubles.reserve(clouds.size());
-    trees->offsets.push_back(0);
+    std::vector<int64_t> offsets = {0};
     for (int64_t f = 0; f < num_frames; ++f) {
       const at::Tensor& cloud = clouds[f];
       if (!cloud.defined() || cloud.dim() != 2 || cloud.size(1) != 3) {
@@ -138,7 +188,7 @@ absl::StatusOr<PointCloudChamfer> PointCloudChamfer::Create(const std::vector<at
       if (cloud.size(0) < 1) {
         return absl::InvalidArgumentError(absl::StrCat("PointCloudChamfer: the cloud of frame ", f, " is empty"));
       }
-      if (cloud.size(0) > std::numeric_limits<uint32_t>::max()) {
+      if (cloud.size(0) > kMaxSetSize) {
         return absl::InvalidArgumentError(
             absl::StrCat("PointCloudChamfer: the cloud of frame ", f, " has too many points: ", cloud.size(0)));
       }
@@ -147,29 +197,19 @@ absl::StatusOr<PointCloudChamfer> PointCloudChamfer::Create(const std::vector<at
         return absl::InvalidArgumentError(
             absl::StrCat("PointCloudChamfer: the cloud of frame ", f, " contains NaN or infinite coordinates"));
       }
-      trees->offsets.push_back(trees->offsets.back() + d.size(0));
+      offsets.push_back(offsets.back() + d.size(0));
       doubles.push_back(std::move(d));
     }
-    trees->num_points = trees->offsets.back();
+    trees->num_points = offsets.back();
+    trees->offsets = at::tensor(offsets, at::kLong);
     trees->points = at::cat(doubles, 0).contiguous();
     trees->points_float = trees->points.to(at::kFloat);
-    std::vector<int64_t> point_counts(num_frames);
-    for (int64_t f = 0; f < num_frames; ++f) point_counts[f] = trees->offsets[f + 1] - trees->offsets[f];
-    const at::Tensor counts = at::tensor(point_counts, at::kLong);
-    trees->frame_of_point = at::repeat_interleave(at::arange(num_frames, at::kLong), counts);
-    trees->inverse_counts = counts.to(at::kDouble).reciprocal();
 
     const double* xyz = trees->points.data_ptr<double>();
-    trees->arrays.resize(num_frames);
-    for (int64_t f = 0; f < num_frames; ++f) {
-      trees->arrays[f] = PointArray{xyz + 3 * trees->offsets[f],
-                                    static_cast<size_t>(trees->offsets[f + 1] - trees->offsets[f])};
-    }
     trees->trees.resize(num_frames);
     at::parallel_for(0, num_frames, 1, [&](int64_t first, int64_t last) {
       for (int64_t f = first; f < last; ++f) {
-        trees->trees[f] =
-            std::make_unique<KdTree>(3, trees->arrays[f], nanoflann::KDTreeSingleIndexAdaptorParams(kLeafSize));
+        trees->trees[f] = std::make_unique<KdTreeIndex>(xyz + 3 * offsets[f], offsets[f + 1] - offsets[f]);
       }
     });
     return PointCloudChamfer(std::move(trees));
@@ -185,7 +225,7 @@ std::pair<at::Tensor, at::Tensor> PointCloudChamfer::OneSided(const at::Tensor& 
   TORCH_CHECK_VALUE(vertices.scalar_type() == at::kFloat || vertices.scalar_type() == at::kDouble,
                     "PointCloudChamfer: vertices must be float32 or float64, got ", vertices.scalar_type());
   const int64_t num_vertices = vertices.size(1);
-  TORCH_CHECK_VALUE(num_vertices <= std::numeric_limits<uint32_t>::max(), "PointCloudChamfer: too many vertices");
+  TORCH_CHECK_VALUE(num_vertices <= kMaxSetSize, "PointCloudChamfer: too many vertices per frame: ", num_vertices);
   const Trees& t = *trees_;
 
   // Nearest neighbours, without gradient, in float64 whatever the vertices'
@@ -196,38 +236,34 @@ std::pair<at::Tensor, at::Tensor> PointCloudChamfer::OneSided(const at::Tensor& 
     const at::Tensor v = vertices.detach().to(at::kDouble).contiguous();
     const double* v_data = v.data_ptr<double>();
     const double* p_data = t.points.data_ptr<double>();
+    const int64_t* offsets = t.offsets.data_ptr<int64_t>();
     int64_t* pv = point_to_vertex.data_ptr<int64_t>();
     int64_t* vp = vertex_to_point.data_ptr<int64_t>();
     std::atomic<int64_t> non_finite_frame{-1};
     at::parallel_for(0, num_frames, 1, [&](int64_t first, int64_t last) {
+      // One grid per worker thread, reused across frames and calls.
+      thread_local GridIndex mesh_index;
       for (int64_t f = first; f < last; ++f) {
         const double* fv = v_data + f * num_vertices * 3;
-        // nanoflann's comparisons are meaningless with NaN: reject the frame.
+        // The searches' comparisons are meaningless with NaN: reject the frame.
         if (!AllFinite(fv, num_vertices * 3)) {
           non_finite_frame = f;
           continue;
         }
-        const PointArray mesh{fv, static_cast<size_t>(num_vertices)};
-        const KdTree mesh_tree(3, mesh, nanoflann::KDTreeSingleIndexAdaptorParams(kLeafSize));
-        const int64_t begin = t.offsets[f];
-        NearestIndices(mesh_tree, fv, p_data + 3 * begin, t.offsets[f + 1] - begin, f * num_vertices, pv + begin);
-        NearestIndices(*t.trees[f], p_data + 3 * begin, fv, num_vertices, begin, vp + f * num_vertices);
+        mesh_index.Rebuild(fv, num_vertices);
+        const int64_t begin = offsets[f];
+        mesh_index.FindNearest(p_data + 3 * begin, offsets[f + 1] - begin, f * num_vertices, pv + begin);
+        t.trees[f]->FindNearest(fv, num_vertices, begin, vp + f * num_vertices);
       }
     });
     TORCH_CHECK_VALUE(non_finite_frame.load() < 0, "PointCloudChamfer: the vertices of frame ",
                       non_finite_frame.load(), " contain NaN or infinite coordinates");
   }
 
-  // Distances with autograd: a few ops over all frames at once.
-  const at::Tensor flat = vertices.reshape({num_frames * num_vertices, 3});
   const at::Tensor points = vertices.scalar_type() == at::kFloat ? t.points_float : t.points;
-  const at::Tensor point_distance = SmoothNorm(flat.index_select(0, point_to_vertex) - points);
-  const at::Tensor mesh_distance = SmoothNorm(flat - points.index_select(0, vertex_to_point));
-  const at::Tensor points_to_mesh = at::zeros({num_frames}, vertices.options())
-                                        .index_add(0, t.frame_of_point, point_distance) *
-                                    t.inverse_counts.to(vertices.scalar_type());
-  const at::Tensor mesh_to_points = mesh_distance.view({num_frames, num_vertices}).mean(1);
-  return {points_to_mesh, mesh_to_points};
+  const torch::autograd::variable_list terms = MatchedDistancesFunction::apply(
+      vertices.contiguous(), points, t.offsets, point_to_vertex, vertex_to_point);
+  return {terms[0], terms[1]};
 }
 
 at::Tensor PointCloudChamfer::Distance(const at::Tensor& vertices) const {

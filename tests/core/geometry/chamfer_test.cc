@@ -51,6 +51,20 @@ TEST(ChamferTest, AgreesWithBruteForceInDouble) { ExpectAgreesWithBruteForce(at:
 
 TEST(ChamferTest, AgreesWithBruteForceInFloat) { ExpectAgreesWithBruteForce(at::kFloat, 2e-6); }
 
+TEST(ChamferTest, AgreesWithBruteForceForMeshesFarFromTheClouds) {
+  // A poor initial guess: meshes 1.5 m away and shrunk, so most searches run
+  // far outside the observed clouds (and the mesh index's KD-tree fallback).
+  Problem problem = RandomProblem({300, 80}, 700, at::kDouble, 6);
+  problem.vertices = 0.2 * problem.vertices + torch::tensor({1.5, -0.3, 0.2}, torch::kDouble);
+  const PointCloudChamfer chamfer = CreateOrDie(problem.clouds);
+  const at::Tensor distance = chamfer.Distance(problem.vertices);
+  for (int64_t f = 0; f < 2; ++f) {
+    const double expected = ChamferBruteForce(problem.clouds[f], problem.vertices[f]).item<double>();
+    EXPECT_GT(expected, 0.8);
+    EXPECT_NEAR(distance[f].item<double>(), expected, 1e-12 * expected) << "frame " << f;
+  }
+}
+
 TEST(ChamferTest, GradientMatchesBruteForce) {
   const Problem problem = RandomProblem({20, 300, 64}, 250, at::kDouble, 2);
   const PointCloudChamfer chamfer = CreateOrDie(problem.clouds);
