@@ -9,9 +9,11 @@
 // The clouds are sampled (SampleSurface, 5 mm noise) from the rest mesh moved
 // 2 cm per frame; the "current estimate" vertices are the rest mesh plus 1 cm
 // noise, float32 and requiring grad as in the optimizer. Rows print the median
-// wall time of --reps calls and, in brackets, the median process CPU time (all threads). The brute-force reference (ChamferBruteForce,
-// blocked, exact) runs on the first --brute-frames frames only and is also
-// printed scaled to 40 frames; its agreement with the KD-tree result is shown.
+// wall time of --reps calls and, in brackets, the median process CPU time (all
+// threads): on a shared machine the CPU time is the steadier figure. The
+// brute-force reference (ChamferBruteForce, blocked, exact) runs on the first
+// --brute-frames frames only and is also printed scaled to 40 frames, with its
+// largest relative difference from the Distance result.
 #include <torch/torch.h>
 
 #include <CLI/CLI.hpp>
