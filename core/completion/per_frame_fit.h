@@ -1,0 +1,132 @@
+// File: per_frame_fit.h
+//
+// Baseline (a) of the paper's Table 1 ("VPoser+SLERP") without VPoser: each
+// observed cloud is fitted on its own by a body pose, and the poses are
+// interpolated in time (SLERP for rotations, linear for the root
+// displacement; motion::ResampleAt) to the output timestamps. No motion prior
+// is involved; a simple per-frame pose regularizer replaces VPoser's latent
+// prior (VPoser cannot be used here).
+//
+// Unknowns: per frame f the 20 modelled joints' rotations theta_f [20, 6] (6D,
+// joint 0 is the root orientation) and the root displacement gamma_f [3];
+// one body shape beta [S] shared by all frames. Objective (metres):
+//
+//   L = mean_f [ Chamfer(M(theta_f, gamma_f, beta), P_f)
+//                + w_pose  * sum_{j >= 1} |theta_fj - I_6D|^2          (deviation from the rest pose)
+//                + w_smooth * sum_j |theta_fj - theta_(f-1)j|^2 ]      (f >= 1; deviation from the previous frame)
+//       + w_beta * |beta|^2
+//
+// Chamfer as in METHOD.md (geometry::PointCloudChamfer, exact, symmetric).
+//
+// Initialization: per frame the root is put at the cloud's centroid. The
+// heading is the classic failure of per-frame fitting (Chamfer from a body
+// turned by 180 degrees has a deep local minimum: front and back are nearly
+// symmetric), so `heading_candidates` yaw angles are tried per frame: each is
+// optimized for `search_iterations` on a subset of the mesh vertices, and the
+// frame keeps the candidate with the lowest objective. The full fit then runs
+// from those starts over all frames at once (batched LBS and Chamfer).
+//
+//   PerFrameFitOptions options;
+//   MP_ASSIGN_OR_RETURN(PerFrameFitResult fit, FitPerFrame(body, clouds, options));
+//   MP_ASSIGN_OR_RETURN(motion::BodyMotion at_30fps, motion::ResampleAt(fit.motion, timestamps));
+#ifndef MOTIONPRIOR_CORE_COMPLETION_PER_FRAME_FIT_H_
+#define MOTIONPRIOR_CORE_COMPLETION_PER_FRAME_FIT_H_
+
+#include <ATen/core/Tensor.h>
+
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
+#include "core/body/body_model.h"
+#include "core/completion/completion.h"
+#include "core/motion/body_motion.h"
+
+namespace motionprior::completion {
+
+struct PerFrameFitProgress {
+  enum class Stage { kHeadingSearch, kFit };
+  Stage stage = Stage::kFit;
+  int64_t iteration = 0;  // 1-based within the stage, after the step
+  int64_t max_iterations = 0;
+  double loss = 0.0;        // objective L above (search: summed over candidates / frames)
+  double chamfer_mm = 0.0;  // mean over frames (search: over all candidates, on the vertex subset)
+  double elapsed_seconds = 0.0;  // since FitPerFrame started
+  double eta_seconds = 0.0;      // to the end of both stages, at the current rate
+};
+
+struct PerFrameFitOptions {
+  enum class Solver { kAdam, kLbfgs };
+  // Adam (with the learning rate decayed linearly to 10% over the run) or
+  // L-BFGS with strong-Wolfe line search (one "iteration" = one L-BFGS step
+  // of up to 20 function evaluations... too costly here; see docs/completion.md for the measurement).
+  Solver solver = Solver::kAdam;
+  // Full-fit iterations over all frames (Adam steps or L-BFGS outer steps).
+  int64_t iterations = 150;
+  // Adam learning rate, on 6D rotation entries (unitless) and the root
+  // displacement (metres); L-BFGS uses 1.
+  double learning_rate = 0.02;
+  // Yaw angles tried per frame (evenly spaced over 360 degrees); 1 = only
+  // facing +Z.
+  int64_t heading_candidates = 8;
+  // Adam steps per candidate in the heading search (0: pick by the initial
+  // objective only).
+  int64_t search_iterations = 20;
+  // The search poses only every n-th mesh vertex (the candidates' order does
+  // not need the full mesh, and the search has heading_candidates times more
+  // bodies than the fit).
+  int64_t search_vertex_stride = 8;
+  // w_pose, w_smooth, w_beta above (per squared 6D unit / per squared shape unit).
+  double pose_weight = 1e-4;
+  double smoothness_weight = 0.0;
+  double betas_weight = 1e-4;
+  // Fit beta (shared by all frames); false keeps beta = 0 (the mean body).
+  bool optimize_betas = true;
+  // Shape components fitted (at most the body model's); the rest stay 0.
+  int64_t num_betas = 10;
+  // Called after every step of either stage, on the calling thread.
+  std::function<void(const PerFrameFitProgress&)> progress;
+  // Polled every step; true ends FitPerFrame with CANCELLED.
+  std::function<bool()> cancelled;
+
+  absl::Status Validate() const;
+};
+
+struct PerFrameFitSummary {
+  int64_t search_iterations = 0;
+  int64_t iterations = 0;
+  double search_chamfer_mm = 0.0;  // full mesh, at the chosen candidates, before the fit
+  double final_chamfer_mm = 0.0;   // full mesh, mean over frames
+  std::vector<double> per_frame_chamfer_mm;
+  std::vector<double> chosen_heading_rad;  // the start heading each frame kept
+  double search_seconds = 0.0;
+  double fit_seconds = 0.0;
+  double total_seconds = 0.0;
+  std::string BriefReport() const;
+};
+
+struct PerFrameFitResult {
+  // The fitted poses at the clouds' timestamps (fps 0, betas [S] of the body
+  // model with the unfitted components 0).
+  motion::BodyMotion motion;
+  PerFrameFitSummary summary;
+};
+
+// Validates `clouds` (ValidatePointClouds with `limits`) and `options`.
+absl::StatusOr<PerFrameFitResult> FitPerFrame(const body::BodyModel& body, const PointCloudSequence& clouds,
+                                              const PerFrameFitOptions& options, const CompletionLimits& limits = {});
+
+// Baseline (a) end to end: FitPerFrame, then SLERP / linear interpolation to
+// `timestamps` ([T] seconds, increasing; outside the observed span the first
+// or last fitted pose is held).
+absl::StatusOr<motion::BodyMotion> CompletePerFrame(const body::BodyModel& body, const PointCloudSequence& clouds,
+                                                    const at::Tensor& timestamps, const PerFrameFitOptions& options,
+                                                    PerFrameFitSummary* summary = nullptr,
+                                                    const CompletionLimits& limits = {});
+
+}  // namespace motionprior::completion
+
+#endif  // MOTIONPRIOR_CORE_COMPLETION_PER_FRAME_FIT_H_

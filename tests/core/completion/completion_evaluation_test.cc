@@ -1,0 +1,218 @@
+// The completion evaluation (core/completion/completion_evaluation.h): window
+// choice, observations, the mesh Chamfer error, a whole (small) evaluation
+// with the per-frame baseline, the tables and the picture.
+#include "core/completion/completion_evaluation.h"
+
+#include <torch/torch.h>
+
+#include <cmath>
+
+#include "core/completion/synthetic_clouds.h"
+#include "core/geometry/chamfer.h"
+#include "gtest/gtest.h"
+#include "tests/core/model/synthetic_motion.h"
+
+namespace motionprior::completion {
+namespace {
+
+const std::string kBodyPath = std::string(MOTIONPRIOR_SOURCE_DIR) + "/models/open_body.npz";
+
+const body::BodyModel& OpenBody() {
+  static const body::BodyModel* model = [] {
+    absl::StatusOr<body::BodyModel> loaded = body::BodyModel::Load(kBodyPath);
+    if (!loaded.ok()) ADD_FAILURE() << loaded.status();
+    return new body::BodyModel(std::move(*loaded));
+  }();
+  return *model;
+}
+
+std::vector<motion::BodyMotion> SomeClips() {
+  return {testing::SyntheticMotion(90, 30.0, 1),    // 2.97 s: too short for 4 s windows
+          testing::SyntheticMotion(200, 30.0, 2),   // 6.6 s
+          testing::SyntheticMotion(400, 60.0, 3)};  // 6.65 s at another rate
+}
+
+TEST(CompletionEvaluationTest, WindowsHaveTheRequestedLengthAndRate) {
+  CompletionEvaluationOptions options;
+  options.num_clips = 3;
+  options.seed = 5;
+  absl::StatusOr<std::vector<motion::BodyMotion>> windows = SelectEvaluationClips(SomeClips(), options);
+  ASSERT_TRUE(windows.ok()) << windows.status();
+  ASSERT_EQ(windows->size(), 3u);
+  for (const motion::BodyMotion& w : *windows) {
+    ASSERT_TRUE(motion::ValidateBodyMotion(w).ok());
+    EXPECT_EQ(w.num_frames(), 121) << w.name;  // 4 s at 30 fps, both ends included
+    EXPECT_NEAR(w.timestamps[0].item<double>(), 0.0, 1e-9);
+    EXPECT_NEAR(w.duration(), 4.0, 1e-4);
+    EXPECT_EQ(w.name.rfind("synthetic_1@", 0), std::string::npos) << "the 3 s clip cannot hold a 4 s window";
+  }
+  // Two eligible clips for three windows: the third reuses a clip at another start.
+  EXPECT_NE((*windows)[0].name, (*windows)[2].name);
+  // Same seed, same windows; another seed, other windows.
+  absl::StatusOr<std::vector<motion::BodyMotion>> again = SelectEvaluationClips(SomeClips(), options);
+  ASSERT_TRUE(again.ok());
+  for (size_t i = 0; i < windows->size(); ++i) {
+    EXPECT_EQ((*windows)[i].name, (*again)[i].name);
+    EXPECT_TRUE(torch::equal((*windows)[i].rotations, (*again)[i].rotations));
+  }
+  options.seed = 6;
+  absl::StatusOr<std::vector<motion::BodyMotion>> other = SelectEvaluationClips(SomeClips(), options);
+  ASSERT_TRUE(other.ok());
+  bool differs = false;
+  for (size_t i = 0; i < windows->size(); ++i) differs |= (*windows)[i].name != (*other)[i].name;
+  EXPECT_TRUE(differs);
+
+  options.clip_seconds = 10.0;
+  EXPECT_EQ(SelectEvaluationClips(SomeClips(), options).status().code(), absl::StatusCode::kFailedPrecondition);
+}
+
+TEST(CompletionEvaluationTest, ObservationsAreSeededSamplesOfTheTruthAtTheInputRate) {
+  const motion::BodyMotion truth = testing::SyntheticMotion(121, 30.0, 4);
+  const ObservationCell cell{500, 5.0};
+  absl::StatusOr<PointCloudSequence> clouds = SampleObservations(OpenBody(), truth, cell, 0.0, 11);
+  ASSERT_TRUE(clouds.ok()) << clouds.status();
+  ASSERT_EQ(clouds->points.size(), 21u);  // 0, 0.2, ..., 4.0 s
+  for (size_t f = 0; f < clouds->points.size(); ++f) {
+    EXPECT_NEAR(clouds->timestamps[f], 0.2 * f, 1e-12);
+    EXPECT_EQ(clouds->points[f].size(0), 500);
+  }
+  // Noise-free points lie on the frame's mesh: within an edge length of its
+  // vertices (the mesh's vertices are ~1.5 cm apart).
+  absl::StatusOr<at::Tensor> vertices = MotionVertices(OpenBody(), truth);
+  ASSERT_TRUE(vertices.ok());
+  const torch::Tensor frame_6 = (*vertices)[6];  // t = 0.2 s: observation 1
+  const torch::Tensor nearest = torch::cdist(clouds->points[1], frame_6).amin(1);
+  EXPECT_LT(nearest.mean().item<double>(), 0.012);
+  EXPECT_LT(nearest.max().item<double>(), 0.06);
+  const torch::Tensor elsewhere = torch::cdist(clouds->points[1], (*vertices)[60]).amin(1);
+  EXPECT_GT(elsewhere.mean().item<double>(), nearest.mean().item<double>());
+
+  absl::StatusOr<PointCloudSequence> same = SampleObservations(OpenBody(), truth, cell, 0.0, 11);
+  absl::StatusOr<PointCloudSequence> noisy = SampleObservations(OpenBody(), truth, cell, 0.01, 11);
+  ASSERT_TRUE(same.ok() && noisy.ok());
+  EXPECT_TRUE(torch::equal(same->points[3], clouds->points[3]));
+  // Noise moves the points off the surface (the noisy draw is another sample,
+  // so compare distances to the mesh, not points).
+  const double noisy_nearest = torch::cdist(noisy->points[1], frame_6).amin(1).mean().item<double>();
+  EXPECT_GT(noisy_nearest, nearest.mean().item<double>() + 0.004);
+}
+
+TEST(CompletionEvaluationTest, MeshChamferIsZeroForTheTruthAndGrowsWithAnOffset) {
+  const motion::BodyMotion truth = testing::SyntheticMotion(10, 30.0, 5);
+  absl::StatusOr<at::Tensor> zero = MeshChamferPerFrameMm(OpenBody(), truth, truth);
+  ASSERT_TRUE(zero.ok()) << zero.status();
+  ASSERT_EQ(zero->size(0), 10);
+  EXPECT_LT(zero->abs().max().item<double>(), 1e-3);
+
+  motion::BodyMotion shifted = truth;
+  std::vector<double> errors;
+  for (double offset : {0.005, 0.02, 0.08}) {
+    shifted.translation = truth.translation + torch::tensor({static_cast<float>(offset), 0.0f, 0.0f});
+    absl::StatusOr<at::Tensor> e = MeshChamferPerFrameMm(OpenBody(), shifted, truth);
+    ASSERT_TRUE(e.ok());
+    errors.push_back(e->mean().item<double>());
+    EXPECT_LE(errors.back(), offset * 1000.0 + 1e-3);  // no vertex is further from its own copy
+  }
+  EXPECT_GT(errors[0], 0.5);
+  EXPECT_LT(errors[0], errors[1]);
+  EXPECT_LT(errors[1], errors[2]);
+  EXPECT_GT(errors[2], 20.0);  // well beyond the vertex spacing
+
+  shifted = testing::SyntheticMotion(9, 30.0, 5);
+  EXPECT_EQ(MeshChamferPerFrameMm(OpenBody(), shifted, truth).status().code(), absl::StatusCode::kInvalidArgument);
+}
+
+// A whole evaluation, small: one 2 s window, two cells, the per-frame
+// baseline with and without its heading search.
+TEST(CompletionEvaluationTest, EvaluatesMethodsAndWritesTablesAndAPicture) {
+  CompletionEvaluationOptions options;
+  options.num_clips = 1;
+  options.clip_seconds = 2.0;
+  options.points_per_frame = {300};
+  options.input_fps = {2.0, 5.0};
+  options.keep_cell = ObservationCell{300, 2.0};
+  int64_t progress_calls = 0;
+  options.progress = [&](const ObservationRun& run) {
+    ++progress_calls;
+    EXPECT_EQ(run.runs_done, progress_calls);
+    EXPECT_EQ(run.runs_total, 4);
+  };
+  absl::StatusOr<std::vector<motion::BodyMotion>> clips = SelectEvaluationClips(SomeClips(), options);
+  ASSERT_TRUE(clips.ok()) << clips.status();
+  PerFrameFitOptions quick;
+  quick.iterations = 30;
+  quick.search_iterations = 5;
+  PerFrameFitOptions no_search = quick;
+  no_search.heading_candidates = 1;
+  const std::vector<CompletionMethod> methods = {PerFrameFitMethod("search", &OpenBody(), quick),
+                                                 PerFrameFitMethod("no search", &OpenBody(), no_search)};
+  absl::StatusOr<CompletionEvaluationSummary> summary = EvaluateCompletion(OpenBody(), *clips, methods, options);
+  ASSERT_TRUE(summary.ok()) << summary.status();
+  EXPECT_EQ(progress_calls, 4);
+  ASSERT_EQ(summary->runs.size(), 4u);
+  for (const ObservationRun& run : summary->runs) {
+    EXPECT_GT(run.chamfer_mm, 1.0) << run.report;
+    EXPECT_LT(run.chamfer_mm, 150.0) << run.report;
+    EXPECT_GT(run.seconds, 0.0);
+    EXPECT_GE(run.wrong_facing_fraction, 0.0);
+    EXPECT_LE(run.wrong_facing_fraction, 1.0);
+    EXPECT_FALSE(run.report.empty());
+  }
+  EXPECT_DOUBLE_EQ(summary->MeanChamferMm("search", {300, 5.0}), summary->runs[2].chamfer_mm);
+  EXPECT_TRUE(std::isnan(summary->MeanChamferMm("search", {1000, 5.0})));
+
+  const std::string tables = summary->MarkdownTables("search");
+  EXPECT_NE(tables.find("| Chamfer (mm) | 300 pts @ 2 fps | 300 pts @ 5 fps |"), std::string::npos) << tables;
+  EXPECT_NE(tables.find("| no search / search |"), std::string::npos) << tables;
+  EXPECT_NE(tables.find("wall time per clip (s)"), std::string::npos);
+  const std::string csv = summary->Csv();
+  EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 5);  // header + 4 runs
+  EXPECT_EQ(csv.rfind("method,clip,clip_name,points_per_frame,input_fps,chamfer_mm", 0), 0u);
+
+  ASSERT_TRUE(summary->kept.has_value());
+  EXPECT_EQ(summary->kept->methods, (std::vector<std::string>{"search", "no search"}));
+  EXPECT_EQ(summary->kept->clouds.points.size(), 5u);  // 2 s at 2 fps
+  FigureOptions figure;
+  figure.columns = 4;
+  figure.cell_width = 60;
+  figure.cell_height = 90;
+  absl::StatusOr<render::Image> image = RenderCompletionFigure(OpenBody(), *summary->kept, figure);
+  ASSERT_TRUE(image.ok()) << image.status();
+  EXPECT_EQ(image->width, 4 * 60);
+  EXPECT_EQ(image->height, 4 * 90);  // cloud, truth, two results
+  // Column 0 shows a cloud (blue-dominant pixels); column 1 is between
+  // observations, so its cloud cell stays blank.
+  auto blue_pixels = [&](int column) {
+    int count = 0;
+    for (int y = 0; y < 90; ++y) {
+      for (int x = column * 60; x < (column + 1) * 60; ++x) {
+        const uint8_t* p = &image->rgb[(static_cast<size_t>(y) * image->width + x) * 3];
+        count += p[2] > p[0] + 40;
+      }
+    }
+    return count;
+  };
+  EXPECT_GT(blue_pixels(0), 50);
+  EXPECT_EQ(blue_pixels(1), 0);
+}
+
+TEST(CompletionEvaluationTest, BadOptionsAreRefused) {
+  CompletionEvaluationOptions options;
+  options.points_per_frame = {};
+  EXPECT_EQ(options.Validate().code(), absl::StatusCode::kInvalidArgument);
+  options = {};
+  options.input_fps = {0.1};  // under 2 frames in 4 s
+  EXPECT_NE(options.Validate().message().find("fewer than 2"), absl::string_view::npos) << options.Validate();
+  options = {};
+  options.noise_std = -1;
+  EXPECT_NE(options.Validate().message().find("noise_std"), absl::string_view::npos);
+  options = {};
+  options.keep_cell = ObservationCell{};
+  options.keep_clip = options.num_clips;
+  EXPECT_NE(options.Validate().message().find("keep_clip"), absl::string_view::npos);
+  EXPECT_EQ(EvaluateCompletion(OpenBody(), SomeClips(), {}, CompletionEvaluationOptions{}).status().code(),
+            absl::StatusCode::kInvalidArgument);
+}
+
+}  // namespace
+}  // namespace motionprior::completion

@@ -1,0 +1,210 @@
+// Baseline (a): per-frame pose fitting to point clouds + SLERP
+// (core/completion/per_frame_fit.h), on the committed open body model.
+#include "core/completion/per_frame_fit.h"
+
+#include <torch/torch.h>
+
+#include <cmath>
+
+#include "core/geometry/chamfer.h"
+#include "core/geometry/rotations.h"
+#include "core/geometry/surface_sampling.h"
+#include "core/model/motion_batch.h"
+#include "core/motion/body_motion.h"
+#include "gtest/gtest.h"
+
+namespace motionprior::completion {
+namespace {
+
+const std::string kBodyPath = std::string(MOTIONPRIOR_SOURCE_DIR) + "/models/open_body.npz";
+
+const body::BodyModel& OpenBody() {
+  static const body::BodyModel* model = [] {
+    absl::StatusOr<body::BodyModel> loaded = body::BodyModel::Load(kBodyPath);
+    if (!loaded.ok()) ADD_FAILURE() << loaded.status();
+    return new body::BodyModel(std::move(*loaded));
+  }();
+  return *model;
+}
+
+// A known pose per frame: the root turned by `yaw` (radians), a few joints
+// bent clearly (hips, knees, shoulders, elbows), moved off the origin.
+motion::BodyMotion KnownPoses(const std::vector<double>& yaw, uint64_t seed) {
+  torch::manual_seed(seed);
+  const int64_t frames = static_cast<int64_t>(yaw.size());
+  torch::Tensor axis_angle = torch::zeros({frames, 20, 3});
+  axis_angle.select(1, 0).select(1, 1).copy_(torch::tensor(yaw, torch::kDouble).to(torch::kFloat));
+  // Modelled-joint order 0..9, 12..21: 1/2 hips, 4/5 knees, 15/16 shoulders, 17/18 elbows.
+  for (int64_t j : {1, 2, 4, 5, 15, 16, 17, 18}) {
+    axis_angle.select(1, j).copy_(0.5 * torch::randn({frames, 3}).clamp(-1.5, 1.5));
+  }
+  motion::BodyMotion m;
+  m.rotations = geometry::MatrixToSixD(geometry::AxisAngleToMatrix(axis_angle));
+  m.translation = torch::tensor({0.7f, 0.05f, -1.2f}).repeat({frames, 1}) + 0.3 * torch::randn({frames, 3});
+  m.betas = torch::zeros({OpenBody().num_betas()});
+  m.betas.narrow(0, 0, 3).copy_(torch::tensor({0.8f, -0.5f, 0.3f}));
+  m.timestamps = torch::arange(frames, torch::kFloat) * 0.2;
+  return m;
+}
+
+torch::Tensor Vertices(const motion::BodyMotion& m) {
+  return OpenBody()
+      .Forward(m.betas.unsqueeze(0), motion::ModelledToSmplRotations(m.rotations).unsqueeze(0),
+               m.translation.unsqueeze(0))
+      .vertices[0];
+}
+
+PointCloudSequence DenseClouds(const motion::BodyMotion& m, int64_t points, uint64_t seed) {
+  geometry::SurfaceSamplingOptions sampling;
+  sampling.points_per_frame = points;
+  sampling.seed = seed;
+  absl::StatusOr<at::Tensor> sampled = geometry::SampleSurface(Vertices(m), OpenBody().data().faces, sampling);
+  EXPECT_TRUE(sampled.ok()) << sampled.status();
+  PointCloudSequence clouds;
+  for (int64_t f = 0; f < m.num_frames(); ++f) {
+    clouds.points.push_back((*sampled)[f].contiguous());
+    clouds.timestamps.push_back(m.timestamps[f].item<double>());
+  }
+  return clouds;
+}
+
+// Mean over frames of the symmetric Chamfer (mm) between two motions' meshes.
+double MeshChamferMm(const motion::BodyMotion& a, const motion::BodyMotion& b) {
+  const torch::Tensor va = Vertices(a), vb = Vertices(b);
+  std::vector<at::Tensor> frames;
+  for (int64_t f = 0; f < va.size(0); ++f) frames.push_back(va[f]);
+  absl::StatusOr<geometry::PointCloudChamfer> chamfer = geometry::PointCloudChamfer::Create(frames);
+  EXPECT_TRUE(chamfer.ok()) << chamfer.status();
+  return chamfer->Distance(vb).mean().item<double>() * 1000.0;
+}
+
+double AngleDifference(double a, double b) { return std::abs(std::remainder(a - b, 2 * M_PI)); }
+
+// Dense clouds of known poses, two of them facing away from +Z (one nearly
+// backwards): the fit finds every heading and the mesh comes back to a few
+// millimetres.
+TEST(PerFrameFitTest, RecoversKnownPosesFromDenseClouds) {
+  const motion::BodyMotion truth = KnownPoses({0.3, 2.9, -1.7}, 1);
+  const PointCloudSequence clouds = DenseClouds(truth, 5000, 7);
+  PerFrameFitOptions options;
+  int64_t last_iteration = 0, calls = 0;
+  options.progress = [&](const PerFrameFitProgress& p) {
+    if (p.stage == PerFrameFitProgress::Stage::kFit) {
+      EXPECT_EQ(p.iteration, last_iteration + 1);
+      last_iteration = p.iteration;
+    }
+    EXPECT_GE(p.eta_seconds, 0.0);
+    ++calls;
+  };
+  absl::StatusOr<PerFrameFitResult> fit = FitPerFrame(OpenBody(), clouds, options);
+  ASSERT_TRUE(fit.ok()) << fit.status();
+  EXPECT_EQ(last_iteration, options.iterations);
+  EXPECT_EQ(calls, options.iterations + options.search_iterations);
+  ASSERT_TRUE(motion::ValidateBodyMotion(fit->motion).ok());
+  EXPECT_EQ(fit->motion.num_frames(), 3);
+
+  const torch::Tensor true_heading = model::RootHeading(truth.rotations.select(1, 0));
+  const torch::Tensor fit_heading = model::RootHeading(fit->motion.rotations.select(1, 0));
+  for (int64_t f = 0; f < 3; ++f) {
+    EXPECT_LT(AngleDifference(true_heading[f].item<double>(), fit_heading[f].item<double>()), 0.2) << "frame " << f;
+  }
+  // Against the cloud the fit minimized, and against the true mesh.
+  EXPECT_LT(fit->summary.final_chamfer_mm, 6.0) << fit->summary.BriefReport();
+  EXPECT_LT(fit->summary.final_chamfer_mm, fit->summary.search_chamfer_mm);
+  EXPECT_LT(MeshChamferMm(truth, fit->motion), 8.0) << fit->summary.BriefReport();
+}
+
+// Without the heading search a body facing backwards stays in the wrong
+// minimum: this is what the search is for.
+TEST(PerFrameFitTest, HeadingSearchFixesBackwardFacingStarts) {
+  const motion::BodyMotion truth = KnownPoses({M_PI - 0.2, M_PI + 0.3}, 2);
+  const PointCloudSequence clouds = DenseClouds(truth, 2000, 3);
+  PerFrameFitOptions with_search, without_search;
+  without_search.heading_candidates = 1;
+  absl::StatusOr<PerFrameFitResult> good = FitPerFrame(OpenBody(), clouds, with_search);
+  absl::StatusOr<PerFrameFitResult> bad = FitPerFrame(OpenBody(), clouds, without_search);
+  ASSERT_TRUE(good.ok()) << good.status();
+  ASSERT_TRUE(bad.ok()) << bad.status();
+  EXPECT_LT(MeshChamferMm(truth, good->motion), 0.5 * MeshChamferMm(truth, bad->motion))
+      << good->summary.BriefReport() << " / " << bad->summary.BriefReport();
+}
+
+// The interpolated motion passes through the fitted frames and interpolates
+// between them.
+TEST(PerFrameFitTest, CompletePerFrameInterpolatesTheFits) {
+  const motion::BodyMotion truth = KnownPoses({0.0, 0.4}, 3);
+  const PointCloudSequence clouds = DenseClouds(truth, 1000, 4);
+  PerFrameFitOptions options;
+  options.iterations = 40;
+  options.heading_candidates = 2;
+  absl::StatusOr<PerFrameFitResult> fit = FitPerFrame(OpenBody(), clouds, options);
+  ASSERT_TRUE(fit.ok()) << fit.status();
+  PerFrameFitSummary summary;
+  const torch::Tensor times = torch::tensor({0.0, 0.05, 0.1, 0.15, 0.2}, torch::kDouble);
+  absl::StatusOr<motion::BodyMotion> out = CompletePerFrame(OpenBody(), clouds, times, options, &summary);
+  ASSERT_TRUE(out.ok()) << out.status();
+  ASSERT_EQ(out->num_frames(), 5);
+  EXPECT_NEAR(summary.final_chamfer_mm, fit->summary.final_chamfer_mm, 1e-6);  // deterministic
+  EXPECT_TRUE(torch::allclose(out->translation[0], fit->motion.translation[0], 1e-5, 1e-5));
+  EXPECT_TRUE(torch::allclose(out->translation[4], fit->motion.translation[1], 1e-5, 1e-5));
+  EXPECT_TRUE(torch::allclose(out->translation[2], 0.5 * (fit->motion.translation[0] + fit->motion.translation[1]),
+                              1e-5, 1e-5));
+  const torch::Tensor heading = model::RootHeading(out->rotations.select(1, 0));
+  const torch::Tensor fit_heading = model::RootHeading(fit->motion.rotations.select(1, 0));
+  EXPECT_NEAR(heading[2].item<double>(), 0.5 * (fit_heading[0] + fit_heading[1]).item<double>(), 0.05);
+}
+
+TEST(PerFrameFitTest, BadInputIsRefusedWithAClearError) {
+  const motion::BodyMotion truth = KnownPoses({0.0, 0.1, 0.2}, 4);
+  const PointCloudSequence good = DenseClouds(truth, 100, 5);
+  PerFrameFitOptions options;
+
+  PointCloudSequence empty_frame = good;
+  empty_frame.points[1] = torch::zeros({0, 3});
+  absl::Status status = FitPerFrame(OpenBody(), empty_frame, options).status();
+  EXPECT_EQ(status.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(status.message().find("points[1]"), std::string::npos) << status;
+
+  PointCloudSequence nan_point = good;
+  nan_point.points[2] = nan_point.points[2].clone();
+  nan_point.points[2][17][1] = std::nanf("");
+  status = FitPerFrame(OpenBody(), nan_point, options).status();
+  EXPECT_EQ(status.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(status.message().find("point 17"), std::string::npos) << status;
+
+  PointCloudSequence unsorted = good;
+  unsorted.timestamps[2] = unsorted.timestamps[1];
+  status = FitPerFrame(OpenBody(), unsorted, options).status();
+  EXPECT_EQ(status.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(status.message().find("timestamps[2]"), std::string::npos) << status;
+
+  CompletionLimits limits;
+  limits.max_points_per_frame = 50;
+  status = FitPerFrame(OpenBody(), good, options, limits).status();
+  EXPECT_EQ(status.code(), absl::StatusCode::kResourceExhausted) << status;
+
+  PerFrameFitOptions bad_options;
+  bad_options.iterations = 0;
+  status = FitPerFrame(OpenBody(), good, bad_options).status();
+  EXPECT_EQ(status.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(status.message().find("iterations"), std::string::npos) << status;
+  bad_options = {};
+  bad_options.pose_weight = -1;
+  status = FitPerFrame(OpenBody(), good, bad_options).status();
+  EXPECT_NE(status.message().find("pose_weight"), std::string::npos) << status;
+}
+
+TEST(PerFrameFitTest, CancellationEndsTheFit) {
+  const motion::BodyMotion truth = KnownPoses({0.0, 0.1}, 5);
+  const PointCloudSequence clouds = DenseClouds(truth, 100, 6);
+  PerFrameFitOptions options;
+  int64_t steps = 0;
+  options.progress = [&](const PerFrameFitProgress&) { ++steps; };
+  options.cancelled = [&] { return steps >= 3; };
+  const absl::Status status = FitPerFrame(OpenBody(), clouds, options).status();
+  EXPECT_EQ(status.code(), absl::StatusCode::kCancelled) << status;
+  EXPECT_EQ(steps, 3);
+}
+
+}  // namespace
+}  // namespace motionprior::completion

@@ -1,0 +1,195 @@
+// motionprior-evaluate-completion: the paper's Table 1 on this project's data
+// (core/completion/completion_evaluation.h): 4 s validation windows, clouds
+// of 100 / 1,000 / 10,000 points at 5 and 10 fps, reconstruction at 30 fps,
+// mean Chamfer (mm) to the ground-truth mesh, for our latent optimization and
+// the baselines (a) per-frame fit + SLERP, (b) a single-latent prior,
+// (c) fixed segmentation. Writes Markdown, CSV and a picture.
+//
+//   motionprior-evaluate-completion --clips 6 --markdown docs/eval/completion_table.md
+//       --csv docs/eval/completion.csv --png docs/images/completion_sequence.png
+//   motionprior-evaluate-completion --methods ours,per_frame --clips 2 --points 1000 --fps 10
+#include <CLI/CLI.hpp>
+#include <cstdio>
+#include <fstream>
+#include <memory>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "absl/strings/str_join.h"
+#include "absl/strings/str_split.h"
+#include "core/body/body_model.h"
+#include "core/completion/completion.h"
+#include "core/completion/completion_evaluation.h"
+#include "core/completion/per_frame_fit.h"
+#include "core/model/prior_runtime.h"
+#include "core/motion/corpus.h"
+#include "core/render/png.h"
+#include "core/util/process_setup.h"
+
+namespace mc = motionprior::completion;
+namespace mm = motionprior::model;
+
+namespace {
+
+int Fail(const absl::Status& status) {
+  std::fprintf(stderr, "motionprior-evaluate-completion: %s\n", status.ToString().c_str());
+  return status.code() == absl::StatusCode::kNotFound ? 3 : 2;
+}
+
+std::string LoadAverage() {
+  std::ifstream in("/proc/loadavg");
+  std::string one, five, fifteen;
+  in >> one >> five >> fifteen;
+  return in ? absl::StrCat(one, " ", five, " ", fifteen) : "unknown";
+}
+
+// A prior with its completer, kept alive for the methods that point to them.
+struct LoadedPrior {
+  std::unique_ptr<mm::MotionPriorRuntime> runtime;
+  std::unique_ptr<mc::MotionCompleter> completer;
+};
+
+absl::StatusOr<LoadedPrior> LoadPrior(const std::string& checkpoint, const std::string& body_model,
+                                      const std::string& init_encoder) {
+  LoadedPrior loaded;
+  absl::StatusOr<std::unique_ptr<mm::MotionPriorRuntime>> runtime =
+      mm::MotionPriorRuntime::Load({.checkpoint = checkpoint, .body_model = body_model});
+  if (!runtime.ok()) return runtime.status();
+  loaded.runtime = std::move(*runtime);
+  absl::StatusOr<std::unique_ptr<mc::MotionCompleter>> completer =
+      mc::MotionCompleter::Load(loaded.runtime.get(), init_encoder);
+  if (!completer.ok()) return completer.status();
+  loaded.completer = std::move(*completer);
+  return loaded;
+}
+
+std::string PriorLabel(const char* name, const LoadedPrior& prior, const std::string& init_encoder) {
+  return absl::StrFormat("%s (m = %d, D = %d%s)", name, prior.runtime->num_primitives(), prior.runtime->latent_dim(),
+                         init_encoder.empty() ? ", z_init = 0" : "");
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"Evaluates motion completion from sparse point clouds (the paper's Table 1)."};
+  std::string corpus_path = "build/corpus_v1.npz", body_path = "models/open_body.npz", split_name = "validation";
+  std::string prior_path = "models/prior.ckpt", init_path = "models/completion_encoder.ckpt";
+  std::string single_path = "runs/ablation_m1_d1024/best.ckpt", single_init;
+  std::string fixed_path = "runs/ablation_m4_d256_fixed/best.ckpt", fixed_init;
+  std::string methods_text = "ours,per_frame,single_latent,fixed_segmentation";
+  std::string markdown_path, csv_path, png_path;
+  int64_t picture_points = 1000;
+  double picture_fps = 5.0;
+  int threads = 2;
+  mc::CompletionEvaluationOptions options;
+  mc::CompletionOptions latent;
+  mc::PerFrameFitOptions per_frame;
+  app.add_option("--corpus", corpus_path, "corpus file")->capture_default_str();
+  app.add_option("--body-model", body_path, "body model")->capture_default_str();
+  app.add_option("--split", split_name, "train, validation or test")->capture_default_str();
+  app.add_option("--methods", methods_text, "comma-separated: ours, per_frame, single_latent, fixed_segmentation")
+      ->capture_default_str();
+  app.add_option("--prior", prior_path, "our prior")->capture_default_str();
+  app.add_option("--init-encoder", init_path, "our initialization encoder ('' = z_init 0)")->capture_default_str();
+  app.add_option("--single-latent-prior", single_path, "baseline (b): an m = 1 prior")->capture_default_str();
+  app.add_option("--single-latent-init-encoder", single_init, "its initialization encoder ('' = z_init 0)");
+  app.add_option("--fixed-segmentation-prior", fixed_path, "baseline (c): a fixed-segmentation prior")
+      ->capture_default_str();
+  app.add_option("--fixed-segmentation-init-encoder", fixed_init, "its initialization encoder ('' = z_init 0)");
+  app.add_option("--clips", options.num_clips, "4 s windows evaluated")->capture_default_str();
+  app.add_option("--seed", options.seed, "window choice and point sampling")->capture_default_str();
+  app.add_option("--points", options.points_per_frame, "points per frame (columns)");
+  app.add_option("--fps", options.input_fps, "input frame rates (columns)");
+  app.add_option("--noise", options.noise_std, "Gaussian noise on the points, metres")->capture_default_str();
+  app.add_option("--clip-seconds", options.clip_seconds, "window length")->capture_default_str();
+  app.add_option("--iterations", latent.max_iterations, "latent optimization iterations")->capture_default_str();
+  app.add_option("--fit-iterations", per_frame.iterations, "per-frame fit iterations (baseline a)")
+      ->capture_default_str();
+  app.add_option("--fit-headings", per_frame.heading_candidates, "per-frame fit: yaw candidates per frame")
+      ->capture_default_str();
+  app.add_option("--markdown", markdown_path, "write the tables here");
+  app.add_option("--csv", csv_path, "write one row per run here");
+  app.add_option("--png", png_path, "write a picture of one completed sequence here");
+  app.add_option("--picture-clip", options.keep_clip, "which evaluated window the picture shows")
+      ->capture_default_str();
+  app.add_option("--picture-points", picture_points, "the picture's cell: points per frame")->capture_default_str();
+  app.add_option("--picture-fps", picture_fps, "the picture's cell: input fps")->capture_default_str();
+  app.add_option("--threads", threads, "libtorch threads")->capture_default_str();
+  CLI11_PARSE(app, argc, argv);
+  motionprior::ConfigureProcess(argc, argv, threads);
+  if (!png_path.empty()) options.keep_cell = mc::ObservationCell{picture_points, picture_fps};
+  if (absl::Status s = options.Validate(); !s.ok()) return Fail(s);
+  if (absl::Status s = per_frame.Validate(); !s.ok()) return Fail(s);
+  const std::string load_before = LoadAverage();
+
+  auto body = motionprior::body::BodyModel::Load(body_path);
+  if (!body.ok()) return Fail(body.status());
+  auto corpus = motionprior::motion::LoadCorpus(corpus_path);
+  if (!corpus.ok()) return Fail(corpus.status());
+  auto split = motionprior::motion::ParseSplit(split_name);
+  if (!split.ok()) return Fail(split.status());
+  auto clips = mc::SelectEvaluationClips(corpus->Clips(*split), options);
+  if (!clips.ok()) return Fail(clips.status());
+
+  // The methods, in the table's order.
+  std::vector<LoadedPrior> priors;
+  priors.reserve(3);  // the methods keep pointers into it
+  std::vector<mc::CompletionMethod> methods;
+  std::string per_frame_label;
+  for (absl::string_view name : absl::StrSplit(methods_text, ',', absl::SkipEmpty())) {
+    if (name == "per_frame") {
+      per_frame_label = "(a) per-frame fit + SLERP";
+      methods.push_back(mc::PerFrameFitMethod(per_frame_label, &*body, per_frame));
+      continue;
+    }
+    const std::string* path = nullptr;
+    const std::string* init = nullptr;
+    const char* label = nullptr;
+    if (name == "ours") path = &prior_path, init = &init_path, label = "ours";
+    if (name == "single_latent") path = &single_path, init = &single_init, label = "(b) single latent";
+    if (name == "fixed_segmentation") path = &fixed_path, init = &fixed_init, label = "(c) fixed segmentation";
+    if (path == nullptr) return Fail(absl::InvalidArgumentError(absl::StrCat("--methods: unknown method '", name, "'")));
+    absl::StatusOr<LoadedPrior> prior = LoadPrior(*path, body_path, *init);
+    if (!prior.ok()) return Fail(prior.status());
+    priors.push_back(std::move(*prior));
+    methods.push_back(mc::LatentOptimizationMethod(PriorLabel(label, priors.back(), *init),
+                                                   priors.back().completer.get(), priors.back().runtime.get(), latent));
+  }
+  if (methods.empty()) return Fail(absl::InvalidArgumentError("--methods: none given"));
+
+  const size_t cells = options.Cells().size();
+  std::fprintf(stderr, "%zu windows of %g s from %s (%zu clips), %zu cells x %zu methods = %zu runs; load %s\n",
+               clips->size(), options.clip_seconds, split_name.c_str(), corpus->Clips(*split).size(), cells,
+               methods.size(), clips->size() * cells * methods.size(), load_before.c_str());
+  const auto start = std::chrono::steady_clock::now();
+  options.progress = [&](const mc::ObservationRun& run) {
+    const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    const double eta = elapsed / run.runs_done * (run.runs_total - run.runs_done);
+    absl::FPrintF(stderr, "[%3d/%d] clip %d %-18s %-40s %7.2f mm %6.1f s | elapsed %.0f s, estimated %.0f s more\n",
+                  run.runs_done, run.runs_total, run.clip, run.cell.Label(), run.method, run.chamfer_mm, run.seconds,
+                  elapsed, eta);
+  };
+  absl::StatusOr<mc::CompletionEvaluationSummary> summary = mc::EvaluateCompletion(*body, *clips, methods, options);
+  if (!summary.ok()) return Fail(summary.status());
+
+  std::string markdown = absl::StrFormat(
+      "Completion on the %s split: %d windows of %g s (seed %d), points with %g mm Gaussian noise, reconstruction "
+      "at %g fps; latent optimization %d iterations, per-frame fit %d iterations with %d headings; %d threads; load "
+      "average %s at the start, %s at the end; %.0f s in all.\n\nWindows: %s\n\n",
+      split_name, clips->size(), options.clip_seconds, options.seed, options.noise_std * 1000, options.output_fps,
+      latent.max_iterations, per_frame.iterations, per_frame.heading_candidates, threads, load_before, LoadAverage(),
+      summary->seconds, absl::StrJoin(summary->clip_names, ", "));
+  markdown += summary->MarkdownTables(per_frame_label);
+  std::printf("%s", markdown.c_str());
+  if (!markdown_path.empty()) std::ofstream(markdown_path) << markdown;
+  if (!csv_path.empty()) std::ofstream(csv_path) << summary->Csv();
+  if (!png_path.empty()) {
+    if (!summary->kept) return Fail(absl::InvalidArgumentError("--png: the picture's cell is not among the columns"));
+    absl::StatusOr<motionprior::render::Image> image = mc::RenderCompletionFigure(*body, *summary->kept, {});
+    if (!image.ok()) return Fail(image.status());
+    if (absl::Status s = motionprior::render::WritePng(png_path, *image); !s.ok()) return Fail(s);
+    std::fprintf(stderr, "wrote %s (rows: cloud, truth, %s)\n", png_path.c_str(),
+                 absl::StrJoin(summary->kept->methods, ", ").c_str());
+  }
+  return 0;
+}
