@@ -37,3 +37,17 @@ target_link_libraries(motionprior-encode-file PRIVATE motionprior_motion motionp
 add_executable(motionprior-corpus-stats corpus_stats.cc)
 motionprior_target_defaults(motionprior-corpus-stats)
 target_link_libraries(motionprior-corpus-stats PRIVATE motionprior_motion CLI11::CLI11)
+
+add_executable(motionprior-train-init-encoder train_init_encoder.cc)
+motionprior_target_defaults(motionprior-train-init-encoder)
+target_link_libraries(motionprior-train-init-encoder PRIVATE motionprior_completion CLI11::CLI11)
+
+# Completion from sparse point clouds (issue 7): the Table 1 evaluation.
+add_executable(motionprior-evaluate-completion evaluate_completion.cc)
+motionprior_target_defaults(motionprior-evaluate-completion)
+target_link_libraries(motionprior-evaluate-completion PRIVATE motionprior_completion CLI11::CLI11)
+
+# Completion on the user's own point clouds (issue 7); reads them with the CLI's torch-free reader.
+add_executable(motionprior-complete complete.cc)
+motionprior_target_defaults(motionprior-complete)
+target_link_libraries(motionprior-complete PRIVATE motionprior_completion motionprior_point_cloud_files CLI11::CLI11)

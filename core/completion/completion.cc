@@ -1,0 +1,266 @@
+#include "core/completion/completion.h"
+
+#include <torch/torch.h>
+
+#include <chrono>
+#include <cmath>
+#include <optional>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "core/completion/init_encoder.h"
+#include "core/geometry/chamfer.h"
+#include "core/model/motion_batch.h"
+#include "core/motion/body_motion.h"
+#include "core/util/status_macros.h"
+#include "core/util/torch_boundary.h"
+
+namespace motionprior::completion {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double SecondsSince(Clock::time_point start) {
+  return std::chrono::duration<double>(Clock::now() - start).count();
+}
+
+// Headings tried when choosing the starting heading: a wrong-facing start is
+// the main way a fit to clouds goes wrong (front and back look alike), and
+// evaluating a few candidates costs a handful of forward passes.
+constexpr int kHeadingCandidates = 8;
+
+// The free variables of the fit.
+struct FitVariables {
+  torch::Tensor z;        // [m, D]
+  torch::Tensor betas;    // [S]
+  torch::Tensor heading;  // [] radians
+  torch::Tensor origin;   // [2] (x, z) metres
+};
+
+}  // namespace
+
+absl::Status ValidatePointClouds(const PointCloudSequence& clouds, const CompletionLimits& limits) {
+  const int64_t frames = static_cast<int64_t>(clouds.points.size());
+  if (frames == 0) return absl::InvalidArgumentError("points: no frames");
+  if (static_cast<int64_t>(clouds.timestamps.size()) != frames) {
+    return absl::InvalidArgumentError(absl::StrCat("timestamps: ", clouds.timestamps.size(), " timestamps for ",
+                                                   frames, " point clouds"));
+  }
+  if (frames < 2) return absl::InvalidArgumentError("points: completion needs at least 2 frames");
+  if (frames > limits.max_frames) {
+    return absl::ResourceExhaustedError(
+        absl::StrCat("points: ", frames, " frames exceed the limit of ", limits.max_frames));
+  }
+  int64_t total = 0;
+  for (int64_t f = 0; f < frames; ++f) {
+    const at::Tensor& p = clouds.points[f];
+    if (!p.defined() || p.dim() != 2 || p.size(1) != 3) {
+      return absl::InvalidArgumentError(absl::StrCat("points[", f, "]: expected a [P, 3] array, got ",
+                                                     p.defined() ? c10::str(p.sizes()) : "nothing"));
+    }
+    if (p.scalar_type() != at::kFloat && p.scalar_type() != at::kDouble) {
+      return absl::InvalidArgumentError(absl::StrCat("points[", f, "]: expected float32 or float64"));
+    }
+    if (p.size(0) == 0) return absl::InvalidArgumentError(absl::StrCat("points[", f, "]: empty point cloud"));
+    if (p.size(0) > limits.max_points_per_frame) {
+      return absl::ResourceExhaustedError(absl::StrCat("points[", f, "]: ", p.size(0),
+                                                       " points exceed the limit of ", limits.max_points_per_frame,
+                                                       " per frame"));
+    }
+    const at::Tensor bad = (~at::isfinite(p)).any(1).nonzero();
+    if (bad.numel() > 0) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("points[", f, "]: point ", bad[0][0].item<int64_t>(), " is NaN or infinite"));
+    }
+    total += p.size(0);
+    const double t = clouds.timestamps[f];
+    if (!std::isfinite(t)) return absl::InvalidArgumentError(absl::StrCat("timestamps[", f, "]: not finite"));
+    if (f > 0 && !(t > clouds.timestamps[f - 1])) {
+      return absl::InvalidArgumentError(absl::StrCat("timestamps[", f, "] = ", t, " is not after timestamps[",
+                                                     f - 1, "] = ", clouds.timestamps[f - 1],
+                                                     " (timestamps must be strictly increasing)"));
+    }
+  }
+  if (total > limits.max_total_points) {
+    return absl::ResourceExhaustedError(
+        absl::StrCat("points: ", total, " points in all exceed the limit of ", limits.max_total_points));
+  }
+  const double span = clouds.timestamps.back() - clouds.timestamps.front();
+  if (span > limits.max_duration_seconds) {
+    return absl::ResourceExhaustedError(absl::StrCat("timestamps: span of ", span, " s exceeds the limit of ",
+                                                     limits.max_duration_seconds, " s"));
+  }
+  return absl::OkStatus();
+}
+
+std::string CompletionSummary::BriefReport() const {
+  return absl::StrFormat("completion: %s after %d iterations, Chamfer %.2f mm -> %.2f mm, %.2f s (init %.2f s)",
+                         termination == TerminationType::kConverged ? "converged" : "max iterations",
+                         iterations, initial_chamfer_mm, final_chamfer_mm, total_seconds, init_seconds);
+}
+
+struct MotionCompleter::State {
+  const model::MotionPriorRuntime* runtime = nullptr;
+  model::MotionPrior network = nullptr;
+  std::optional<LoadedInitEncoder> init;
+};
+
+MotionCompleter::MotionCompleter(std::unique_ptr<State> state) : state_(std::move(state)) {}
+MotionCompleter::~MotionCompleter() = default;
+
+bool MotionCompleter::has_init_encoder() const { return state_->init.has_value(); }
+
+absl::StatusOr<std::unique_ptr<MotionCompleter>> MotionCompleter::Load(const model::MotionPriorRuntime* runtime,
+                                                                      const std::string& init_encoder_path) {
+  if (runtime == nullptr) return absl::InvalidArgumentError("MotionCompleter: no prior");
+  auto state = std::make_unique<State>();
+  state->runtime = runtime;
+  state->network = runtime->checkpoint().model;
+  if (!init_encoder_path.empty()) {
+    MP_ASSIGN_OR_RETURN(LoadedInitEncoder init, LoadInitEncoder(init_encoder_path, &runtime->metadata()));
+    state->init = std::move(init);
+  }
+  return std::unique_ptr<MotionCompleter>(new MotionCompleter(std::move(state)));
+}
+
+absl::StatusOr<CompletionResult> MotionCompleter::Complete(const PointCloudSequence& clouds,
+                                                           const CompletionOptions& options,
+                                                           const CompletionLimits& limits) const {
+  MP_RETURN_IF_ERROR(ValidatePointClouds(clouds, limits));
+  if (options.max_iterations < 0) return absl::InvalidArgumentError("max_iterations: must be >= 0");
+  if (!(options.learning_rate > 0) || !std::isfinite(options.learning_rate)) {
+    return absl::InvalidArgumentError("learning_rate: must be positive");
+  }
+  if (!(options.prior_weight >= 0) || !std::isfinite(options.prior_weight)) {
+    return absl::InvalidArgumentError("prior_weight: must be >= 0");
+  }
+  if (options.patience < 1) return absl::InvalidArgumentError("patience: must be >= 1");
+  MP_ASSIGN_OR_RETURN(geometry::PointCloudChamfer chamfer, geometry::PointCloudChamfer::Create(clouds.points));
+
+  return CatchTorchErrors("Complete", [&]() -> absl::StatusOr<CompletionResult> {
+    const Clock::time_point start = Clock::now();
+    const model::MotionPriorOptions& prior = state_->network->options;
+    const body::BodyModel& body = state_->runtime->body_model();
+    const int64_t frames = static_cast<int64_t>(clouds.points.size());
+    const double t0 = clouds.timestamps.front(), duration = clouds.timestamps.back() - t0;
+    torch::Tensor tau = torch::empty({1, frames}, torch::kFloat);
+    for (int64_t f = 0; f < frames; ++f) tau[0][f] = static_cast<float>((clouds.timestamps[f] - t0) / duration);
+    const torch::Tensor duration_tensor = torch::full({1}, duration, torch::kFloat);
+    const int64_t shape_count = std::min<int64_t>(prior.num_betas, body.num_betas());
+
+    // Decoded, posed and skinned motion at the observed timestamps -> Chamfer (mm) per frame.
+    auto chamfer_mm = [&](const FitVariables& v) {
+      const model::DecoderOutput decoded =
+          state_->network->Decode(v.z.unsqueeze(0), v.betas.unsqueeze(0), duration_tensor, tau);
+      auto [rotations, translation] =
+          model::RotateRootAboutVertical(decoded.rotations[0], decoded.translation[0], v.heading);
+      const torch::Tensor origin = torch::stack({v.origin[0], torch::zeros({}), v.origin[1]});
+      const torch::Tensor smpl = motion::ModelledToSmplRotations(rotations.unsqueeze(0));
+      const torch::Tensor vertices =
+          body.Forward(v.betas.narrow(0, 0, shape_count).unsqueeze(0),
+                       smpl.narrow(2, 0, std::min<int64_t>(smpl.size(2), body.num_joints())),
+                       (translation + origin).unsqueeze(0))
+              .vertices[0];
+      return 1000.0 * chamfer.Distance(vertices);
+    };
+
+    // Initialization: the encoder's guess, or the prior's mean motion placed at
+    // the first cloud's centroid.
+    FitVariables init;
+    std::vector<double> headings;
+    {
+      torch::NoGradGuard no_grad;
+      if (state_->init) {
+        const InitEncoderInput input = MakeInitEncoderInput(clouds.points, clouds.timestamps,
+                                                            state_->init->metadata.options.points_per_frame, 0);
+        const InitEncoderOutput out = state_->init->encoder->forward(input);
+        init.z = out.mu[0].clone();
+        init.betas = out.betas[0].clone();
+        init.origin = torch::stack({out.origin[0][0], out.origin[0][2]});
+        headings.push_back(out.heading[0].item<double>());
+      } else {
+        init.z = torch::zeros({prior.num_primitives, prior.latent_dim});
+        init.betas = torch::zeros({prior.num_betas});
+        const torch::Tensor centroid = clouds.points[0].to(torch::kFloat).mean(0);
+        init.origin = torch::stack({centroid[0], centroid[2]});
+      }
+      const double offset = headings.empty() ? 0.0 : headings[0];
+      for (int k = 0; k < kHeadingCandidates; ++k) headings.push_back(offset + 2 * M_PI * k / kHeadingCandidates);
+      double best = std::numeric_limits<double>::infinity();
+      for (size_t k = 0; k < headings.size(); ++k) {
+        FitVariables candidate = init;
+        candidate.heading = torch::full({}, headings[k], torch::kFloat);
+        const double c = chamfer_mm(candidate).mean().item<double>();
+        // Strictly better only: the encoder's own heading (k = 0) wins ties.
+        if (c < best) {
+          best = c;
+          init.heading = candidate.heading;
+        }
+      }
+    }
+    const torch::Tensor z_init = init.z.clone();
+    CompletionResult result;
+    result.summary.init_seconds = SecondsSince(start);
+
+    FitVariables v{init.z.clone().requires_grad_(true), init.betas.clone().requires_grad_(options.optimize_betas),
+                   init.heading.clone().requires_grad_(true), init.origin.clone().requires_grad_(true)};
+    std::vector<torch::Tensor> parameters = {v.z, v.heading, v.origin};
+    if (options.optimize_betas) parameters.push_back(v.betas);
+    torch::optim::Adam optimizer(parameters, torch::optim::AdamOptions(options.learning_rate));
+
+    std::vector<double> losses;
+    double first_chamfer = -1.0;
+    const Clock::time_point loop_start = Clock::now();
+    for (int64_t it = 1; it <= options.max_iterations; ++it) {
+      if (options.cancelled && options.cancelled()) {
+        return absl::CancelledError(absl::StrCat("completion cancelled at iteration ", it));
+      }
+      optimizer.zero_grad();
+      const torch::Tensor chamfer_per_frame = chamfer_mm(v);
+      const torch::Tensor chamfer_mean = chamfer_per_frame.mean();
+      const torch::Tensor loss = chamfer_mean + options.prior_weight * (v.z - z_init).square().sum();
+      loss.backward();
+      optimizer.step();
+      const double loss_value = loss.item<double>();
+      if (first_chamfer < 0) first_chamfer = chamfer_mean.item<double>();
+      losses.push_back(loss_value);
+      result.summary.iterations = it;
+      if (options.progress) {
+        CompletionProgress p;
+        p.iteration = it;
+        p.max_iterations = options.max_iterations;
+        p.loss = loss_value;
+        p.chamfer_mm = chamfer_mean.item<double>();
+        p.elapsed_seconds = SecondsSince(start);
+        p.eta_seconds = SecondsSince(loop_start) / it * (options.max_iterations - it);
+        options.progress(p);
+      }
+      if (static_cast<int64_t>(losses.size()) > options.patience) {
+        const double before = losses[losses.size() - 1 - options.patience];
+        if (before - loss_value < options.function_tolerance * std::abs(before)) {
+          result.summary.termination = TerminationType::kConverged;
+          break;
+        }
+      }
+    }
+
+    torch::NoGradGuard no_grad;
+    FitVariables final_values{v.z.detach(), v.betas.detach(), v.heading.detach(), v.origin.detach()};
+    result.summary.final_chamfer_mm = chamfer_mm(final_values).mean().item<double>();
+    result.summary.initial_chamfer_mm = first_chamfer >= 0 ? first_chamfer : result.summary.final_chamfer_mm;
+    model::Latents& l = result.latents;
+    l.z = final_values.z.contiguous();
+    l.mu = l.z;
+    // Completion finds a point estimate; it has no posterior spread to report.
+    l.sigma = torch::ones_like(l.z);
+    l.betas = final_values.betas.contiguous();
+    l.duration = duration;
+    l.start_time = t0;
+    l.origin = torch::stack({final_values.origin[0], torch::zeros({}), final_values.origin[1]}).contiguous();
+    l.heading = final_values.heading.item<double>();
+    result.summary.total_seconds = SecondsSince(start);
+    return result;
+  });
+}
+
+}  // namespace motionprior::completion

@@ -1,0 +1,196 @@
+// Completion (core/completion/completion.h) on the shipped prior and body
+// model: the latent optimization recovers a motion from sparse clouds sampled
+// from it, reports progress, honours cancellation, and rejects bad input with a
+// message naming the frame; the initialization encoder's file round-trips and
+// refuses a prior it was not trained for.
+#include "core/completion/completion.h"
+
+#include <gtest/gtest.h>
+#include <torch/torch.h>
+
+#include <fstream>
+
+#include "core/completion/init_encoder.h"
+#include "core/completion/synthetic_clouds.h"
+#include "tests/support/test_support.h"
+
+namespace motionprior::completion {
+namespace {
+
+const std::string kRoot = MOTIONPRIOR_SOURCE_DIR;
+
+class CompletionTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    auto runtime = model::MotionPriorRuntime::Load(
+        {.checkpoint = kRoot + "/models/prior.ckpt", .body_model = kRoot + "/models/open_body.npz"});
+    ASSERT_TRUE(runtime.ok()) << runtime.status();
+    runtime_ = std::move(runtime).value().release();
+  }
+  static void TearDownTestSuite() { delete runtime_; }
+
+  // A motion the prior can represent: sampled latents (moderate temperature),
+  // decoded at `fps` over `seconds`, somewhere off the origin and turned.
+  static motion::BodyMotion GroundTruth(double fps, double seconds, uint64_t seed) {
+    auto latents = runtime_->Sample({.count = 1, .duration = seconds, .seed = seed, .temperature = 0.5});
+    EXPECT_TRUE(latents.ok()) << latents.status();
+    model::Latents l = (*latents)[0];
+    l.origin = torch::tensor({0.7f, 0.0f, -1.2f});
+    l.heading = 2.0;
+    const auto t = torch::arange(0.0, seconds + 1e-9, 1.0 / fps, torch::kDouble);
+    auto decoded = runtime_->Decode(l, t);
+    EXPECT_TRUE(decoded.ok()) << decoded.status();
+    return decoded->motion;
+  }
+
+  static PointCloudSequence Clouds(const motion::BodyMotion& m, int64_t points, uint64_t seed) {
+    auto clouds = SampleMotionClouds(runtime_->body_model(), m,
+                                     {.points_per_frame = points, .noise_std = 0.002, .seed = seed});
+    EXPECT_TRUE(clouds.ok()) << clouds.status();
+    return *clouds;
+  }
+
+  static model::MotionPriorRuntime* runtime_;
+};
+model::MotionPriorRuntime* CompletionTest::runtime_ = nullptr;
+
+TEST_F(CompletionTest, RecoversSampledMotionFromSparseClouds) {
+  const motion::BodyMotion truth = GroundTruth(/*fps=*/10, /*seconds=*/2.0, /*seed=*/3);
+  const PointCloudSequence clouds = Clouds(truth, 400, 1);
+  auto completer = MotionCompleter::Load(runtime_, "");
+  ASSERT_TRUE(completer.ok()) << completer.status();
+  EXPECT_FALSE((*completer)->has_init_encoder());
+  CompletionOptions options;
+  options.max_iterations = 80;
+  int64_t calls = 0, last_iteration = 0;
+  options.progress = [&](const CompletionProgress& p) {
+    ++calls;
+    EXPECT_EQ(p.iteration, last_iteration + 1);
+    EXPECT_GE(p.eta_seconds, 0.0);
+    EXPECT_TRUE(std::isfinite(p.chamfer_mm));
+    last_iteration = p.iteration;
+  };
+  auto result = (*completer)->Complete(clouds, options);
+  ASSERT_TRUE(result.ok()) << result.status();
+  const CompletionSummary& s = result->summary;
+  EXPECT_EQ(calls, s.iterations);
+  EXPECT_LT(s.final_chamfer_mm, 0.5 * s.initial_chamfer_mm) << s.BriefReport();
+  EXPECT_LT(s.final_chamfer_mm, 35.0) << s.BriefReport();
+  EXPECT_DOUBLE_EQ(result->latents.start_time, 0.0);
+  EXPECT_NEAR(result->latents.duration, 2.0, 1e-9);
+
+  // The result decodes at 30 fps; its mesh is close to the ground truth's
+  // between the observed frames too (measured at every third frame of 30 fps).
+  const at::Tensor t30 = torch::arange(0.0, 2.0 + 1e-9, 1.0 / 30, torch::kDouble);
+  auto decoded = runtime_->Decode(result->latents, t30, {.joints = true});
+  ASSERT_TRUE(decoded.ok()) << decoded.status();
+  EXPECT_EQ(decoded->joints.size(0), t30.size(0));
+  const motion::BodyMotion truth30 = GroundTruth(30, 2.0, 3);
+  auto truth_vertices = MotionVertices(runtime_->body_model(), truth30);
+  auto fit_vertices = MotionVertices(runtime_->body_model(), decoded->motion);
+  ASSERT_TRUE(truth_vertices.ok() && fit_vertices.ok());
+  const double vertex_error_mm = 1000.0 * ((*fit_vertices - *truth_vertices).norm(2, -1)).mean().item<double>();
+  EXPECT_LT(vertex_error_mm, 40.0);
+  fprintf(stderr, "%s; mean vertex error at 30 fps %.1f mm\n", s.BriefReport().c_str(), vertex_error_mm);
+}
+
+TEST_F(CompletionTest, CancellationEndsWithCancelled) {
+  const PointCloudSequence clouds = Clouds(GroundTruth(5, 1.0, 4), 100, 2);
+  auto completer = MotionCompleter::Load(runtime_, "");
+  ASSERT_TRUE(completer.ok());
+  CompletionOptions options;
+  options.max_iterations = 1000;
+  int64_t seen = 0;
+  options.progress = [&](const CompletionProgress& p) { seen = p.iteration; };
+  options.cancelled = [&] { return seen >= 3; };
+  auto result = (*completer)->Complete(clouds, options);
+  EXPECT_EQ(result.status().code(), absl::StatusCode::kCancelled) << result.status();
+  EXPECT_EQ(seen, 3);
+}
+
+TEST(ValidatePointCloudsTest, NamesTheFrameAndProblem) {
+  auto cloud = [](int64_t n) { return torch::rand({n, 3}); };
+  PointCloudSequence ok{{cloud(10), cloud(20)}, {0.0, 0.1}};
+  EXPECT_TRUE(ValidatePointClouds(ok).ok());
+
+  auto expect = [](const PointCloudSequence& c, absl::StatusCode code, const std::string& text,
+                   const CompletionLimits& limits = {}) {
+    const absl::Status s = ValidatePointClouds(c, limits);
+    EXPECT_EQ(s.code(), code) << s;
+    EXPECT_NE(std::string(s.message()).find(text), std::string::npos) << s;
+  };
+  expect({}, absl::StatusCode::kInvalidArgument, "no frames");
+  expect({{cloud(10)}, {0.0}}, absl::StatusCode::kInvalidArgument, "at least 2 frames");
+  expect({{cloud(10), cloud(10)}, {0.0}}, absl::StatusCode::kInvalidArgument, "1 timestamps for 2");
+  expect({{cloud(10), cloud(0)}, {0.0, 0.1}}, absl::StatusCode::kInvalidArgument, "points[1]: empty");
+  expect({{cloud(10), torch::rand({5, 2})}, {0.0, 0.1}}, absl::StatusCode::kInvalidArgument, "points[1]: expected");
+  at::Tensor nan = cloud(8);
+  nan[5][1] = std::nanf("");
+  expect({{cloud(10), nan}, {0.0, 0.1}}, absl::StatusCode::kInvalidArgument, "points[1]: point 5 is NaN");
+  expect({{cloud(10), cloud(10)}, {0.1, 0.1}}, absl::StatusCode::kInvalidArgument, "timestamps[1] = 0.1 is not after");
+  expect({{cloud(10), cloud(10), cloud(10)}, {0.0, 0.2, 0.1}}, absl::StatusCode::kInvalidArgument, "timestamps[2]");
+  expect({{cloud(10), cloud(10)}, {0.0, std::nan("")}}, absl::StatusCode::kInvalidArgument, "timestamps[1]: not finite");
+  expect({{cloud(10), cloud(30)}, {0.0, 0.1}}, absl::StatusCode::kResourceExhausted, "points[1]: 30 points exceed",
+         {.max_points_per_frame = 20});
+  expect({{cloud(10), cloud(10), cloud(10)}, {0.0, 0.1, 0.2}}, absl::StatusCode::kResourceExhausted,
+         "3 frames exceed", {.max_frames = 2});
+}
+
+TEST_F(CompletionTest, InitEncoderFileRoundTripsAndChecksItsPrior) {
+  testing::TempDir dir;
+  const model::CheckpointMetadata& prior = runtime_->metadata();
+  InitEncoderOptions o;
+  o.num_primitives = prior.options.num_primitives;
+  o.latent_dim = prior.options.latent_dim;
+  o.num_betas = prior.options.num_betas;
+  o.model_dim = 32;
+  o.num_layers = 1;
+  o.feedforward_dim = 64;
+  o.point_width = 16;
+  o.points_per_frame = 32;
+  InitEncoder encoder(o);
+  encoder->eval();
+  InitEncoderMetadata meta;
+  meta.options = o;
+  meta.prior_model_version = prior.model_version;
+  meta.prior_step = prior.step;
+  meta.body_model_fingerprint = prior.body_model_fingerprint;
+  ASSERT_TRUE(SaveInitEncoder(dir.File("init.ckpt"), encoder, meta).ok());
+
+  const PointCloudSequence clouds = Clouds(GroundTruth(5, 1.0, 5), 200, 3);
+  const InitEncoderInput input = MakeInitEncoderInput(clouds.points, clouds.timestamps, o.points_per_frame, 7);
+  EXPECT_EQ(input.points.sizes(), (std::vector<int64_t>{1, 6, 32, 3}));
+  auto loaded = LoadInitEncoder(dir.File("init.ckpt"), &prior);
+  ASSERT_TRUE(loaded.ok()) << loaded.status();
+  {
+    torch::NoGradGuard no_grad;
+    const InitEncoderOutput a = encoder->forward(input), b = loaded->encoder->forward(input);
+    EXPECT_TRUE(torch::equal(a.mu, b.mu));
+    EXPECT_TRUE(torch::equal(a.origin, b.origin));
+    // PointNet: the order of a frame's points does not matter.
+    InitEncoderInput shuffled = input;
+    shuffled.points = input.points.index_select(2, torch::randperm(o.points_per_frame, torch::kLong));
+    EXPECT_TRUE(torch::allclose(encoder->forward(shuffled).mu, a.mu, 1e-5, 1e-5));
+  }
+  // The completer uses it and still completes.
+  auto completer = MotionCompleter::Load(runtime_, dir.File("init.ckpt"));
+  ASSERT_TRUE(completer.ok()) << completer.status();
+  EXPECT_TRUE((*completer)->has_init_encoder());
+  CompletionOptions options;
+  options.max_iterations = 5;
+  EXPECT_TRUE((*completer)->Complete(clouds, options).ok());
+
+  // Made for another prior (step differs) -> refused with the reason.
+  meta.prior_step = prior.step + 1;
+  ASSERT_TRUE(SaveInitEncoder(dir.File("other.ckpt"), encoder, meta).ok());
+  auto other = MotionCompleter::Load(runtime_, dir.File("other.ckpt"));
+  EXPECT_EQ(other.status().code(), absl::StatusCode::kFailedPrecondition);
+  EXPECT_NE(std::string(other.status().message()).find("trained for prior"), std::string::npos) << other.status();
+  // Corrupt and missing files.
+  std::ofstream(dir.File("bad.ckpt")) << "not a checkpoint";
+  EXPECT_EQ(LoadInitEncoder(dir.File("bad.ckpt")).status().code(), absl::StatusCode::kDataLoss);
+  EXPECT_EQ(LoadInitEncoder(dir.File("missing.ckpt")).status().code(), absl::StatusCode::kNotFound);
+}
+
+}  // namespace
+}  // namespace motionprior::completion
