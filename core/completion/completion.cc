@@ -164,37 +164,38 @@ absl::StatusOr<CompletionResult> MotionCompleter::Complete(const PointCloudSeque
       return 1000.0 * chamfer.Distance(vertices);
     };
 
-    // Initialization: the encoder's guess, or the prior's mean motion placed at
-    // the first cloud's centroid.
+    // Initialization: the best of a few starts, by the Chamfer of their decoded
+    // motion. With the encoder: its guess for each of kHeadingCandidates facings
+    // (it refines the facing it is given, init_encoder.h). Without: the prior's
+    // mean motion at the first cloud's centroid, turned to each facing.
     FitVariables init;
-    std::vector<double> headings;
     {
       torch::NoGradGuard no_grad;
+      std::vector<FitVariables> candidates;
       if (state_->init) {
         const InitEncoderInput input = MakeInitEncoderInput(clouds.points, clouds.timestamps,
                                                             state_->init->metadata.options.points_per_frame, 0);
-        const InitEncoderOutput out = state_->init->encoder->forward(input);
-        init.z = out.mu[0].clone();
-        init.betas = out.betas[0].clone();
-        init.origin = torch::stack({out.origin[0][0], out.origin[0][2]});
-        headings.push_back(out.heading[0].item<double>());
+        std::vector<InitEncoderInput> turned;
+        for (int k = 0; k < kHeadingCandidates; ++k) turned.push_back(WithFacing(input, 2 * M_PI * k / kHeadingCandidates));
+        const InitEncoderOutput out = state_->init->encoder->forward(StackInitEncoderInputs(turned));
+        for (int k = 0; k < kHeadingCandidates; ++k) {
+          candidates.push_back({out.mu[k].clone(), out.betas[k].clone(), out.heading[k].clone(),
+                                torch::stack({out.origin[k][0], out.origin[k][2]})});
+        }
       } else {
-        init.z = torch::zeros({prior.num_primitives, prior.latent_dim});
-        init.betas = torch::zeros({prior.num_betas});
         const torch::Tensor centroid = clouds.points[0].to(torch::kFloat).mean(0);
-        init.origin = torch::stack({centroid[0], centroid[2]});
+        for (int k = 0; k < kHeadingCandidates; ++k) {
+          candidates.push_back({torch::zeros({prior.num_primitives, prior.latent_dim}), torch::zeros({prior.num_betas}),
+                                torch::full({}, 2 * M_PI * k / kHeadingCandidates, torch::kFloat),
+                                torch::stack({centroid[0], centroid[2]})});
+        }
       }
-      const double offset = headings.empty() ? 0.0 : headings[0];
-      for (int k = 0; k < kHeadingCandidates; ++k) headings.push_back(offset + 2 * M_PI * k / kHeadingCandidates);
       double best = std::numeric_limits<double>::infinity();
-      for (size_t k = 0; k < headings.size(); ++k) {
-        FitVariables candidate = init;
-        candidate.heading = torch::full({}, headings[k], torch::kFloat);
+      for (const FitVariables& candidate : candidates) {
         const double c = chamfer_mm(candidate).mean().item<double>();
-        // Strictly better only: the encoder's own heading (k = 0) wins ties.
         if (c < best) {
           best = c;
-          init.heading = candidate.heading;
+          init = candidate;
         }
       }
     }

@@ -68,8 +68,28 @@ absl::StatusOr<InitEncoderOptions> InitEncoderOptions::FromJson(const std::strin
   return o;
 }
 
+namespace {
+
+// R_y(angle) applied to points [..., 3]: takes +Z to (sin a, 0, cos a), the
+// direction a body with heading a faces. `angle` broadcasts against [...].
+torch::Tensor TurnAboutVertical(const torch::Tensor& points, const torch::Tensor& angle) {
+  const torch::Tensor c = angle.cos(), s = angle.sin();
+  const torch::Tensor x = points.select(-1, 0), y = points.select(-1, 1), z = points.select(-1, 2);
+  return torch::stack({c * x + s * z, y, -s * x + c * z}, -1);
+}
+
+}  // namespace
+
+InitEncoderInput WithFacing(const InitEncoderInput& input, double facing) {
+  InitEncoderInput out = input;
+  const torch::Tensor delta = (torch::full_like(input.facing, facing) - input.facing).view({-1, 1, 1});
+  out.points = TurnAboutVertical(input.points, -delta);
+  out.facing = torch::full_like(input.facing, facing);
+  return out;
+}
+
 InitEncoderInput MakeInitEncoderInput(const std::vector<torch::Tensor>& clouds, const std::vector<double>& timestamps,
-                                      int64_t points_per_frame, uint64_t seed) {
+                                      int64_t points_per_frame, uint64_t seed, double facing) {
   const int64_t n = static_cast<int64_t>(clouds.size());
   TORCH_CHECK(n >= 2 && static_cast<int64_t>(timestamps.size()) == n, "need >= 2 clouds with one timestamp each");
   const double t0 = timestamps.front(), duration = timestamps.back() - timestamps.front();
@@ -100,8 +120,9 @@ InitEncoderInput MakeInitEncoderInput(const std::vector<torch::Tensor>& clouds, 
   }
   torch::Tensor centroid = clouds[0].to(torch::kFloat).mean(0);
   centroid[1] = 0.0f;
-  input.points -= centroid;
+  input.points = TurnAboutVertical(input.points - centroid, torch::full({}, -facing, torch::kFloat));
   input.centroid = centroid.unsqueeze(0);
+  input.facing = torch::full({1}, facing, torch::kFloat);
   input.padding = torch::zeros({1, n}, torch::kBool);
   input.log_duration = torch::full({1}, std::log(duration), torch::kFloat);
   return input;
@@ -116,7 +137,7 @@ InitEncoderInput StackInitEncoderInputs(const std::vector<InitEncoderInput>& inp
   out.points = torch::zeros({b, n, p, 3}, torch::kFloat);
   out.tau = torch::ones({b, n}, torch::kFloat);
   out.padding = torch::ones({b, n}, torch::kBool);
-  std::vector<torch::Tensor> log_duration, centroid;
+  std::vector<torch::Tensor> log_duration, centroid, facing;
   for (int64_t i = 0; i < b; ++i) {
     const InitEncoderInput& in = inputs[i];
     const int64_t k = in.tau.size(1);
@@ -125,9 +146,11 @@ InitEncoderInput StackInitEncoderInputs(const std::vector<InitEncoderInput>& inp
     out.padding[i].narrow(0, 0, k).copy_(in.padding[0]);
     log_duration.push_back(in.log_duration);
     centroid.push_back(in.centroid);
+    facing.push_back(in.facing);
   }
   out.log_duration = torch::cat(log_duration);
   out.centroid = torch::cat(centroid);
+  out.facing = torch::cat(facing);
   return out;
 }
 
@@ -147,7 +170,8 @@ InitEncoderImpl::InitEncoderImpl(const InitEncoderOptions& opts) : options(opts)
   transformer_ = register_module(
       "transformer", torch::nn::TransformerEncoder(torch::nn::TransformerEncoderOptions(layer, options.num_layers)));
   latent_head_ = register_module("latent_head", torch::nn::Linear(d, options.latent_dim));
-  // betas, (cos, sin) of the heading, origin offset (x, z) from the centroid.
+  // betas, (cos, sin) of the residual heading, origin offset (x, z) from the
+  // centroid in the turned frame.
   global_head_ = register_module("global_head", torch::nn::Linear(d, options.num_betas + 4));
 }
 
@@ -171,11 +195,12 @@ InitEncoderOutput InitEncoderImpl::forward(const InitEncoderInput& input) {
   const torch::Tensor global = global_head_(encoded.select(1, m));  // [B, S + 4]
   const int64_t s = options.num_betas;
   out.betas = global.narrow(-1, 0, s);
-  // Bias the untrained heading towards (1, 0) so atan2 is well defined early on.
-  out.heading_vector = global.narrow(-1, s, 2) + torch::tensor({1.0f, 0.0f});
-  out.heading = torch::atan2(out.heading_vector.select(-1, 1), out.heading_vector.select(-1, 0));
+  // Bias the untrained residual towards (1, 0): no correction of the facing.
+  out.residual_vector = global.narrow(-1, s, 2) + torch::tensor({1.0f, 0.0f});
+  out.heading = input.facing + torch::atan2(out.residual_vector.select(-1, 1), out.residual_vector.select(-1, 0));
   const torch::Tensor offset = global.narrow(-1, s + 2, 2);
-  out.origin = input.centroid + torch::stack({offset.select(-1, 0), torch::zeros({b}), offset.select(-1, 1)}, -1);
+  const torch::Tensor turned = torch::stack({offset.select(-1, 0), torch::zeros({b}), offset.select(-1, 1)}, -1);
+  out.origin = input.centroid + TurnAboutVertical(turned, input.facing);
   return out;
 }
 

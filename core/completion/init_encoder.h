@@ -10,9 +10,15 @@
 //
 // Inputs are made canonical by MakeInitEncoderInput: each frame is reduced to
 // a fixed number of points (random subset, seeded; repeats when a frame has
-// fewer), and every point is taken relative to the first frame's horizontal
-// centroid. The heading is not taken out (it cannot be read off a cloud without
-// a model): the network predicts it, as (cos, sin).
+// fewer), every point is taken relative to the first frame's horizontal
+// centroid, and the clouds are turned about the vertical by -facing, a guess of
+// the first frame's heading. The network predicts the residual heading (as
+// (cos, sin)) and the offset of the root from the centroid in that turned frame.
+// Measured: with the heading left in the input (random yaw augmentation), 600
+// steps learned no heading at all (72 degrees mean error) and the latents
+// stalled at MSE 0.44. Callers that do not know the heading try a few facings
+// (MotionCompleter tries 8, 45 degrees apart; training jitters the true
+// heading by up to half that, +-22.5 degrees) and keep the best fit.
 //
 // Heavy header (torch/nn): include it only from completion sources.
 #ifndef MOTIONPRIOR_CORE_COMPLETION_INIT_ENCODER_H_
@@ -58,22 +64,26 @@ struct InitEncoderInput {
   torch::Tensor padding;       // [B, n] bool, true where a shorter sequence was padded
   torch::Tensor log_duration;  // [B]
   torch::Tensor centroid;      // [B, 3] (x, 0, z) of each sequence's first cloud
+  torch::Tensor facing;        // [B] radians: the heading the clouds were turned by (-facing)
 };
 
 // One sequence: clouds[f] [P_f, 3] (P_f >= 1), timestamps strictly increasing
 // with a positive span. The subset of `points_per_frame` points per frame is
-// drawn with `seed`.
+// drawn with `seed`; `facing` (radians about +Y, 0 = facing +Z) is the guessed
+// first-frame heading.
 InitEncoderInput MakeInitEncoderInput(const std::vector<torch::Tensor>& clouds, const std::vector<double>& timestamps,
-                                      int64_t points_per_frame, uint64_t seed);
+                                      int64_t points_per_frame, uint64_t seed, double facing = 0.0);
+// The same input turned to another facing guess (no resampling).
+InitEncoderInput WithFacing(const InitEncoderInput& input, double facing);
 // Stacks single-sequence inputs (padding the shorter ones).
 InitEncoderInput StackInitEncoderInputs(const std::vector<InitEncoderInput>& inputs);
 
 struct InitEncoderOutput {
   torch::Tensor mu;             // [B, m, D]
   torch::Tensor betas;          // [B, S]
-  torch::Tensor heading;        // [B] radians (atan2 of the predicted (sin, cos))
-  torch::Tensor heading_vector; // [B, 2] (cos, sin), unnormalized, for the loss
-  torch::Tensor origin;         // [B, 3] (x, 0, z): the root's first-frame position in the input's frame
+  torch::Tensor heading;        // [B] radians, world: facing + the predicted residual
+  torch::Tensor residual_vector;// [B, 2] (cos, sin) of the residual heading, unnormalized, for the loss
+  torch::Tensor origin;         // [B, 3] (x, 0, z): the root's first-frame position, world
 };
 
 class InitEncoderImpl : public torch::nn::Module {

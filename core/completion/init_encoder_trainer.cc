@@ -13,6 +13,7 @@
 #include "absl/strings/str_format.h"
 #include "core/completion/synthetic_clouds.h"
 #include "core/model/losses.h"
+#include "core/model/motion_batch.h"
 #include "core/motion/augment.h"
 #include "core/motion/resample.h"
 #include "core/util/status_macros.h"
@@ -32,6 +33,7 @@ struct Example {
 };
 
 constexpr int64_t kTargetFrames = 100;
+constexpr double kFacingJitter = M_PI / 8;
 
 class ExampleMaker {
  public:
@@ -81,8 +83,12 @@ class ExampleMaker {
     sampling.noise_std = unit(rng) * options_.max_noise;
     sampling.seed = rng();
     MP_ASSIGN_OR_RETURN(PointCloudSequence clouds, SampleMotionClouds(*body_, observed, sampling));
+    // The facing guess is the true heading give or take half the spacing of
+    // the guesses tried at inference (init_encoder.h).
+    const double heading = model::RootHeading(observed.rotations[0][0].to(at::kFloat)).item<double>();
+    const double facing = heading + (2 * unit(rng) - 1) * kFacingJitter;
     Example example;
-    example.input = MakeInitEncoderInput(clouds.points, clouds.timestamps, points_per_frame_, rng());
+    example.input = MakeInitEncoderInput(clouds.points, clouds.timestamps, points_per_frame_, rng(), facing);
     example.target = std::move(target);
     return example;
   }
@@ -118,12 +124,14 @@ struct LossParts {
   torch::Tensor total, latent, betas, heading, origin;
 };
 
-LossParts Loss(const InitEncoderOutput& out, const Targets& t, const InitEncoderTrainOptions& o) {
+LossParts Loss(const InitEncoderOutput& out, const torch::Tensor& facing, const Targets& t,
+               const InitEncoderTrainOptions& o) {
   LossParts l;
   l.latent = (out.mu - t.mu).square().mean();
   l.betas = (out.betas - t.betas).square().mean();
-  const torch::Tensor unit = out.heading_vector / out.heading_vector.norm(2, -1, true).clamp_min(1e-6);
-  l.heading = (unit - torch::stack({t.heading.cos(), t.heading.sin()}, -1)).square().sum(-1).mean();
+  const torch::Tensor unit = out.residual_vector / out.residual_vector.norm(2, -1, true).clamp_min(1e-6);
+  const torch::Tensor residual = t.heading - facing;
+  l.heading = (unit - torch::stack({residual.cos(), residual.sin()}, -1)).square().sum(-1).mean();
   l.origin = (out.origin - t.origin).square().sum(-1).mean();
   l.total = l.latent + o.betas_weight * l.betas + o.heading_weight * l.heading + o.origin_weight * l.origin;
   return l;
@@ -270,7 +278,8 @@ absl::StatusOr<InitEncoderTrainSummary> TrainInitEncoder(const model::MotionPrio
       std::vector<InitEncoderInput> inputs;
       for (const Example& e : batch) inputs.push_back(e.input);
       optimizer.zero_grad();
-      last = Loss(encoder->forward(StackInitEncoderInputs(inputs)), targets, options);
+      const InitEncoderInput stacked = StackInitEncoderInputs(inputs);
+      last = Loss(encoder->forward(stacked), stacked.facing, targets, options);
       last.total.backward();
       torch::nn::utils::clip_grad_norm_(encoder->parameters(), 1.0);
       optimizer.step();

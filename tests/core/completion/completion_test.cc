@@ -160,6 +160,21 @@ TEST_F(CompletionTest, InitEncoderFileRoundTripsAndChecksItsPrior) {
   const PointCloudSequence clouds = Clouds(GroundTruth(5, 1.0, 5), 200, 3);
   const InitEncoderInput input = MakeInitEncoderInput(clouds.points, clouds.timestamps, o.points_per_frame, 7);
   EXPECT_EQ(input.points.sizes(), (std::vector<int64_t>{1, 6, 32, 3}));
+  {
+    // Facing: clouds turned by a about the vertical, given facing a, look like
+    // the originals given facing 0 (and WithFacing turns without resampling).
+    const double a = 1.1;
+    std::vector<at::Tensor> turned;
+    for (const at::Tensor& p : clouds.points) {
+      const at::Tensor x = p.select(1, 0), y = p.select(1, 1), z = p.select(1, 2);
+      turned.push_back(torch::stack({std::cos(a) * x + std::sin(a) * z, y, -std::sin(a) * x + std::cos(a) * z}, 1));
+    }
+    const InitEncoderInput b = MakeInitEncoderInput(turned, clouds.timestamps, o.points_per_frame, 7, a);
+    EXPECT_TRUE(torch::allclose(b.points, input.points, 1e-4, 1e-5));
+    EXPECT_TRUE(torch::allclose(WithFacing(input, a).points, MakeInitEncoderInput(clouds.points, clouds.timestamps,
+                                                                                 o.points_per_frame, 7, a).points,
+                                1e-4, 1e-5));
+  }
   auto loaded = LoadInitEncoder(dir.File("init.ckpt"), &prior);
   ASSERT_TRUE(loaded.ok()) << loaded.status();
   {
