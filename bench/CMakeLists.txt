@@ -23,3 +23,8 @@ target_link_libraries(service_load PRIVATE motionprior_client CLI11::CLI11 absl:
 add_executable(chamfer_bench chamfer_bench.cc)
 motionprior_target_defaults(chamfer_bench)
 target_link_libraries(chamfer_bench PRIVATE motionprior_body motionprior_geometry CLI11::CLI11)
+
+# Decode latency with completion jobs running vs idle (issue 8); needs a running server.
+add_executable(jobs_load jobs_load.cc)
+motionprior_target_defaults(jobs_load)
+target_link_libraries(jobs_load PRIVATE motionprior_client CLI11::CLI11 absl::strings)

@@ -1,6 +1,6 @@
 # The light client: gRPC + protobuf + abseil, no libtorch (checked below at
 # build time by tests/server's client_links_no_torch test and with ldd).
-add_library(motionprior_client STATIC motionprior_client.cc wire.cc)
+add_library(motionprior_client STATIC motionprior_client.cc completion_calls.cc wire.cc)
 motionprior_target_defaults(motionprior_client)
 target_link_libraries(motionprior_client PUBLIC motionprior_proto absl::status absl::statusor absl::strings)
 
@@ -18,10 +18,10 @@ target_link_libraries(motionprior_point_cloud_files PUBLIC motionprior_npz_lite 
 
 # The CLI's file formats (cli/motion_files.h), also used by
 # tools/motionprior-encode-file.
-add_library(motionprior_cli_files STATIC cli/motion_files.cc)
+add_library(motionprior_cli_files STATIC cli/motion_files.cc cli/job_output.cc)
 motionprior_target_defaults(motionprior_cli_files)
 target_link_libraries(motionprior_cli_files PUBLIC motionprior_client motionprior_point_cloud_files motionprior_npz_lite
-                      nlohmann_json::nlohmann_json)
+                      nlohmann_json::nlohmann_json PRIVATE absl::str_format)
 
 # The motionprior CLI.
 add_executable(motionprior cli/main.cc)

@@ -9,25 +9,10 @@
 #include <thread>
 
 #include "absl/strings/str_cat.h"
+#include "client/client_impl.h"
 #include "client/wire.h"
-#include "grpc/health/v1/health.grpc.pb.h"
-#include "motionprior/v1/motion_prior.grpc.pb.h"
 
 namespace motionprior::client {
-namespace {
-
-using Clock = std::chrono::system_clock;
-
-absl::Status FromGrpc(const grpc::Status& status) {
-  if (status.ok()) return absl::OkStatus();
-  return absl::Status(static_cast<absl::StatusCode>(status.error_code()), status.error_message());
-}
-
-Clock::time_point DeadlineIn(double seconds) {
-  return Clock::now() + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(seconds));
-}
-
-}  // namespace
 
 int64_t FloatArray::NumElements() const {
   int64_t n = 1;
@@ -82,36 +67,6 @@ absl::Status ClientOptions::Validate() const {
   return absl::OkStatus();
 }
 
-struct MotionPriorClient::Impl {
-  ClientOptions options;
-  std::shared_ptr<grpc::Channel> channel;
-  std::unique_ptr<v1::MotionPrior::Stub> stub;
-  std::unique_ptr<grpc::health::v1::Health::Stub> health;
-
-  // Runs `rpc(context)` until it succeeds, fails with a code other than
-  // UNAVAILABLE, runs out of attempts or the call's deadline passes.
-  template <typename Rpc>
-  absl::Status Call(const CallOptions& call, bool retry, Rpc&& rpc) const {
-    const Clock::time_point deadline = DeadlineIn(call.timeout_s > 0 ? call.timeout_s : options.timeout_s);
-    double backoff = options.initial_backoff_s;
-    thread_local std::minstd_rand jitter(std::random_device{}());
-    for (int attempt = 1;; ++attempt) {
-      grpc::ClientContext context;
-      context.set_deadline(deadline);
-      if (!call.request_id.empty()) context.AddMetadata("x-request-id", call.request_id);
-      const grpc::Status status = rpc(&context);
-      if (status.ok() || !retry || status.error_code() != grpc::StatusCode::UNAVAILABLE ||
-          attempt >= options.max_attempts) {
-        return FromGrpc(status);
-      }
-      const double sleep_s = backoff * std::uniform_real_distribution<double>(0.8, 1.2)(jitter);
-      if (DeadlineIn(sleep_s) >= deadline) return FromGrpc(status);
-      std::this_thread::sleep_for(std::chrono::duration<double>(sleep_s));
-      backoff = std::min(backoff * options.backoff_multiplier, options.max_backoff_s);
-    }
-  }
-};
-
 MotionPriorClient::MotionPriorClient(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
 MotionPriorClient::~MotionPriorClient() = default;
 
@@ -134,6 +89,7 @@ absl::StatusOr<std::unique_ptr<MotionPriorClient>> MotionPriorClient::Connect(co
   if (impl->channel == nullptr) return absl::InvalidArgumentError(absl::StrCat("target ", options.target, ": bad"));
   impl->stub = v1::MotionPrior::NewStub(impl->channel);
   impl->health = grpc::health::v1::Health::NewStub(impl->channel);
+  impl->jobs = v1::MotionCompletion::NewStub(impl->channel);
   return std::unique_ptr<MotionPriorClient>(new MotionPriorClient(std::move(impl)));
 }
 

@@ -1,7 +1,8 @@
 // File: motionprior_client.h
 //
-// MotionPriorClient: the light C++ client of motionprior.v1.MotionPrior (no
-// libtorch, no generated protobuf types in this header). Every call has a
+// MotionPriorClient: the light C++ client of motionprior.v1.MotionPrior and
+// motionprior.v1.MotionCompletion (no libtorch, no generated protobuf types in
+// this header; plain types in client/types.h and client/jobs.h). Every call has a
 // deadline (CallOptions.timeout_s or ClientOptions.timeout_s, covering all
 // attempts) and is retried with exponential backoff (+-20% jitter) while the
 // server answers UNAVAILABLE (starting up, loading the model, restarting).
@@ -9,6 +10,9 @@
 //   MP_ASSIGN_OR_RETURN(auto client, MotionPriorClient::Connect({.target = "127.0.0.1:50051"}));
 //   MP_ASSIGN_OR_RETURN(Latents latents, client->Encode(motion));
 //   MP_ASSIGN_OR_RETURN(DecodedMotion out, client->Decode(latents, {0.0, 0.033, 0.1}, {.joints = true}));
+//   MP_ASSIGN_OR_RETURN(Job job, client->Complete({.frames = clouds}));
+//   MP_ASSIGN_OR_RETURN(job, client->WatchJob(job.job_id, [](const Job& j) { ...; return true; }));
+//   MP_ASSIGN_OR_RETURN(JobResult result, client->GetJobResult(job.job_id, {.fps = 30}));
 //
 // Shapes and units are those of proto/motionprior/v1/motion_prior.proto:
 // rotations [T, 20, 6 | 3 | 3x3] of the modelled SMPL joints, translation
@@ -19,6 +23,7 @@
 #define MOTIONPRIOR_CLIENT_MOTIONPRIOR_CLIENT_H_
 
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <string>
@@ -26,107 +31,10 @@
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
+#include "client/jobs.h"
+#include "client/types.h"
 
 namespace motionprior::client {
-
-// prod(shape) floats, row-major.
-struct FloatArray {
-  std::vector<int64_t> shape;
-  std::vector<float> values;
-  int64_t NumElements() const;
-};
-
-enum class RotationFormat { kSixD, kAxisAngle, kMatrix };
-// "6d", "axis_angle", "matrix".
-const char* RotationFormatName(RotationFormat format);
-absl::StatusOr<RotationFormat> ParseRotationFormat(const std::string& name);
-// Numbers per joint: 6, 3 or 9.
-int RotationWidth(RotationFormat format);
-
-struct PoseSequence {
-  RotationFormat rotation_format = RotationFormat::kSixD;
-  FloatArray rotations;              // [T, 20, 6], [T, 20, 3] or [T, 20, 3, 3]
-  FloatArray translation_m;          // [T, 3]
-  std::vector<double> timestamps_s;  // [T]
-  std::vector<float> betas;          // [S]
-  double fps = 0.0;
-  std::string name;
-};
-
-struct Latents {
-  FloatArray z;      // [m, D]
-  FloatArray mu;     // [m, D] (Encode only)
-  FloatArray sigma;  // [m, D] (Encode only)
-  std::vector<float> betas;
-  double duration_s = 0.0;
-  double start_time_s = 0.0;
-  std::vector<float> origin_m;  // [3]
-  std::string model_version;
-  double heading_rad = 0.0;  // the first frame's facing direction about +Y
-};
-
-struct DecodeOutputs {
-  RotationFormat rotation_format = RotationFormat::kSixD;
-  bool joints = false;    // [T, 22, 3]
-  bool vertices = false;  // [T, V, 3]
-  bool bvh = false;       // BVH text in the body model's skeleton
-};
-
-struct DecodedMotion {
-  PoseSequence motion;
-  FloatArray joints_m;
-  FloatArray vertices_m;
-  std::string bvh;
-};
-
-struct SampleRequest {
-  int count = 1;
-  double duration_s = 4.0;
-  uint64_t seed = 0;
-  std::optional<double> temperature;  // unset: 1
-  double decode_fps = 0.0;            // > 0: decode each sample at this rate
-  DecodeOutputs decode_outputs;
-};
-
-struct SampleResult {
-  std::vector<Latents> latents;
-  std::vector<DecodedMotion> decoded;  // empty unless decode_fps > 0
-};
-
-struct Limits {
-  int64_t max_frames = 0;
-  int64_t max_timestamps = 0;
-  int64_t max_vertices = 0;
-  int64_t max_message_bytes = 0;
-  int64_t max_sample_count = 0;
-  double max_duration_s = 0.0;
-};
-
-struct BodyModelInfo {
-  std::string name;
-  std::string fingerprint;
-  int64_t num_vertices = 0;
-  int64_t num_joints = 0;
-  int64_t num_betas = 0;
-};
-
-struct ModelInfo {
-  std::string model_version;
-  int64_t num_primitives = 0;  // m
-  int64_t latent_dim = 0;      // D
-  int64_t num_betas = 0;       // S
-  std::vector<std::string> pose_joint_names;
-  std::vector<std::string> output_joint_names;
-  BodyModelInfo body_model;
-  Limits limits;
-  int64_t training_step = 0;
-  double validation_mpjpe_mm = 0.0;
-  std::string notes;
-  std::string server_version;
-};
-
-enum class HealthStatus { kUnknown, kServing, kNotServing, kServiceUnknown };
-const char* HealthStatusName(HealthStatus status);
 
 struct ClientOptions {
   // gRPC target, e.g. "127.0.0.1:50051" or "dns:///prior.example:50051".
@@ -151,8 +59,10 @@ struct CallOptions {
   // > 0 overrides ClientOptions.timeout_s for this call.
   double timeout_s = 0.0;
   // Sent as "x-request-id" metadata; the server logs it.
-  std::string request_id;
+  std::string request_id{};
 };
+
+class FrameUploader;
 
 class MotionPriorClient {
  public:
@@ -175,10 +85,66 @@ class MotionPriorClient {
                                             const CallOptions& call = {}) const;
   absl::StatusOr<SampleResult> Sample(const SampleRequest& request, const CallOptions& call = {}) const;
 
+  // ---- Completion jobs (motionprior.v1.MotionCompletion) ----
+  // Submits a job and returns it at once (QUEUED). An input larger than
+  // upload.chunk_bytes travels as an UploadPointClouds stream of chunks.
+  // Retried on UNAVAILABLE under one request_id: never two jobs.
+  absl::StatusOr<Job> Complete(const CompleteRequest& request, const CallOptions& call = {},
+                               const UploadOptions& upload = {}) const;
+  // A frame-streaming writer for a capture pipeline: `request` without
+  // frames (or with the first ones); Write() frames as they are captured;
+  // Finish() closes the stream and returns the job. The stream's deadline is
+  // the call's: give a timeout_s covering the capture.
+  absl::StatusOr<std::unique_ptr<FrameUploader>> StartUpload(const CompleteRequest& request,
+                                                                   const UploadOptions& upload = {},
+                                                                   const CallOptions& call = {}) const;
+  absl::StatusOr<Job> GetJob(const std::string& job_id, const CallOptions& call = {}) const;
+  absl::StatusOr<JobList> ListJobs(const ListJobsRequest& request = {}, const CallOptions& call = {}) const;
+  // Until the job is final, or DEADLINE_EXCEEDED at the call's deadline while
+  // the job keeps running.
+  absl::StatusOr<Job> WaitJob(const std::string& job_id, const CallOptions& call = {}) const;
+  // A queued job ends CANCELLED at once, a running one soon after (WaitJob).
+  absl::StatusOr<Job> CancelJob(const std::string& job_id, const CallOptions& call = {}) const;
+  // Calls `on_update` with every update until the job is final and returns
+  // that final job; `on_update` returning false stops (CANCELLED). Updates at
+  // most `max_updates_per_s` a second (0: the server's 10).
+  absl::StatusOr<Job> WatchJob(const std::string& job_id, const std::function<bool(const Job&)>& on_update,
+                               double max_updates_per_s = 0.0, const CallOptions& call = {}) const;
+  // A succeeded job's latents, decoded when `request` asks (FAILED_PRECONDITION
+  // for a job in any other state).
+  absl::StatusOr<JobResult> GetJobResult(const std::string& job_id, const JobResultRequest& request = {},
+                                         const CallOptions& call = {}) const;
+  absl::StatusOr<CompletionInfo> GetCompletionInfo(const CallOptions& call = {}) const;
+
  private:
   struct Impl;
   explicit MotionPriorClient(std::unique_ptr<Impl> impl);
   std::unique_ptr<Impl> impl_;
+};
+
+// An open UploadPointClouds stream (MotionPriorClient::StartUpload). Frames
+// are buffered into chunks (UploadOptions) and sent as they fill. Not
+// thread-safe; destroying it before Finish abandons the upload (no job).
+class FrameUploader {
+ public:
+  ~FrameUploader();
+  FrameUploader(const FrameUploader&) = delete;
+  FrameUploader& operator=(const FrameUploader&) = delete;
+
+  // Fails once the server has ended the stream (e.g. INVALID_ARGUMENT naming
+  // a bad frame); the status is the server's.
+  absl::Status Write(const PointCloudFrame& frame);
+  // Sends what is buffered, closes the stream: the job is submitted.
+  absl::StatusOr<Job> Finish();
+  // Frames written so far.
+  int64_t frames_written() const;
+
+ private:
+  friend class MotionPriorClient;
+  struct State;
+  explicit FrameUploader(std::unique_ptr<State> state);
+  absl::Status SendChunk();
+  std::unique_ptr<State> state_;
 };
 
 }  // namespace motionprior::client

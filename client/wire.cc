@@ -113,4 +113,97 @@ ModelInfo FromProto(const v1::ModelInfo& in) {
   return out;
 }
 
+void ToProto(const PointCloudFrame& in, v1::PointCloudFrame* out) {
+  out->set_timestamp_s(in.timestamp_s);
+  out->mutable_points_m()->add_shape(in.num_points());
+  out->mutable_points_m()->add_shape(3);
+  out->mutable_points_m()->mutable_values()->Assign(in.points_m.begin(), in.points_m.end());
+}
+
+void ToProto(const CompletionOptions& in, v1::CompletionOptions* out) {
+  out->set_max_iterations(in.max_iterations);
+  out->set_learning_rate(in.learning_rate);
+  if (in.prior_weight) out->set_prior_weight(*in.prior_weight);
+  if (in.function_tolerance) out->set_function_tolerance(*in.function_tolerance);
+  out->set_patience(in.patience);
+  if (in.optimize_betas) out->set_optimize_betas(*in.optimize_betas);
+}
+
+v1::JobState ToProto(JobState state) {
+  switch (state) {
+    case JobState::kQueued:
+      return v1::JOB_STATE_QUEUED;
+    case JobState::kRunning:
+      return v1::JOB_STATE_RUNNING;
+    case JobState::kSucceeded:
+      return v1::JOB_STATE_SUCCEEDED;
+    case JobState::kFailed:
+      return v1::JOB_STATE_FAILED;
+    case JobState::kCancelled:
+      return v1::JOB_STATE_CANCELLED;
+    default:
+      return v1::JOB_STATE_UNSPECIFIED;
+  }
+}
+
+JobState FromProto(v1::JobState state) {
+  switch (state) {
+    case v1::JOB_STATE_QUEUED:
+      return JobState::kQueued;
+    case v1::JOB_STATE_RUNNING:
+      return JobState::kRunning;
+    case v1::JOB_STATE_SUCCEEDED:
+      return JobState::kSucceeded;
+    case v1::JOB_STATE_FAILED:
+      return JobState::kFailed;
+    case v1::JOB_STATE_CANCELLED:
+      return JobState::kCancelled;
+    default:
+      return JobState::kUnspecified;
+  }
+}
+
+Job FromProto(const v1::Job& in) {
+  Job out;
+  out.job_id = in.job_id();
+  out.state = FromProto(in.state());
+  out.name = in.name();
+  out.request_id = in.request_id();
+  out.create_time_s = in.create_time_s();
+  out.start_time_s = in.start_time_s();
+  out.end_time_s = in.end_time_s();
+  out.num_frames = in.num_frames();
+  out.num_points = in.num_points();
+  out.duration_s = in.duration_s();
+  const v1::JobProgress& p = in.progress();
+  out.progress = {p.fraction(), p.stage(),      p.iteration(), p.max_iterations(),
+                  p.loss(),     p.chamfer_mm(), p.elapsed_s(), p.eta_s()};
+  out.cancel_requested = in.cancel_requested();
+  out.attempts = in.attempts();
+  if (in.error_code() != 0) out.error = absl::Status(static_cast<absl::StatusCode>(in.error_code()), in.error_message());
+  const v1::CompletionSummary& s = in.summary();
+  out.summary = {s.termination(),      s.iterations(), s.initial_chamfer_mm(), s.final_chamfer_mm(),
+                 s.init_s(),           s.run_s(),      s.used_init_encoder()};
+  if (in.has_latents()) out.latents = FromProto(in.latents());
+  out.queue_wait_s = in.queue_wait_s();
+  out.expire_time_s = in.expire_time_s();
+  return out;
+}
+
+CompletionInfo FromProto(const v1::CompletionInfo& in) {
+  CompletionInfo out;
+  const v1::CompletionLimits& l = in.limits();
+  out.limits = {l.max_frames(), l.max_points_per_frame(), l.max_total_points(), l.max_duration_s(),
+                l.max_iterations()};
+  out.queue_capacity = in.queue_capacity();
+  out.workers = in.workers();
+  out.torch_threads = in.torch_threads();
+  out.queued = in.queued();
+  out.running = in.running();
+  out.init_encoder = in.init_encoder();
+  out.retention_s = in.retention_s();
+  out.default_iterations = in.default_iterations();
+  return out;
+}
+
 }  // namespace motionprior::client

@@ -21,6 +21,12 @@ Latents FromProto(const v1::Latents& in);
 void ToProto(const DecodeOutputs& in, v1::DecodeOutputs* out);
 DecodedMotion FromProto(const v1::DecodedMotion& in);
 ModelInfo FromProto(const v1::ModelInfo& in);
+void ToProto(const PointCloudFrame& in, v1::PointCloudFrame* out);
+void ToProto(const CompletionOptions& in, v1::CompletionOptions* out);
+v1::JobState ToProto(JobState state);
+JobState FromProto(v1::JobState state);
+Job FromProto(const v1::Job& in);
+CompletionInfo FromProto(const v1::CompletionInfo& in);
 
 }  // namespace motionprior::client
 

@@ -13,7 +13,7 @@ packages=(
   libtorch-dev libopenblas0-openmp
   libgrpc++-dev protobuf-compiler-grpc libprotobuf-dev protobuf-compiler grpc-proto
   libeigen3-dev libspdlog-dev libabsl-dev libcli11-dev nlohmann-json3-dev
-  libzip-dev zlib1g-dev libnanoflann-dev
+  libzip-dev zlib1g-dev libnanoflann-dev libsqlite3-dev
   libgtest-dev libgmock-dev libbenchmark-dev
 )
 

@@ -1,5 +1,14 @@
 # The gRPC service: conversion layer, service, health/reflection, server life
 # cycle (motionprior_server_lib) and the motionprior-server program.
+# Completion jobs: their store (SQLite, libsqlite3-dev in deploy/setup.sh)
+# and life cycle, independent of the work a job does (no libtorch).
+find_package(SQLite3 REQUIRED)
+add_library(motionprior_jobs STATIC job_store.cc job_manager.cc completion_input.cc)
+motionprior_target_defaults(motionprior_jobs)
+target_link_libraries(motionprior_jobs
+  PUBLIC motionprior_proto absl::status absl::statusor
+  PRIVATE SQLite::SQLite3 spdlog::spdlog absl::strings absl::str_format)
+
 add_library(motionprior_server_lib STATIC grpc_status.cc server_config.cc convert.cc work_limiter.cc request_log.cc
             motion_prior_service.cc server.cc)
 motionprior_target_defaults(motionprior_server_lib)

@@ -1,8 +1,10 @@
 // motionprior-server: serves a trained motion prior over gRPC
-// (motionprior.v1.MotionPrior, grpc.health.v1, reflection).
+// (motionprior.v1.MotionPrior, motionprior.v1.MotionCompletion jobs kept in
+// a SQLite store, grpc.health.v1, reflection).
 //
 //   motionprior-server                                   # models/prior.ckpt + models/open_body.npz on 127.0.0.1:50051
 //   motionprior-server --config server.json --address 0.0.0.0:50051
+//   motionprior-server --job_store /var/lib/motionprior/jobs.sqlite --completion_workers 1
 //
 // Flags override the config file, which overrides the defaults.
 // Exit codes: 0 clean shutdown, 1 could not load or serve, 2 bad flags/config.
@@ -36,9 +38,18 @@ int main(int argc, char** argv) {
   auto* max_ts = app.add_option("--max_timestamps", flags.limits.max_timestamps, "timestamps per Decode request");
   auto* max_vertices = app.add_option("--max_vertices", flags.limits.max_vertices, "frames x vertices per response");
   auto* max_bytes = app.add_option("--max_message_bytes", flags.limits.max_message_bytes, "bytes per message");
+  ms::CompletionConfig& c = flags.completion;
+  auto* store = app.add_option("--job_store", c.store,
+                               std::string("completion jobs' SQLite file (default ") + ms::kDefaultJobStore + ")");
+  auto* encoder = app.add_option("--init_encoder", c.init_encoder, "completion initialization encoder (.ckpt)");
+  auto* job_workers = app.add_option("--completion_workers", c.workers, "completion jobs run at once");
+  auto* job_threads = app.add_option("--completion_torch_threads", c.torch_threads, "libtorch threads per job");
+  auto* queue = app.add_option("--completion_queue", c.queue_capacity, "completion jobs that may wait");
+  auto* retention = app.add_option("--retention_s", c.retention_s, "seconds finished jobs are kept");
   CLI11_PARSE(app, argc, argv);
 
   ms::ServerConfig config;
+  config.completion.store = ms::kDefaultJobStore;  // Durable unless the file or a flag says otherwise.
   if (!config_path.empty()) {
     if (absl::Status s = ms::LoadServerConfigFile(config_path, &config); !s.ok()) {
       std::cerr << "motionprior-server: " << s.message() << "\n";
@@ -57,6 +68,12 @@ int main(int argc, char** argv) {
   if (*max_ts) config.limits.max_timestamps = flags.limits.max_timestamps;
   if (*max_vertices) config.limits.max_vertices = flags.limits.max_vertices;
   if (*max_bytes) config.limits.max_message_bytes = flags.limits.max_message_bytes;
+  if (*store) config.completion.store = c.store;
+  if (*encoder) config.completion.init_encoder = c.init_encoder;
+  if (*job_workers) config.completion.workers = c.workers;
+  if (*job_threads) config.completion.torch_threads = c.torch_threads;
+  if (*queue) config.completion.queue_capacity = c.queue_capacity;
+  if (*retention) config.completion.retention_s = c.retention_s;
   if (absl::Status s = config.Validate(); !s.ok()) {
     std::cerr << "motionprior-server: " << s.message() << "\n";
     return 2;

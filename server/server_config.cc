@@ -54,6 +54,26 @@ absl::Status ServiceLimits::Validate() const {
   return absl::OkStatus();
 }
 
+absl::Status CompletionConfig::Validate() const {
+  MP_RETURN_IF_ERROR(Positive(workers, "completion.workers"));
+  MP_RETURN_IF_ERROR(Positive(torch_threads, "completion.torch_threads"));
+  if (nice < 0 || nice > 19) return absl::InvalidArgumentError(absl::StrCat("completion.nice: must be in [0, 19], got ", nice));
+  MP_RETURN_IF_ERROR(Positive(queue_capacity, "completion.queue_capacity"));
+  MP_RETURN_IF_ERROR(Positive(retention_s, "completion.retention_s"));
+  MP_RETURN_IF_ERROR(Positive(max_attempts, "completion.max_attempts"));
+  MP_RETURN_IF_ERROR(Positive(default_iterations, "completion.default_iterations"));
+  MP_RETURN_IF_ERROR(Positive(max_frames, "completion.max_frames"));
+  MP_RETURN_IF_ERROR(Positive(max_points_per_frame, "completion.max_points_per_frame"));
+  MP_RETURN_IF_ERROR(Positive(max_total_points, "completion.max_total_points"));
+  MP_RETURN_IF_ERROR(Positive(max_duration_s, "completion.max_duration_s"));
+  MP_RETURN_IF_ERROR(Positive(max_iterations, "completion.max_iterations"));
+  if (default_iterations > max_iterations) {
+    return absl::InvalidArgumentError(absl::StrCat("completion.default_iterations: ", default_iterations,
+                                                   " exceeds completion.max_iterations ", max_iterations));
+  }
+  return absl::OkStatus();
+}
+
 absl::Status ServerConfig::Validate() const {
   if (address.empty()) return absl::InvalidArgumentError("address: must be host:port");
   if (checkpoint.empty()) return absl::InvalidArgumentError("checkpoint: must name a .ckpt file");
@@ -65,6 +85,7 @@ absl::Status ServerConfig::Validate() const {
   if (!(shutdown_grace_s >= 0)) return absl::InvalidArgumentError("shutdown_grace_s: must be >= 0");
   MP_RETURN_IF_ERROR(Positive(keepalive_time_ms, "keepalive_time_ms"));
   MP_RETURN_IF_ERROR(Positive(keepalive_timeout_ms, "keepalive_timeout_ms"));
+  MP_RETURN_IF_ERROR(completion.Validate());
   return limits.Validate();
 }
 
@@ -85,7 +106,7 @@ absl::Status ApplyServerConfigJson(const std::string& json_text, const std::stri
   MP_RETURN_IF_ERROR(RejectUnknown(root,
                                    {"address", "checkpoint", "body_model", "workers", "torch_threads",
                                     "shutdown_grace_s", "keepalive_time_ms", "keepalive_timeout_ms", "log_level",
-                                    "limits"},
+                                    "limits", "completion"},
                                    source));
   MP_RETURN_IF_ERROR(Read(root, "address", source, &config->address));
   MP_RETURN_IF_ERROR(Read(root, "checkpoint", source, &config->checkpoint));
@@ -110,6 +131,31 @@ absl::Status ApplyServerConfigJson(const std::string& json_text, const std::stri
     MP_RETURN_IF_ERROR(Read(*it, "max_message_bytes", where, &l.max_message_bytes));
     MP_RETURN_IF_ERROR(Read(*it, "max_sample_count", where, &l.max_sample_count));
     MP_RETURN_IF_ERROR(Read(*it, "max_duration_s", where, &l.max_duration_s));
+  }
+  if (auto it = root.find("completion"); it != root.end()) {
+    const std::string where = source + ": completion";
+    if (!it->is_object()) return absl::InvalidArgumentError(absl::StrCat(where, ": expected an object"));
+    MP_RETURN_IF_ERROR(RejectUnknown(*it,
+                                     {"init_encoder", "store", "workers", "torch_threads", "nice", "queue_capacity",
+                                      "retention_s", "max_attempts", "default_iterations", "max_frames",
+                                      "max_points_per_frame", "max_total_points", "max_duration_s",
+                                      "max_iterations"},
+                                     where));
+    CompletionConfig& c = config->completion;
+    MP_RETURN_IF_ERROR(Read(*it, "init_encoder", where, &c.init_encoder));
+    MP_RETURN_IF_ERROR(Read(*it, "store", where, &c.store));
+    MP_RETURN_IF_ERROR(Read(*it, "workers", where, &c.workers));
+    MP_RETURN_IF_ERROR(Read(*it, "torch_threads", where, &c.torch_threads));
+    MP_RETURN_IF_ERROR(Read(*it, "nice", where, &c.nice));
+    MP_RETURN_IF_ERROR(Read(*it, "queue_capacity", where, &c.queue_capacity));
+    MP_RETURN_IF_ERROR(Read(*it, "retention_s", where, &c.retention_s));
+    MP_RETURN_IF_ERROR(Read(*it, "max_attempts", where, &c.max_attempts));
+    MP_RETURN_IF_ERROR(Read(*it, "default_iterations", where, &c.default_iterations));
+    MP_RETURN_IF_ERROR(Read(*it, "max_frames", where, &c.max_frames));
+    MP_RETURN_IF_ERROR(Read(*it, "max_points_per_frame", where, &c.max_points_per_frame));
+    MP_RETURN_IF_ERROR(Read(*it, "max_total_points", where, &c.max_total_points));
+    MP_RETURN_IF_ERROR(Read(*it, "max_duration_s", where, &c.max_duration_s));
+    MP_RETURN_IF_ERROR(Read(*it, "max_iterations", where, &c.max_iterations));
   }
   return absl::OkStatus();
 }

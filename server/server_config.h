@@ -6,7 +6,8 @@
 // overridden by command-line flags:
 //
 //   {"address": "0.0.0.0:50051", "checkpoint": "models/prior.ckpt",
-//    "limits": {"max_frames": 20000}, "workers": 2}
+//    "limits": {"max_frames": 20000}, "workers": 2,
+//    "completion": {"store": "/var/lib/motionprior/jobs.sqlite", "workers": 1}}
 #ifndef MOTIONPRIOR_SERVER_SERVER_CONFIG_H_
 #define MOTIONPRIOR_SERVER_SERVER_CONFIG_H_
 
@@ -37,6 +38,46 @@ struct ServiceLimits {
   absl::Status Validate() const;
 };
 
+// motionprior-server's job store when neither the config file nor a flag
+// names one (relative to the working directory; out/ is not versioned).
+inline constexpr char kDefaultJobStore[] = "out/jobs.sqlite";
+
+// Completion jobs (the MotionCompletion service): per-job limits, the queue,
+// the workers and the job store.
+struct CompletionConfig {
+  // The initialization encoder trained for the prior; when the file is
+  // missing the server warns and completes with z_init = 0.
+  std::string init_encoder = "models/completion_encoder.ckpt";
+  // SQLite file holding job records, inputs and results (its folder is
+  // created). One server per store: a second one is refused. Empty: in
+  // memory, nothing survives a restart (tests; motionprior-server's default
+  // is kDefaultJobStore).
+  std::string store;
+  // Jobs run at once, each on its own thread with `torch_threads` libtorch
+  // threads, at niceness `nice` so that Encode / Decode (niceness 0) win the
+  // cores when both want them.
+  int workers = 1;
+  int torch_threads = 1;
+  int nice = 10;
+  // Jobs that may wait; Complete beyond it answers RESOURCE_EXHAUSTED.
+  int queue_capacity = 16;
+  // Seconds a finished job (record, input, result) is kept.
+  double retention_s = 7 * 24 * 3600.0;
+  // Runs a job may start: one interrupted by a crash re-runs after the
+  // restart until it has started this many times, then ends FAILED.
+  int max_attempts = 2;
+  // Iterations of a job whose options do not say.
+  int64_t default_iterations = 100;
+  // Per-job limits (RESOURCE_EXHAUSTED naming the field beyond them).
+  int64_t max_frames = 600;
+  int64_t max_points_per_frame = 20000;
+  int64_t max_total_points = 4000000;
+  double max_duration_s = 60.0;
+  int64_t max_iterations = 2000;
+
+  absl::Status Validate() const;
+};
+
 struct ServerConfig {
   // host:port to listen on; port 0 picks a free port (tests).
   std::string address = "127.0.0.1:50051";
@@ -57,6 +98,7 @@ struct ServerConfig {
   // spdlog level: trace, debug, info, warn, error, off.
   std::string log_level = "info";
   ServiceLimits limits;
+  CompletionConfig completion;
 
   absl::Status Validate() const;
   // workers / torch_threads with 0 resolved against `cores`.

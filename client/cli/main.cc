@@ -7,17 +7,25 @@
 //   motionprior decode walk_latents.npz --fps 30 -o walk.bvh
 //   motionprior decode walk_latents.npz --timestamps 0,0.1,0.37 --joints -o poses.csv
 //   motionprior sample --count 2 --duration_s 4 --seed 7 -o sample.bvh
+//   motionprior complete clouds.npz --fps 30 --wait -o walk.bvh   # submit, progress bar, result
+//   motionprior complete scans/ --input-fps 10                    # folder of .ply/.xyz: prints the job id
+//   motionprior jobs list --state running,queued
+//   motionprior jobs get|wait|cancel JOB_ID
+//   motionprior jobs result JOB_ID --fps 30 -o walk.bvh --latents walk_latents.npz
+//   motionprior jobs info                                         # limits, queue, init encoder
 //
 // Common flags: --target host:port (default $MOTIONPRIOR_TARGET or
 // 127.0.0.1:50051), --timeout_s, --json (print the result as JSON on stdout).
-// File formats: client/cli/motion_files.h. BVH / AMC / AMASS input and corpus
+// File formats: client/cli/motion_files.h and (completion input)
+// client/cli/point_cloud_files.h. BVH / AMC / AMASS input and corpus
 // clips are handed to motionprior-encode-file (a tool that links core's
 // importers), found beside this program or on PATH.
 //
 // Exit codes: 0 success (health: SERVING); 1 other error; 2 bad usage or
 // invalid input (INVALID_ARGUMENT); 3 file not found; 4 server unreachable or
 // too slow (UNAVAILABLE, DEADLINE_EXCEEDED); 5 over a server limit
-// (RESOURCE_EXHAUSTED); 6 health: not serving.
+// (RESOURCE_EXHAUSTED); 6 health: not serving; 7 the job FAILED; 8 the job
+// was CANCELLED (complete --wait, jobs wait / result).
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
@@ -25,9 +33,13 @@
 #include <filesystem>
 #include <cstdlib>
 #include <iostream>
+#include <map>
 
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_split.h"
+#include "client/cli/job_output.h"
 #include "client/cli/motion_files.h"
+#include "client/cli/point_cloud_files.h"
 #include "client/motionprior_client.h"
 
 namespace {
@@ -36,7 +48,7 @@ namespace cl = ::motionprior::client;
 namespace cli = ::motionprior::cli;
 
 constexpr int kExitOk = 0, kExitError = 1, kExitInvalid = 2, kExitNotFound = 3, kExitUnavailable = 4,
-              kExitLimit = 5, kExitNotServing = 6;
+              kExitLimit = 5, kExitNotServing = 6, kExitJobFailed = 7, kExitJobCancelled = 8;
 
 int ExitCode(const absl::Status& s) {
   switch (s.code()) {
@@ -211,30 +223,261 @@ struct DecodeArgs {
   bool joints = false, vertices = false;
 };
 
+// The timestamps of --timestamps / --timestamps_file (empty with --fps).
+// `required`: exactly one of the three must be given, else at most one.
+absl::StatusOr<std::vector<double>> TimestampsFromFlags(double fps, const std::string& timestamps,
+                                                        const std::string& timestamps_file, bool required) {
+  const int sources = (fps > 0) + !timestamps.empty() + !timestamps_file.empty();
+  if (sources > 1 || (required && sources == 0)) {
+    return absl::InvalidArgumentError("give exactly one of --fps, --timestamps, --timestamps_file");
+  }
+  if (timestamps.empty() && timestamps_file.empty()) return std::vector<double>();
+  absl::StatusOr<std::string> text =
+      timestamps_file.empty() ? absl::StatusOr<std::string>(timestamps) : cli::ReadTextFile(timestamps_file);
+  if (!text.ok()) return text.status();
+  return cli::ParseTimestamps(*text, timestamps_file.empty() ? "--timestamps" : timestamps_file);
+}
+
 int RunDecode(const Common& common, const DecodeArgs& a) {
   absl::StatusOr<cl::RotationFormat> format = cl::ParseRotationFormat(a.rotation_format);
   if (!format.ok()) return Fail(format.status());
   absl::StatusOr<cl::Latents> latents = cli::ReadLatentsFile(a.latents);
   if (!latents.ok()) return Fail(latents.status());
-  const int sources = (a.fps > 0) + !a.timestamps.empty() + !a.timestamps_file.empty();
-  if (sources != 1) return Fail(absl::InvalidArgumentError("give exactly one of --fps, --timestamps, --timestamps_file"));
+  absl::StatusOr<std::vector<double>> t = TimestampsFromFlags(a.fps, a.timestamps, a.timestamps_file, true);
+  if (!t.ok()) return Fail(t.status());
   auto client = Connect(common);
   if (!client.ok()) return Fail(client.status());
   const cl::DecodeOutputs outputs = OutputsFor(a.output, a.joints, a.vertices, *format);
-  absl::StatusOr<cl::DecodedMotion> decoded;
-  if (a.fps > 0) {
-    decoded = (*client)->DecodeAtFps(*latents, a.fps, outputs);
-  } else {
-    absl::StatusOr<std::string> text = a.timestamps_file.empty() ? absl::StatusOr<std::string>(a.timestamps)
-                                                                 : cli::ReadTextFile(a.timestamps_file);
-    if (!text.ok()) return Fail(text.status());
-    absl::StatusOr<std::vector<double>> t =
-        cli::ParseTimestamps(*text, a.timestamps_file.empty() ? "--timestamps" : a.timestamps_file);
-    if (!t.ok()) return Fail(t.status());
-    decoded = (*client)->Decode(*latents, *t, outputs);
-  }
+  absl::StatusOr<cl::DecodedMotion> decoded =
+      a.fps > 0 ? (*client)->DecodeAtFps(*latents, a.fps, outputs) : (*client)->Decode(*latents, *t, outputs);
   if (!decoded.ok()) return Fail(decoded.status());
   return WriteDecoded(common, a.output, *decoded);
+}
+
+// ---- Completion jobs ----
+
+// What to do with a succeeded job's result (complete --wait, jobs result).
+struct ResultArgs {
+  std::string output, latents_output, timestamps, timestamps_file, rotation_format = "6d";
+  double fps = 0;
+  bool joints = false, vertices = false;
+};
+
+void AddResultFlags(CLI::App* command, ResultArgs* a) {
+  command->add_option("-o,--output", a->output, "decoded motion (.bvh, .csv, .npz, .json)");
+  command->add_option("--latents", a->latents_output, "also write the latents (.npz or .json)");
+  command->add_option("--fps", a->fps, "decode at this rate over the input's time span (default 30 with -o)");
+  command->add_option("--timestamps", a->timestamps, "decode at these seconds instead, e.g. 0,0.1,0.37");
+  command->add_option("--timestamps_file", a->timestamps_file, "file of seconds (one per line or commas)");
+  command->add_option("--rotation_format", a->rotation_format, "6d, axis_angle or matrix");
+  command->add_flag("--joints", a->joints, "also the 22 joint positions");
+  command->add_flag("--vertices", a->vertices, "also the mesh vertices (.npz / .json)");
+}
+
+// A final job that did not succeed: its error, and the exit code for it.
+int FailJob(const cl::Job& job) {
+  std::fprintf(stderr, "motionprior: job %s %s: %s\n", job.job_id.c_str(), cl::JobStateName(job.state),
+               std::string(job.error.message()).c_str());
+  return job.state == cl::JobState::kCancelled ? kExitJobCancelled : kExitJobFailed;
+}
+
+int WriteJobResult(const Common& common, const cl::MotionPriorClient& client, const cl::Job& job,
+                   const ResultArgs& a) {
+  if (job.state != cl::JobState::kSucceeded) return FailJob(job);
+  absl::StatusOr<cl::RotationFormat> format = cl::ParseRotationFormat(a.rotation_format);
+  if (!format.ok()) return Fail(format.status());
+  absl::StatusOr<std::vector<double>> t = TimestampsFromFlags(a.fps, a.timestamps, a.timestamps_file, false);
+  if (!t.ok()) return Fail(t.status());
+  cl::JobResultRequest request;
+  if (!a.output.empty()) {
+    request.timestamps_s = *t;
+    request.fps = t->empty() && a.fps <= 0 ? 30.0 : a.fps;
+    request.outputs = OutputsFor(a.output, a.joints, a.vertices, *format);
+  }
+  absl::StatusOr<cl::JobResult> result = client.GetJobResult(job.job_id, request);
+  if (!result.ok()) return Fail(result.status());
+  if (!a.latents_output.empty()) {
+    if (absl::Status s = cli::WriteLatentsFile(a.latents_output, result->latents); !s.ok()) return Fail(s);
+  }
+  if (result->decoded) {
+    if (absl::Status s = cli::WriteDecodedFile(a.output, *result->decoded); !s.ok()) return Fail(s);
+  }
+  if (common.json) {
+    nlohmann::json out = {{"job", cli::JobToJson(result->job)}, {"latents", cli::LatentsToJson(result->latents)}};
+    if (result->decoded) out["decoded"] = cli::DecodedToJson(*result->decoded);
+    PrintJson(out);
+    return kExitOk;
+  }
+  const cl::CompletionSummary& s = result->job.summary;
+  std::printf("job %s: %s after %lld iterations, Chamfer %.2f -> %.2f mm in %.2f s", job.job_id.c_str(),
+              s.termination.c_str(), (long long)s.iterations, s.initial_chamfer_mm, s.final_chamfer_mm, s.run_s);
+  if (result->decoded) {
+    std::printf("; %zu frames -> %s", result->decoded->motion.timestamps_s.size(), a.output.c_str());
+  }
+  if (!a.latents_output.empty()) std::printf("; latents -> %s", a.latents_output.c_str());
+  std::printf("\n");
+  return kExitOk;
+}
+
+// Follows a job with WatchJob until it is final, drawing the progress bar.
+absl::StatusOr<cl::Job> WatchWithProgress(const cl::MotionPriorClient& client, const std::string& job_id,
+                                          double timeout_s) {
+  cli::ProgressBar bar(stderr);
+  absl::StatusOr<cl::Job> job = client.WatchJob(
+      job_id,
+      [&bar](const cl::Job& update) {
+        bar.Update(update);
+        return true;
+      },
+      0.0, {.timeout_s = timeout_s});
+  bar.Done();
+  if (absl::IsDeadlineExceeded(job.status())) {
+    return absl::DeadlineExceededError(absl::StrCat("job ", job_id, " is still running after ", timeout_s,
+                                                    " s (--wait_timeout_s); follow it with `motionprior jobs wait ",
+                                                    job_id, "`"));
+  }
+  return job;
+}
+
+struct CompleteArgs {
+  std::string input, name;
+  double input_fps = 0;
+  int64_t iterations = 0, patience = 0;
+  double learning_rate = 0, prior_weight = -1, tolerance = -1;
+  bool wait = false;
+  double wait_timeout_s = 3600;
+  ResultArgs result;
+};
+
+int RunComplete(const Common& common, CompleteArgs a) {
+  absl::StatusOr<std::vector<cl::PointCloudFrame>> frames =
+      cli::ReadPointClouds(a.input, {.input_fps = a.input_fps});
+  if (!frames.ok()) return Fail(frames.status());
+  if (!a.wait && (!a.result.output.empty() || !a.result.latents_output.empty())) {
+    return Fail(absl::InvalidArgumentError(
+        "-o / --latents need --wait (or fetch the result later: motionprior jobs result JOB_ID -o FILE)"));
+  }
+  if (a.wait && a.result.output.empty() && a.result.latents_output.empty()) {
+    // The result goes somewhere by default: INPUT's name + ".completed.bvh".
+    std::filesystem::path input(a.input);
+    if (input.filename().empty()) input = input.parent_path();
+    a.result.output = input.stem().string() + ".completed.bvh";
+  }
+  auto client = Connect(common);
+  if (!client.ok()) return Fail(client.status());
+  cl::CompleteRequest request;
+  request.frames = std::move(*frames);
+  request.name = a.name.empty() ? std::filesystem::path(a.input).filename().string() : a.name;
+  request.options.max_iterations = a.iterations;
+  request.options.learning_rate = a.learning_rate;
+  if (a.prior_weight >= 0) request.options.prior_weight = a.prior_weight;
+  request.options.patience = a.patience;
+  if (a.tolerance >= 0) request.options.function_tolerance = a.tolerance;
+  absl::StatusOr<cl::Job> job = (*client)->Complete(request);
+  if (!job.ok()) return Fail(job.status());
+  if (!a.wait) {
+    if (common.json) {
+      PrintJson(cli::JobToJson(*job));
+    } else {
+      std::printf("%s\n", job->job_id.c_str());
+    }
+    return kExitOk;
+  }
+  std::fprintf(stderr, "job %s: %lld frames, %lld points\n", job->job_id.c_str(), (long long)job->num_frames,
+               (long long)job->num_points);
+  absl::StatusOr<cl::Job> final_job = WatchWithProgress(**client, job->job_id, a.wait_timeout_s);
+  if (!final_job.ok()) return Fail(final_job.status());
+  return WriteJobResult(common, **client, *final_job, a.result);
+}
+
+struct JobsArgs {
+  std::string job_id, states, page_token;
+  int page_size = 0;
+  bool all = false, wait = false, progress = false;
+  double wait_timeout_s = 3600;
+  ResultArgs result;
+};
+
+int RunJobsList(const Common& common, const cl::MotionPriorClient& client, const JobsArgs& a) {
+  cl::ListJobsRequest request;
+  for (absl::string_view name : absl::StrSplit(a.states, ',', absl::SkipEmpty())) {
+    absl::StatusOr<cl::JobState> state = cl::ParseJobState(std::string(name));
+    if (!state.ok()) return Fail(state.status());
+    request.states.push_back(*state);
+  }
+  request.page_size = a.page_size;
+  request.page_token = a.page_token;
+  nlohmann::json json = nlohmann::json::array();
+  while (true) {
+    absl::StatusOr<cl::JobList> page = client.ListJobs(request);
+    if (!page.ok()) return Fail(page.status());
+    for (const cl::Job& job : page->jobs) {
+      if (common.json) {
+        json.push_back(cli::JobToJson(job));
+      } else {
+        std::printf("%s\n", cli::JobLine(job).c_str());
+      }
+    }
+    if (page->next_page_token.empty()) break;
+    if (!a.all) {
+      if (!common.json) std::printf("(more: --page_token %s, or --all)\n", page->next_page_token.c_str());
+      break;
+    }
+    request.page_token = page->next_page_token;
+  }
+  if (common.json) PrintJson(json);
+  return kExitOk;
+}
+
+int PrintJob(const Common& common, const cl::Job& job) {
+  if (common.json) {
+    PrintJson(cli::JobToJson(job));
+  } else {
+    std::printf("%s", cli::JobDetails(job).c_str());
+  }
+  return kExitOk;
+}
+
+int RunJobs(const Common& common, CLI::App* jobs, const JobsArgs& a) {
+  auto client = Connect(common);
+  if (!client.ok()) return Fail(client.status());
+  const cl::MotionPriorClient& c = **client;
+  const std::string command = jobs->get_subcommands().front()->get_name();
+  if (command == "list") return RunJobsList(common, c, a);
+  if (command == "info") {
+    absl::StatusOr<cl::CompletionInfo> info = c.GetCompletionInfo();
+    if (!info.ok()) return Fail(info.status());
+    if (common.json) {
+      PrintJson(cli::CompletionInfoToJson(*info));
+      return kExitOk;
+    }
+    const cl::CompletionLimits& l = info->limits;
+    std::printf("completion: %d workers x %d torch threads, queue %d (%d queued, %d running), default %lld iterations\n"
+                "  init encoder: %s\n  limits: %lld frames, %lld points per frame, %lld points, %.0f s, %lld iterations\n"
+                "  finished jobs kept %.0f s\n",
+                info->workers, info->torch_threads, info->queue_capacity, info->queued, info->running,
+                (long long)info->default_iterations, info->init_encoder.empty() ? "none (z_init = 0)" : info->init_encoder.c_str(),
+                (long long)l.max_frames, (long long)l.max_points_per_frame, (long long)l.max_total_points,
+                l.max_duration_s, (long long)l.max_iterations, info->retention_s);
+    return kExitOk;
+  }
+  absl::StatusOr<cl::Job> job;
+  if (command == "get") {
+    job = c.GetJob(a.job_id);
+  } else if (command == "cancel") {
+    job = c.CancelJob(a.job_id);
+    if (job.ok() && a.wait && !cl::IsFinal(job->state)) job = c.WaitJob(a.job_id, {.timeout_s = a.wait_timeout_s});
+  } else if (command == "wait") {
+    job = a.progress ? WatchWithProgress(c, a.job_id, a.wait_timeout_s) : c.WaitJob(a.job_id, {.timeout_s = a.wait_timeout_s});
+  } else if (command == "result") {
+    job = c.GetJob(a.job_id);
+    if (!job.ok()) return Fail(job.status());
+    return WriteJobResult(common, c, *job, a.result);
+  }
+  if (!job.ok()) return Fail(job.status());
+  PrintJob(common, *job);
+  if (command == "wait" && job->state != cl::JobState::kSucceeded) return FailJob(*job);
+  return kExitOk;
 }
 
 struct SampleArgs {
@@ -330,6 +573,48 @@ int main(int argc, char** argv) {
   sample->add_option("--fps", sample_args.fps, "decode rate (0 with .npz output: latents only)");
   sample->add_option("-o,--output", sample_args.output, "output; several samples get _0, _1, ... suffixes");
 
+  CompleteArgs complete_args;
+  CLI::App* complete = app.add_subcommand(
+      "complete", "point clouds (.npz, or a folder of .ply / .xyz) -> a completion job; --wait: progress and result");
+  complete->add_option("input", complete_args.input, "point clouds: .npz or a folder of .ply / .xyz files")->required();
+  complete->add_option("--input-fps,--input_fps", complete_args.input_fps,
+                       "frame rate of an input without timestamps (timestamps.txt / \"timestamps\")");
+  complete->add_option("--name", complete_args.name, "job name (default: the input's file name)");
+  complete->add_option("--iterations", complete_args.iterations, "optimizer iterations (0: the server's default)");
+  complete->add_option("--learning_rate", complete_args.learning_rate, "Adam learning rate (0: default)");
+  complete->add_option("--prior_weight", complete_args.prior_weight, "lambda_prior (default: the server's)");
+  complete->add_option("--tolerance", complete_args.tolerance,
+                       "stop when the loss improved by less than this fraction over --patience iterations");
+  complete->add_option("--patience", complete_args.patience, "iterations the stopping rule looks back (0: default)");
+  complete->add_flag("--wait", complete_args.wait, "follow the job (progress bar on stderr) and write its result");
+  complete->add_option("--wait_timeout_s", complete_args.wait_timeout_s, "how long --wait follows the job, seconds");
+  AddResultFlags(complete, &complete_args.result);
+
+  JobsArgs jobs_args;
+  CLI::App* jobs = app.add_subcommand("jobs", "completion jobs: list, get, wait, cancel, result, info");
+  jobs->require_subcommand(1);
+  CLI::App* jobs_list = jobs->add_subcommand("list", "jobs, newest first");
+  jobs_list->add_option("--state", jobs_args.states, "only these states, e.g. running,queued");
+  jobs_list->add_option("--page_size", jobs_args.page_size, "jobs per page (0: 50)");
+  jobs_list->add_option("--page_token", jobs_args.page_token, "continue after an earlier page");
+  jobs_list->add_flag("--all", jobs_args.all, "follow every page");
+  for (const char* name : {"get", "wait", "cancel", "result"}) {
+    static const std::map<std::string, std::string> help = {
+        {"get", "a job's state, progress and summary"},
+        {"wait", "until the job ends (exit 0 SUCCEEDED, 7 FAILED, 8 CANCELLED, 4 still running at the timeout)"},
+        {"cancel", "cancel a queued or running job"},
+        {"result", "a succeeded job's motion (-o) and/or latents (--latents)"}};
+    CLI::App* sub = jobs->add_subcommand(name, help.at(name));
+    sub->add_option("job_id", jobs_args.job_id, "the job's id (job-...)")->required();
+    if (std::string(name) == "wait" || std::string(name) == "cancel") {
+      sub->add_option("--wait_timeout_s", jobs_args.wait_timeout_s, "seconds to wait");
+    }
+    if (std::string(name) == "wait") sub->add_flag("--progress", jobs_args.progress, "draw a progress bar (WatchJob)");
+    if (std::string(name) == "cancel") sub->add_flag("--wait", jobs_args.wait, "until the job has ended");
+    if (std::string(name) == "result") AddResultFlags(sub, &jobs_args.result);
+  }
+  jobs->add_subcommand("info", "completion limits, queue, workers, init encoder");
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -341,5 +626,7 @@ int main(int argc, char** argv) {
   if (*encode) return RunEncode(common, encode_args);
   if (*decode) return RunDecode(common, decode_args);
   if (*sample) return RunSample(common, sample_args);
+  if (*complete) return RunComplete(common, complete_args);
+  if (*jobs) return RunJobs(common, jobs, jobs_args);
   return kExitInvalid;
 }

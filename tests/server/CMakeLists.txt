@@ -10,15 +10,16 @@ motionprior_target_defaults(make_test_prior)
 target_link_libraries(make_test_prior PRIVATE motionprior_model motionprior_test_support CLI11::CLI11)
 
 motionprior_add_test(server_process_test
-  SOURCES server_process_test.cc tiny_prior.cc
+  SOURCES server_process_test.cc server_process.cc tiny_prior.cc
   LIBS motionprior_model motionprior_client)
 target_compile_definitions(server_process_test PRIVATE MOTIONPRIOR_SERVER_BINARY="$<TARGET_FILE:motionprior-server>")
 add_dependencies(server_process_test motionprior-server)
 
 # The client library, its CLI and the load program must not pull in libtorch.
 add_test(NAME client_links_no_torch
-  COMMAND sh -c "for b in \"$1\" \"$2\"; do if ldd \"$b\" | grep -i torch; then echo \"$b links libtorch\"; exit 1; fi; done"
-          sh $<TARGET_FILE:motionprior> $<$<TARGET_EXISTS:service_load>:$<TARGET_FILE:service_load>>)
+  COMMAND sh -c "for b in \"$@\"; do if ldd \"$b\" | grep -i torch; then echo \"$b links libtorch\"; exit 1; fi; done"
+          sh $<TARGET_FILE:motionprior> $<$<TARGET_EXISTS:service_load>:$<TARGET_FILE:service_load>>
+          $<$<TARGET_EXISTS:jobs_load>:$<TARGET_FILE:jobs_load>>)
 
 motionprior_add_test(cli_test
   SOURCES cli_test.cc tiny_prior.cc
@@ -30,3 +31,9 @@ add_dependencies(cli_test motionprior)
 motionprior_add_test(point_cloud_files_test
   SOURCES point_cloud_files_test.cc
   LIBS motionprior_point_cloud_files)
+
+# The completion job store on real SQLite files.
+find_package(SQLite3 REQUIRED)
+motionprior_add_test(job_store_test
+  SOURCES job_store_test.cc
+  LIBS motionprior_jobs SQLite::SQLite3)

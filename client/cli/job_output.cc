@@ -1,0 +1,169 @@
+#include "client/cli/job_output.h"
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <cmath>
+#include <ctime>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "client/cli/motion_files.h"
+
+namespace motionprior::cli {
+namespace {
+
+using client::Job;
+using client::JobState;
+
+// "2026-12-13 04:25:34" (local time) or "-" for 0.
+std::string TimeOfDay(double seconds_since_epoch) {
+  if (seconds_since_epoch <= 0) return "-";
+  const std::time_t t = static_cast<std::time_t>(seconds_since_epoch);
+  std::tm local{};
+  localtime_r(&t, &local);
+  char text[32];
+  std::strftime(text, sizeof(text), "%Y-%m-%d %H:%M:%S", &local);
+  return text;
+}
+
+}  // namespace
+
+nlohmann::json JobToJson(const Job& job) {
+  const client::JobProgress& p = job.progress;
+  const client::CompletionSummary& s = job.summary;
+  nlohmann::json out = {
+      {"job_id", job.job_id},
+      {"state", client::JobStateName(job.state)},
+      {"name", job.name},
+      {"request_id", job.request_id},
+      {"create_time_s", job.create_time_s},
+      {"start_time_s", job.start_time_s},
+      {"end_time_s", job.end_time_s},
+      {"expire_time_s", job.expire_time_s},
+      {"num_frames", job.num_frames},
+      {"num_points", job.num_points},
+      {"duration_s", job.duration_s},
+      {"queue_wait_s", job.queue_wait_s},
+      {"attempts", job.attempts},
+      {"cancel_requested", job.cancel_requested},
+      {"progress",
+       {{"fraction", p.fraction}, {"stage", p.stage}, {"iteration", p.iteration},
+        {"max_iterations", p.max_iterations}, {"loss", p.loss}, {"chamfer_mm", p.chamfer_mm},
+        {"elapsed_s", p.elapsed_s}, {"eta_s", p.eta_s}}},
+  };
+  if (job.state == JobState::kSucceeded) {
+    out["summary"] = {{"termination", s.termination},
+                      {"iterations", s.iterations},
+                      {"initial_chamfer_mm", s.initial_chamfer_mm},
+                      {"final_chamfer_mm", s.final_chamfer_mm},
+                      {"init_s", s.init_s},
+                      {"run_s", s.run_s},
+                      {"used_init_encoder", s.used_init_encoder}};
+  }
+  if (!job.error.ok()) {
+    out["error"] = {{"code", absl::StatusCodeToString(job.error.code())}, {"message", std::string(job.error.message())}};
+  }
+  if (job.latents) out["latents"] = LatentsToJson(*job.latents);
+  return out;
+}
+
+nlohmann::json CompletionInfoToJson(const client::CompletionInfo& info) {
+  const client::CompletionLimits& l = info.limits;
+  return {{"limits",
+           {{"max_frames", l.max_frames},
+            {"max_points_per_frame", l.max_points_per_frame},
+            {"max_total_points", l.max_total_points},
+            {"max_duration_s", l.max_duration_s},
+            {"max_iterations", l.max_iterations}}},
+          {"queue_capacity", info.queue_capacity},
+          {"workers", info.workers},
+          {"torch_threads", info.torch_threads},
+          {"queued", info.queued},
+          {"running", info.running},
+          {"init_encoder", info.init_encoder},
+          {"retention_s", info.retention_s},
+          {"default_iterations", info.default_iterations}};
+}
+
+std::string JobLine(const Job& job) {
+  std::string line = absl::StrFormat("%-22s %-9s %4d frames %8d points", job.job_id, client::JobStateName(job.state),
+                                     job.num_frames, job.num_points);
+  if (job.state == JobState::kSucceeded) {
+    absl::StrAppendFormat(&line, "  %4d it  %7.1f mm", job.summary.iterations, job.summary.final_chamfer_mm);
+  } else if (job.state == JobState::kRunning) {
+    absl::StrAppendFormat(&line, "  %4d/%d it  %5.1f mm", job.progress.iteration, job.progress.max_iterations,
+                          job.progress.chamfer_mm);
+  }
+  if (!job.name.empty()) absl::StrAppend(&line, "  ", job.name);
+  if (!job.error.ok()) absl::StrAppend(&line, "  (", job.error.message(), ")");
+  return line;
+}
+
+std::string JobDetails(const Job& job) {
+  std::string text = absl::StrFormat("job %s: %s%s\n", job.job_id, client::JobStateName(job.state),
+                                     job.cancel_requested ? " (cancel requested)" : "");
+  if (!job.name.empty()) absl::StrAppend(&text, "  name        ", job.name, "\n");
+  absl::StrAppendFormat(&text, "  input       %d frames, %d points, %.3f s\n", job.num_frames, job.num_points,
+                        job.duration_s);
+  absl::StrAppend(&text, "  created     ", TimeOfDay(job.create_time_s), "\n");
+  if (job.start_time_s > 0) {
+    absl::StrAppendFormat(&text, "  started     %s (queued %.2f s, run %d)\n", TimeOfDay(job.start_time_s),
+                          job.queue_wait_s, job.attempts);
+  }
+  if (job.end_time_s > 0) {
+    absl::StrAppend(&text, "  ended       ", TimeOfDay(job.end_time_s), " (kept until ", TimeOfDay(job.expire_time_s),
+                    ")\n");
+  }
+  const client::JobProgress& p = job.progress;
+  if (job.state == JobState::kRunning || job.state == JobState::kQueued) {
+    absl::StrAppendFormat(&text, "  progress    %s, iteration %d of %d, loss %.5f, Chamfer %.2f mm, ETA %.1f s\n",
+                          p.stage, p.iteration, p.max_iterations, p.loss, p.chamfer_mm, p.eta_s);
+  }
+  if (job.state == JobState::kSucceeded) {
+    const client::CompletionSummary& s = job.summary;
+    absl::StrAppendFormat(&text, "  result      %s after %d iterations, Chamfer %.2f -> %.2f mm, %.2f s%s\n",
+                          s.termination, s.iterations, s.initial_chamfer_mm, s.final_chamfer_mm, s.run_s,
+                          s.used_init_encoder ? "" : " (no init encoder: z_init = 0)");
+  }
+  if (!job.error.ok()) {
+    absl::StrAppend(&text, "  error       ", absl::StatusCodeToString(job.error.code()), ": ", job.error.message(),
+                    "\n");
+  }
+  return text;
+}
+
+ProgressBar::ProgressBar(std::FILE* out) : out_(out), terminal_(isatty(fileno(out)) != 0) {}
+
+void ProgressBar::Update(const Job& job) {
+  const client::JobProgress& p = job.progress;
+  const double fraction = std::clamp(job.state == JobState::kSucceeded ? 1.0 : p.fraction, 0.0, 1.0);
+  const int decile = static_cast<int>(std::floor(fraction * 10));
+  if (!terminal_ && job.state == last_state_ && decile == last_decile_) return;
+  last_state_ = job.state;
+  last_decile_ = decile;
+  constexpr int kWidth = 30;
+  const int filled = static_cast<int>(std::round(fraction * kWidth));
+  std::string line = absl::StrFormat("[%s%s] %3.0f%% %-9s", std::string(filled, '#'), std::string(kWidth - filled, '.'),
+                                     fraction * 100, client::JobStateName(job.state));
+  if (job.state == JobState::kRunning && p.iteration > 0) {
+    absl::StrAppendFormat(&line, " it %d/%d  loss %.5f  Chamfer %.1f mm  ETA %.0f s", p.iteration, p.max_iterations,
+                          p.loss, p.chamfer_mm, p.eta_s);
+  } else if (!p.stage.empty()) {
+    absl::StrAppend(&line, " ", p.stage);
+  }
+  if (terminal_) {
+    std::fprintf(out_, "\r%-100s", line.c_str());
+  } else {
+    std::fprintf(out_, "%s\n", line.c_str());
+  }
+  std::fflush(out_);
+  drawn_ = true;
+}
+
+void ProgressBar::Done() {
+  if (terminal_ && drawn_) std::fprintf(out_, "\n");
+  drawn_ = false;
+}
+
+}  // namespace motionprior::cli

@@ -1,0 +1,119 @@
+// File: types.h
+//
+// The client's plain types for the MotionPrior RPCs (Encode, Decode, Sample,
+// GetModelInfo): no libtorch, no generated protobuf types. Shapes and units
+// are those of proto/motionprior/v1/motion_prior.proto.
+#ifndef MOTIONPRIOR_CLIENT_TYPES_H_
+#define MOTIONPRIOR_CLIENT_TYPES_H_
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "absl/status/statusor.h"
+
+namespace motionprior::client {
+
+// prod(shape) floats, row-major.
+struct FloatArray {
+  std::vector<int64_t> shape;
+  std::vector<float> values;
+  int64_t NumElements() const;
+};
+
+enum class RotationFormat { kSixD, kAxisAngle, kMatrix };
+// "6d", "axis_angle", "matrix".
+const char* RotationFormatName(RotationFormat format);
+absl::StatusOr<RotationFormat> ParseRotationFormat(const std::string& name);
+// Numbers per joint: 6, 3 or 9.
+int RotationWidth(RotationFormat format);
+
+struct PoseSequence {
+  RotationFormat rotation_format = RotationFormat::kSixD;
+  FloatArray rotations;              // [T, 20, 6], [T, 20, 3] or [T, 20, 3, 3]
+  FloatArray translation_m;          // [T, 3]
+  std::vector<double> timestamps_s;  // [T]
+  std::vector<float> betas;          // [S]
+  double fps = 0.0;
+  std::string name;
+};
+
+struct Latents {
+  FloatArray z;      // [m, D]
+  FloatArray mu;     // [m, D] (Encode only)
+  FloatArray sigma;  // [m, D] (Encode only)
+  std::vector<float> betas;
+  double duration_s = 0.0;
+  double start_time_s = 0.0;
+  std::vector<float> origin_m;  // [3]
+  std::string model_version;
+  double heading_rad = 0.0;  // the first frame's facing direction about +Y
+};
+
+struct DecodeOutputs {
+  RotationFormat rotation_format = RotationFormat::kSixD;
+  bool joints = false;    // [T, 22, 3]
+  bool vertices = false;  // [T, V, 3]
+  bool bvh = false;       // BVH text in the body model's skeleton
+};
+
+struct DecodedMotion {
+  PoseSequence motion;
+  FloatArray joints_m;
+  FloatArray vertices_m;
+  std::string bvh;
+};
+
+struct SampleRequest {
+  int count = 1;
+  double duration_s = 4.0;
+  uint64_t seed = 0;
+  std::optional<double> temperature{};  // unset: 1
+  double decode_fps = 0.0;            // > 0: decode each sample at this rate
+  DecodeOutputs decode_outputs{};
+};
+
+struct SampleResult {
+  std::vector<Latents> latents;
+  std::vector<DecodedMotion> decoded;  // empty unless decode_fps > 0
+};
+
+struct Limits {
+  int64_t max_frames = 0;
+  int64_t max_timestamps = 0;
+  int64_t max_vertices = 0;
+  int64_t max_message_bytes = 0;
+  int64_t max_sample_count = 0;
+  double max_duration_s = 0.0;
+};
+
+struct BodyModelInfo {
+  std::string name;
+  std::string fingerprint;
+  int64_t num_vertices = 0;
+  int64_t num_joints = 0;
+  int64_t num_betas = 0;
+};
+
+struct ModelInfo {
+  std::string model_version;
+  int64_t num_primitives = 0;  // m
+  int64_t latent_dim = 0;      // D
+  int64_t num_betas = 0;       // S
+  std::vector<std::string> pose_joint_names;
+  std::vector<std::string> output_joint_names;
+  BodyModelInfo body_model;
+  Limits limits;
+  int64_t training_step = 0;
+  double validation_mpjpe_mm = 0.0;
+  std::string notes;
+  std::string server_version;
+};
+
+enum class HealthStatus { kUnknown, kServing, kNotServing, kServiceUnknown };
+const char* HealthStatusName(HealthStatus status);
+
+}  // namespace motionprior::client
+
+#endif  // MOTIONPRIOR_CLIENT_TYPES_H_

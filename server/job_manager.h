@@ -1,0 +1,188 @@
+// File: job_manager.h
+//
+// JobManager: the life of completion jobs, independent of what a job
+// computes. A bounded queue in front of a fixed number of worker threads; every
+// state change written through to the JobStore before anyone can observe it;
+// live progress kept in memory; waiting and watching bounded by deadlines.
+//
+//   QUEUED --worker--> RUNNING --run function--> SUCCEEDED | FAILED | CANCELLED
+//   QUEUED --Cancel--> CANCELLED         RUNNING --Cancel--> (next poll) CANCELLED
+//
+// The work itself is the injected JobRunner (the server binds it to
+// completion::MotionCompleter, see completion_runner.h), which reports
+// progress and polls for cancellation through its JobRun.
+//
+// Restarts: Open() resumes the store's unfinished jobs. QUEUED ones queue
+// again in submission order; a RUNNING one (the server died during its run)
+// is queued again while it has started fewer than max_attempts runs, and ends
+// FAILED (ABORTED, saying why) after that, or CANCELLED when a cancel had been
+// requested. Stop() (graceful shutdown) lets running jobs finish until its
+// deadline, then interrupts them and leaves them QUEUED for the next start.
+//
+// Retention: finished jobs are deleted retention_s after they ended.
+#ifndef MOTIONPRIOR_SERVER_JOB_MANAGER_H_
+#define MOTIONPRIOR_SERVER_JOB_MANAGER_H_
+
+#include <atomic>
+#include <chrono>
+#include <condition_variable>
+#include <cstdint>
+#include <deque>
+#include <functional>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
+#include "motionprior/v1/motion_prior.pb.h"
+#include "server/job_store.h"
+
+namespace motionprior::server {
+
+using Deadline = std::chrono::system_clock::time_point;
+
+struct JobManagerOptions {
+  int workers = 1;
+  // Niceness of the worker threads (0: unchanged).
+  int nice = 10;
+  // Jobs that may wait to run.
+  int queue_capacity = 16;
+  double retention_s = 7 * 24 * 3600.0;
+  int max_attempts = 2;
+};
+
+// What the input holds, recorded on the job (the service computes it while
+// validating).
+struct JobInputSummary {
+  int64_t num_frames = 0;
+  int64_t num_points = 0;
+  double duration_s = 0.0;
+  int64_t max_iterations = 0;
+};
+
+// What a successful run produces.
+struct JobOutput {
+  v1::Latents latents;
+  v1::CompletionSummary summary;
+};
+
+class JobManager;
+
+// A running job as its run function sees it.
+class JobRun {
+ public:
+  const std::string& job_id() const { return job_id_; }
+  // Thread-safe; WatchJob streams it.
+  void ReportProgress(const v1::JobProgress& progress);
+  // True once the job was cancelled or the server is stopping: the run
+  // should return CANCELLED soon.
+  bool cancelled() const;
+
+ private:
+  friend class JobManager;
+  struct Entry;
+  JobRun(JobManager* manager, std::shared_ptr<Entry> entry, std::string job_id);
+  JobManager* manager_;
+  std::shared_ptr<Entry> entry_;
+  std::string job_id_;
+};
+
+// Runs one job on the calling worker thread. CANCELLED means the run saw
+// JobRun::cancelled(); any other error fails the job with that status.
+using JobRunner = std::function<absl::StatusOr<JobOutput>(const v1::CompleteRequest& input, JobRun* run)>;
+
+struct JobListPage {
+  std::vector<v1::Job> jobs;
+  std::string next_page_token;  // empty on the last page
+};
+
+struct JobCounts {
+  int queued = 0;
+  int running = 0;
+};
+
+class JobManager {
+ public:
+  // `store` must outlive the manager. Resumes the store's unfinished jobs
+  // (they run after Start) and deletes expired ones.
+  static absl::StatusOr<std::unique_ptr<JobManager>> Open(JobStore* store, const JobManagerOptions& options);
+  ~JobManager();  // Stop(now) when still running.
+
+  // Starts the workers (once); queued jobs start running.
+  void Start(JobRunner runner);
+  // Refuses new jobs, ends Wait / Watch calls with UNAVAILABLE, lets running
+  // jobs finish until `deadline`, then interrupts them (they stay QUEUED in
+  // the store) and joins the threads. Idempotent.
+  void Stop(Deadline deadline);
+
+  // Queues a validated request (RESOURCE_EXHAUSTED when the queue is full,
+  // UNAVAILABLE while stopping). With a request_id the manager already holds,
+  // returns that job instead.
+  absl::StatusOr<v1::Job> Submit(const v1::CompleteRequest& request, const JobInputSummary& summary);
+
+  // The job now; a succeeded one with its latents.
+  absl::StatusOr<v1::Job> Get(const std::string& job_id) const;
+  // Newest first, without latents. `page_token`: a next_page_token or empty.
+  absl::StatusOr<JobListPage> List(const std::vector<v1::JobState>& states, int page_size,
+                                   const std::string& page_token) const;
+  // Until the job is final (returns it), `deadline` passes
+  // (DEADLINE_EXCEEDED), `alive` fails (its status) or Stop (UNAVAILABLE).
+  absl::StatusOr<v1::Job> Wait(const std::string& job_id, Deadline deadline,
+                               const std::function<absl::Status()>& alive) const;
+  // Calls `send` with the job now, on every state change and at most
+  // `max_updates_per_s` times a second with progress; returns OK after
+  // sending a final state, CANCELLED when `send` returns false, else as Wait.
+  absl::Status Watch(const std::string& job_id, double max_updates_per_s, Deadline deadline,
+                     const std::function<absl::Status()>& alive,
+                     const std::function<bool(const v1::Job&)>& send) const;
+  // Ends a queued job CANCELLED, asks a running one to stop; returns the job.
+  absl::StatusOr<v1::Job> Cancel(const std::string& job_id);
+  // A succeeded job with its latents (FAILED_PRECONDITION for any other state).
+  absl::StatusOr<v1::Job> Result(const std::string& job_id) const;
+
+  JobCounts Counts() const;
+  const JobManagerOptions& options() const { return options_; }
+
+ private:
+  friend class JobRun;
+  using Entry = JobRun::Entry;
+
+  JobManager(JobStore* store, const JobManagerOptions& options);
+  absl::Status Resume();
+  void WorkerLoop();
+  void JanitorLoop();
+  void RunOne(const std::string& job_id, std::shared_ptr<Entry> entry);
+  void Finish(const std::string& job_id, Entry* entry, const absl::StatusOr<JobOutput>& output);
+  void Progress(Entry* entry, const v1::JobProgress& progress);
+  // Final jobs get expire_time_s; succeeded ones their latents when asked.
+  absl::StatusOr<v1::Job> FromStore(const std::string& job_id, bool with_latents) const;
+  void AddExpiry(v1::Job* job) const;
+  std::string NewJobId();
+
+  JobStore* const store_;
+  const JobManagerOptions options_;
+  JobRunner runner_;
+
+  mutable std::mutex mutex_;
+  // Woken on every change of any job (progress included) and on Stop.
+  mutable std::condition_variable changed_;
+  std::condition_variable work_;     // queue_ grew or Stop (workers only)
+  std::condition_variable janitor_;  // Stop (the janitor only)
+  std::map<std::string, std::shared_ptr<Entry>> active_;  // QUEUED and RUNNING jobs
+  std::deque<std::string> queue_;
+  int reserved_ = 0;  // queue slots held by Submit calls writing their input
+  int running_ = 0;
+  bool started_ = false;
+  bool stopping_ = false;  // refuse new work, wake waiters
+  std::atomic<bool> interrupting_{false};  // running jobs should stop now
+  std::vector<std::thread> threads_;
+  uint64_t id_counter_ = 0;
+};
+
+}  // namespace motionprior::server
+
+#endif  // MOTIONPRIOR_SERVER_JOB_MANAGER_H_

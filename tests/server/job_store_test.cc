@@ -1,0 +1,179 @@
+// JobStore on a real SQLite file: records, inputs and results survive closing
+// and reopening; paging and state filters; request-id uniqueness; expiry; a
+// second server on the same file, a newer schema and a corrupt file are
+// refused with clear errors.
+#include "server/job_store.h"
+
+#include <gtest/gtest.h>
+#include <sqlite3.h>
+
+#include <fstream>
+
+#include "tests/support/test_support.h"
+
+namespace motionprior {
+namespace {
+
+using server::JobStore;
+
+v1::Job MakeRecord(const std::string& id, v1::JobState state, const std::string& request_id = "") {
+  v1::Job job;
+  job.set_job_id(id);
+  job.set_state(state);
+  job.set_request_id(request_id);
+  job.set_create_time_s(1000);
+  job.set_num_frames(3);
+  if (state == v1::JOB_STATE_SUCCEEDED || state == v1::JOB_STATE_FAILED || state == v1::JOB_STATE_CANCELLED) {
+    job.set_end_time_s(2000);
+  }
+  return job;
+}
+
+v1::CompleteRequest MakeInput(int frames, int points) {
+  v1::CompleteRequest input;
+  for (int f = 0; f < frames; ++f) {
+    v1::PointCloudFrame* frame = input.add_frames();
+    frame->set_timestamp_s(0.1 * f);
+    frame->mutable_points_m()->add_shape(points);
+    frame->mutable_points_m()->add_shape(3);
+    for (int i = 0; i < 3 * points; ++i) frame->mutable_points_m()->add_values(0.001f * i + f);
+  }
+  input.mutable_options()->set_max_iterations(7);
+  return input;
+}
+
+std::vector<std::string> Ids(const std::vector<v1::Job>& jobs) {
+  std::vector<std::string> ids;
+  for (const v1::Job& j : jobs) ids.push_back(j.job_id());
+  return ids;
+}
+
+TEST(JobStoreTest, JobsInputsAndResultsSurviveReopening) {
+  testing::TempDir dir;
+  const std::string path = dir.File("sub/jobs.sqlite");  // The folder is created.
+  const v1::CompleteRequest input = MakeInput(40, 2000);  // ~1 MB of points
+  {
+    absl::StatusOr<std::unique_ptr<JobStore>> store = JobStore::Open(path);
+    ASSERT_TRUE(store.ok()) << store.status();
+    ASSERT_TRUE((*store)->Insert(MakeRecord("a", v1::JOB_STATE_QUEUED), input).ok());
+    v1::Job done = MakeRecord("a", v1::JOB_STATE_SUCCEEDED);
+    done.mutable_summary()->set_final_chamfer_mm(12.5);
+    done.mutable_latents()->set_duration_s(99);  // Not stored in the record: the result is.
+    v1::Latents result;
+    result.set_duration_s(3.5);
+    result.mutable_z()->add_shape(2);
+    ASSERT_TRUE((*store)->Update(done, &result).ok());
+    EXPECT_TRUE(absl::IsNotFound((*store)->Update(MakeRecord("nope", v1::JOB_STATE_FAILED))));
+  }
+  absl::StatusOr<std::unique_ptr<JobStore>> store = JobStore::Open(path);
+  ASSERT_TRUE(store.ok()) << store.status();
+  absl::StatusOr<v1::Job> job = (*store)->Get("a");
+  ASSERT_TRUE(job.ok()) << job.status();
+  EXPECT_EQ(job->state(), v1::JOB_STATE_SUCCEEDED);
+  EXPECT_DOUBLE_EQ(job->summary().final_chamfer_mm(), 12.5);
+  EXPECT_FALSE(job->has_latents());
+  absl::StatusOr<v1::Latents> result = (*store)->GetResult("a");
+  ASSERT_TRUE(result.ok()) << result.status();
+  EXPECT_DOUBLE_EQ(result->duration_s(), 3.5);
+  absl::StatusOr<v1::CompleteRequest> read_input = (*store)->GetInput("a");
+  ASSERT_TRUE(read_input.ok());
+  EXPECT_EQ(read_input->SerializeAsString(), input.SerializeAsString());
+  EXPECT_TRUE(absl::IsNotFound((*store)->Get("b").status()));
+  EXPECT_TRUE(absl::IsNotFound((*store)->GetResult("b").status()));
+}
+
+TEST(JobStoreTest, ListsNewestFirstWithStateFiltersAndPages) {
+  testing::TempDir dir;
+  absl::StatusOr<std::unique_ptr<JobStore>> store = JobStore::Open(dir.File("jobs.sqlite"));
+  ASSERT_TRUE(store.ok()) << store.status();
+  const v1::JobState states[] = {v1::JOB_STATE_QUEUED, v1::JOB_STATE_SUCCEEDED, v1::JOB_STATE_RUNNING,
+                                 v1::JOB_STATE_SUCCEEDED, v1::JOB_STATE_FAILED, v1::JOB_STATE_QUEUED,
+                                 v1::JOB_STATE_SUCCEEDED};
+  for (int i = 0; i < 7; ++i) {
+    ASSERT_TRUE((*store)->Insert(MakeRecord(absl::StrCat("j", i), states[i]), MakeInput(1, 1)).ok());
+  }
+  absl::StatusOr<server::JobPage> page = (*store)->List({}, std::nullopt, 3);
+  ASSERT_TRUE(page.ok()) << page.status();
+  EXPECT_EQ(Ids(page->jobs), (std::vector<std::string>{"j6", "j5", "j4"}));
+  ASSERT_TRUE(page->next_position.has_value());
+  page = (*store)->List({}, page->next_position, 3);
+  EXPECT_EQ(Ids(page->jobs), (std::vector<std::string>{"j3", "j2", "j1"}));
+  page = (*store)->List({}, page->next_position, 3);
+  EXPECT_EQ(Ids(page->jobs), (std::vector<std::string>{"j0"}));
+  EXPECT_FALSE(page->next_position.has_value());
+
+  page = (*store)->List({v1::JOB_STATE_SUCCEEDED}, std::nullopt, 2);
+  EXPECT_EQ(Ids(page->jobs), (std::vector<std::string>{"j6", "j3"}));
+  page = (*store)->List({v1::JOB_STATE_SUCCEEDED}, page->next_position, 2);
+  EXPECT_EQ(Ids(page->jobs), (std::vector<std::string>{"j1"}));
+  EXPECT_FALSE(page->next_position.has_value());
+  page = (*store)->List({v1::JOB_STATE_QUEUED, v1::JOB_STATE_RUNNING}, std::nullopt, 10);
+  EXPECT_EQ(Ids(page->jobs), (std::vector<std::string>{"j5", "j2", "j0"}));
+  page = (*store)->List({v1::JOB_STATE_CANCELLED}, std::nullopt, 10);
+  EXPECT_TRUE(page->jobs.empty());
+
+  absl::StatusOr<std::vector<v1::Job>> unfinished = (*store)->Unfinished();
+  ASSERT_TRUE(unfinished.ok());
+  EXPECT_EQ(Ids(*unfinished), (std::vector<std::string>{"j0", "j2", "j5"}));  // oldest first
+}
+
+TEST(JobStoreTest, RequestIdsAreUniqueAndExpiredJobsAreDeleted) {
+  testing::TempDir dir;
+  absl::StatusOr<std::unique_ptr<JobStore>> store = JobStore::Open(dir.File("jobs.sqlite"));
+  ASSERT_TRUE(store.ok()) << store.status();
+  ASSERT_TRUE((*store)->Insert(MakeRecord("a", v1::JOB_STATE_QUEUED, "req-1"), MakeInput(1, 1)).ok());
+  ASSERT_TRUE((*store)->Insert(MakeRecord("b", v1::JOB_STATE_QUEUED), MakeInput(1, 1)).ok());
+  ASSERT_TRUE((*store)->Insert(MakeRecord("c", v1::JOB_STATE_QUEUED), MakeInput(1, 1)).ok());  // empty ids don't clash
+  EXPECT_TRUE(absl::IsAlreadyExists((*store)->Insert(MakeRecord("d", v1::JOB_STATE_QUEUED, "req-1"), MakeInput(1, 1))));
+  EXPECT_TRUE(absl::IsAlreadyExists((*store)->Insert(MakeRecord("a", v1::JOB_STATE_QUEUED), MakeInput(1, 1))));
+  absl::StatusOr<std::optional<v1::Job>> found = (*store)->FindByRequestId("req-1");
+  ASSERT_TRUE(found.ok() && found->has_value());
+  EXPECT_EQ((*found)->job_id(), "a");
+  EXPECT_FALSE((*store)->FindByRequestId("req-2")->has_value());
+
+  v1::Job old_end = MakeRecord("a", v1::JOB_STATE_CANCELLED, "req-1");
+  old_end.set_end_time_s(100);
+  ASSERT_TRUE((*store)->Update(old_end).ok());
+  v1::Job new_end = MakeRecord("b", v1::JOB_STATE_FAILED);
+  new_end.set_end_time_s(300);
+  ASSERT_TRUE((*store)->Update(new_end).ok());
+  absl::StatusOr<int64_t> deleted = (*store)->DeleteFinishedBefore(200);
+  ASSERT_TRUE(deleted.ok());
+  EXPECT_EQ(*deleted, 1);  // "a"; "b" ended later, "c" never ended
+  EXPECT_TRUE(absl::IsNotFound((*store)->Get("a").status()));
+  EXPECT_TRUE((*store)->Get("b").ok());
+  EXPECT_TRUE((*store)->Get("c").ok());
+  EXPECT_EQ(*(*store)->Count(), 2);
+  EXPECT_TRUE((*store)->Insert(MakeRecord("e", v1::JOB_STATE_QUEUED, "req-1"), MakeInput(1, 1)).ok());  // free again
+}
+
+TEST(JobStoreTest, RefusesASecondServerANewerSchemaAndCorruptFiles) {
+  testing::TempDir dir;
+  const std::string path = dir.File("jobs.sqlite");
+  {
+    absl::StatusOr<std::unique_ptr<JobStore>> first = JobStore::Open(path);
+    ASSERT_TRUE(first.ok()) << first.status();
+    absl::StatusOr<std::unique_ptr<JobStore>> second = JobStore::Open(path);
+    ASSERT_FALSE(second.ok());
+    EXPECT_EQ(second.status().code(), absl::StatusCode::kFailedPrecondition) << second.status();
+    EXPECT_NE(second.status().message().find("another motionprior-server"), absl::string_view::npos);
+  }
+  {
+    sqlite3* db = nullptr;
+    ASSERT_EQ(sqlite3_open(path.c_str(), &db), SQLITE_OK);
+    ASSERT_EQ(sqlite3_exec(db, "PRAGMA user_version=99", nullptr, nullptr, nullptr), SQLITE_OK);
+    sqlite3_close(db);
+  }
+  absl::StatusOr<std::unique_ptr<JobStore>> newer = JobStore::Open(path);
+  ASSERT_FALSE(newer.ok());
+  EXPECT_NE(newer.status().message().find("newer server"), absl::string_view::npos) << newer.status();
+
+  std::ofstream(dir.File("garbage.sqlite")) << std::string(8192, 'x');
+  absl::StatusOr<std::unique_ptr<JobStore>> garbage = JobStore::Open(dir.File("garbage.sqlite"));
+  ASSERT_FALSE(garbage.ok());
+  EXPECT_EQ(garbage.status().code(), absl::StatusCode::kDataLoss) << garbage.status();
+  EXPECT_NE(garbage.status().message().find("garbage.sqlite"), absl::string_view::npos);
+}
+
+}  // namespace
+}  // namespace motionprior

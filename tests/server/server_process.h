@@ -1,0 +1,25 @@
+// File: server_process.h
+//
+// motionprior-server as a child process for the process tests: start it with
+// arguments (output to a log file), wait for it to exit, read the log.
+#ifndef MOTIONPRIOR_TESTS_SERVER_SERVER_PROCESS_H_
+#define MOTIONPRIOR_TESTS_SERVER_SERVER_PROCESS_H_
+
+#include <sys/types.h>
+
+#include <string>
+#include <vector>
+
+namespace motionprior::testing {
+
+// A loopback port that was free a moment ago.
+int FreePort();
+// Starts `binary` with `args`, stdout and stderr to `log`; returns its pid.
+pid_t StartProcess(const std::string& binary, const std::vector<std::string>& args, const std::string& log);
+// The exit code (128 + signal when killed); -1 after SIGKILL at the timeout.
+int WaitExit(pid_t pid, double timeout_s);
+std::string ReadAll(const std::string& path);
+
+}  // namespace motionprior::testing
+
+#endif  // MOTIONPRIOR_TESTS_SERVER_SERVER_PROCESS_H_
