@@ -1,0 +1,175 @@
+// Completion speed (issue 7: "completion of a 4 s clip from 1,000 points per
+// frame at 10 fps takes <= 10 s wall on this 2-core machine"): wall time of
+// MotionCompleter::Complete on one 4 s validation window (41 clouds of 1,000
+// noisy points), median of --repeats runs, and the cost of one optimization
+// iteration split into its parts as Complete runs them: decode (the prior's
+// decoder at the 41 timestamps, with gradient), skin (LBS of 41 x 7,000
+// vertices), Chamfer (KD-tree matching + distances) and backward (through all
+// three). Also the per-frame baseline (a) on the same clouds.
+//
+//   build/release/bench/completion_bench [--threads 2] [--repeats 3] [--corpus build/corpus_v1.npz]
+#include <torch/torch.h>
+
+#include <CLI/CLI.hpp>
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <fstream>
+#include <functional>
+
+#include "core/completion/completion.h"
+#include "core/completion/completion_evaluation.h"
+#include "core/completion/per_frame_fit.h"
+#include "core/geometry/chamfer.h"
+#include "core/model/prior_runtime.h"
+#include "core/motion/corpus.h"
+#include "core/util/process_setup.h"
+
+namespace mc = motionprior::completion;
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double Median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v.empty() ? 0.0 : v[v.size() / 2];
+}
+
+// Median wall seconds of `fn` over `repeats` runs after one warm-up.
+double TimeMedian(int repeats, const std::function<void()>& fn) {
+  fn();
+  std::vector<double> seconds;
+  for (int r = 0; r < repeats; ++r) {
+    const auto start = Clock::now();
+    fn();
+    seconds.push_back(std::chrono::duration<double>(Clock::now() - start).count());
+  }
+  return Median(seconds);
+}
+
+std::string LoadAverage() {
+  std::ifstream in("/proc/loadavg");
+  std::string one, five, fifteen;
+  in >> one >> five >> fifteen;
+  return one + " " + five + " " + fifteen;
+}
+
+int Fail(const absl::Status& status) {
+  std::fprintf(stderr, "completion_bench: %s\n", status.ToString().c_str());
+  return 1;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"Completion wall time and per-iteration cost split."};
+  std::string corpus_path = "build/corpus_v1.npz", prior_path = "models/prior.ckpt";
+  std::string init_path = "models/completion_encoder.ckpt", body_path = "models/open_body.npz";
+  int threads = 2, repeats = 3, split_repeats = 20;
+  int64_t points = 1000;
+  double fps = 10.0;
+  mc::CompletionOptions options;
+  bool skip_baseline = false;
+  app.add_option("--corpus", corpus_path, "corpus (the window comes from its validation split)")
+      ->capture_default_str();
+  app.add_option("--prior", prior_path)->capture_default_str();
+  app.add_option("--init-encoder", init_path, "'' = z_init 0")->capture_default_str();
+  app.add_option("--body-model", body_path)->capture_default_str();
+  app.add_option("--threads", threads)->capture_default_str();
+  app.add_option("--repeats", repeats, "Complete runs (median)")->capture_default_str();
+  app.add_option("--split-repeats", split_repeats, "runs per part of the iteration (median)")->capture_default_str();
+  app.add_option("--points", points, "points per frame")->capture_default_str();
+  app.add_option("--fps", fps, "input frame rate")->capture_default_str();
+  app.add_option("--iterations", options.max_iterations, "Complete: maximum iterations")->capture_default_str();
+  app.add_flag("--skip-baseline", skip_baseline, "do not time the per-frame fit");
+  CLI11_PARSE(app, argc, argv);
+  motionprior::ConfigureProcess(argc, argv, threads);
+
+  auto runtime = motionprior::model::MotionPriorRuntime::Load({.checkpoint = prior_path, .body_model = body_path});
+  if (!runtime.ok()) return Fail(runtime.status());
+  auto completer = mc::MotionCompleter::Load(runtime->get(), init_path);
+  if (!completer.ok()) return Fail(completer.status());
+  const motionprior::body::BodyModel& body = (*runtime)->body_model();
+  auto corpus = motionprior::motion::LoadCorpus(corpus_path);
+  if (!corpus.ok()) return Fail(corpus.status());
+  mc::CompletionEvaluationOptions window;
+  window.num_clips = 1;
+  auto clips = mc::SelectEvaluationClips(corpus->Clips(motionprior::motion::Split::kValidation), window);
+  if (!clips.ok()) return Fail(clips.status());
+  auto clouds = mc::SampleObservations(body, clips->front(), {points, fps}, window.noise_std, 1);
+  if (!clouds.ok()) return Fail(clouds.status());
+  const int64_t frames = static_cast<int64_t>(clouds->points.size());
+  std::printf("window %s: %lld clouds x %lld points (%g fps, %g s); %d threads; init encoder %s; load %s\n",
+              clips->front().name.c_str(), static_cast<long long>(frames), static_cast<long long>(points), fps,
+              window.clip_seconds, threads, (*completer)->has_init_encoder() ? init_path.c_str() : "none",
+              LoadAverage().c_str());
+
+  // End to end.
+  mc::CompletionSummary last;
+  const double complete_s = TimeMedian(repeats, [&] {
+    auto result = (*completer)->Complete(*clouds, options);
+    if (!result.ok()) {
+      Fail(result.status());
+      std::exit(1);
+    }
+    last = result->summary;
+  });
+  std::printf("Complete (4 s, %lld pts @ %g fps): %.2f s wall, median of %d (target <= 10 s) | %s\n",
+              static_cast<long long>(points), fps, complete_s, repeats, last.BriefReport().c_str());
+
+  // One iteration, part by part, as Complete computes it.
+  const motionprior::model::LoadedCheckpoint& checkpoint = (*runtime)->checkpoint();
+  const auto& prior = checkpoint.model->options;
+  auto chamfer = motionprior::geometry::PointCloudChamfer::Create(clouds->points);
+  if (!chamfer.ok()) return Fail(chamfer.status());
+  const double t0 = clouds->timestamps.front(), duration = clouds->timestamps.back() - t0;
+  torch::Tensor tau = torch::empty({1, frames});
+  for (int64_t f = 0; f < frames; ++f) tau[0][f] = (clouds->timestamps[f] - t0) / duration;
+  const torch::Tensor duration_tensor = torch::full({1}, duration);
+  const torch::Tensor z = (0.1 * torch::randn({1, prior.num_primitives, prior.latent_dim})).requires_grad_(true);
+  const torch::Tensor betas = torch::zeros({1, prior.num_betas}).requires_grad_(true);
+  const int64_t shape_count = std::min<int64_t>(prior.num_betas, body.num_betas());
+  motionprior::model::DecoderOutput decoded;
+  torch::Tensor vertices, loss;
+  auto decode = [&] { decoded = checkpoint.model->Decode(z, betas, duration_tensor, tau); };
+  auto skin = [&] {
+    vertices = body.Forward(betas.narrow(1, 0, shape_count),
+                            motionprior::motion::ModelledToSmplRotations(decoded.rotations),
+                            decoded.translation)
+                   .vertices[0];
+  };
+  auto distance = [&] { loss = chamfer->Distance(vertices).mean() + 0.01 * z.pow(2).sum(); };
+  auto backward = [&] {
+    decode();
+    skin();
+    distance();
+    loss.backward();
+    z.mutable_grad().zero_();
+  };
+  const double decode_s = TimeMedian(split_repeats, decode);
+  const double skin_s = TimeMedian(split_repeats, [&] { skin(); });
+  const double chamfer_s = TimeMedian(split_repeats, distance);
+  const double total_s = TimeMedian(split_repeats, backward);
+  const double backward_s = std::max(0.0, total_s - decode_s - skin_s - chamfer_s);
+  std::printf("one iteration (%lld frames, median of %d): decode %.1f ms, skin %.1f ms, Chamfer %.1f ms, backward "
+              "%.1f ms; total %.1f ms\n",
+              static_cast<long long>(frames), split_repeats, 1e3 * decode_s, 1e3 * skin_s, 1e3 * chamfer_s,
+              1e3 * backward_s, 1e3 * total_s);
+
+  if (!skip_baseline) {
+    mc::PerFrameFitOptions fit;
+    mc::PerFrameFitSummary summary;
+    const double fit_s = TimeMedian(std::max(1, repeats / 2), [&] {
+      auto result = mc::FitPerFrame(body, *clouds, fit);
+      if (!result.ok()) {
+        Fail(result.status());
+        std::exit(1);
+      }
+      summary = result->summary;
+    });
+    std::printf("baseline (a) per-frame fit: %.2f s wall | %s\n", fit_s, summary.BriefReport().c_str());
+  }
+  std::printf("load average at the end: %s\n", LoadAverage().c_str());
+  return 0;
+}
