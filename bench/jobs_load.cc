@@ -12,7 +12,8 @@
 //   build/release/bench/jobs_load --target 127.0.0.1:50051 --clients 1,8
 //
 // Prints p50 / p99 (ms) and calls/s per row, the busy/idle p50 ratio, the
-// completion job's iterations per second while measured, and the load average.
+// running job's iterations per second alone and during each busy row (what
+// Decode traffic leaves it), and the load average.
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <chrono>
@@ -171,23 +172,30 @@ int main(int argc, char** argv) {
     if (!job.ok()) return Fail("Complete", job.status());
     job_ids.push_back(job->job_id);
   }
-  int64_t iteration_before = 0;
-  for (int i = 0; i < 6000; ++i) {  // Until the first job is optimizing.
+  // The running job's iteration count, to show what Decode traffic leaves it.
+  auto iteration = [&]() -> int64_t {
     absl::StatusOr<cl::Job> job = (*client)->GetJob(job_ids[0]);
-    if (!job.ok()) return Fail("GetJob", job.status());
-    if (job->state == cl::JobState::kRunning && job->progress.iteration > 0) {
-      iteration_before = job->progress.iteration;
-      break;
-    }
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    return job.ok() && job->state == cl::JobState::kRunning ? job->progress.iteration : -1;
+  };
+  for (int i = 0; i < 60000 && iteration() < 1; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  std::vector<double> iterations_per_s;
+  auto rate_since = [&](int64_t before, Clock::time_point start) {
+    return (iteration() - before) / std::chrono::duration<double>(Clock::now() - start).count();
+  };
+  {
+    const int64_t before = iteration();
+    const Clock::time_point start = Clock::now();
+    std::this_thread::sleep_for(std::chrono::seconds(5));
+    std::printf("%-6s %8s %9s %9s %10s %8s   completion alone: %.2f iterations/s\n", "busy", "0", "-", "-", "-", "-",
+                rate_since(before, start));
   }
-  const Clock::time_point busy_start = Clock::now();
   for (int clients : client_counts) {
+    const int64_t before = iteration();
+    const Clock::time_point start = Clock::now();
     busy.push_back(DecodeLatency(options, clients, calls, latents, timestamps));
+    iterations_per_s.push_back(rate_since(before, start));
     print("busy", clients, busy.back());
   }
-  absl::StatusOr<cl::Job> progressed = (*client)->GetJob(job_ids[0]);
-  const double busy_s = std::chrono::duration<double>(Clock::now() - busy_start).count();
   for (const std::string& id : job_ids) {
     if (absl::Status s = (*client)->CancelJob(id).status(); !s.ok()) return Fail("CancelJob", s);
   }
@@ -205,11 +213,9 @@ int main(int argc, char** argv) {
     std::printf("  %2d clients: %.3f / %.3f ms = %.2fx\n", client_counts[i], busy[i].p50_ms, idle_p50,
                 busy[i].p50_ms / idle_p50);
   }
-  if (progressed.ok()) {
-    std::printf("completion while measured: %.1f iterations/s (%lld iterations in %.1f s), Chamfer %.1f mm\n",
-                (progressed->progress.iteration - iteration_before) / busy_s,
-                (long long)(progressed->progress.iteration - iteration_before), busy_s,
-                progressed->progress.chamfer_mm);
+  for (size_t i = 0; i < client_counts.size(); ++i) {
+    std::printf("  completion during the %d-client busy row: %.2f iterations/s\n", client_counts[i],
+                iterations_per_s[i]);
   }
   std::printf("load average after: %s\n", LoadAverage().c_str());
   return 0;

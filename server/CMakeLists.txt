@@ -10,10 +10,11 @@ target_link_libraries(motionprior_jobs
   PRIVATE SQLite::SQLite3 spdlog::spdlog absl::strings absl::str_format)
 
 add_library(motionprior_server_lib STATIC grpc_status.cc server_config.cc convert.cc work_limiter.cc request_log.cc
-            motion_prior_service.cc server.cc)
+            motion_prior_service.cc completion_runner.cc completion_service.cc server.cc)
 motionprior_target_defaults(motionprior_server_lib)
 target_link_libraries(motionprior_server_lib
-  PUBLIC motionprior_proto motionprior_model gRPC::grpc++ absl::status absl::statusor absl::strings
+  PUBLIC motionprior_proto motionprior_model motionprior_completion motionprior_jobs gRPC::grpc++ absl::status
+         absl::statusor absl::strings
   PRIVATE gRPC::grpc++_reflection spdlog::spdlog nlohmann_json::nlohmann_json)
 
 add_executable(motionprior-server main.cc)

@@ -212,15 +212,21 @@ absl::Status JobStore::Update(const v1::Job& record, const v1::Latents* result) 
   return absl::OkStatus();
 }
 
-absl::StatusOr<v1::Job> JobStore::Get(const std::string& job_id) const {
+absl::StatusOr<std::string> JobStore::Column(const char* column, const std::string& job_id) const {
   std::lock_guard<std::mutex> lock(mutex_);
-  Statement select(db_, "SELECT record FROM jobs WHERE id = ?");
+  Statement select(db_, absl::StrCat("SELECT ", column, " FROM jobs WHERE id = ?"));
   MP_RETURN_IF_ERROR(select.status(path_));
   select.Bind(1, job_id);
   const int code = select.Step();
   if (code == SQLITE_DONE) return absl::NotFoundError(absl::StrCat("job ", job_id, ": not found"));
   if (code != SQLITE_ROW) return SqliteError(db_, code, path_, "cannot read a job");
-  return Parse<v1::Job>(select.Blob(0), path_, job_id, "record");
+  if (select.IsNull(0)) return absl::NotFoundError(absl::StrCat("job ", job_id, ": no ", column, " stored"));
+  return select.Blob(0);
+}
+
+absl::StatusOr<v1::Job> JobStore::Get(const std::string& job_id) const {
+  MP_ASSIGN_OR_RETURN(std::string bytes, Column("record", job_id));
+  return Parse<v1::Job>(bytes, path_, job_id, "record");
 }
 
 absl::StatusOr<std::optional<v1::Job>> JobStore::FindByRequestId(const std::string& request_id) const {
@@ -236,26 +242,13 @@ absl::StatusOr<std::optional<v1::Job>> JobStore::FindByRequestId(const std::stri
 }
 
 absl::StatusOr<v1::CompleteRequest> JobStore::GetInput(const std::string& job_id) const {
-  std::lock_guard<std::mutex> lock(mutex_);
-  Statement select(db_, "SELECT input FROM jobs WHERE id = ?");
-  MP_RETURN_IF_ERROR(select.status(path_));
-  select.Bind(1, job_id);
-  const int code = select.Step();
-  if (code == SQLITE_DONE) return absl::NotFoundError(absl::StrCat("job ", job_id, ": not found"));
-  if (code != SQLITE_ROW) return SqliteError(db_, code, path_, "cannot read a job's input");
-  return Parse<v1::CompleteRequest>(select.Blob(0), path_, job_id, "input");
+  MP_ASSIGN_OR_RETURN(std::string bytes, Column("input", job_id));
+  return Parse<v1::CompleteRequest>(bytes, path_, job_id, "input");
 }
 
 absl::StatusOr<v1::Latents> JobStore::GetResult(const std::string& job_id) const {
-  std::lock_guard<std::mutex> lock(mutex_);
-  Statement select(db_, "SELECT result FROM jobs WHERE id = ?");
-  MP_RETURN_IF_ERROR(select.status(path_));
-  select.Bind(1, job_id);
-  const int code = select.Step();
-  if (code == SQLITE_DONE) return absl::NotFoundError(absl::StrCat("job ", job_id, ": not found"));
-  if (code != SQLITE_ROW) return SqliteError(db_, code, path_, "cannot read a job's result");
-  if (select.IsNull(0)) return absl::NotFoundError(absl::StrCat("job ", job_id, ": no result stored"));
-  return Parse<v1::Latents>(select.Blob(0), path_, job_id, "result");
+  MP_ASSIGN_OR_RETURN(std::string bytes, Column("result", job_id));
+  return Parse<v1::Latents>(bytes, path_, job_id, "result");
 }
 
 absl::StatusOr<JobPage> JobStore::List(const std::vector<v1::JobState>& states, std::optional<int64_t> position,

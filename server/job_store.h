@@ -74,6 +74,8 @@ class JobStore {
  private:
   JobStore(std::string path, sqlite3* db);
   absl::Status Exec(const char* sql) const;
+  // One column of a job's row (NOT_FOUND for no such job or a NULL value).
+  absl::StatusOr<std::string> Column(const char* column, const std::string& job_id) const;
 
   const std::string path_;
   mutable std::mutex mutex_;

@@ -11,12 +11,47 @@
 #include <thread>
 
 #include "absl/strings/str_cat.h"
+#include "core/completion/completion.h"
 #include "core/util/status_macros.h"
+#include "server/completion_runner.h"
 
 namespace motionprior::server {
 namespace {
 
 int Cores() { return std::max(1u, std::thread::hardware_concurrency()); }
+
+JobManagerOptions JobOptions(const CompletionConfig& c) {
+  JobManagerOptions options;
+  options.workers = c.workers;
+  options.nice = c.nice;
+  options.queue_capacity = c.queue_capacity;
+  options.retention_s = c.retention_s;
+  options.max_attempts = c.max_attempts;
+  return options;
+}
+
+// The completer for `runtime`: with the configured init encoder when its file
+// is there (a missing or unusable one is a warning: completion then starts
+// from z_init = 0). Sets `init_encoder` to the file actually loaded.
+absl::StatusOr<std::shared_ptr<const completion::MotionCompleter>> LoadCompleter(
+    const model::MotionPriorRuntime& runtime, const std::string& path, std::string* init_encoder) {
+  init_encoder->clear();
+  if (!path.empty() && std::filesystem::exists(path)) {
+    absl::StatusOr<std::unique_ptr<completion::MotionCompleter>> with_encoder =
+        completion::MotionCompleter::Load(&runtime, path);
+    if (with_encoder.ok()) {
+      *init_encoder = path;
+      return std::shared_ptr<const completion::MotionCompleter>(std::move(*with_encoder));
+    }
+    spdlog::warn("completion: cannot use the init encoder {}: {}; completing without it (z_init = 0)", path,
+                 std::string(with_encoder.status().message()));
+  } else if (!path.empty()) {
+    spdlog::warn("completion: no init encoder at {}; completing without it (z_init = 0: slower, less accurate)", path);
+  }
+  MP_ASSIGN_OR_RETURN(std::unique_ptr<completion::MotionCompleter> completer,
+                      completion::MotionCompleter::Load(&runtime, ""));
+  return std::shared_ptr<const completion::MotionCompleter>(std::move(completer));
+}
 
 }  // namespace
 
@@ -31,11 +66,16 @@ absl::StatusOr<std::unique_ptr<MotionPriorServer>> MotionPriorServer::Start(cons
   MP_RETURN_IF_ERROR(config.Validate());
   spdlog::set_level(spdlog::level::from_str(config.log_level));
   std::unique_ptr<MotionPriorServer> server(new MotionPriorServer(config));
+  MP_ASSIGN_OR_RETURN(server->job_store_, JobStore::Open(config.completion.store));
+  MP_ASSIGN_OR_RETURN(server->jobs_, JobManager::Open(server->job_store_.get(), JobOptions(config.completion)));
+  server->completion_service_ = std::make_unique<CompletionService>(config.completion, config.limits,
+                                                                    server->jobs_.get(), &server->limiter_);
   grpc::EnableDefaultHealthCheckService(true);
   grpc::reflection::InitProtoReflectionServerBuilderPlugin();
   grpc::ServerBuilder builder;
   builder.AddListeningPort(config.address, grpc::InsecureServerCredentials(), &server->port_);
   builder.RegisterService(&server->service_);
+  builder.RegisterService(server->completion_service_.get());
   const int max_bytes = static_cast<int>(config.limits.max_message_bytes);
   builder.SetMaxReceiveMessageSize(max_bytes);
   builder.SetMaxSendMessageSize(max_bytes);
@@ -50,14 +90,28 @@ absl::StatusOr<std::unique_ptr<MotionPriorServer>> MotionPriorServer::Start(cons
   grpc::HealthCheckServiceInterface* health = server->server_->GetHealthCheckService();
   health->SetServingStatus(false);  // Everything NOT_SERVING until SetModel.
   health->SetServingStatus(kServiceName, false);
-  spdlog::info("listening on port {} ({} workers x {} torch threads); health NOT_SERVING until the model is loaded",
-               server->port_, server->limiter_.workers(), server->limiter_.torch_threads());
+  health->SetServingStatus(kCompletionServiceName, false);
+  const CompletionConfig& c = config.completion;
+  spdlog::info("listening on port {} ({} workers x {} torch threads; completion: {} workers x {} torch threads at "
+               "nice {}, queue {}); health NOT_SERVING until the model is loaded",
+               server->port_, server->limiter_.workers(), server->limiter_.torch_threads(), c.workers,
+               c.torch_threads, c.nice, c.queue_capacity);
   return server;
 }
 
 void MotionPriorServer::SetModel(std::shared_ptr<const model::MotionPriorRuntime> runtime) {
-  service_.SetModel(std::move(runtime));
+  service_.SetModel(runtime);
   grpc::HealthCheckServiceInterface* health = server_->GetHealthCheckService();
+  std::string init_encoder;
+  absl::StatusOr<std::shared_ptr<const completion::MotionCompleter>> completer =
+      LoadCompleter(*runtime, config_.completion.init_encoder, &init_encoder);
+  if (completer.ok()) {
+    jobs_->Start(MakeCompletionRunner(runtime, *completer, config_.completion));
+    completion_service_->SetModel(runtime, init_encoder);
+    health->SetServingStatus(kCompletionServiceName, true);
+  } else {
+    spdlog::error("completion unavailable: {}", std::string(completer.status().message()));
+  }
   health->SetServingStatus(true);
   health->SetServingStatus(kServiceName, true);
 }
@@ -70,6 +124,8 @@ void MotionPriorServer::Shutdown(double grace_s) {
   server_->GetHealthCheckService()->Shutdown();
   const auto deadline = std::chrono::system_clock::now() +
                         std::chrono::microseconds(static_cast<int64_t>(grace_s * 1e6));
+  // Jobs first: their waiters and watchers return, running jobs get the grace.
+  jobs_->Stop(deadline);
   server_->Shutdown(deadline);
 }
 

@@ -1,13 +1,19 @@
 // File: server.h
 //
-// MotionPriorServer: the gRPC server around MotionPriorService, with the
-// grpc.health.v1 service and server reflection.
+// MotionPriorServer: the gRPC server around MotionPriorService and
+// CompletionService (completion jobs), with the grpc.health.v1 service and
+// server reflection.
 //
 // Life cycle (RunServer does all of it; tests drive the steps):
-//   Start(config)   listen; health NOT_SERVING; RPCs answer UNAVAILABLE
-//   SetModel(rt)    health SERVING (overall "" and "motionprior.v1.MotionPrior")
-//   Shutdown(grace) health NOT_SERVING, stop accepting, let running calls
-//                   finish for `grace`, then cancel what is left
+//   Start(config)   open the job store (resuming its unfinished jobs), listen;
+//                   health NOT_SERVING; RPCs answer UNAVAILABLE
+//   SetModel(rt)    load the completer (with the init encoder when its file
+//                   exists), start the completion workers; health SERVING
+//                   (overall "", "motionprior.v1.MotionPrior" and
+//                   "motionprior.v1.MotionCompletion")
+//   Shutdown(grace) health NOT_SERVING, stop accepting, let running calls and
+//                   jobs finish for `grace`, then cancel what is left (jobs
+//                   stay queued in the store and run after the restart)
 #ifndef MOTIONPRIOR_SERVER_SERVER_H_
 #define MOTIONPRIOR_SERVER_SERVER_H_
 
@@ -18,6 +24,9 @@
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
 #include "core/model/prior_runtime.h"
+#include "server/completion_service.h"
+#include "server/job_manager.h"
+#include "server/job_store.h"
 #include "server/motion_prior_service.h"
 #include "server/server_config.h"
 #include "server/work_limiter.h"
@@ -44,6 +53,11 @@ class MotionPriorServer {
   ServerConfig config_;
   WorkLimiter limiter_;
   MotionPriorService service_;
+  // Declared before server_: the grpc::Server goes first, then the services
+  // it calls, then the jobs and their store.
+  std::unique_ptr<JobStore> job_store_;
+  std::unique_ptr<JobManager> jobs_;
+  std::unique_ptr<CompletionService> completion_service_;
   std::unique_ptr<grpc::Server> server_;
   int port_ = 0;
   std::mutex shutdown_mutex_;

@@ -37,3 +37,23 @@ find_package(SQLite3 REQUIRED)
 motionprior_add_test(job_store_test
   SOURCES job_store_test.cc
   LIBS motionprior_jobs SQLite::SQLite3)
+
+# Completion jobs end to end (submit/watch/result, cancel, deadlines, lists,
+# queue limit, bad input, uploads, restarts, retention) on a real server.
+motionprior_add_test(completion_jobs_test
+  SOURCES completion_jobs_test.cc job_test_support.cc tiny_prior.cc
+  LIBS motionprior_server_lib motionprior_client motionprior_geometry)
+
+# kill -9 of a real motionprior-server process with running and queued jobs.
+motionprior_add_test(jobs_process_test
+  SOURCES jobs_process_test.cc job_test_support.cc server_process.cc tiny_prior.cc
+  LIBS motionprior_model motionprior_geometry motionprior_client)
+target_compile_definitions(jobs_process_test PRIVATE MOTIONPRIOR_SERVER_BINARY="$<TARGET_FILE:motionprior-server>")
+add_dependencies(jobs_process_test motionprior-server)
+
+# `motionprior complete` and `motionprior jobs` against a real server.
+motionprior_add_test(jobs_cli_test
+  SOURCES jobs_cli_test.cc job_test_support.cc tiny_prior.cc
+  LIBS motionprior_server_lib motionprior_point_cloud_files motionprior_geometry nlohmann_json::nlohmann_json)
+target_compile_definitions(jobs_cli_test PRIVATE MOTIONPRIOR_CLI_BINARY="$<TARGET_FILE:motionprior>")
+add_dependencies(jobs_cli_test motionprior)
