@@ -1,17 +1,23 @@
 // Motion prior speed: training step (batch 16 x 100 frames, forward + backward
 // + Adam, with the lambda_3D joint term) and single-sequence encode and decode
 // latency, for the paper-sized configuration (d 256, 4 layers, decoder 3 x 512)
-// and the shipped one (d 128, 3 layers, decoder 3 x 256).
+// and the shipped one (d 128, 3 layers, decoder 3 x 256); and the serving path:
+// MotionPriorRuntime::Decode of the shipped models/prior.ckpt (1 s at 30 fps,
+// poses only or with the 22 joint positions), on the calling thread.
 //
-//   build/release/bench/model_bench [--benchmark_filter=Encode]
+//   build/release/bench/model_bench [--benchmark_filter=Encode] [--threads=1]   # from the repository root
 #include <benchmark/benchmark.h>
 #include <torch/torch.h>
+
+#include <cstdlib>
+#include <cstring>
 
 #include "core/body/body_model.h"
 #include "core/geometry/rotations.h"
 #include "core/model/losses.h"
 #include "core/model/motion_batch.h"
 #include "core/model/motion_prior.h"
+#include "core/model/prior_runtime.h"
 #include "core/util/process_setup.h"
 
 namespace {
@@ -102,14 +108,63 @@ void BM_Decode(benchmark::State& state) {
   state.SetLabel(ConfigName(state.range(0)) + ", " + std::to_string(state.range(1)) + " timestamps");
 }
 
+const motionprior::model::MotionPriorRuntime& ShippedRuntime() {
+  static const auto* runtime = [] {
+    auto loaded = motionprior::model::MotionPriorRuntime::Load(
+        {.checkpoint = "models/prior.ckpt", .body_model = "models/open_body.npz"});
+    if (!loaded.ok()) {
+      fprintf(stderr, "%s (run from the repository root)\n", loaded.status().ToString().c_str());
+      std::exit(1);
+    }
+    return loaded->release();
+  }();
+  return *runtime;
+}
+
+// Latents of a smooth random 100-frame motion, played back over 1 s.
+motionprior::model::Latents OneSecondLatents() {
+  torch::manual_seed(0);
+  const auto batch = RandomBatch(1, 100);
+  motionprior::motion::BodyMotion m;
+  m.rotations = batch.rotations[0];
+  m.translation = batch.translation[0];
+  m.timestamps = batch.tau[0] * 4.0;
+  m.betas = batch.betas[0];
+  auto latents = ShippedRuntime().Encode(m);
+  if (!latents.ok()) std::exit(1);
+  latents->duration = 1.0;
+  latents->start_time = 0.0;
+  return *latents;
+}
+
+// Args: timestamps, joints (0/1).
+void BM_RuntimeDecode(benchmark::State& state) {
+  const auto& runtime = ShippedRuntime();
+  const auto latents = OneSecondLatents();
+  const auto timestamps = torch::linspace(0.0, 1.0, state.range(0), torch::kDouble);
+  const motionprior::model::DecodeOptions options{.joints = state.range(1) != 0};
+  for (auto _ : state) {
+    auto decoded = runtime.Decode(latents, timestamps, options);
+    if (!decoded.ok()) state.SkipWithError(decoded.status().ToString().c_str());
+  }
+  state.SetLabel("shipped prior, " + std::to_string(state.range(0)) + " timestamps" +
+                 (state.range(1) ? ", joints" : ", poses only"));
+}
+
 BENCHMARK(BM_TrainStep)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(3.0);
 BENCHMARK(BM_Encode)->Args({0, 100})->Args({1, 100})->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_Decode)->Args({0, 30})->Args({1, 30})->Args({1, 1000})->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_RuntimeDecode)->Args({31, 0})->Args({31, 1})->Args({1000, 1})->Unit(benchmark::kMillisecond)->UseRealTime();
 
 }  // namespace
 
 int main(int argc, char** argv) {
-  motionprior::ConfigureProcess(argc, argv, 2);
+  // --threads=N: libtorch intra-op threads (default 2, the machine's cores).
+  int threads = 2;
+  for (int i = 1; i < argc; ++i) {
+    if (std::strncmp(argv[i], "--threads=", 10) == 0) threads = std::max(1, std::atoi(argv[i] + 10));
+  }
+  motionprior::ConfigureProcess(argc, argv, threads);
   benchmark::Initialize(&argc, argv);
   benchmark::RunSpecifiedBenchmarks();
   benchmark::Shutdown();

@@ -7,9 +7,15 @@
 //
 //   motionprior-server --checkpoint ... &      # or deploy/run.sh
 //   build/release/bench/service_load --target 127.0.0.1:50051 --seconds 5
+//   build/release/bench/service_load --rows decode --clients 8   # one row, e.g. while profiling
+//   build/release/bench/service_load --server_pid $(pgrep -n motionprior-ser)
 //
 // Prints p50 / p99 latency (ms) and throughput (calls/s) per row, and the
-// machine's load average (other processes share the cores).
+// machine's load average (other processes share the cores). CPU time per call
+// of this program, and of the server given --server_pid, shows what a call
+// costs independently of how much of the cores others leave.
+#include <unistd.h>
+
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <atomic>
@@ -17,6 +23,9 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <iterator>
+#include <set>
+#include <string>
 #include <thread>
 #include <vector>
 
@@ -52,7 +61,24 @@ cl::PoseSequence MakeMotion(int frames, double fps) {
 struct Row {
   double p50_ms = 0, p99_ms = 0, throughput = 0;
   int64_t calls = 0, errors = 0;
+  // CPU time per measured call (ms) of the server (when its pid is known)
+  // and of this load program; -1 when not measured.
+  double server_cpu_ms = -1, client_cpu_ms = -1;
 };
+
+// CPU seconds (user + system) a process has used so far, from
+// /proc/PID/stat; -1 when it cannot be read. pid 0: this process.
+double ProcessCpuSeconds(int pid) {
+  std::ifstream in(pid == 0 ? std::string("/proc/self/stat") : "/proc/" + std::to_string(pid) + "/stat");
+  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  // Fields after the command name (which may hold spaces) start after ')'.
+  const size_t close = text.rfind(')');
+  if (close == std::string::npos) return -1;
+  std::vector<std::string> fields = absl::StrSplit(text.substr(close + 2), ' ');
+  double utime = 0, stime = 0;
+  if (fields.size() < 13 || !absl::SimpleAtod(fields[11], &utime) || !absl::SimpleAtod(fields[12], &stime)) return -1;
+  return (utime + stime) / static_cast<double>(sysconf(_SC_CLK_TCK));
+}
 
 double Percentile(std::vector<double>& v, double q) {
   if (v.empty()) return 0;
@@ -63,7 +89,8 @@ double Percentile(std::vector<double>& v, double q) {
 
 // Runs `call` from `clients` threads for `seconds` (after `warmup_s`).
 template <typename Call>
-Row Measure(const cl::ClientOptions& options, int clients, double warmup_s, double seconds, Call call) {
+Row Measure(const cl::ClientOptions& options, int clients, double warmup_s, double seconds, int server_pid,
+            Call call) {
   std::vector<std::vector<double>> latencies(clients);
   std::atomic<int64_t> errors{0};
   std::atomic<bool> measuring{false}, stop{false};
@@ -89,10 +116,14 @@ Row Measure(const cl::ClientOptions& options, int clients, double warmup_s, doub
     });
   }
   std::this_thread::sleep_for(std::chrono::duration<double>(warmup_s));
+  const double server_cpu_start = server_pid > 0 ? ProcessCpuSeconds(server_pid) : -1;
+  const double client_cpu_start = ProcessCpuSeconds(0);
   measuring = true;
   const auto start = Clock::now();
   std::this_thread::sleep_for(std::chrono::duration<double>(seconds));
   measuring = false;
+  const double server_cpu = server_pid > 0 ? ProcessCpuSeconds(server_pid) - server_cpu_start : -1;
+  const double client_cpu = ProcessCpuSeconds(0) - client_cpu_start;
   const double wall = std::chrono::duration<double>(Clock::now() - start).count();
   stop = true;
   for (auto& t : threads) t.join();
@@ -104,6 +135,9 @@ Row Measure(const cl::ClientOptions& options, int clients, double warmup_s, doub
   row.throughput = all.size() / wall;
   row.p50_ms = Percentile(all, 0.50);
   row.p99_ms = Percentile(all, 0.99);
+  // Calls in flight at either end of the window make this approximate.
+  if (!all.empty() && server_cpu >= 0 && server_cpu_start >= 0) row.server_cpu_ms = 1e3 * server_cpu / all.size();
+  if (!all.empty() && client_cpu_start >= 0) row.client_cpu_ms = 1e3 * client_cpu / all.size();
   return row;
 }
 
@@ -123,10 +157,17 @@ int main(int argc, char** argv) {
   options.max_attempts = 1;
   double seconds = 5.0, warmup_s = 1.0;
   std::string clients_text = "1,8,32";
+  std::string rows_text = "info,decode,poses,encode";
+  int server_pid = 0;
   app.add_option("--target", options.target, "server host:port");
   app.add_option("--seconds", seconds, "measured seconds per row");
   app.add_option("--warmup_s", warmup_s, "unmeasured seconds before each row");
   app.add_option("--clients", clients_text, "comma-separated client counts");
+  app.add_option("--rows", rows_text,
+                 "comma-separated rows to measure: info (GetModelInfo), decode (joints), poses (Decode without "
+                 "joints), encode");
+  app.add_option("--server_pid", server_pid,
+                 "the server's process id, when it runs on this machine: also print its CPU time per call");
   CLI11_PARSE(app, argc, argv);
   std::vector<int> client_counts;
   for (absl::string_view s : absl::StrSplit(clients_text, ',')) {
@@ -137,8 +178,22 @@ int main(int argc, char** argv) {
     }
     client_counts.push_back(n);
   }
+  std::set<std::string> rows;
+  for (absl::string_view s : absl::StrSplit(rows_text, ',')) {
+    if (s != "info" && s != "decode" && s != "poses" && s != "encode") {
+      std::fprintf(stderr, "service_load: --rows: \"%s\" is not one of info, decode, poses, encode\n",
+                   std::string(s).c_str());
+      return 2;
+    }
+    rows.insert(std::string(s));
+  }
 
-  auto probe = cl::MotionPriorClient::Connect(options);
+  // The probe retries while the server is still loading its model; the
+  // measured calls make one attempt each.
+  cl::ClientOptions probe_options = options;
+  probe_options.max_attempts = 20;
+  probe_options.max_backoff_s = 1.0;
+  auto probe = cl::MotionPriorClient::Connect(probe_options);
   if (!probe.ok()) return 1;
   cl::CallOptions patient;
   patient.timeout_s = 30;  // The server may still be loading.
@@ -164,30 +219,40 @@ int main(int argc, char** argv) {
               options.target.c_str(), info->model_version.c_str(), (long long)info->num_primitives,
               (long long)info->latent_dim, (long long)info->body_model.num_vertices,
               std::thread::hardware_concurrency(), LoadAverage().c_str());
-  std::printf("%-40s %8s %9s %9s %11s %8s\n", "call", "clients", "p50 ms", "p99 ms", "calls/s", "errors");
-  auto print = [](const char* what, int clients, const Row& r) {
-    std::printf("%-40s %8d %9.3f %9.3f %11.1f %8lld\n", what, clients, r.p50_ms, r.p99_ms, r.throughput,
-                (long long)r.errors);
+  std::printf("%-40s %8s %9s %9s %11s %8s %12s %12s\n", "call", "clients", "p50 ms", "p99 ms", "calls/s", "errors",
+              "server CPU", "client CPU");
+  auto cpu = [](double ms) {
+    char text[32] = "-";
+    if (ms >= 0) std::snprintf(text, sizeof(text), "%.3f ms", ms);
+    return std::string(text);
+  };
+  auto print = [&](const char* what, int clients, const Row& r) {
+    std::printf("%-40s %8d %9.3f %9.3f %11.1f %8lld %12s %12s\n", what, clients, r.p50_ms, r.p99_ms, r.throughput,
+                (long long)r.errors, cpu(r.server_cpu_ms).c_str(), cpu(r.client_cpu_ms).c_str());
     std::fflush(stdout);
   };
   // The transport floor: a call that does no tensor work.
-  print("GetModelInfo (no tensor work)", client_counts.front(),
-        Measure(options, client_counts.front(), warmup_s, seconds, [&](const cl::MotionPriorClient& c) {
-          return c.GetModelInfo().ok();
-        }));
-  for (int clients : client_counts) {
+  if (rows.count("info")) {
+    print("GetModelInfo (no tensor work)", client_counts.front(),
+          Measure(options, client_counts.front(), warmup_s, seconds, server_pid, [&](const cl::MotionPriorClient& c) {
+            return c.GetModelInfo().ok();
+          }));
+  }
+  for (int clients : rows.count("decode") ? client_counts : std::vector<int>{}) {
     print("Decode 1 s @ 30 fps (31 t), joints", clients,
-          Measure(options, clients, warmup_s, seconds, [&](const cl::MotionPriorClient& c) {
+          Measure(options, clients, warmup_s, seconds, server_pid, [&](const cl::MotionPriorClient& c) {
             return c.Decode(one_second, timestamps, joints).ok();
           }));
   }
   // Without joint positions, to separate the decoder from forward kinematics.
-  print("Decode 1 s @ 30 fps (31 t), poses only", client_counts.front(),
-        Measure(options, client_counts.front(), warmup_s, seconds, [&](const cl::MotionPriorClient& c) {
-          return c.Decode(one_second, timestamps, poses_only).ok();
-        }));
-  for (int clients : client_counts) {
-    print("Encode 100 frames", clients, Measure(options, clients, warmup_s, seconds, [&](const cl::MotionPriorClient& c) {
+  if (rows.count("poses")) {
+    print("Decode 1 s @ 30 fps (31 t), poses only", client_counts.front(),
+          Measure(options, client_counts.front(), warmup_s, seconds, server_pid, [&](const cl::MotionPriorClient& c) {
+            return c.Decode(one_second, timestamps, poses_only).ok();
+          }));
+  }
+  for (int clients : rows.count("encode") ? client_counts : std::vector<int>{}) {
+    print("Encode 100 frames", clients, Measure(options, clients, warmup_s, seconds, server_pid, [&](const cl::MotionPriorClient& c) {
             return c.Encode(motion).ok();
           }));
   }

@@ -36,6 +36,14 @@ struct DecoderOutput {
   torch::Tensor starts;                 // [B, m], Delta_i.
 };
 
+// One motion decoded by DecodeSparse (inference).
+struct SparseDecoderOutput {
+  torch::Tensor rotations;    // [n, 20, 6], orthonormalized.
+  torch::Tensor translation;  // [n, 3], metres.
+  // (primitive, timestamp) pairs the motion MLP evaluated, of m * n.
+  int64_t evaluated_pairs = 0;
+};
+
 class MotionDecoderImpl : public torch::nn::Module {
  public:
   explicit MotionDecoderImpl(const MotionPriorOptions& options);
@@ -48,6 +56,22 @@ class MotionDecoderImpl : public torch::nn::Module {
   DecoderOutput forward(const torch::Tensor& z, const torch::Tensor& betas, const torch::Tensor& log_duration,
                         const torch::Tensor& tau, const torch::Tensor& translation_centre,
                         const torch::Tensor& translation_scale);
+
+  // Inference only (decoder_inference.cc; call under NoGradGuard): the
+  // blended poses of forward() for one motion, z [m, D], betas [S],
+  // log_duration [] and tau [n] (float), evaluating the motion MLP only for
+  // the (primitive, timestamp) pairs whose blend weight G_i / sum_j G_j is at
+  // least `negligible_weight`, the kept weights renormalized. Far from its
+  // centre a mask falls off like exp(-(distance / half width)^2), so 3-5
+  // primitives remain around a timestamp instead of m; the poses move by less
+  // than (m - 1) x negligible_weight x the spread of the primitives' poses.
+  // 0 keeps every pair (forward() to round-off). Everything but the matrix
+  // products is plain loops (per-op dispatch cost more than the arithmetic at
+  // these sizes), and the result depends on this motion alone.
+  SparseDecoderOutput DecodeSparse(const torch::Tensor& z, const torch::Tensor& betas,
+                                   const torch::Tensor& log_duration, const torch::Tensor& tau,
+                                   const torch::Tensor& translation_centre, const torch::Tensor& translation_scale,
+                                   double negligible_weight);
 
   // Only the segmentation: durations delta [B, m] and rho parameters [B, m, 4]
   // (angle, translation).

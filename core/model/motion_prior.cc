@@ -37,4 +37,11 @@ DecoderOutput MotionPriorImpl::Decode(const torch::Tensor& z, const torch::Tenso
                  (translation_high - translation_low) / 2);
 }
 
+SparseDecoderOutput MotionPriorImpl::DecodeSparse(const torch::Tensor& z, const torch::Tensor& betas,
+                                                  const torch::Tensor& duration, const torch::Tensor& tau,
+                                                  double negligible_weight) {
+  return decoder->DecodeSparse(z, betas, duration.log(), tau, (translation_high + translation_low) / 2,
+                               (translation_high - translation_low) / 2, negligible_weight);
+}
+
 }  // namespace motionprior::model

@@ -35,6 +35,10 @@ class MotionPriorImpl : public torch::nn::Module {
   EncoderOutput Encode(const MotionBatch& batch);
   DecoderOutput Decode(const torch::Tensor& z, const torch::Tensor& betas, const torch::Tensor& duration,
                        const torch::Tensor& tau);
+  // Inference: one motion (z [m, D], betas [S], duration [] seconds, tau [n])
+  // through MotionDecoderImpl::DecodeSparse with this model's normalization.
+  SparseDecoderOutput DecodeSparse(const torch::Tensor& z, const torch::Tensor& betas, const torch::Tensor& duration,
+                                   const torch::Tensor& tau, double negligible_weight);
 
   MotionPriorOptions options;
   MotionEncoder encoder = nullptr;

@@ -2,17 +2,42 @@
 
 #include <torch/torch.h>
 
+#include <algorithm>
+#include <cmath>
+
 #include "absl/strings/str_cat.h"
-#include "core/model/losses.h"
+#include "core/body/smpl_skeleton.h"
+#include "core/model/joint_rig.h"
 #include "core/model/motion_batch.h"
+#include "core/model/vertical_turn.h"
 #include "core/util/status_macros.h"
 #include "core/util/torch_boundary.h"
 
 namespace motionprior::model {
 
+namespace {
+
+// A loop for float and double (what the service passes), tensor operations
+// for other types: at these sizes the three operations of
+// isfinite().all().item() cost more than the check.
+template <typename T>
+bool AllFiniteIn(const at::Tensor& contiguous) {
+  const T* data = contiguous.data_ptr<T>();
+  return std::all_of(data, data + contiguous.numel(), [](T v) { return std::isfinite(v); });
+}
+
+bool AllFinite(const at::Tensor& t) {
+  if (t.scalar_type() == at::kFloat) return AllFiniteIn<float>(t.contiguous());
+  if (t.scalar_type() == at::kDouble) return AllFiniteIn<double>(t.contiguous());
+  return at::isfinite(t).all().item<bool>();
+}
+
+}  // namespace
+
 struct MotionPriorRuntime::State {
   LoadedCheckpoint checkpoint;
   body::BodyModel body;
+  JointRig joints;  // The body's joints folded for posing decoded motions.
 };
 
 MotionPriorRuntime::MotionPriorRuntime(std::unique_ptr<State> state) : state_(std::move(state)) {}
@@ -34,7 +59,8 @@ absl::StatusOr<std::unique_ptr<MotionPriorRuntime>> MotionPriorRuntime::Create(L
                                                    body.num_joints()));
   }
   checkpoint.model->eval();
-  auto state = std::make_unique<State>(State{std::move(checkpoint), std::move(body)});
+  JointRig joints = JointRig::FromBodyModel(body);
+  auto state = std::make_unique<State>(State{std::move(checkpoint), std::move(body), std::move(joints)});
   return std::unique_ptr<MotionPriorRuntime>(new MotionPriorRuntime(std::move(state)));
 }
 
@@ -79,7 +105,7 @@ absl::Status MotionPriorRuntime::ValidateLatents(const Latents& l) const {
       return absl::InvalidArgumentError(absl::StrCat(field, ": expected shape ", c10::str(at::IntArrayRef(shape)),
                                                      ", got ", t.defined() ? c10::str(t.sizes()) : "nothing"));
     }
-    if (!at::isfinite(t).all().item<bool>()) {
+    if (!AllFinite(t)) {
       return absl::InvalidArgumentError(absl::StrCat(field, ": contains NaN or infinite values"));
     }
     return absl::OkStatus();
@@ -102,37 +128,49 @@ absl::StatusOr<DecodedMotion> MotionPriorRuntime::Decode(const Latents& latents,
     if (!timestamps.defined() || timestamps.dim() != 1 || timestamps.size(0) == 0) {
       return absl::InvalidArgumentError("timestamps: expected a non-empty [T] array of seconds");
     }
-    const at::Tensor t = timestamps.to(at::kDouble);
-    if (!at::isfinite(t).all().item<bool>()) {
-      return absl::InvalidArgumentError("timestamps: contain NaN or infinite values");
-    }
-    if (t.size(0) > 1 && (t.narrow(0, 1, t.size(0) - 1) < t.narrow(0, 0, t.size(0) - 1)).any().item<bool>()) {
-      return absl::InvalidArgumentError("timestamps: must be sorted in non-decreasing order");
+    const at::Tensor t = timestamps.to(at::kDouble).contiguous();
+    const double* seconds = t.data_ptr<double>();
+    const int64_t n = t.size(0);
+    // Per element, in loops: a Decode of 31 timestamps does ~0.5 ms of
+    // arithmetic, and each tensor operation here would add ~5 us.
+    at::Tensor tau = at::empty({n}, at::kFloat);
+    for (int64_t i = 0; i < n; ++i) {
+      if (!std::isfinite(seconds[i])) return absl::InvalidArgumentError("timestamps: contain NaN or infinite values");
+      if (i > 0 && seconds[i] < seconds[i - 1]) {
+        return absl::InvalidArgumentError("timestamps: must be sorted in non-decreasing order");
+      }
+      tau.data_ptr<float>()[i] = static_cast<float>((seconds[i] - latents.start_time) / latents.duration);
     }
     torch::NoGradGuard no_grad;
-    const at::Tensor tau = ((t - latents.start_time) / latents.duration).to(at::kFloat).unsqueeze(0);
-    const at::Tensor z = latents.z.to(at::kFloat).unsqueeze(0);
-    const at::Tensor betas = latents.betas.to(at::kFloat).unsqueeze(0);
-    const at::Tensor duration = at::full({1}, latents.duration, at::kFloat);
-    const DecoderOutput decoded = state_->checkpoint.model->Decode(z, betas, duration, tau);
-    // Undo the batch's canonicalization: heading first, then the start position.
-    auto [rotations, translation] = RotateRootAboutVertical(decoded.rotations[0], decoded.translation[0],
-                                                            at::full({}, latents.heading, at::kFloat));
+    const at::Tensor betas = latents.betas.to(at::kFloat);
+    const SparseDecoderOutput decoded = state_->checkpoint.model->DecodeSparse(
+        latents.z.to(at::kFloat), betas, at::full({}, latents.duration, at::kFloat), tau, kNegligibleBlendWeight);
+    // Undo the batch's canonicalization (MakeMotionBatch): heading first,
+    // then the start position.
     DecodedMotion out;
-    out.motion.rotations = rotations.contiguous();
-    out.motion.translation = (translation + latents.origin.to(at::kFloat)).contiguous();
-    out.motion.timestamps = t.to(at::kFloat);
-    out.motion.betas = latents.betas.to(at::kFloat);
-    if (options.joints) {
-      out.joints = BodyJoints(state_->body, betas, out.motion.rotations.unsqueeze(0),
-                              out.motion.translation.unsqueeze(0))[0];
+    out.motion.rotations = decoded.rotations;      // [n, 20, 6], contiguous
+    out.motion.translation = decoded.translation;  // [n, 3], contiguous
+    const at::Tensor origin = latents.origin.to(at::kFloat).contiguous();
+    const float c = std::cos(static_cast<float>(latents.heading)), s = std::sin(static_cast<float>(latents.heading));
+    float* rotations = out.motion.rotations.data_ptr<float>();
+    float* translation = out.motion.translation.data_ptr<float>();
+    for (int64_t i = 0; i < n; ++i) {
+      float* root = rotations + i * body::kNumModelledJoints * 6;
+      TurnAboutVertical(c, s, root, root);
+      TurnAboutVertical(c, s, root + 3, root + 3);
+      TurnAboutVertical(c, s, translation + i * 3, translation + i * 3);
+      for (int a = 0; a < 3; ++a) translation[i * 3 + a] += origin.data_ptr<float>()[a];
     }
+    out.motion.timestamps = t.to(at::kFloat);
+    out.motion.betas = betas;
+    if (options.joints) out.joints = state_->joints.PosedJoints(betas, out.motion.rotations, out.motion.translation);
     if (options.vertices) {
       const at::Tensor full = motion::ModelledToSmplRotations(out.motion.rotations.unsqueeze(0));
-      const int64_t s = std::min<int64_t>(betas.size(1), state_->body.num_betas());
+      const int64_t s = std::min<int64_t>(betas.size(0), state_->body.num_betas());
       const int64_t joints = std::min<int64_t>(full.size(2), state_->body.num_joints());
       out.vertices = state_->body
-                         .Forward(betas.narrow(1, 0, s), full.narrow(2, 0, joints), out.motion.translation.unsqueeze(0))
+                         .Forward(betas.narrow(0, 0, s).unsqueeze(0), full.narrow(2, 0, joints),
+                                  out.motion.translation.unsqueeze(0))
                          .vertices[0]
                          .contiguous();
     }

@@ -48,6 +48,12 @@ struct Latents {
   double heading = 0.0;  // radians about +Y: the first frame's facing direction (0 = facing +Z)
 };
 
+// Decode skips primitive i at a timestamp where its blend weight is below
+// this (MotionDecoderImpl::DecodeSparse): ~3 of the shipped prior's 8
+// primitives are evaluated per timestamp, and the poses stay within float
+// round-off of the full blend (tests/core/model/inference_path_test.cc).
+inline constexpr double kNegligibleBlendWeight = 1e-7;
+
 struct DecodeOptions {
   bool joints = false;    // Also compute the 22 body joint positions.
   bool vertices = false;  // Also compute mesh vertices (V x 3 per frame; large).
