@@ -28,3 +28,8 @@ target_link_libraries(chamfer_bench PRIVATE motionprior_body motionprior_geometr
 add_executable(jobs_load jobs_load.cc)
 motionprior_target_defaults(jobs_load)
 target_link_libraries(jobs_load PRIVATE motionprior_client CLI11::CLI11 absl::strings)
+
+# Completion wall time on a 4 s clip and the per-iteration cost split (issue 7).
+add_executable(completion_bench completion_bench.cc)
+motionprior_target_defaults(completion_bench)
+target_link_libraries(completion_bench PRIVATE motionprior_completion CLI11::CLI11)

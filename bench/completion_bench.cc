@@ -119,8 +119,9 @@ int main(int argc, char** argv) {
               static_cast<long long>(points), fps, complete_s, repeats, last.BriefReport().c_str());
 
   // One iteration, part by part, as Complete computes it.
-  const motionprior::model::LoadedCheckpoint& checkpoint = (*runtime)->checkpoint();
-  const auto& prior = checkpoint.model->options;
+  // A holder sharing the runtime's module (Decode is not const); eval mode, never modified.
+  motionprior::model::MotionPrior network = (*runtime)->checkpoint().model;
+  const auto& prior = network->options;
   auto chamfer = motionprior::geometry::PointCloudChamfer::Create(clouds->points);
   if (!chamfer.ok()) return Fail(chamfer.status());
   const double t0 = clouds->timestamps.front(), duration = clouds->timestamps.back() - t0;
@@ -132,7 +133,7 @@ int main(int argc, char** argv) {
   const int64_t shape_count = std::min<int64_t>(prior.num_betas, body.num_betas());
   motionprior::model::DecoderOutput decoded;
   torch::Tensor vertices, loss;
-  auto decode = [&] { decoded = checkpoint.model->Decode(z, betas, duration_tensor, tau); };
+  auto decode = [&] { decoded = network->Decode(z, betas, duration_tensor, tau); };
   auto skin = [&] {
     vertices = body.Forward(betas.narrow(1, 0, shape_count),
                             motionprior::motion::ModelledToSmplRotations(decoded.rotations),

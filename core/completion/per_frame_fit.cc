@@ -4,12 +4,14 @@
 
 #include <chrono>
 #include <cmath>
+#include <limits>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "core/body/smpl_skeleton.h"
 #include "core/geometry/chamfer.h"
 #include "core/geometry/rotations.h"
+#include "core/model/motion_batch.h"
 #include "core/motion/resample.h"
 #include "core/util/status_macros.h"
 #include "core/util/torch_boundary.h"
@@ -99,8 +101,36 @@ FitState InitialCandidates(const body::BodyModel& body, const PointCloudSequence
   return state;
 }
 
-// Stage 1: optimize every (frame, yaw) candidate on a vertex subset and keep,
-// per frame, the one with the lowest objective.
+// The candidate per frame minimizing sum_f cost[f, k_f] + w * sum_f (1 - cos(heading[f, k_f] - heading[f-1, k_(f-1)]))
+// (dynamic programming over the [F, K] candidates): the Chamfer of a body
+// turned by 180 degrees is often as low as the right one's, and frames chosen
+// independently then flip back and forth, which interpolation turns into
+// spins. A real turn between frames costs little (30 degrees: 0.13 w).
+std::vector<int64_t> ChooseHeadingPath(const torch::Tensor& cost, const torch::Tensor& heading, double weight) {
+  const int64_t frames = cost.size(0), k = cost.size(1);
+  auto c = cost.accessor<double, 2>();
+  auto h = heading.accessor<double, 2>();
+  std::vector<std::vector<double>> total(frames, std::vector<double>(k));
+  std::vector<std::vector<int64_t>> from(frames, std::vector<int64_t>(k, 0));
+  for (int64_t j = 0; j < k; ++j) total[0][j] = c[0][j];
+  for (int64_t f = 1; f < frames; ++f) {
+    for (int64_t j = 0; j < k; ++j) {
+      double best = std::numeric_limits<double>::infinity();
+      for (int64_t i = 0; i < k; ++i) {
+        const double value = total[f - 1][i] + weight * (1.0 - std::cos(h[f][j] - h[f - 1][i]));
+        if (value < best) best = value, from[f][j] = i;
+      }
+      total[f][j] = best + c[f][j];
+    }
+  }
+  std::vector<int64_t> path(frames);
+  path[frames - 1] = std::min_element(total[frames - 1].begin(), total[frames - 1].end()) - total[frames - 1].begin();
+  for (int64_t f = frames - 1; f > 0; --f) path[f - 1] = from[f][path[f]];
+  return path;
+}
+
+// Stage 1: optimize every (frame, yaw) candidate on a vertex subset, then
+// keep one per frame (ChooseHeadingPath).
 absl::StatusOr<FitState> SearchHeadings(const body::BodyModel& body, const PointCloudSequence& clouds,
                                         const PerFrameFitOptions& options, ProgressClock* clock,
                                         PerFrameFitSummary* summary) {
@@ -109,7 +139,11 @@ absl::StatusOr<FitState> SearchHeadings(const body::BodyModel& body, const Point
   FitState state = InitialCandidates(body, clouds, k);
   if (k == 1) return state;
   std::vector<at::Tensor> repeated;
-  for (const at::Tensor& p : clouds.points) repeated.insert(repeated.end(), k, p);
+  for (const at::Tensor& p : clouds.points) {
+    // Clouds are unordered, so an even stride through the rows is a fair subset.
+    const int64_t stride = (p.size(0) + options.search_max_points - 1) / options.search_max_points;
+    repeated.insert(repeated.end(), k, stride > 1 ? p.slice(0, 0, p.size(0), stride).contiguous() : p);
+  }
   MP_ASSIGN_OR_RETURN(geometry::PointCloudChamfer chamfer, geometry::PointCloudChamfer::Create(repeated));
   const torch::Tensor subset = torch::arange(0, body.num_vertices(), options.search_vertex_stride, torch::kLong);
   const torch::Tensor no_betas = torch::zeros({0});
@@ -135,12 +169,19 @@ absl::StatusOr<FitState> SearchHeadings(const body::BodyModel& body, const Point
   }
   torch::NoGradGuard no_grad;
   torch::Tensor per_chamfer;
-  const torch::Tensor best = objective(&per_chamfer).reshape({frames, k}).argmin(1);  // [F]
-  const torch::Tensor rows = torch::arange(frames, torch::kLong) * k + best;
+  const torch::Tensor cost = objective(&per_chamfer).reshape({frames, k}).to(torch::kDouble).contiguous();
+  const torch::Tensor heading =
+      model::RootHeading(state.rotations.select(1, 0)).reshape({frames, k}).to(torch::kDouble).contiguous();
+  const std::vector<int64_t> best = ChooseHeadingPath(cost, heading, options.heading_continuity_weight);
+  std::vector<int64_t> rows(frames);
   summary->chosen_heading_rad.clear();
-  for (int64_t f = 0; f < frames; ++f) summary->chosen_heading_rad.push_back(best[f].item<int64_t>() * 2 * M_PI / k);
+  for (int64_t f = 0; f < frames; ++f) {
+    rows[f] = f * k + best[f];
+    summary->chosen_heading_rad.push_back(heading[f][best[f]].item<double>());
+  }
   summary->search_iterations = options.search_iterations;
-  return FitState{state.rotations.detach().index_select(0, rows), state.gamma.detach().index_select(0, rows)};
+  const torch::Tensor index = torch::tensor(rows, torch::kLong);
+  return FitState{state.rotations.detach().index_select(0, index), state.gamma.detach().index_select(0, index)};
 }
 
 // Stage 2: all frames together, full mesh, shared beta.
@@ -222,6 +263,10 @@ absl::Status PerFrameFitOptions::Validate() const {
     return absl::InvalidArgumentError("PerFrameFitOptions.heading_candidates must be in [1, 72]");
   }
   if (search_iterations < 0) return absl::InvalidArgumentError("PerFrameFitOptions.search_iterations must be >= 0");
+  if (!(heading_continuity_weight >= 0) || !std::isfinite(heading_continuity_weight)) {
+    return absl::InvalidArgumentError("PerFrameFitOptions.heading_continuity_weight must be >= 0 and finite");
+  }
+  if (search_max_points < 1) return absl::InvalidArgumentError("PerFrameFitOptions.search_max_points must be >= 1");
   if (search_vertex_stride < 1) {
     return absl::InvalidArgumentError("PerFrameFitOptions.search_vertex_stride must be >= 1");
   }

@@ -22,9 +22,14 @@
 // heading is the classic failure of per-frame fitting (Chamfer from a body
 // turned by 180 degrees has a deep local minimum: front and back are nearly
 // symmetric), so `heading_candidates` yaw angles are tried per frame: each is
-// optimized for `search_iterations` on a subset of the mesh vertices, and the
-// frame keeps the candidate with the lowest objective. The full fit then runs
-// from those starts over all frames at once (batched LBS and Chamfer).
+// optimized for `search_iterations` on a subset of the mesh vertices. Chosen
+// frame by frame, the best candidates often flip between facing forward and
+// backward (both fit the cloud about as well), and SLERP between a flipped
+// and an unflipped frame spins the body round; so one candidate per frame is
+// chosen by dynamic programming over the sequence, minimizing the candidates'
+// objectives plus heading_continuity_weight * (1 - cos(heading change)) per
+// frame step. The full fit then runs from those starts over all frames at
+// once (batched LBS and Chamfer).
 //
 //   PerFrameFitOptions options;
 //   MP_ASSIGN_OR_RETURN(PerFrameFitResult fit, FitPerFrame(body, clouds, options));
@@ -60,9 +65,12 @@ struct PerFrameFitProgress {
 
 struct PerFrameFitOptions {
   enum class Solver { kAdam, kLbfgs };
-  // Adam (with the learning rate decayed linearly to 10% over the run) or
-  // L-BFGS with strong-Wolfe line search (one "iteration" = one L-BFGS step
-  // of up to 20 function evaluations... too costly here; see docs/completion.md for the measurement).
+  // Adam with the learning rate decayed linearly to 10% over the run, or
+  // L-BFGS (strong-Wolfe line search, history 10; an iteration is one L-BFGS
+  // step). Measured on validation windows (1,000 points at 10 fps, error at
+  // 30 fps): Adam 150 iterations 26.1 / 30.7 mm, L-BFGS 40 iterations
+  // 28.7 / 33.8 mm in half the fit time; Adam 300 iterations gains under
+  // 1.5 mm for 75% more time (docs/completion.md).
   Solver solver = Solver::kAdam;
   // Full-fit iterations over all frames (Adam steps or L-BFGS outer steps).
   int64_t iterations = 150;
@@ -74,11 +82,17 @@ struct PerFrameFitOptions {
   int64_t heading_candidates = 8;
   // Adam steps per candidate in the heading search (0: pick by the initial
   // objective only).
-  int64_t search_iterations = 20;
+  int64_t search_iterations = 60;
   // The search poses only every n-th mesh vertex (the candidates' order does
   // not need the full mesh, and the search has heading_candidates times more
   // bodies than the fit).
   int64_t search_vertex_stride = 8;
+  // ... and at most this many points of each cloud (an even subset).
+  int64_t search_max_points = 1000;
+  // Cost of turning between consecutive frames in the choice of candidates,
+  // in metres of Chamfer per unit of (1 - cos(heading change)): a 180-degree
+  // flip costs 2 w, a 30-degree turn 0.13 w. 0 chooses every frame alone.
+  double heading_continuity_weight = 0.01;
   // w_pose, w_smooth, w_beta above (per squared 6D unit / per squared shape unit).
   double pose_weight = 1e-4;
   double smoothness_weight = 0.0;
@@ -101,7 +115,7 @@ struct PerFrameFitSummary {
   double search_chamfer_mm = 0.0;  // full mesh, at the chosen candidates, before the fit
   double final_chamfer_mm = 0.0;   // full mesh, mean over frames
   std::vector<double> per_frame_chamfer_mm;
-  std::vector<double> chosen_heading_rad;  // the start heading each frame kept
+  std::vector<double> chosen_heading_rad;  // per frame, the heading of the candidate the fit starts from
   double search_seconds = 0.0;
   double fit_seconds = 0.0;
   double total_seconds = 0.0;

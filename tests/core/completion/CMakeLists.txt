@@ -4,3 +4,8 @@ motionprior_add_test(completion_evaluation_test SOURCES completion_evaluation_te
 target_compile_definitions(completion_evaluation_test PRIVATE MOTIONPRIOR_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 motionprior_add_test(completion_test SOURCES completion_test.cc LIBS motionprior_completion)
 target_compile_definitions(completion_test PRIVATE MOTIONPRIOR_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+motionprior_add_test(complete_tool_test SOURCES complete_tool_test.cc
+                     LIBS motionprior_completion motionprior_point_cloud_files)
+target_compile_definitions(complete_tool_test PRIVATE MOTIONPRIOR_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                           MOTIONPRIOR_COMPLETE_BINARY="$<TARGET_FILE:motionprior-complete>")
+add_dependencies(complete_tool_test motionprior-complete)
