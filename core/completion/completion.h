@@ -70,7 +70,10 @@ struct CompletionProgress {
 
 struct CompletionOptions {
   int64_t max_iterations = 100;
-  double learning_rate = 0.03;  // Adam, on z, beta, heading and origin
+  // Adam, on z, beta, heading and origin. Measured on two 4 s validation
+  // windows (1,000 points at 10 fps, 100 iterations): 0.1 fits the clouds to
+  // 28.2 / 39.4 mm against 31.5 / 42.0 mm with 0.03.
+  double learning_rate = 0.1;
   double prior_weight = 0.01;   // lambda_prior on |z - z_init|^2
   // Stop when the loss has improved by less than this fraction over the last
   // `patience` iterations.
