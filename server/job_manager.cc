@@ -68,8 +68,7 @@ void WaitAWhile(std::condition_variable& cv, Lock& lock, Deadline deadline,
 
 }  // namespace
 
-JobRun::JobRun(JobManager* manager, std::shared_ptr<Entry> entry, std::string job_id)
-    : manager_(manager), entry_(std::move(entry)), job_id_(std::move(job_id)) {}
+JobRun::JobRun(JobManager* manager, std::shared_ptr<Entry> entry) : manager_(manager), entry_(std::move(entry)) {}
 
 void JobRun::ReportProgress(const v1::JobProgress& progress) { manager_->Progress(entry_.get(), progress); }
 
@@ -259,7 +258,7 @@ void JobManager::WorkerLoop() {
 void JobManager::RunOne(const std::string& job_id, std::shared_ptr<Entry> entry) {
   absl::StatusOr<JobOutput> output = [&]() -> absl::StatusOr<JobOutput> {
     MP_ASSIGN_OR_RETURN(v1::CompleteRequest input, store_->GetInput(job_id));
-    JobRun run(this, entry, job_id);
+    JobRun run(this, entry);
     return runner_(input, &run);
   }();
   Finish(job_id, entry.get(), output);

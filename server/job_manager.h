@@ -75,7 +75,6 @@ class JobManager;
 // A running job as its run function sees it.
 class JobRun {
  public:
-  const std::string& job_id() const { return job_id_; }
   // Thread-safe; WatchJob streams it.
   void ReportProgress(const v1::JobProgress& progress);
   // True once the job was cancelled or the server is stopping: the run
@@ -85,10 +84,9 @@ class JobRun {
  private:
   friend class JobManager;
   struct Entry;
-  JobRun(JobManager* manager, std::shared_ptr<Entry> entry, std::string job_id);
+  JobRun(JobManager* manager, std::shared_ptr<Entry> entry);
   JobManager* manager_;
   std::shared_ptr<Entry> entry_;
-  std::string job_id_;
 };
 
 // Runs one job on the calling worker thread. CANCELLED means the run saw
@@ -145,7 +143,6 @@ class JobManager {
   absl::StatusOr<v1::Job> Result(const std::string& job_id) const;
 
   JobCounts Counts() const;
-  const JobManagerOptions& options() const { return options_; }
 
  private:
   friend class JobRun;
