@@ -16,11 +16,13 @@
 #include <cstdio>
 #include <fstream>
 #include <functional>
+#include <tuple>
 
 #include "core/completion/completion.h"
 #include "core/completion/completion_evaluation.h"
 #include "core/completion/per_frame_fit.h"
 #include "core/geometry/chamfer.h"
+#include "core/model/motion_batch.h"
 #include "core/model/prior_runtime.h"
 #include "core/motion/corpus.h"
 #include "core/util/process_setup.h"
@@ -106,19 +108,20 @@ int main(int argc, char** argv) {
               LoadAverage().c_str());
 
   // End to end.
-  mc::CompletionSummary last;
+  mc::CompletionResult last;
   const double complete_s = TimeMedian(repeats, [&] {
     auto result = (*completer)->Complete(*clouds, options);
     if (!result.ok()) {
       Fail(result.status());
       std::exit(1);
     }
-    last = result->summary;
+    last = *result;
   });
   std::printf("Complete (4 s, %lld pts @ %g fps): %.2f s wall, median of %d (target <= 10 s) | %s\n",
-              static_cast<long long>(points), fps, complete_s, repeats, last.BriefReport().c_str());
+              static_cast<long long>(points), fps, complete_s, repeats, last.summary.BriefReport().c_str());
 
-  // One iteration, part by part, as Complete computes it.
+  // One iteration, part by part, as Complete computes it, at the completed
+  // latents (so the body sits on the clouds as in the late iterations).
   // A holder sharing the runtime's module (Decode is not const); eval mode, never modified.
   motionprior::model::MotionPrior network = (*runtime)->checkpoint().model;
   const auto& prior = network->options;
@@ -128,30 +131,36 @@ int main(int argc, char** argv) {
   torch::Tensor tau = torch::empty({1, frames});
   for (int64_t f = 0; f < frames; ++f) tau[0][f] = (clouds->timestamps[f] - t0) / duration;
   const torch::Tensor duration_tensor = torch::full({1}, duration);
-  const torch::Tensor z = (0.1 * torch::randn({1, prior.num_primitives, prior.latent_dim})).requires_grad_(true);
-  const torch::Tensor betas = torch::zeros({1, prior.num_betas}).requires_grad_(true);
+  const torch::Tensor z = last.latents.z.unsqueeze(0).clone().requires_grad_(true);
+  const torch::Tensor betas = last.latents.betas.unsqueeze(0).clone().requires_grad_(true);
+  const torch::Tensor heading = torch::full({}, last.latents.heading).requires_grad_(true);
+  const torch::Tensor origin = last.latents.origin.clone().requires_grad_(true);
   const int64_t shape_count = std::min<int64_t>(prior.num_betas, body.num_betas());
-  motionprior::model::DecoderOutput decoded;
-  torch::Tensor vertices, loss;
-  auto decode = [&] { decoded = network->Decode(z, betas, duration_tensor, tau); };
+  torch::Tensor rotations, translation, vertices, loss;
+  auto decode = [&] {
+    const motionprior::model::DecoderOutput decoded = network->Decode(z, betas, duration_tensor, tau);
+    std::tie(rotations, translation) =
+        motionprior::model::RotateRootAboutVertical(decoded.rotations[0], decoded.translation[0], heading);
+    translation = translation + origin;
+  };
   auto skin = [&] {
     vertices = body.Forward(betas.narrow(1, 0, shape_count),
-                            motionprior::motion::ModelledToSmplRotations(decoded.rotations),
-                            decoded.translation)
+                            motionprior::motion::ModelledToSmplRotations(rotations).unsqueeze(0),
+                            translation.unsqueeze(0))
                    .vertices[0];
   };
-  auto distance = [&] { loss = chamfer->Distance(vertices).mean() + 0.01 * z.pow(2).sum(); };
-  auto backward = [&] {
+  auto distance = [&] { loss = chamfer->Distance(vertices).mean() + options.prior_weight * z.pow(2).sum(); };
+  auto iteration = [&] {
     decode();
     skin();
     distance();
     loss.backward();
-    z.mutable_grad().zero_();
+    for (const torch::Tensor& t : {z, betas, heading, origin}) t.mutable_grad().zero_();
   };
   const double decode_s = TimeMedian(split_repeats, decode);
   const double skin_s = TimeMedian(split_repeats, [&] { skin(); });
   const double chamfer_s = TimeMedian(split_repeats, distance);
-  const double total_s = TimeMedian(split_repeats, backward);
+  const double total_s = TimeMedian(split_repeats, iteration);
   const double backward_s = std::max(0.0, total_s - decode_s - skin_s - chamfer_s);
   std::printf("one iteration (%lld frames, median of %d): decode %.1f ms, skin %.1f ms, Chamfer %.1f ms, backward "
               "%.1f ms; total %.1f ms\n",
