@@ -351,6 +351,79 @@ TEST_F(ServiceTest, ThirtyTwoConcurrentClientsGetIdenticalAnswers) {
   EXPECT_EQ(identical.load(), kClients * kCalls);
 }
 
+// Concurrent Decodes of different motions and sizes (1 to 1,000 timestamps,
+// with and without joints, every rotation format), with bad requests among
+// them: every good call gets, to the last bit, the answer it gets alone, and
+// every bad one fails alone with a message naming its field.
+TEST_F(ServiceTest, ConcurrentMixedDecodesMatchSequentialOnesAndBadOnesFailAlone) {
+  auto first = NewClient();
+  struct Call {
+    cl::Latents latents;
+    std::vector<double> timestamps;
+    cl::DecodeOutputs outputs;
+    std::string bad_field;  // Empty for a good call.
+    absl::StatusOr<cl::DecodedMotion> expected = absl::UnknownError("not run");
+  };
+  std::vector<Call> calls;
+  const int sizes[] = {1, 7, 31, 250, 1000};
+  const cl::RotationFormat formats[] = {cl::RotationFormat::kSixD, cl::RotationFormat::kMatrix,
+                                        cl::RotationFormat::kAxisAngle};
+  for (int motion = 0; motion < 3; ++motion) {
+    absl::StatusOr<cl::Latents> latents =
+        first->Encode(ToSequence(testing::MakeTestMotion(30 + 20 * motion, 30.0, 40 + motion)));
+    ASSERT_TRUE(latents.ok()) << latents.status();
+    for (int k = 0; k < 5; ++k) {
+      Call c;
+      c.latents = *latents;
+      for (int i = 0; i < sizes[k]; ++i) c.timestamps.push_back(latents->start_time_s + 0.9 * i * i / (sizes[k] * sizes[k]));
+      c.outputs.joints = (k + motion) % 2 == 0;
+      c.outputs.rotation_format = formats[(k + motion) % 3];
+      calls.push_back(c);
+    }
+  }
+  Call nan_z = calls[2];
+  nan_z.latents.z.values[5] = NAN;
+  nan_z.bad_field = "latents.z";
+  Call unsorted = calls[3];
+  std::swap(unsorted.timestamps[10], unsorted.timestamps[20]);
+  unsorted.bad_field = "timestamps_s[11]";
+  calls.push_back(nan_z);
+  calls.push_back(unsorted);
+  for (Call& c : calls) {
+    c.expected = first->Decode(c.latents, c.timestamps, c.outputs);
+    ASSERT_EQ(c.expected.ok(), c.bad_field.empty()) << c.expected.status();
+  }
+
+  constexpr int kClients = 12, kCallsEach = 20;
+  std::vector<std::string> failures(kClients);
+  std::vector<std::thread> threads;
+  for (int t = 0; t < kClients; ++t) {
+    threads.emplace_back([&, t] {
+      auto client = NewClient();
+      for (int i = 0; i < kCallsEach && failures[t].empty(); ++i) {
+        const Call& c = calls[(t * 7 + i) % calls.size()];
+        absl::StatusOr<cl::DecodedMotion> d = client->Decode(c.latents, c.timestamps, c.outputs);
+        if (!c.bad_field.empty()) {
+          if (d.ok() || d.status().code() != absl::StatusCode::kInvalidArgument ||
+              d.status().message().find(c.bad_field) == std::string::npos) {
+            failures[t] = "bad call " + c.bad_field + " answered " + d.status().ToString();
+          }
+          continue;
+        }
+        if (!d.ok()) {
+          failures[t] = d.status().ToString();
+        } else if (d->motion.rotations.values != c.expected->motion.rotations.values ||
+                   d->motion.translation_m.values != c.expected->motion.translation_m.values ||
+                   d->joints_m.values != c.expected->joints_m.values) {
+          failures[t] = "call of " + std::to_string(c.timestamps.size()) + " timestamps differs from its answer alone";
+        }
+      }
+    });
+  }
+  for (auto& t : threads) t.join();
+  for (int t = 0; t < kClients; ++t) EXPECT_EQ(failures[t], "") << "client " << t;
+}
+
 // Bad input: the right code, a message naming the field, and the server keeps serving.
 struct BadCase {
   std::string what;
