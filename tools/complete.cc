@@ -7,7 +7,7 @@
 //
 //   motionprior-complete scans/ -o motion.bvh -o motion.npz --obj-dir meshes/ --fps 30
 //   motionprior-complete clouds.npz --input-fps 10 --timestamps 0,0.05,0.1 -o out.npz
-//   motionprior-complete clouds.npz --method per_frame -o baseline.bvh   # baseline (a)
+//   motionprior-complete clouds.npz --method per_frame --pose-prior-corpus build/corpus_v1.npz -o baseline.bvh
 //
 // Exit codes: 0 success, 2 bad input or failure, 3 file not found.
 #include <CLI/CLI.hpp>
@@ -28,9 +28,11 @@
 #include "core/body/body_model.h"
 #include "core/completion/completion.h"
 #include "core/completion/per_frame_fit.h"
+#include "core/completion/pose_prior.h"
 #include "core/model/prior_runtime.h"
 #include "core/motion/body_motion_io.h"
 #include "core/motion/bvh_export.h"
+#include "core/motion/corpus.h"
 #include "core/motion/mesh_export.h"
 #include "core/util/process_setup.h"
 
@@ -92,6 +94,7 @@ int main(int argc, char** argv) {
   CLI::App app{"Completes a motion from a sequence of sparse point clouds."};
   std::string input, method = "latent", prior_path = "models/prior.ckpt";
   std::string init_path = "models/completion_encoder.ckpt", body_path = "models/open_body.npz", obj_dir;
+  std::string pose_prior_corpus;
   std::vector<std::string> outputs;
   std::vector<double> timestamps;
   double fps = 30.0;
@@ -120,6 +123,8 @@ int main(int argc, char** argv) {
   app.add_option("--learning-rate", latent.learning_rate, "latent optimization: Adam step")->capture_default_str();
   app.add_option("--prior-weight", latent.prior_weight, "lambda_prior on |z - z_init|^2")->capture_default_str();
   app.add_option("--fit-iterations", per_frame.iterations, "per_frame: iterations")->capture_default_str();
+  app.add_option("--pose-prior-corpus", pose_prior_corpus,
+                 "per_frame: fit a Gaussian pose prior to this corpus's training split (e.g. build/corpus_v1.npz)");
   app.add_option("--threads", threads, "libtorch threads")->capture_default_str();
   app.add_flag("-q,--quiet", quiet, "no progress bar");
   CLI11_PARSE(app, argc, argv);
@@ -171,6 +176,13 @@ int main(int argc, char** argv) {
     auto loaded = motionprior::body::BodyModel::Load(body_path);
     if (!loaded.ok()) return Fail(loaded.status());
     body = std::move(*loaded);
+    if (!pose_prior_corpus.empty()) {
+      auto corpus = mm::LoadCorpus(pose_prior_corpus);
+      if (!corpus.ok()) return Fail(corpus.status());
+      auto prior = mc::FitGaussianPosePrior(corpus->Clips(mm::Split::kTrain));
+      if (!prior.ok()) return Fail(prior.status());
+      per_frame.pose_prior = std::move(*prior);
+    }
     if (!quiet) {
       per_frame.progress = [&](const mc::PerFrameFitProgress& p) {
         const bool search = p.stage == mc::PerFrameFitProgress::Stage::kHeadingSearch;

@@ -21,6 +21,7 @@
 #include "core/completion/completion.h"
 #include "core/completion/completion_evaluation.h"
 #include "core/completion/per_frame_fit.h"
+#include "core/completion/pose_prior.h"
 #include "core/model/prior_runtime.h"
 #include "core/motion/corpus.h"
 #include "core/render/png.h"
@@ -107,6 +108,9 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--fit-headings", per_frame.heading_candidates, "per-frame fit: yaw candidates per frame")
       ->capture_default_str();
+  app.add_option("--fit-pose-prior-weight", per_frame.pose_prior_weight,
+                 "per-frame fit: weight of the Gaussian pose prior (fitted to the corpus's training split)")
+      ->capture_default_str();
   app.add_option("--markdown", markdown_path, "write the tables here");
   app.add_option("--csv", csv_path, "write one row per run here");
   app.add_option("--png", png_path, "write a picture of one completed sequence here");
@@ -130,6 +134,11 @@ int main(int argc, char** argv) {
   if (!split.ok()) return Fail(split.status());
   auto clips = mc::SelectEvaluationClips(corpus->Clips(*split), options);
   if (!clips.ok()) return Fail(clips.status());
+
+  // Baseline (a)'s stand-in for VPoser: a Gaussian over the training split's poses.
+  auto pose_prior = mc::FitGaussianPosePrior(corpus->Clips(motionprior::motion::Split::kTrain));
+  if (!pose_prior.ok()) return Fail(pose_prior.status());
+  per_frame.pose_prior = *pose_prior;
 
   // The methods, in the table's order.
   std::vector<LoadedPrior> priors;
@@ -174,11 +183,13 @@ int main(int argc, char** argv) {
 
   std::string markdown = absl::StrFormat(
       "Completion on the %s split: %d windows of %g s (seed %d), points with %g mm Gaussian noise, reconstruction "
-      "at %g fps; latent optimization %d iterations, per-frame fit %d iterations with %d headings; %d threads; load "
-      "average %s at the start, %s at the end; %.0f s in all.\n\nWindows: %s\n\n",
+      "at %g fps; latent optimization %d iterations, per-frame fit %d iterations with %d headings and a Gaussian "
+      "pose prior (weight %g, %d training frames); %d threads; load average %s at the start, %s at the end; %.0f s "
+      "in all.\n\nWindows: %s\n\n",
       split_name, clips->size(), options.clip_seconds, options.seed, options.noise_std * 1000, options.output_fps,
-      latent.max_iterations, per_frame.iterations, per_frame.heading_candidates, threads, load_before, LoadAverage(),
-      summary->seconds, absl::StrJoin(summary->clip_names, ", "));
+      latent.max_iterations, per_frame.iterations, per_frame.heading_candidates, per_frame.pose_prior_weight,
+      per_frame.pose_prior.frames, threads, load_before, LoadAverage(), summary->seconds,
+      absl::StrJoin(summary->clip_names, ", "));
   markdown += summary->MarkdownTables(per_frame_label);
   std::printf("%s", markdown.c_str());
   if (!markdown_path.empty()) std::ofstream(markdown_path) << markdown;

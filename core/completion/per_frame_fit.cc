@@ -40,9 +40,15 @@ torch::Tensor PoseVertices(const body::BodyModel& body, const torch::Tensor& rot
   return body.Forward(betas.unsqueeze(0), local, gamma.unsqueeze(0)).vertices[0];
 }
 
-// The per-frame regularizer sum_{j >= 1} |theta_j - I_6D|^2 -> [N].
-torch::Tensor PoseDeviation(const torch::Tensor& rotations) {
-  return (rotations.narrow(1, 1, rotations.size(1) - 1) - RestSixD()).pow(2).sum({1, 2});
+// The per-frame pose regularizer -> [N]: w_pose sum_{j >= 1} |theta_j - I_6D|^2
+// + w_prior E_prior(theta).
+torch::Tensor PosePenalty(const PerFrameFitOptions& options, const torch::Tensor& rotations) {
+  torch::Tensor penalty =
+      options.pose_weight * (rotations.narrow(1, 1, rotations.size(1) - 1) - RestSixD()).pow(2).sum({1, 2});
+  if (options.pose_prior.defined() && options.pose_prior_weight > 0) {
+    penalty = penalty + options.pose_prior_weight * options.pose_prior.Energy(rotations);
+  }
+  return penalty;
 }
 
 struct FitState {
@@ -150,7 +156,7 @@ absl::StatusOr<FitState> SearchHeadings(const body::BodyModel& body, const Point
   auto objective = [&](torch::Tensor* chamfer_per_frame) {
     const torch::Tensor vertices = PoseVertices(body, state.rotations, state.gamma, no_betas).index_select(1, subset);
     *chamfer_per_frame = chamfer.Distance(vertices);
-    return *chamfer_per_frame + options.pose_weight * PoseDeviation(state.rotations);  // [F K]
+    return *chamfer_per_frame + PosePenalty(options, state.rotations);  // [F K]
   };
   state.rotations.requires_grad_(true);
   state.gamma.requires_grad_(true);
@@ -192,7 +198,7 @@ absl::Status FitAllFrames(const body::BodyModel& body, const PointCloudSequence&
   const int64_t frames = static_cast<int64_t>(clouds.points.size());
   auto objective = [&](torch::Tensor* chamfer_per_frame) {
     *chamfer_per_frame = chamfer.Distance(PoseVertices(body, state->rotations, state->gamma, *betas));
-    torch::Tensor loss = (*chamfer_per_frame + options.pose_weight * PoseDeviation(state->rotations)).mean();
+    torch::Tensor loss = (*chamfer_per_frame + PosePenalty(options, state->rotations)).mean();
     if (options.smoothness_weight > 0 && frames > 1) {
       const torch::Tensor step =
           state->rotations.narrow(0, 1, frames - 1) - state->rotations.narrow(0, 0, frames - 1);
@@ -272,7 +278,8 @@ absl::Status PerFrameFitOptions::Validate() const {
   }
   for (const auto& [value, name] : {std::pair{pose_weight, "pose_weight"},
                                     std::pair{smoothness_weight, "smoothness_weight"},
-                                    std::pair{betas_weight, "betas_weight"}}) {
+                                    std::pair{betas_weight, "betas_weight"},
+                                    std::pair{pose_prior_weight, "pose_prior_weight"}}) {
     if (!(value >= 0) || !std::isfinite(value)) {
       return absl::InvalidArgumentError(absl::StrCat("PerFrameFitOptions.", name, " must be >= 0 and finite"));
     }

@@ -12,6 +12,7 @@
 // one body shape beta [S] shared by all frames. Objective (metres):
 //
 //   L = mean_f [ Chamfer(M(theta_f, gamma_f, beta), P_f)
+//                + w_prior * E_prior(theta_f)                          (learned pose prior, pose_prior.h)
 //                + w_pose  * sum_{j >= 1} |theta_fj - I_6D|^2          (deviation from the rest pose)
 //                + w_smooth * sum_j |theta_fj - theta_(f-1)j|^2 ]      (f >= 1; deviation from the previous frame)
 //       + w_beta * |beta|^2
@@ -48,6 +49,7 @@
 #include "absl/status/statusor.h"
 #include "core/body/body_model.h"
 #include "core/completion/completion.h"
+#include "core/completion/pose_prior.h"
 #include "core/motion/body_motion.h"
 
 namespace motionprior::completion {
@@ -93,6 +95,14 @@ struct PerFrameFitOptions {
   // in metres of Chamfer per unit of (1 - cos(heading change)): a 180-degree
   // flip costs 2 w, a 30-degree turn 0.13 w. 0 chooses every frame alone.
   double heading_continuity_weight = 0.01;
+  // The learned per-frame pose prior (FitGaussianPosePrior on the training
+  // split) and w_prior, per unit of squared Mahalanobis distance; without a
+  // prior only the rest-pose term regularizes the pose. Measured on two
+  // validation windows (100 / 1,000 points at 5 and 10 fps): no prior
+  // 34.6 / 20.8 mm at 10 fps; w_prior 1e-6, 1e-5, 1e-4, 3e-4, 1e-3:
+  // 33.1 / 20.5, 32.4 / 19.6, 28.0 / 18.6, 26.9 / 19.1, 29.7 / 21.7 mm.
+  GaussianPosePrior pose_prior;
+  double pose_prior_weight = 1e-4;
   // w_pose, w_smooth, w_beta above (per squared 6D unit / per squared shape unit).
   double pose_weight = 1e-4;
   double smoothness_weight = 0.0;

@@ -11,7 +11,9 @@
 #include "core/geometry/surface_sampling.h"
 #include "core/model/motion_batch.h"
 #include "core/motion/body_motion.h"
+#include "core/completion/pose_prior.h"
 #include "gtest/gtest.h"
+#include "tests/core/model/synthetic_motion.h"
 
 namespace motionprior::completion {
 namespace {
@@ -220,6 +222,39 @@ TEST(PerFrameFitTest, CancellationEndsTheFit) {
   const absl::Status status = FitPerFrame(OpenBody(), clouds, options).status();
   EXPECT_EQ(status.code(), absl::StatusCode::kCancelled) << status;
   EXPECT_EQ(steps, 3);
+}
+
+// The Gaussian pose prior: zero at the mean, about the dimension on average
+// over its own data (less: the variance floor), far larger for a pose the
+// data never shows, with a gradient for the fit.
+TEST(PosePriorTest, ScoresPosesByTheirDistanceFromTheData) {
+  std::vector<motion::BodyMotion> clips;
+  for (uint64_t seed = 1; seed <= 3; ++seed) clips.push_back(testing::SyntheticMotion(600, 30.0, seed));
+  absl::StatusOr<GaussianPosePrior> prior = FitGaussianPosePrior(clips);
+  ASSERT_TRUE(prior.ok()) << prior.status();
+  EXPECT_EQ(prior->frames, 1800);
+  const torch::Tensor data = torch::cat({clips[0].rotations, clips[1].rotations, clips[2].rotations});
+  const double mean_energy = prior->Energy(data).mean().item<double>();
+  EXPECT_GT(mean_energy, 5.0);
+  EXPECT_LT(mean_energy, 114.0 + 1e-3);
+  torch::Tensor at_mean = data.narrow(0, 0, 1).clone();
+  at_mean.narrow(1, 1, 19).copy_(prior->mean.reshape({1, 19, 6}));
+  EXPECT_LT(prior->Energy(at_mean).item<double>(), 1e-6);
+  // Both knees bent backwards by 90 degrees.
+  torch::Tensor bent = data.narrow(0, 0, 1).clone();
+  const torch::Tensor backwards = geometry::MatrixToSixD(geometry::AxisAngleToMatrix(torch::tensor({-1.57f, 0.0f, 0.0f})));
+  bent[0][4].copy_(backwards);
+  bent[0][5].copy_(backwards);
+  bent.requires_grad_(true);
+  const torch::Tensor energy = prior->Energy(bent).sum();
+  EXPECT_GT(energy.item<double>(), 20.0 * mean_energy);  // measured 41x
+  energy.backward();
+  EXPECT_TRUE(torch::isfinite(bent.grad()).all().item<bool>());
+  EXPECT_GT(bent.grad().abs().sum().item<double>(), 0.0);
+  EXPECT_DOUBLE_EQ(bent.grad()[0][0].abs().sum().item<double>(), 0.0);  // the root is free
+
+  EXPECT_EQ(FitGaussianPosePrior({testing::SyntheticMotion(100, 30.0, 1)}).status().code(),
+            absl::StatusCode::kInvalidArgument);
 }
 
 }  // namespace
