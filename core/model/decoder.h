@@ -62,9 +62,10 @@ class MotionDecoderImpl : public torch::nn::Module {
   // log_duration [] and tau [n] (float), evaluating the motion MLP only for
   // the (primitive, timestamp) pairs whose blend weight G_i / sum_j G_j is at
   // least `negligible_weight`, the kept weights renormalized. Far from its
-  // centre a mask falls off like exp(-(distance / half width)^2), so 3-5
-  // primitives remain around a timestamp instead of m; the poses move by less
-  // than (m - 1) x negligible_weight x the spread of the primitives' poses.
+  // centre a mask falls off like exp(-(distance / half width)^2), so a few
+  // primitives remain around a timestamp instead of m (about 3 of the shipped
+  // prior's 8 at 1e-7); the poses move by less than (m - 1) x
+  // negligible_weight x the spread of the primitives' poses.
   // 0 keeps every pair (forward() to round-off). Everything but the matrix
   // products is plain loops (per-op dispatch cost more than the arithmetic at
   // these sizes), and the result depends on this motion alone.

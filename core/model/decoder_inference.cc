@@ -6,10 +6,10 @@
 //   pair are computed first, and the pairs whose weight is negligible are
 //   dropped before the motion MLP runs;
 // - the MLP runs on the kept pairs only, as one [pairs, width] matrix per
-//   layer;
+//   layer (per pass of up to 8,192 pairs);
 // - the per-pair poses (rho_i applied to theta_i, gamma_i), the blend and the
 //   Gram-Schmidt step are loops over those few thousand numbers, where the
-//   training path spends ~60 tensor operations.
+//   training path spends several dozen tensor operations.
 // tests/core/model/inference_path_test.cc checks it against forward().
 #include <torch/torch.h>
 
@@ -24,6 +24,10 @@ namespace motionprior::model {
 namespace {
 
 constexpr int64_t kJoints = 20;
+// Pairs per pass of the motion MLP: ~2,400 timestamps at ~3.4 pairs each; a
+// pass's activations are 8 MB at width 256. The passes depend only on the
+// motion's own pairs, so results stay independent of other requests.
+constexpr int64_t kPairsPerPass = 8192;
 
 // One evaluated (primitive, timestamp) pair.
 struct Pair {
@@ -117,26 +121,7 @@ SparseDecoderOutput MotionDecoderImpl::DecodeSparse(const torch::Tensor& z, cons
   }
   const int64_t num_pairs = static_cast<int64_t>(pairs.size());
 
-  // The motion MLP on the kept pairs: [FourierFeatures(tau), FourierFeatures(local)].
-  const int64_t half_features = 1 + 2 * frequencies;
-  torch::Tensor features = torch::empty({num_pairs, 2 * half_features}, torch::kFloat);
-  std::vector<int64_t> primitive_of_pair(num_pairs);
-  float* feature_data = features.data_ptr<float>();
-  for (int64_t p = 0; p < num_pairs; ++p) {
-    WriteFourierFeatures(t[pairs[p].frame], frequencies, feature_data + p * 2 * half_features);
-    WriteFourierFeatures(pairs[p].local, frequencies, feature_data + p * 2 * half_features + half_features);
-    primitive_of_pair[p] = pairs[p].primitive;
-  }
-  torch::Tensor h = motion_time_(features);
-  h.add_(code.index_select(0, torch::tensor(primitive_of_pair, torch::kLong)));
-  torch::gelu_(h);
-  for (const auto& layer : *motion_hidden_) {
-    h = layer->as<torch::nn::Linear>()->forward(h);
-    torch::gelu_(h);
-  }
-  const torch::Tensor out = motion_out_(h).contiguous();  // [P, 123]
-
-  // rho_i (theta_i, gamma_i) per pair, blended per frame.
+  // rho_i's rotation about Y and translation per primitive.
   const torch::Tensor centre_c = translation_centre.to(torch::kFloat).contiguous();
   const torch::Tensor scale_c = translation_scale.to(torch::kFloat).contiguous();
   const float* mid = centre_c.data_ptr<float>();
@@ -153,25 +138,51 @@ SparseDecoderOutput MotionDecoderImpl::DecodeSparse(const torch::Tensor& z, cons
   result.translation = torch::zeros({n, 3}, torch::kFloat);
   float* rotations = result.rotations.data_ptr<float>();
   float* translation = result.translation.data_ptr<float>();
-  const float* out_data = out.data_ptr<float>();
   constexpr float kIdentity[6] = {1, 0, 0, 0, 1, 0};
-  for (int64_t p = 0; p < num_pairs; ++p) {
-    const Pair& pair = pairs[p];
-    const float* row = out_data + p * (kJoints * 6 + 3);
-    const float c = cos_angle[pair.primitive], s = sin_angle[pair.primitive];
-    float* frame_rotations = rotations + pair.frame * kJoints * 6;
-    float root[6];
-    for (int k = 0; k < 6; ++k) root[k] = row[k] + kIdentity[k];
-    float turned_root[6];
-    TurnAboutVertical(c, s, root, turned_root);
-    TurnAboutVertical(c, s, root + 3, turned_root + 3);
-    for (int k = 0; k < 6; ++k) frame_rotations[k] += pair.weight * turned_root[k];
-    for (int64_t k = 6; k < kJoints * 6; ++k) frame_rotations[k] += pair.weight * (row[k] + kIdentity[k % 6]);
-    float raw_translation[3], turned_translation[3];
-    for (int a = 0; a < 3; ++a) raw_translation[a] = mid[a] + scale[a] * row[kJoints * 6 + a];
-    TurnAboutVertical(c, s, raw_translation, turned_translation);
-    for (int a = 0; a < 3; ++a) {
-      translation[pair.frame * 3 + a] += pair.weight * (turned_translation[a] + offset[pair.primitive * 3 + a]);
+
+  // The motion MLP on the kept pairs, kPairsPerPass at a time (a long decode
+  // keeps [pairs, width] activations of a few MB, not of hundreds), and the
+  // blend of its outputs into their frames.
+  const int64_t half_features = 1 + 2 * frequencies;
+  for (int64_t begin = 0; begin < num_pairs; begin += kPairsPerPass) {
+    const int64_t count = std::min(kPairsPerPass, num_pairs - begin);
+    // [FourierFeatures(tau), FourierFeatures(local)] per pair.
+    torch::Tensor features = torch::empty({count, 2 * half_features}, torch::kFloat);
+    std::vector<int64_t> primitive_of_pair(count);
+    float* feature_data = features.data_ptr<float>();
+    for (int64_t p = 0; p < count; ++p) {
+      const Pair& pair = pairs[begin + p];
+      WriteFourierFeatures(t[pair.frame], frequencies, feature_data + p * 2 * half_features);
+      WriteFourierFeatures(pair.local, frequencies, feature_data + p * 2 * half_features + half_features);
+      primitive_of_pair[p] = pair.primitive;
+    }
+    torch::Tensor h = motion_time_(features);
+    h.add_(code.index_select(0, torch::tensor(primitive_of_pair, torch::kLong)));
+    torch::gelu_(h);
+    for (const auto& layer : *motion_hidden_) {
+      h = layer->as<torch::nn::Linear>()->forward(h);
+      torch::gelu_(h);
+    }
+    const torch::Tensor out = motion_out_(h).contiguous();  // [count, 123]
+    const float* out_data = out.data_ptr<float>();
+    for (int64_t p = 0; p < count; ++p) {
+      const Pair& pair = pairs[begin + p];
+      const float* row = out_data + p * (kJoints * 6 + 3);
+      const float c = cos_angle[pair.primitive], s = sin_angle[pair.primitive];
+      float* frame_rotations = rotations + pair.frame * kJoints * 6;
+      float root[6];
+      for (int k = 0; k < 6; ++k) root[k] = row[k] + kIdentity[k];
+      float turned_root[6];
+      TurnAboutVertical(c, s, root, turned_root);
+      TurnAboutVertical(c, s, root + 3, turned_root + 3);
+      for (int k = 0; k < 6; ++k) frame_rotations[k] += pair.weight * turned_root[k];
+      for (int64_t k = 6; k < kJoints * 6; ++k) frame_rotations[k] += pair.weight * (row[k] + kIdentity[k % 6]);
+      float raw_translation[3], turned_translation[3];
+      for (int a = 0; a < 3; ++a) raw_translation[a] = mid[a] + scale[a] * row[kJoints * 6 + a];
+      TurnAboutVertical(c, s, raw_translation, turned_translation);
+      for (int a = 0; a < 3; ++a) {
+        translation[pair.frame * 3 + a] += pair.weight * (turned_translation[a] + offset[pair.primitive * 3 + a]);
+      }
     }
   }
   for (int64_t k = 0; k < n * kJoints; ++k) Orthonormalize6D(rotations + k * 6);

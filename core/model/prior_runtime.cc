@@ -151,14 +151,15 @@ absl::StatusOr<DecodedMotion> MotionPriorRuntime::Decode(const Latents& latents,
     out.motion.rotations = decoded.rotations;      // [n, 20, 6], contiguous
     out.motion.translation = decoded.translation;  // [n, 3], contiguous
     const at::Tensor origin = latents.origin.to(at::kFloat).contiguous();
-    const float c = std::cos(static_cast<float>(latents.heading)), s = std::sin(static_cast<float>(latents.heading));
+    const float cos_heading = std::cos(static_cast<float>(latents.heading));
+    const float sin_heading = std::sin(static_cast<float>(latents.heading));
     float* rotations = out.motion.rotations.data_ptr<float>();
     float* translation = out.motion.translation.data_ptr<float>();
     for (int64_t i = 0; i < n; ++i) {
       float* root = rotations + i * body::kNumModelledJoints * 6;
-      TurnAboutVertical(c, s, root, root);
-      TurnAboutVertical(c, s, root + 3, root + 3);
-      TurnAboutVertical(c, s, translation + i * 3, translation + i * 3);
+      TurnAboutVertical(cos_heading, sin_heading, root, root);
+      TurnAboutVertical(cos_heading, sin_heading, root + 3, root + 3);
+      TurnAboutVertical(cos_heading, sin_heading, translation + i * 3, translation + i * 3);
       for (int a = 0; a < 3; ++a) translation[i * 3 + a] += origin.data_ptr<float>()[a];
     }
     out.motion.timestamps = t.to(at::kFloat);

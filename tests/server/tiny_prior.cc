@@ -10,6 +10,7 @@
 #include "core/model/motion_prior.h"
 #include "core/util/status_macros.h"
 #include "core/util/torch_boundary.h"
+#include "tests/core/model/tiny_options.h"
 #include "tests/support/test_support.h"
 
 namespace motionprior::testing {
@@ -31,16 +32,8 @@ motion::BodyMotion MakeTestMotion(int64_t frames, double fps, uint64_t seed) {
 }
 
 model::MotionPriorOptions TinyPriorOptions() {
-  model::MotionPriorOptions options;
-  options.num_primitives = 4;
-  options.latent_dim = 16;
-  options.model_dim = 32;
-  options.num_layers = 1;
-  options.num_heads = 2;
-  options.feedforward_dim = 64;
-  options.decoder_width = 64;
-  options.decoder_layers = 2;
-  options.num_betas = 4;
+  model::MotionPriorOptions options = TinyModelOptions();
+  options.dropout = 0.1;  // Trained with the default dropout, unlike the model tests' runs.
   return options;
 }
 

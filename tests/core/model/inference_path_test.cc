@@ -13,6 +13,7 @@
 #include "core/model/motion_prior.h"
 #include "core/model/prior_runtime.h"
 #include "tests/core/model/synthetic_motion.h"
+#include "tests/core/model/tiny_options.h"
 
 namespace motionprior::model {
 namespace {
@@ -37,17 +38,7 @@ const body::BodyModel& OpenBody() {
 
 MotionPrior RandomTinyPrior(uint64_t seed) {
   torch::manual_seed(seed);
-  MotionPriorOptions o;
-  o.num_primitives = 4;
-  o.latent_dim = 16;
-  o.model_dim = 32;
-  o.num_layers = 1;
-  o.num_heads = 2;
-  o.feedforward_dim = 64;
-  o.decoder_width = 64;
-  o.decoder_layers = 2;
-  o.num_betas = 4;
-  MotionPrior prior(o);
+  MotionPrior prior(testing::TinyModelOptions());
   prior->eval();
   return prior;
 }
@@ -128,6 +119,19 @@ TEST(SparseDecodeTest, EvaluatesOnlyThePrimitivesAroundEachTimestamp) {
   const int64_t pairs = prior->DecodeSparse(c.z, c.betas, c.duration, c.tau, kNegligibleBlendWeight).evaluated_pairs;
   EXPECT_GE(pairs, n);          // Every timestamp keeps its own primitive...
   EXPECT_LE(pairs, m * n / 2);  // ...and a few neighbours, not all m (measured: ~3 of 8).
+}
+
+// Thousands of timestamps go through the MLP in several passes.
+TEST(SparseDecodeTest, LongDecodesMatchTheTrainingForwardToo) {
+  torch::NoGradGuard no_grad;
+  MotionPrior prior = ShippedPrior();
+  torch::manual_seed(9);
+  const Case c = RandomCase(prior->options, 4000);
+  const SparseDecoderOutput sparse = prior->DecodeSparse(c.z, c.betas, c.duration, c.tau, kNegligibleBlendWeight);
+  EXPECT_GT(sparse.evaluated_pairs, 8192);
+  const DecoderOutput full = Forward(prior, c);
+  EXPECT_LT(MaxAbsDiff(sparse.rotations, full.rotations[0]), 1e-5);
+  EXPECT_LT(MaxAbsDiff(sparse.translation, full.translation[0]), 1e-5);
 }
 
 TEST(JointRigTest, MatchesBodyJoints) {

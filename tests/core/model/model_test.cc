@@ -9,25 +9,13 @@
 #include "core/model/motion_prior.h"
 #include "core/model/prior_runtime.h"
 #include "tests/core/model/synthetic_motion.h"
+#include "tests/core/model/tiny_options.h"
 #include "tests/support/test_support.h"
 
 namespace motionprior::model {
 namespace {
 
-MotionPriorOptions TinyOptions() {
-  MotionPriorOptions o;
-  o.num_primitives = 4;
-  o.latent_dim = 16;
-  o.model_dim = 32;
-  o.num_layers = 1;
-  o.num_heads = 2;
-  o.feedforward_dim = 64;
-  o.decoder_width = 64;
-  o.decoder_layers = 2;
-  o.num_betas = 4;
-  o.dropout = 0.0;
-  return o;
-}
+MotionPriorOptions TinyOptions() { return testing::TinyModelOptions(); }
 
 MotionBatch Batch(const std::vector<motion::BodyMotion>& motions, int64_t num_betas = 4) {
   std::vector<const motion::BodyMotion*> pointers;
