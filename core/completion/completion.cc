@@ -4,6 +4,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <optional>
 
 #include "absl/strings/str_cat.h"
@@ -94,9 +95,10 @@ absl::Status ValidatePointClouds(const PointCloudSequence& clouds, const Complet
 }
 
 std::string CompletionSummary::BriefReport() const {
-  return absl::StrFormat("completion: %s after %d iterations, Chamfer %.2f mm -> %.2f mm, %.2f s (init %.2f s)",
-                         termination == TerminationType::kConverged ? "converged" : "max iterations",
-                         iterations, initial_chamfer_mm, final_chamfer_mm, total_seconds, init_seconds);
+  return absl::StrFormat(
+      "completion: %s after %d iterations, Chamfer %.2f mm -> %.2f mm (iterate %d), %.2f s (init %.2f s)",
+      termination == TerminationType::kConverged ? "converged" : "max iterations", iterations, initial_chamfer_mm,
+      final_chamfer_mm, best_iteration, total_seconds, init_seconds);
 }
 
 struct MotionCompleter::State {
@@ -135,6 +137,13 @@ absl::StatusOr<CompletionResult> MotionCompleter::Complete(const PointCloudSeque
     return absl::InvalidArgumentError("prior_weight: must be >= 0");
   }
   if (options.patience < 1) return absl::InvalidArgumentError("patience: must be >= 1");
+  if (!(options.function_tolerance >= 0) || !std::isfinite(options.function_tolerance)) {
+    return absl::InvalidArgumentError("function_tolerance: must be >= 0");
+  }
+  if (!(options.learning_rate_decay > 0 && options.learning_rate_decay <= 1)) {
+    return absl::InvalidArgumentError("learning_rate_decay: must be in (0, 1]");
+  }
+  if (options.learning_rate_decays < 0) return absl::InvalidArgumentError("learning_rate_decays: must be >= 0");
   MP_ASSIGN_OR_RETURN(geometry::PointCloudChamfer chamfer, geometry::PointCloudChamfer::Create(clouds.points));
 
   return CatchTorchErrors("Complete", [&]() -> absl::StatusOr<CompletionResult> {
@@ -209,7 +218,23 @@ absl::StatusOr<CompletionResult> MotionCompleter::Complete(const PointCloudSeque
     if (options.optimize_betas) parameters.push_back(v.betas);
     torch::optim::Adam optimizer(parameters, torch::optim::AdamOptions(options.learning_rate));
 
-    std::vector<double> losses;
+    auto set_learning_rate = [&](double rate) {
+      for (torch::optim::OptimizerParamGroup& group : optimizer.param_groups()) {
+        static_cast<torch::optim::AdamOptions&>(group.options()).lr(rate);
+      }
+    };
+    auto snapshot = [](const FitVariables& x) {
+      return FitVariables{x.z.detach().clone(), x.betas.detach().clone(), x.heading.detach().clone(),
+                          x.origin.detach().clone()};
+    };
+
+    // The loss is evaluated at the iterate before each step, so iterate k
+    // (0 = the start) is the one whose loss was reported at iteration k + 1.
+    FitVariables best = snapshot(v);
+    double best_loss = std::numeric_limits<double>::infinity();
+    double plateau_reference = std::numeric_limits<double>::infinity();  // best loss at the last real gain
+    int64_t since_gain = 0, decays = 0;
+    double learning_rate = options.learning_rate;
     double first_chamfer = -1.0;
     const Clock::time_point loop_start = Clock::now();
     for (int64_t it = 1; it <= options.max_iterations; ++it) {
@@ -220,11 +245,15 @@ absl::StatusOr<CompletionResult> MotionCompleter::Complete(const PointCloudSeque
       const torch::Tensor chamfer_per_frame = chamfer_mm(v);
       const torch::Tensor chamfer_mean = chamfer_per_frame.mean();
       const torch::Tensor loss = chamfer_mean + options.prior_weight * (v.z - z_init).square().sum();
+      const double loss_value = loss.item<double>();
+      if (loss_value < best_loss) {
+        best_loss = loss_value;
+        best = snapshot(v);
+        result.summary.best_iteration = it - 1;
+      }
       loss.backward();
       optimizer.step();
-      const double loss_value = loss.item<double>();
       if (first_chamfer < 0) first_chamfer = chamfer_mean.item<double>();
-      losses.push_back(loss_value);
       result.summary.iterations = it;
       if (options.progress) {
         CompletionProgress p;
@@ -236,18 +265,32 @@ absl::StatusOr<CompletionResult> MotionCompleter::Complete(const PointCloudSeque
         p.eta_seconds = SecondsSince(loop_start) / it * (options.max_iterations - it);
         options.progress(p);
       }
-      if (static_cast<int64_t>(losses.size()) > options.patience) {
-        const double before = losses[losses.size() - 1 - options.patience];
-        if (before - loss_value < options.function_tolerance * std::abs(before)) {
+      if (!std::isfinite(plateau_reference) ||
+          best_loss < plateau_reference - options.function_tolerance * std::abs(plateau_reference)) {
+        plateau_reference = best_loss;
+        since_gain = 0;
+      } else if (++since_gain >= options.patience) {
+        if (decays == options.learning_rate_decays) {
           result.summary.termination = TerminationType::kConverged;
           break;
         }
+        ++decays;
+        learning_rate *= options.learning_rate_decay;
+        set_learning_rate(learning_rate);
+        since_gain = 0;
+        plateau_reference = best_loss;
       }
     }
 
     torch::NoGradGuard no_grad;
-    FitVariables final_values{v.z.detach(), v.betas.detach(), v.heading.detach(), v.origin.detach()};
-    result.summary.final_chamfer_mm = chamfer_mm(final_values).mean().item<double>();
+    // The last step's iterate has not been evaluated yet.
+    const FitVariables last = snapshot(v);
+    const double last_chamfer = chamfer_mm(last).mean().item<double>();
+    const double last_loss = last_chamfer + options.prior_weight * (last.z - z_init).square().sum().item<double>();
+    const FitVariables& final_values = last_loss < best_loss ? last : best;
+    if (last_loss < best_loss) result.summary.best_iteration = result.summary.iterations;
+    result.summary.final_chamfer_mm =
+        last_loss < best_loss ? last_chamfer : chamfer_mm(final_values).mean().item<double>();
     result.summary.initial_chamfer_mm = first_chamfer >= 0 ? first_chamfer : result.summary.final_chamfer_mm;
     model::Latents& l = result.latents;
     l.z = final_values.z.contiguous();

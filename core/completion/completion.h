@@ -75,10 +75,17 @@ struct CompletionOptions {
   // 28.2 / 39.4 mm against 31.5 / 42.0 mm with 0.03.
   double learning_rate = 0.1;
   double prior_weight = 0.01;   // lambda_prior on |z - z_init|^2
-  // Stop when the loss has improved by less than this fraction over the last
-  // `patience` iterations.
+  // A plateau: `patience` iterations in which the lowest loss so far did not
+  // drop by `function_tolerance` of itself. At a plateau the learning rate is
+  // multiplied by `learning_rate_decay`, at most `learning_rate_decays` times;
+  // the plateau after that ends the fit (converged). Adam at a fixed rate
+  // large enough to move the body in the first iterations keeps jumping around
+  // the minimum (the loss swings by 20-50 % from one iteration to the next),
+  // and a rule on the last iterate alone then stops at a bad one.
   double function_tolerance = 1e-3;
   int64_t patience = 10;
+  double learning_rate_decay = 0.3;
+  int64_t learning_rate_decays = 2;
   bool optimize_betas = true;
   // Called after every iteration on the calling thread.
   std::function<void(const CompletionProgress&)> progress;
@@ -92,7 +99,8 @@ struct CompletionSummary {
   TerminationType termination = TerminationType::kMaxIterations;
   int64_t iterations = 0;
   double initial_chamfer_mm = 0.0;  // at z_init
-  double final_chamfer_mm = 0.0;
+  double final_chamfer_mm = 0.0;     // of the result: the iterate with the lowest loss
+  int64_t best_iteration = 0;        // which iterate that was (0: the start)
   double init_seconds = 0.0;        // initialization encoder
   double total_seconds = 0.0;
   std::string BriefReport() const;  // one line for logs

@@ -89,8 +89,10 @@ server::MotionPriorServer* JobsCliTest::server_ = nullptr;
 
 TEST_F(JobsCliTest, CompleteWaitShowsProgressAndWritesTheResult) {
   std::string out, err;
-  ASSERT_EQ(Run("complete clouds.npz --iterations 20 --fps 30 --wait -o walk.bvh --latents walk_latents.npz", &out,
-                &err),
+  // --patience 20: no plateau can end 20 iterations early.
+  ASSERT_EQ(Run("complete clouds.npz --iterations 20 --patience 20 --fps 30 --wait -o walk.bvh"
+                " --latents walk_latents.npz",
+                &out, &err),
             0)
       << out << err;
   EXPECT_NE(err.find("RUNNING"), std::string::npos) << err;    // the progress bar

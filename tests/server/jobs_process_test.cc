@@ -146,8 +146,11 @@ TEST_F(JobsProcessTest, KillDashNineLosesNoJob) {
   ASSERT_EQ(jobs.size(), 5u) << ReadAll(log_);
   EXPECT_EQ(jobs.at(finished.job_id).state, cl::JobState::kSucceeded);
   EXPECT_EQ(jobs.at(cancelled.job_id).state, cl::JobState::kCancelled);
+  // The restarted server runs them at once, so by now each may be queued,
+  // running or even done, but none failed or was dropped.
   for (const cl::Job* job : {&running, &queued_1, &queued_2}) {
-    EXPECT_FALSE(cl::IsFinal(jobs.at(job->job_id).state)) << job->job_id;
+    const cl::JobState state = jobs.at(job->job_id).state;
+    EXPECT_TRUE(!cl::IsFinal(state) || state == cl::JobState::kSucceeded) << job->job_id;
   }
   absl::StatusOr<cl::JobResult> result_after = client_->GetJobResult(finished.job_id);
   ASSERT_TRUE(result_after.ok()) << result_after.status();
