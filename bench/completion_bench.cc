@@ -22,6 +22,7 @@
 #include "core/completion/completion_evaluation.h"
 #include "core/completion/per_frame_fit.h"
 #include "core/geometry/chamfer.h"
+#include "core/geometry/farthest_point_sampling.h"
 #include "core/model/motion_batch.h"
 #include "core/model/prior_runtime.h"
 #include "core/motion/corpus.h"
@@ -84,6 +85,9 @@ int main(int argc, char** argv) {
   app.add_option("--points", points, "points per frame")->capture_default_str();
   app.add_option("--fps", fps, "input frame rate")->capture_default_str();
   app.add_option("--iterations", options.max_iterations, "Complete: maximum iterations")->capture_default_str();
+  app.add_option("--chamfer-vertices", options.chamfer_vertices, "Complete: mesh vertices the Chamfer sees (0: all)")
+      ->capture_default_str();
+  app.add_option("--starts", options.starts, "Complete: facings given a short fit first")->capture_default_str();
   app.add_flag("--skip-baseline", skip_baseline, "do not time the per-frame fit");
   CLI11_PARSE(app, argc, argv);
   motionprior::ConfigureProcess(argc, argv, threads);
@@ -149,7 +153,16 @@ int main(int argc, char** argv) {
                             translation.unsqueeze(0))
                    .vertices[0];
   };
-  auto distance = [&] { loss = chamfer->Distance(vertices).mean() + options.prior_weight * z.pow(2).sum(); };
+  torch::Tensor subset;  // the vertices Complete's Chamfer sees
+  if (options.chamfer_vertices > 0 && options.chamfer_vertices < body.num_vertices()) {
+    auto chosen = motionprior::geometry::FarthestPointSubset(body.data().v_template, options.chamfer_vertices);
+    if (!chosen.ok()) return Fail(chosen.status());
+    subset = *chosen;
+  }
+  auto distance = [&] {
+    const torch::Tensor seen = subset.defined() ? vertices.index_select(1, subset) : vertices;
+    loss = chamfer->Distance(seen).mean() + options.prior_weight * z.pow(2).sum();
+  };
   auto iteration = [&] {
     decode();
     skin();

@@ -104,6 +104,14 @@ int main(int argc, char** argv) {
   app.add_option("--noise", options.noise_std, "Gaussian noise on the points, metres")->capture_default_str();
   app.add_option("--clip-seconds", options.clip_seconds, "window length")->capture_default_str();
   app.add_option("--iterations", latent.max_iterations, "latent optimization iterations")->capture_default_str();
+  app.add_option("--prior-weight", latent.prior_weight, "latent optimization: lambda_prior on |z - z_init|^2")
+      ->capture_default_str();
+  app.add_option("--chamfer-vertices", latent.chamfer_vertices, "latent optimization: mesh vertices the Chamfer sees (0: all)")
+      ->capture_default_str();
+  app.add_option("--starts", latent.starts, "latent optimization: facings given a short fit first")
+      ->capture_default_str();
+  app.add_option("--start-iterations", latent.start_iterations, "latent optimization: steps of each start's fit")
+      ->capture_default_str();
   app.add_option("--fit-iterations", per_frame.iterations, "per-frame fit iterations (baseline a)")
       ->capture_default_str();
   app.add_option("--fit-headings", per_frame.heading_candidates, "per-frame fit: yaw candidates per frame")

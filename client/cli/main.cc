@@ -584,8 +584,9 @@ int main(int argc, char** argv) {
   complete->add_option("--learning_rate", complete_args.learning_rate, "Adam learning rate (0: default)");
   complete->add_option("--prior_weight", complete_args.prior_weight, "lambda_prior (default: the server's)");
   complete->add_option("--tolerance", complete_args.tolerance,
-                       "stop when the loss improved by less than this fraction over --patience iterations");
-  complete->add_option("--patience", complete_args.patience, "iterations the stopping rule looks back (0: default)");
+                       "a plateau: the lowest loss gained less than this fraction in --patience iterations "
+                       "(two plateaus lower the learning rate, the third stops)");
+  complete->add_option("--patience", complete_args.patience, "iterations a plateau lasts (0: default)");
   complete->add_flag("--wait", complete_args.wait, "follow the job (progress bar on stderr) and write its result");
   complete->add_option("--wait_timeout_s", complete_args.wait_timeout_s, "how long --wait follows the job, seconds");
   AddResultFlags(complete, &complete_args.result);

@@ -2,15 +2,18 @@
 
 #include <torch/torch.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <numeric>
 #include <optional>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "core/completion/init_encoder.h"
 #include "core/geometry/chamfer.h"
+#include "core/geometry/farthest_point_sampling.h"
 #include "core/model/motion_batch.h"
 #include "core/motion/body_motion.h"
 #include "core/util/status_macros.h"
@@ -29,6 +32,8 @@ double SecondsSince(Clock::time_point start) {
 // the main way a fit to clouds goes wrong (front and back look alike), and
 // evaluating a few candidates costs a handful of forward passes.
 constexpr int kHeadingCandidates = 8;
+// Starts whose headings are closer than this are one facing.
+constexpr double kDistinctFacing = M_PI / 3;
 
 // The free variables of the fit.
 struct FitVariables {
@@ -144,6 +149,11 @@ absl::StatusOr<CompletionResult> MotionCompleter::Complete(const PointCloudSeque
     return absl::InvalidArgumentError("learning_rate_decay: must be in (0, 1]");
   }
   if (options.learning_rate_decays < 0) return absl::InvalidArgumentError("learning_rate_decays: must be >= 0");
+  if (options.chamfer_vertices < 0) return absl::InvalidArgumentError("chamfer_vertices: must be >= 0");
+  if (options.start_frames < 0) return absl::InvalidArgumentError("start_frames: must be >= 0");
+  if (options.start_vertices < 0) return absl::InvalidArgumentError("start_vertices: must be >= 0");
+  if (options.starts < 1) return absl::InvalidArgumentError("starts: must be >= 1");
+  if (options.start_iterations < 0) return absl::InvalidArgumentError("start_iterations: must be >= 0");
   MP_ASSIGN_OR_RETURN(geometry::PointCloudChamfer chamfer, geometry::PointCloudChamfer::Create(clouds.points));
 
   return CatchTorchErrors("Complete", [&]() -> absl::StatusOr<CompletionResult> {
@@ -157,10 +167,38 @@ absl::StatusOr<CompletionResult> MotionCompleter::Complete(const PointCloudSeque
     const torch::Tensor duration_tensor = torch::full({1}, duration, torch::kFloat);
     const int64_t shape_count = std::min<int64_t>(prior.num_betas, body.num_betas());
 
-    // Decoded, posed and skinned motion at the observed timestamps -> Chamfer (mm) per frame.
-    auto chamfer_mm = [&](const FitVariables& v) {
+    // What a fit is scored against: the observed frames it sees (their
+    // normalized times and clouds) and the mesh vertices it compares.
+    struct FitTarget {
+      const geometry::PointCloudChamfer* chamfer = nullptr;
+      torch::Tensor tau;            // [1, frames seen]
+      torch::Tensor vertex_subset;  // undefined: every vertex
+    };
+    auto vertex_subset = [&](int64_t count) -> absl::StatusOr<torch::Tensor> {
+      if (count <= 0 || count >= body.num_vertices()) return torch::Tensor();
+      return geometry::FarthestPointSubset(body.data().v_template, count);
+    };
+    FitTarget full{&chamfer, tau, {}};
+    MP_ASSIGN_OR_RETURN(full.vertex_subset, vertex_subset(options.chamfer_vertices));
+    // Choosing the start needs the motion's overall fit only: a few frames
+    // spread over the sequence and a coarse vertex subset.
+    FitTarget coarse = full;
+    std::optional<geometry::PointCloudChamfer> coarse_chamfer;
+    if (options.start_frames > 0 && options.start_frames < frames) {
+      std::vector<at::Tensor> seen_clouds;
+      const torch::Tensor seen = torch::linspace(0, frames - 1, options.start_frames, torch::kDouble).round().to(torch::kLong);
+      for (int64_t k = 0; k < seen.size(0); ++k) seen_clouds.push_back(clouds.points[seen[k].item<int64_t>()]);
+      MP_ASSIGN_OR_RETURN(geometry::PointCloudChamfer created, geometry::PointCloudChamfer::Create(seen_clouds));
+      coarse_chamfer.emplace(std::move(created));
+      coarse.chamfer = &*coarse_chamfer;
+      coarse.tau = tau.index_select(1, seen);
+    }
+    MP_ASSIGN_OR_RETURN(coarse.vertex_subset, vertex_subset(options.start_vertices));
+
+    // Decoded, posed and skinned motion at the target's timestamps -> Chamfer (mm) per frame.
+    auto chamfer_mm = [&](const FitVariables& v, const FitTarget& target) {
       const model::DecoderOutput decoded =
-          state_->network->Decode(v.z.unsqueeze(0), v.betas.unsqueeze(0), duration_tensor, tau);
+          state_->network->Decode(v.z.unsqueeze(0), v.betas.unsqueeze(0), duration_tensor, target.tau);
       auto [rotations, translation] =
           model::RotateRootAboutVertical(decoded.rotations[0], decoded.translation[0], v.heading);
       const torch::Tensor origin = torch::stack({v.origin[0], torch::zeros({}), v.origin[1]});
@@ -170,17 +208,18 @@ absl::StatusOr<CompletionResult> MotionCompleter::Complete(const PointCloudSeque
                        smpl.narrow(2, 0, std::min<int64_t>(smpl.size(2), body.num_joints())),
                        (translation + origin).unsqueeze(0))
               .vertices[0];
-      return 1000.0 * chamfer.Distance(vertices);
+      const torch::Tensor& subset = target.vertex_subset;
+      return 1000.0 * target.chamfer->Distance(subset.defined() ? vertices.index_select(1, subset) : vertices);
     };
 
-    // Initialization: the best of a few starts, by the Chamfer of their decoded
-    // motion. With the encoder: its guess for each of kHeadingCandidates facings
-    // (it refines the facing it is given, init_encoder.h). Without: the prior's
-    // mean motion at the first cloud's centroid, turned to each facing.
-    FitVariables init;
+    // Candidate starts, one per facing kHeadingCandidates apart. With the
+    // encoder: its guess for each facing (it refines the facing it is given,
+    // init_encoder.h). Without: the prior's mean motion at the first cloud's
+    // centroid, turned to each facing.
+    std::vector<FitVariables> candidates;
+    std::vector<double> candidate_chamfer;
     {
       torch::NoGradGuard no_grad;
-      std::vector<FitVariables> candidates;
       if (state_->init) {
         const InitEncoderInput input = MakeInitEncoderInput(clouds.points, clouds.timestamps,
                                                             state_->init->metadata.options.points_per_frame, 0);
@@ -199,99 +238,152 @@ absl::StatusOr<CompletionResult> MotionCompleter::Complete(const PointCloudSeque
                                 torch::stack({centroid[0], centroid[2]})});
         }
       }
-      double best = std::numeric_limits<double>::infinity();
       for (const FitVariables& candidate : candidates) {
-        const double c = chamfer_mm(candidate).mean().item<double>();
-        if (c < best) {
-          best = c;
-          init = candidate;
-        }
+        candidate_chamfer.push_back(chamfer_mm(candidate, coarse).mean().item<double>());
       }
     }
-    const torch::Tensor z_init = init.z.clone();
-    CompletionResult result;
-    result.summary.init_seconds = SecondsSince(start);
 
-    FitVariables v{init.z.clone().requires_grad_(true), init.betas.clone().requires_grad_(options.optimize_betas),
-                   init.heading.clone().requires_grad_(true), init.origin.clone().requires_grad_(true)};
-    std::vector<torch::Tensor> parameters = {v.z, v.heading, v.origin};
-    if (options.optimize_betas) parameters.push_back(v.betas);
-    torch::optim::Adam optimizer(parameters, torch::optim::AdamOptions(options.learning_rate));
-
-    auto set_learning_rate = [&](double rate) {
-      for (torch::optim::OptimizerParamGroup& group : optimizer.param_groups()) {
-        static_cast<torch::optim::AdamOptions&>(group.options()).lr(rate);
-      }
+    // One Adam run from `from`, keeping the iterate with the lowest loss. The
+    // loss is evaluated at the iterate before each step, so iterate k (0 = the
+    // start) is the one whose loss is reported at iteration k + 1; the last
+    // step's iterate is evaluated after the loop. `main`: the fit the caller
+    // sees (progress, plateau schedule); otherwise a fixed number of steps.
+    struct FitRun {
+      FitVariables best;
+      double best_loss = std::numeric_limits<double>::infinity();
+      double best_chamfer = 0.0;
+      int64_t best_iteration = 0;
+      int64_t iterations = 0;
+      bool converged = false;
     };
     auto snapshot = [](const FitVariables& x) {
       return FitVariables{x.z.detach().clone(), x.betas.detach().clone(), x.heading.detach().clone(),
                           x.origin.detach().clone()};
     };
+    auto run_adam = [&](const FitVariables& from, const torch::Tensor& z_anchor, int64_t max_iterations, bool main,
+                        const FitTarget& target) -> absl::StatusOr<FitRun> {
+      FitVariables v{from.z.clone().requires_grad_(true), from.betas.clone().requires_grad_(options.optimize_betas),
+                     from.heading.clone().requires_grad_(true), from.origin.clone().requires_grad_(true)};
+      std::vector<torch::Tensor> parameters = {v.z, v.heading, v.origin};
+      if (options.optimize_betas) parameters.push_back(v.betas);
+      double learning_rate = options.learning_rate;
+      torch::optim::Adam optimizer(parameters, torch::optim::AdamOptions(learning_rate));
+      auto loss_of = [&](const FitVariables& x, torch::Tensor* chamfer_mean) {
+        *chamfer_mean = chamfer_mm(x, target).mean();
+        return *chamfer_mean + options.prior_weight * (x.z - z_anchor).square().sum();
+      };
 
-    // The loss is evaluated at the iterate before each step, so iterate k
-    // (0 = the start) is the one whose loss was reported at iteration k + 1.
-    FitVariables best = snapshot(v);
-    double best_loss = std::numeric_limits<double>::infinity();
-    double plateau_reference = std::numeric_limits<double>::infinity();  // best loss at the last real gain
-    int64_t since_gain = 0, decays = 0;
-    double learning_rate = options.learning_rate;
-    double first_chamfer = -1.0;
-    const Clock::time_point loop_start = Clock::now();
-    for (int64_t it = 1; it <= options.max_iterations; ++it) {
-      if (options.cancelled && options.cancelled()) {
-        return absl::CancelledError(absl::StrCat("completion cancelled at iteration ", it));
-      }
-      optimizer.zero_grad();
-      const torch::Tensor chamfer_per_frame = chamfer_mm(v);
-      const torch::Tensor chamfer_mean = chamfer_per_frame.mean();
-      const torch::Tensor loss = chamfer_mean + options.prior_weight * (v.z - z_init).square().sum();
-      const double loss_value = loss.item<double>();
-      if (loss_value < best_loss) {
-        best_loss = loss_value;
-        best = snapshot(v);
-        result.summary.best_iteration = it - 1;
-      }
-      loss.backward();
-      optimizer.step();
-      if (first_chamfer < 0) first_chamfer = chamfer_mean.item<double>();
-      result.summary.iterations = it;
-      if (options.progress) {
-        CompletionProgress p;
-        p.iteration = it;
-        p.max_iterations = options.max_iterations;
-        p.loss = loss_value;
-        p.chamfer_mm = chamfer_mean.item<double>();
-        p.elapsed_seconds = SecondsSince(start);
-        p.eta_seconds = SecondsSince(loop_start) / it * (options.max_iterations - it);
-        options.progress(p);
-      }
-      if (!std::isfinite(plateau_reference) ||
-          best_loss < plateau_reference - options.function_tolerance * std::abs(plateau_reference)) {
-        plateau_reference = best_loss;
-        since_gain = 0;
-      } else if (++since_gain >= options.patience) {
-        if (decays == options.learning_rate_decays) {
-          result.summary.termination = TerminationType::kConverged;
-          break;
+      FitRun run;
+      run.best = snapshot(v);
+      double plateau_reference = std::numeric_limits<double>::infinity();  // best loss at the last real gain
+      int64_t since_gain = 0, decays = 0;
+      const Clock::time_point loop_start = Clock::now();
+      for (int64_t it = 1; it <= max_iterations; ++it) {
+        if (options.cancelled && options.cancelled()) {
+          return absl::CancelledError(absl::StrCat("completion cancelled at iteration ", it));
         }
-        ++decays;
-        learning_rate *= options.learning_rate_decay;
-        set_learning_rate(learning_rate);
-        since_gain = 0;
-        plateau_reference = best_loss;
+        optimizer.zero_grad();
+        torch::Tensor chamfer_mean;
+        const torch::Tensor loss = loss_of(v, &chamfer_mean);
+        const double loss_value = loss.item<double>(), chamfer_value = chamfer_mean.item<double>();
+        if (loss_value < run.best_loss) {
+          run.best_loss = loss_value;
+          run.best_chamfer = chamfer_value;
+          run.best = snapshot(v);
+          run.best_iteration = it - 1;
+        }
+        loss.backward();
+        optimizer.step();
+        run.iterations = it;
+        if (!main) continue;
+        if (options.progress) {
+          CompletionProgress p;
+          p.iteration = it;
+          p.max_iterations = max_iterations;
+          p.loss = loss_value;
+          p.chamfer_mm = chamfer_value;
+          p.elapsed_seconds = SecondsSince(start);
+          p.eta_seconds = SecondsSince(loop_start) / it * (max_iterations - it);
+          options.progress(p);
+        }
+        if (!std::isfinite(plateau_reference) ||
+            run.best_loss < plateau_reference - options.function_tolerance * std::abs(plateau_reference)) {
+          plateau_reference = run.best_loss;
+          since_gain = 0;
+        } else if (++since_gain >= options.patience) {
+          if (decays == options.learning_rate_decays) {
+            run.converged = true;
+            break;
+          }
+          ++decays;
+          learning_rate *= options.learning_rate_decay;
+          for (torch::optim::OptimizerParamGroup& group : optimizer.param_groups()) {
+            static_cast<torch::optim::AdamOptions&>(group.options()).lr(learning_rate);
+          }
+          since_gain = 0;
+          plateau_reference = run.best_loss;
+        }
+      }
+      torch::NoGradGuard no_grad;
+      torch::Tensor chamfer_mean;
+      const double last_loss = loss_of(v, &chamfer_mean).item<double>();
+      if (last_loss < run.best_loss) {
+        run.best_loss = last_loss;
+        run.best_chamfer = chamfer_mean.item<double>();
+        run.best = snapshot(v);
+        run.best_iteration = run.iterations;
+      }
+      return run;
+    };
+
+    // The start: the candidate with the lowest Chamfer, or, with `starts` > 1,
+    // the best after `start_iterations` steps from each of the `starts` best
+    // candidates of distinct facings. Front and back fit sparse clouds almost
+    // equally well before any fitting (43 % of the output frames faced the
+    // wrong way when the start was chosen by its Chamfer alone); a few steps
+    // separate them.
+    std::vector<int64_t> order(candidates.size());
+    std::iota(order.begin(), order.end(), 0);
+    std::sort(order.begin(), order.end(), [&](int64_t a, int64_t b) { return candidate_chamfer[a] < candidate_chamfer[b]; });
+    std::vector<int64_t> starts;
+    for (int64_t k : order) {
+      if (static_cast<int64_t>(starts.size()) == options.starts) break;
+      const double heading = candidates[k].heading.item<double>();
+      bool distinct = true;
+      for (int64_t s : starts) {
+        const double apart = std::remainder(heading - candidates[s].heading.item<double>(), 2 * M_PI);
+        if (std::abs(apart) < kDistinctFacing) distinct = false;
+      }
+      if (distinct) starts.push_back(k);
+    }
+    int64_t chosen = starts.front();
+    FitVariables from = candidates[chosen];
+    if (starts.size() > 1 && options.start_iterations > 0) {
+      double best_start_loss = std::numeric_limits<double>::infinity();
+      for (int64_t k : starts) {
+        MP_ASSIGN_OR_RETURN(FitRun run, run_adam(candidates[k], candidates[k].z, options.start_iterations, false, coarse));
+        if (run.best_loss < best_start_loss) {
+          best_start_loss = run.best_loss;
+          chosen = k;
+          from = run.best;
+        }
       }
     }
+    CompletionResult result;
+    result.summary.starts_tried = static_cast<int64_t>(starts.size());
+    result.summary.init_seconds = SecondsSince(start);
 
-    torch::NoGradGuard no_grad;
-    // The last step's iterate has not been evaluated yet.
-    const FitVariables last = snapshot(v);
-    const double last_chamfer = chamfer_mm(last).mean().item<double>();
-    const double last_loss = last_chamfer + options.prior_weight * (last.z - z_init).square().sum().item<double>();
-    const FitVariables& final_values = last_loss < best_loss ? last : best;
-    if (last_loss < best_loss) result.summary.best_iteration = result.summary.iterations;
-    result.summary.final_chamfer_mm =
-        last_loss < best_loss ? last_chamfer : chamfer_mm(final_values).mean().item<double>();
-    result.summary.initial_chamfer_mm = first_chamfer >= 0 ? first_chamfer : result.summary.final_chamfer_mm;
+    const torch::Tensor z_init = candidates[chosen].z;
+    MP_ASSIGN_OR_RETURN(FitRun run, run_adam(from, z_init, options.max_iterations, true, full));
+    result.summary.iterations = run.iterations;
+    result.summary.best_iteration = run.best_iteration;
+    result.summary.termination = run.converged ? TerminationType::kConverged : TerminationType::kMaxIterations;
+    {
+      torch::NoGradGuard no_grad;
+      result.summary.initial_chamfer_mm = chamfer_mm(candidates[chosen], full).mean().item<double>();
+    }
+    result.summary.final_chamfer_mm = run.best_chamfer;
+    const FitVariables& final_values = run.best;
     model::Latents& l = result.latents;
     l.z = final_values.z.contiguous();
     l.mu = l.z;

@@ -74,7 +74,10 @@ struct CompletionOptions {
   // windows (1,000 points at 10 fps, 100 iterations): 0.1 fits the clouds to
   // 28.2 / 39.4 mm against 31.5 / 42.0 mm with 0.03.
   double learning_rate = 0.1;
-  double prior_weight = 0.01;   // lambda_prior on |z - z_init|^2
+  // lambda_prior on |z - z_init|^2, the method's 0.01. Measured on six 4 s
+  // validation windows (100 and 1,000 points at 10 fps, shipped prior and
+  // encoder): 0.01 54.8 mm, 0.001 51.9, 1e-4 51.6, 0 51.5.
+  double prior_weight = 0.01;
   // A plateau: `patience` iterations in which the lowest loss so far did not
   // drop by `function_tolerance` of itself. At a plateau the learning rate is
   // multiplied by `learning_rate_decay`, at most `learning_rate_decays` times;
@@ -86,6 +89,19 @@ struct CompletionOptions {
   int64_t patience = 10;
   double learning_rate_decay = 0.3;
   int64_t learning_rate_decays = 2;
+  // The Chamfer sees this many of the body mesh's vertices, spread evenly
+  // over it (farthest-point subset of the template); 0: all of them. The
+  // matching is most of an iteration's cost and grows with the vertices.
+  int64_t chamfer_vertices = 2000;
+  // Multi-start: the `starts` best initial candidates of distinct facings
+  // each get `start_iterations` steps, and the fit goes on from the best of
+  // them (1: the candidate with the lowest Chamfer, no extra steps).
+  // The candidates are scored and the starts fitted on `start_frames` frames
+  // spread over the sequence and `start_vertices` vertices (0: all of them).
+  int64_t starts = 4;
+  int64_t start_iterations = 10;
+  int64_t start_frames = 12;
+  int64_t start_vertices = 500;
   bool optimize_betas = true;
   // Called after every iteration on the calling thread.
   std::function<void(const CompletionProgress&)> progress;
@@ -98,10 +114,11 @@ enum class TerminationType { kConverged, kMaxIterations };
 struct CompletionSummary {
   TerminationType termination = TerminationType::kMaxIterations;
   int64_t iterations = 0;
-  double initial_chamfer_mm = 0.0;  // at z_init
+  double initial_chamfer_mm = 0.0;  // at z_init, before any step
   double final_chamfer_mm = 0.0;     // of the result: the iterate with the lowest loss
   int64_t best_iteration = 0;        // which iterate that was (0: the start)
-  double init_seconds = 0.0;        // initialization encoder
+  int64_t starts_tried = 0;          // facings given start_iterations steps (1: none)
+  double init_seconds = 0.0;        // initialization encoder and multi-start
   double total_seconds = 0.0;
   std::string BriefReport() const;  // one line for logs
 };

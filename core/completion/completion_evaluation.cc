@@ -9,6 +9,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "absl/strings/str_replace.h"
 #include "core/completion/synthetic_clouds.h"
 #include "core/geometry/chamfer.h"
 #include "core/model/motion_batch.h"
@@ -313,10 +314,14 @@ std::string CompletionEvaluationSummary::MarkdownTables(const std::string& refer
 }
 
 std::string CompletionEvaluationSummary::Csv() const {
-  std::string out = "method,clip,clip_name,points_per_frame,input_fps,chamfer_mm,seconds,wrong_facing_fraction\n";
+  // RFC 4180 quoting: method labels and reports hold commas.
+  auto quoted = [](const std::string& text) { return absl::StrCat("\"", absl::StrReplaceAll(text, {{"\"", "\"\""}}), "\""); };
+  std::string out =
+      "method,clip,clip_name,points_per_frame,input_fps,chamfer_mm,seconds,wrong_facing_fraction,report\n";
   for (const ObservationRun& r : runs) {
-    absl::StrAppendFormat(&out, "%s,%d,%s,%d,%g,%.3f,%.3f,%.4f\n", r.method, r.clip, r.clip_name,
-                          r.cell.points_per_frame, r.cell.input_fps, r.chamfer_mm, r.seconds, r.wrong_facing_fraction);
+    absl::StrAppendFormat(&out, "%s,%d,%s,%d,%g,%.3f,%.3f,%.4f,%s\n", quoted(r.method), r.clip, quoted(r.clip_name),
+                          r.cell.points_per_frame, r.cell.input_fps, r.chamfer_mm, r.seconds, r.wrong_facing_fraction,
+                          quoted(r.report));
   }
   return out;
 }

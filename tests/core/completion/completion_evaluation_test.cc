@@ -6,6 +6,7 @@
 #include <torch/torch.h>
 
 #include <cmath>
+#include <sstream>
 
 #include "core/completion/synthetic_clouds.h"
 #include "core/geometry/chamfer.h"
@@ -168,6 +169,18 @@ TEST(CompletionEvaluationTest, EvaluatesMethodsAndWritesTablesAndAPicture) {
   const std::string csv = summary->Csv();
   EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 5);  // header + 4 runs
   EXPECT_EQ(csv.rfind("method,clip,clip_name,points_per_frame,input_fps,chamfer_mm", 0), 0u);
+  // Nine fields on every row: commas inside the quoted labels and reports do not split them.
+  std::istringstream rows(csv);
+  for (std::string row; std::getline(rows, row);) {
+    int fields = 1;
+    bool in_quotes = false;
+    for (char ch : row) {
+      if (ch == '"') in_quotes = !in_quotes;
+      if (ch == ',' && !in_quotes) ++fields;
+    }
+    EXPECT_EQ(fields, 9) << row;
+  }
+  EXPECT_NE(csv.find(",\"per-frame fit: "), std::string::npos) << csv;  // each run's report
 
   ASSERT_TRUE(summary->kept.has_value());
   EXPECT_EQ(summary->kept->methods, (std::vector<std::string>{"search", "no search"}));

@@ -9,6 +9,9 @@
 #include <torch/torch.h>
 
 #include <fstream>
+#include <functional>
+#include <utility>
+#include <vector>
 
 #include "core/completion/init_encoder.h"
 #include "core/completion/synthetic_clouds.h"
@@ -74,6 +77,8 @@ TEST_F(CompletionTest, RecoversSampledMotionFromSparseClouds) {
   ASSERT_TRUE(result.ok()) << result.status();
   const CompletionSummary& s = result->summary;
   EXPECT_EQ(calls, s.iterations);
+  EXPECT_EQ(s.starts_tried, 4);  // distinct facings among the 8 candidates
+  EXPECT_LE(s.best_iteration, s.iterations);
   EXPECT_LT(s.final_chamfer_mm, 0.5 * s.initial_chamfer_mm) << s.BriefReport();
   EXPECT_LT(s.final_chamfer_mm, 35.0) << s.BriefReport();
   EXPECT_DOUBLE_EQ(result->latents.start_time, 0.0);
@@ -92,6 +97,28 @@ TEST_F(CompletionTest, RecoversSampledMotionFromSparseClouds) {
   const double vertex_error_mm = 1000.0 * ((*fit_vertices - *truth_vertices).norm(2, -1)).mean().item<double>();
   EXPECT_LT(vertex_error_mm, 40.0);
   fprintf(stderr, "%s; mean vertex error at 30 fps %.1f mm\n", s.BriefReport().c_str(), vertex_error_mm);
+}
+
+TEST_F(CompletionTest, BadOptionsAreRefusedNamingTheOption) {
+  const PointCloudSequence clouds = Clouds(GroundTruth(5, 1.0, 5), 50, 3);
+  auto completer = MotionCompleter::Load(runtime_, "");
+  ASSERT_TRUE(completer.ok());
+  const std::vector<std::pair<std::string, std::function<void(CompletionOptions*)>>> cases = {
+      {"learning_rate", [](CompletionOptions* o) { o->learning_rate = 0; }},
+      {"function_tolerance", [](CompletionOptions* o) { o->function_tolerance = std::nan(""); }},
+      {"learning_rate_decay", [](CompletionOptions* o) { o->learning_rate_decay = 1.5; }},
+      {"learning_rate_decays", [](CompletionOptions* o) { o->learning_rate_decays = -1; }},
+      {"chamfer_vertices", [](CompletionOptions* o) { o->chamfer_vertices = -1; }},
+      {"starts", [](CompletionOptions* o) { o->starts = 0; }},
+      {"start_frames", [](CompletionOptions* o) { o->start_frames = -2; }},
+  };
+  for (const auto& [name, change] : cases) {
+    CompletionOptions options;
+    change(&options);
+    const absl::Status status = (*completer)->Complete(clouds, options).status();
+    EXPECT_EQ(status.code(), absl::StatusCode::kInvalidArgument) << name;
+    EXPECT_EQ(status.message().rfind(name + ":", 0), 0u) << status;
+  }
 }
 
 TEST_F(CompletionTest, CancellationEndsWithCancelled) {
