@@ -106,7 +106,8 @@ int main(int argc, char** argv) {
   app.add_option("--iterations", latent.max_iterations, "latent optimization iterations")->capture_default_str();
   app.add_option("--prior-weight", latent.prior_weight, "latent optimization: lambda_prior on |z - z_init|^2")
       ->capture_default_str();
-  app.add_option("--chamfer-vertices", latent.chamfer_vertices, "latent optimization: mesh vertices the Chamfer sees (0: all)")
+  app.add_option("--chamfer-vertices", latent.chamfer_vertices,
+                 "latent optimization: mesh vertices the Chamfer sees (0: all)")
       ->capture_default_str();
   app.add_option("--starts", latent.starts, "latent optimization: facings given a short fit first")
       ->capture_default_str();

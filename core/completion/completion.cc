@@ -186,7 +186,8 @@ absl::StatusOr<CompletionResult> MotionCompleter::Complete(const PointCloudSeque
     std::optional<geometry::PointCloudChamfer> coarse_chamfer;
     if (options.start_frames > 0 && options.start_frames < frames) {
       std::vector<at::Tensor> seen_clouds;
-      const torch::Tensor seen = torch::linspace(0, frames - 1, options.start_frames, torch::kDouble).round().to(torch::kLong);
+      const torch::Tensor seen =
+          torch::linspace(0, frames - 1, options.start_frames, torch::kDouble).round().to(torch::kLong);
       for (int64_t k = 0; k < seen.size(0); ++k) seen_clouds.push_back(clouds.points[seen[k].item<int64_t>()]);
       MP_ASSIGN_OR_RETURN(geometry::PointCloudChamfer created, geometry::PointCloudChamfer::Create(seen_clouds));
       coarse_chamfer.emplace(std::move(created));
@@ -224,7 +225,9 @@ absl::StatusOr<CompletionResult> MotionCompleter::Complete(const PointCloudSeque
         const InitEncoderInput input = MakeInitEncoderInput(clouds.points, clouds.timestamps,
                                                             state_->init->metadata.options.points_per_frame, 0);
         std::vector<InitEncoderInput> turned;
-        for (int k = 0; k < kHeadingCandidates; ++k) turned.push_back(WithFacing(input, 2 * M_PI * k / kHeadingCandidates));
+        for (int k = 0; k < kHeadingCandidates; ++k) {
+          turned.push_back(WithFacing(input, 2 * M_PI * k / kHeadingCandidates));
+        }
         const InitEncoderOutput out = state_->init->encoder->forward(StackInitEncoderInputs(turned));
         for (int k = 0; k < kHeadingCandidates; ++k) {
           candidates.push_back({out.mu[k].clone(), out.betas[k].clone(), out.heading[k].clone(),
@@ -280,7 +283,8 @@ absl::StatusOr<CompletionResult> MotionCompleter::Complete(const PointCloudSeque
       const Clock::time_point loop_start = Clock::now();
       for (int64_t it = 1; it <= max_iterations; ++it) {
         if (options.cancelled && options.cancelled()) {
-          return absl::CancelledError(absl::StrCat("completion cancelled at iteration ", it));
+          return absl::CancelledError(main ? absl::StrCat("completion cancelled at iteration ", it)
+                                           : std::string("completion cancelled while choosing its start"));
         }
         optimizer.zero_grad();
         torch::Tensor chamfer_mean;
@@ -344,7 +348,8 @@ absl::StatusOr<CompletionResult> MotionCompleter::Complete(const PointCloudSeque
     // separate them.
     std::vector<int64_t> order(candidates.size());
     std::iota(order.begin(), order.end(), 0);
-    std::sort(order.begin(), order.end(), [&](int64_t a, int64_t b) { return candidate_chamfer[a] < candidate_chamfer[b]; });
+    std::sort(order.begin(), order.end(),
+              [&](int64_t a, int64_t b) { return candidate_chamfer[a] < candidate_chamfer[b]; });
     std::vector<int64_t> starts;
     for (int64_t k : order) {
       if (static_cast<int64_t>(starts.size()) == options.starts) break;
@@ -361,7 +366,8 @@ absl::StatusOr<CompletionResult> MotionCompleter::Complete(const PointCloudSeque
     if (starts.size() > 1 && options.start_iterations > 0) {
       double best_start_loss = std::numeric_limits<double>::infinity();
       for (int64_t k : starts) {
-        MP_ASSIGN_OR_RETURN(FitRun run, run_adam(candidates[k], candidates[k].z, options.start_iterations, false, coarse));
+        MP_ASSIGN_OR_RETURN(FitRun run,
+                            run_adam(candidates[k], candidates[k].z, options.start_iterations, false, coarse));
         if (run.best_loss < best_start_loss) {
           best_start_loss = run.best_loss;
           chosen = k;
