@@ -104,6 +104,8 @@ int main(int argc, char** argv) {
   app.add_option("--noise", options.noise_std, "Gaussian noise on the points, metres")->capture_default_str();
   app.add_option("--clip-seconds", options.clip_seconds, "window length")->capture_default_str();
   app.add_option("--iterations", latent.max_iterations, "latent optimization iterations")->capture_default_str();
+  app.add_option("--learning-rate", latent.learning_rate, "latent optimization: Adam learning rate")
+      ->capture_default_str();
   app.add_option("--prior-weight", latent.prior_weight, "latent optimization: lambda_prior on |z - z_init|^2")
       ->capture_default_str();
   app.add_option("--chamfer-vertices", latent.chamfer_vertices,
