@@ -22,7 +22,6 @@
 #include "core/completion/completion_evaluation.h"
 #include "core/completion/per_frame_fit.h"
 #include "core/geometry/chamfer.h"
-#include "core/geometry/farthest_point_sampling.h"
 #include "core/model/motion_batch.h"
 #include "core/model/prior_runtime.h"
 #include "core/motion/corpus.h"
@@ -153,12 +152,9 @@ int main(int argc, char** argv) {
                             translation.unsqueeze(0))
                    .vertices[0];
   };
-  torch::Tensor subset;  // the vertices Complete's Chamfer sees
-  if (options.chamfer_vertices > 0 && options.chamfer_vertices < body.num_vertices()) {
-    auto chosen = motionprior::geometry::FarthestPointSubset(body.data().v_template, options.chamfer_vertices);
-    if (!chosen.ok()) return Fail(chosen.status());
-    subset = *chosen;
-  }
+  auto chosen = mc::ChamferVertexSubset(body, options.chamfer_vertices);  // the vertices Complete's Chamfer sees
+  if (!chosen.ok()) return Fail(chosen.status());
+  const torch::Tensor subset = *chosen;
   auto distance = [&] {
     const torch::Tensor seen = subset.defined() ? vertices.index_select(1, subset) : vertices;
     loss = chamfer->Distance(seen).mean() + options.prior_weight * z.pow(2).sum();

@@ -99,6 +99,11 @@ absl::Status ValidatePointClouds(const PointCloudSequence& clouds, const Complet
   return absl::OkStatus();
 }
 
+absl::StatusOr<at::Tensor> ChamferVertexSubset(const body::BodyModel& body, int64_t count) {
+  if (count <= 0 || count >= body.num_vertices()) return at::Tensor();
+  return geometry::FarthestPointSubset(body.data().v_template, count);
+}
+
 std::string CompletionSummary::BriefReport() const {
   return absl::StrFormat(
       "completion: %s after %d iterations, Chamfer %.2f mm -> %.2f mm (iterate %d), %.2f s (init %.2f s)",
@@ -174,12 +179,8 @@ absl::StatusOr<CompletionResult> MotionCompleter::Complete(const PointCloudSeque
       torch::Tensor tau;            // [1, frames seen]
       torch::Tensor vertex_subset;  // undefined: every vertex
     };
-    auto vertex_subset = [&](int64_t count) -> absl::StatusOr<torch::Tensor> {
-      if (count <= 0 || count >= body.num_vertices()) return torch::Tensor();
-      return geometry::FarthestPointSubset(body.data().v_template, count);
-    };
     FitTarget full{&chamfer, tau, {}};
-    MP_ASSIGN_OR_RETURN(full.vertex_subset, vertex_subset(options.chamfer_vertices));
+    MP_ASSIGN_OR_RETURN(full.vertex_subset, ChamferVertexSubset(body, options.chamfer_vertices));
     // Choosing the start needs the motion's overall fit only: a few frames
     // spread over the sequence and a coarse vertex subset.
     FitTarget coarse = full;
@@ -194,7 +195,7 @@ absl::StatusOr<CompletionResult> MotionCompleter::Complete(const PointCloudSeque
       coarse.chamfer = &*coarse_chamfer;
       coarse.tau = tau.index_select(1, seen);
     }
-    MP_ASSIGN_OR_RETURN(coarse.vertex_subset, vertex_subset(options.start_vertices));
+    MP_ASSIGN_OR_RETURN(coarse.vertex_subset, ChamferVertexSubset(body, options.start_vertices));
 
     // Decoded, posed and skinned motion at the target's timestamps -> Chamfer (mm) per frame.
     auto chamfer_mm = [&](const FitVariables& v, const FitTarget& target) {

@@ -37,6 +37,7 @@
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
+#include "core/body/body_model.h"
 #include "core/model/prior_runtime.h"
 
 namespace motionprior::completion {
@@ -115,9 +116,9 @@ struct CompletionSummary {
   TerminationType termination = TerminationType::kMaxIterations;
   int64_t iterations = 0;
   double initial_chamfer_mm = 0.0;  // at z_init, before any step
-  double final_chamfer_mm = 0.0;     // of the result: the iterate with the lowest loss
-  int64_t best_iteration = 0;        // which iterate that was (0: the start)
-  int64_t starts_tried = 0;          // facings given start_iterations steps (1: none)
+  double final_chamfer_mm = 0.0;    // of the result: the iterate with the lowest loss
+  int64_t best_iteration = 0;       // which iterate that was (0: the start)
+  int64_t starts_tried = 0;         // facings given start_iterations steps (1: none)
   double init_seconds = 0.0;        // initialization encoder and multi-start
   double total_seconds = 0.0;
   std::string BriefReport() const;  // one line for logs
@@ -127,6 +128,11 @@ struct CompletionResult {
   model::Latents latents;  // start_time = timestamps.front(), duration = back - front
   CompletionSummary summary;
 };
+
+// The mesh vertices a fit's Chamfer sees (CompletionOptions::chamfer_vertices):
+// a farthest-point subset of `count` template vertices, or an undefined tensor
+// (every vertex) when count is 0 or not below the vertex count.
+absl::StatusOr<at::Tensor> ChamferVertexSubset(const body::BodyModel& body, int64_t count);
 
 class MotionCompleter {
  public:
