@@ -48,6 +48,10 @@ motionprior_target_defaults(motionprior-evaluate-completion)
 target_link_libraries(motionprior-evaluate-completion PRIVATE motionprior_completion CLI11::CLI11)
 
 # Completion on the user's own point clouds (issue 7); reads them with the CLI's torch-free reader.
+add_executable(motionprior-sample-clouds sample_clouds.cc)
+motionprior_target_defaults(motionprior-sample-clouds)
+target_link_libraries(motionprior-sample-clouds PRIVATE motionprior_completion motionprior_point_cloud_files CLI11::CLI11)
+
 add_executable(motionprior-complete complete.cc)
 motionprior_target_defaults(motionprior-complete)
 target_link_libraries(motionprior-complete PRIVATE motionprior_completion motionprior_point_cloud_files CLI11::CLI11)

@@ -137,7 +137,8 @@ struct CompletionEvaluationSummary {
   // names a method, the Chamfer table gains a row per other method with its
   // ratio to the reference.
   std::string MarkdownTables(const std::string& reference = "") const;
-  // One row per run: method,clip,clip_name,points_per_frame,input_fps,chamfer_mm,seconds,wrong_facing_fraction.
+  // One row per run: method,clip,clip_name,points_per_frame,input_fps,chamfer_mm,seconds,wrong_facing_fraction,
+  // report (text fields quoted).
   std::string Csv() const;
 };
 

@@ -55,11 +55,13 @@ class CompleteToolTest : public ::testing::Test {
   }
   static void TearDownTestSuite() { delete dir_; }
 
-  // Runs the tool from the repository root (its default model paths) with `args`.
+  // Runs motionprior-complete from the repository root (its default model paths) with `args`.
   static int Run(const std::string& args, std::string* out = nullptr) {
+    return RunTool(MOTIONPRIOR_COMPLETE_BINARY, args, out);
+  }
+  static int RunTool(const std::string& binary, const std::string& args, std::string* out = nullptr) {
     const std::string log = dir_->File("tool.out");
-    const std::string command =
-        "cd " + kSource + " && " + std::string(MOTIONPRIOR_COMPLETE_BINARY) + " " + args + " > " + log + " 2>&1";
+    const std::string command = "cd " + kSource + " && " + binary + " " + args + " > " + log + " 2>&1";
     const int status = std::system(command.c_str());
     std::ifstream in(log);
     std::stringstream text;
@@ -138,6 +140,56 @@ TEST_F(CompleteToolTest, BadInputGetsAClearErrorAndExitCode) {
   EXPECT_NE(out.find(".bvh or .npz"), std::string::npos) << out;
   EXPECT_EQ(Run(dir_->File("clouds.npz") + " --method magic -o " + dir_->File("x.npz"), &out), 2);
   EXPECT_FALSE(std::filesystem::exists(dir_->File("x.npz")));
+}
+
+// motionprior-sample-clouds makes the clouds of a known motion that the
+// completion tool then takes.
+TEST_F(CompleteToolTest, SampleCloudsMakesInputForTheCompleteTool) {
+  const motion::BodyMotion truth = testing::SyntheticMotion(61, 30.0, 5);  // 2 s
+  ASSERT_TRUE(motion::WriteBodyMotionNpz(dir_->File("truth.npz"), truth).ok());
+  std::string out;
+  ASSERT_EQ(RunTool(MOTIONPRIOR_SAMPLE_CLOUDS_BINARY,
+                    dir_->File("truth.npz") + " --fps 5 --points 150 --start 0.5 --duration 1 -o " +
+                        dir_->File("sampled.npz"),
+                    &out),
+            0)
+      << out;
+  EXPECT_NE(out.find("6 clouds of 150 points"), std::string::npos) << out;
+  auto frames = cli::ReadPointClouds(dir_->File("sampled.npz"));
+  ASSERT_TRUE(frames.ok()) << frames.status();
+  ASSERT_EQ(frames->size(), 6u);  // 0.5 .. 1.5 s at 5 fps
+  const double t0 = truth.timestamps[0].item<double>();
+  for (size_t f = 0; f < frames->size(); ++f) {
+    const client::PointCloudFrame& frame = (*frames)[f];
+    EXPECT_NEAR(frame.timestamp_s, t0 + 0.5 + 0.2 * f, 1e-5);
+    ASSERT_EQ(frame.num_points(), 150);
+    // The cloud sits on the body: its centroid near the root at that time.
+    const int64_t source_frame = static_cast<int64_t>(std::lround((0.5 + 0.2 * f) * 30));
+    double centroid[3] = {0, 0, 0};
+    for (int64_t i = 0; i < 150; ++i) {
+      for (int a = 0; a < 3; ++a) centroid[a] += frame.points_m[3 * i + a] / 150;
+    }
+    const double dx = centroid[0] - truth.translation[source_frame][0].item<double>();
+    const double dz = centroid[2] - truth.translation[source_frame][2].item<double>();
+    EXPECT_LT(std::hypot(dx, dz), 0.3) << "frame " << f;
+  }
+  ASSERT_EQ(Run(dir_->File("sampled.npz") + " --method per_frame --fit-iterations 5 --fps 10 -q -o " +
+                    dir_->File("sampled_out.npz"),
+                &out),
+            0)
+      << out;
+
+  EXPECT_EQ(RunTool(MOTIONPRIOR_SAMPLE_CLOUDS_BINARY, dir_->File("missing.npz") + " -o " + dir_->File("y.npz"), &out), 3)
+      << out;
+  EXPECT_EQ(RunTool(MOTIONPRIOR_SAMPLE_CLOUDS_BINARY,
+                    dir_->File("truth.npz") + " --points 0 -o " + dir_->File("y.npz"), &out),
+            2);
+  EXPECT_NE(out.find("--points"), std::string::npos) << out;
+  EXPECT_EQ(RunTool(MOTIONPRIOR_SAMPLE_CLOUDS_BINARY,
+                    dir_->File("truth.npz") + " --start 5 -o " + dir_->File("y.npz"), &out),
+            2);
+  EXPECT_NE(out.find("fall in the window"), std::string::npos) << out;
+  EXPECT_FALSE(std::filesystem::exists(dir_->File("y.npz")));
 }
 
 }  // namespace
