@@ -2,12 +2,10 @@
 // its exit codes (0 ok, 2 invalid input, 3 not found, 4 unavailable,
 // 5 over a limit, 6 not serving).
 #include <gtest/gtest.h>
-#include <sys/wait.h>
 
 #include <cmath>
 #include <cstdio>
 #include <fstream>
-#include <sstream>
 
 #include "core/io/npz.h"
 #include "core/model/prior_runtime.h"
@@ -70,14 +68,10 @@ class CliTest : public ::testing::Test {
   static int Run(const std::string& args, std::string* out = nullptr, const std::string& target = "") {
     const std::string t = target.empty() ? "127.0.0.1:" + std::to_string(server_->port()) : target;
     const std::string log = dir_->File("cli.out");
-    const std::string command = std::string(MOTIONPRIOR_CLI_BINARY) + " --target " + t + " " + args + " > " + log +
-                                " 2>&1";
-    const int status = std::system(command.c_str());
-    std::ifstream in(log);
-    std::stringstream text;
-    text << in.rdbuf();
-    if (out != nullptr) *out = text.str();
-    return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    const int code = testing::RunShell(std::string(MOTIONPRIOR_CLI_BINARY) + " --target " + t + " " + args + " > " +
+                                       log + " 2>&1");
+    if (out != nullptr) *out = testing::ReadAll(log);
+    return code;
   }
 
   static testing::TempDir* dir_;

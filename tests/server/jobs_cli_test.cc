@@ -4,11 +4,9 @@
 // (0 ok, 2 invalid, 3 not found, 4 still running at the timeout, 7 failed,
 // 8 cancelled).
 #include <gtest/gtest.h>
-#include <sys/wait.h>
 
 #include <filesystem>
 #include <fstream>
-#include <sstream>
 
 #include <nlohmann/json.hpp>
 
@@ -62,18 +60,12 @@ class JobsCliTest : public ::testing::Test {
 
   // Runs the CLI in the test folder; returns its exit code, stdout in *out.
   static int Run(const std::string& args, std::string* out = nullptr, std::string* err = nullptr) {
-    const std::string command = "cd " + dir_->path() + " && " + MOTIONPRIOR_CLI_BINARY + " --target 127.0.0.1:" +
-                                std::to_string(server_->port()) + " " + args + " > cli.out 2> cli.err";
-    const int status = std::system(command.c_str());
-    if (out != nullptr) *out = Read(dir_->File("cli.out"));
-    if (err != nullptr) *err = Read(dir_->File("cli.err"));
-    return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  }
-  static std::string Read(const std::string& path) {
-    std::ifstream in(path);
-    std::stringstream text;
-    text << in.rdbuf();
-    return text.str();
+    const int code = testing::RunShell("cd " + dir_->path() + " && " + MOTIONPRIOR_CLI_BINARY +
+                                       " --target 127.0.0.1:" + std::to_string(server_->port()) + " " + args +
+                                       " > cli.out 2> cli.err");
+    if (out != nullptr) *out = testing::ReadAll(dir_->File("cli.out"));
+    if (err != nullptr) *err = testing::ReadAll(dir_->File("cli.err"));
+    return code;
   }
   static std::string Trim(std::string s) {
     while (!s.empty() && (s.back() == '\n' || s.back() == ' ')) s.pop_back();
@@ -99,7 +91,7 @@ TEST_F(JobsCliTest, CompleteWaitShowsProgressAndWritesTheResult) {
   EXPECT_NE(err.find("SUCCEEDED"), std::string::npos) << err;
   EXPECT_NE(out.find("after 20 iterations"), std::string::npos) << out;
   EXPECT_NE(out.find("16 frames -> walk.bvh"), std::string::npos) << out;  // floor(0.5 * 30) + 1
-  EXPECT_NE(Read(dir_->File("walk.bvh")).find("HIERARCHY"), std::string::npos);
+  EXPECT_NE(testing::ReadAll(dir_->File("walk.bvh")).find("HIERARCHY"), std::string::npos);
   absl::StatusOr<io::NpzArchive> latents = io::ReadNpz(dir_->File("walk_latents.npz"));
   ASSERT_TRUE(latents.ok()) << latents.status();
   EXPECT_NE(latents->Find("z"), nullptr);

@@ -1,7 +1,8 @@
 // File: server_process.h
 //
 // motionprior-server as a child process for the process tests: start it with
-// arguments (output to a log file), wait for it to exit, read the log.
+// arguments (output to a log file), wait for it to exit (the log: ReadAll in
+// tests/support/test_support.h).
 #ifndef MOTIONPRIOR_TESTS_SERVER_SERVER_PROCESS_H_
 #define MOTIONPRIOR_TESTS_SERVER_SERVER_PROCESS_H_
 
@@ -18,7 +19,6 @@ int FreePort();
 pid_t StartProcess(const std::string& binary, const std::vector<std::string>& args, const std::string& log);
 // The exit code (128 + signal when killed); -1 after SIGKILL at the timeout.
 int WaitExit(pid_t pid, double timeout_s);
-std::string ReadAll(const std::string& path);
 
 }  // namespace motionprior::testing
 

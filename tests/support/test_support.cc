@@ -2,12 +2,27 @@
 
 #include <ATen/ATen.h>
 #include <stdlib.h>
+#include <sys/wait.h>
 
 #include <filesystem>
+#include <fstream>
+#include <sstream>
 
 #include "core/body/smpl_skeleton.h"
 
 namespace motionprior::testing {
+
+std::string ReadAll(const std::string& path) {
+  std::ifstream in(path);
+  std::stringstream text;
+  text << in.rdbuf();
+  return text.str();
+}
+
+int RunShell(const std::string& command) {
+  const int status = std::system(command.c_str());
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
 
 std::optional<std::string> SharedDataDir() {
   std::string base;

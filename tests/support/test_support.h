@@ -4,6 +4,8 @@
 // - SharedDataDir(): ../shared/data (or $MOTIONPRIOR_SHARED_DIR/data) when it
 //   exists; tests that need real data skip with MP_SKIP_WITHOUT_SHARED_DATA().
 // - TempDir: a fresh folder removed at scope exit.
+// - ReadAll(), RunShell(): a file's text; a shell command's exit code (the
+//   tool and CLI tests run the programs as a user does).
 // - MakeBoxBodyModelData(): a small SMPL-layout body model made of boxes
 //   skinned to the 24-joint tree, so loader and LBS tests need no outside data.
 #ifndef MOTIONPRIOR_TESTS_SUPPORT_TEST_SUPPORT_H_
@@ -26,6 +28,11 @@ std::optional<std::string> SharedDataDir();
   if (!dir_var##_opt) GTEST_SKIP() << "../shared/data is missing (set MOTIONPRIOR_SHARED_DIR); "   \
                                       "skipping a test that needs the real data";                  \
   const std::string dir_var = *dir_var##_opt
+
+// The whole text of `path` ("" when it cannot be read).
+std::string ReadAll(const std::string& path);
+// Runs `command` with /bin/sh; its exit code, -1 when it did not exit normally.
+int RunShell(const std::string& command);
 
 class TempDir {
  public:

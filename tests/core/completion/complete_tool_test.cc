@@ -1,12 +1,10 @@
 // motionprior-complete (tools/complete.cc) run as a user runs it: generated
 // cloud files in (.npz, a folder of .xyz with timestamps.txt), BVH / .npz /
 // OBJ out, and its exit codes (0 ok, 2 bad input, 3 not found).
-#include <sys/wait.h>
 
 #include <cmath>
 #include <filesystem>
 #include <fstream>
-#include <sstream>
 
 #include "client/cli/point_cloud_files.h"
 #include "core/completion/synthetic_clouds.h"
@@ -61,13 +59,9 @@ class CompleteToolTest : public ::testing::Test {
   }
   static int RunTool(const std::string& binary, const std::string& args, std::string* out = nullptr) {
     const std::string log = dir_->File("tool.out");
-    const std::string command = "cd " + kSource + " && " + binary + " " + args + " > " + log + " 2>&1";
-    const int status = std::system(command.c_str());
-    std::ifstream in(log);
-    std::stringstream text;
-    text << in.rdbuf();
-    if (out != nullptr) *out = text.str();
-    return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    const int code = testing::RunShell("cd " + kSource + " && " + binary + " " + args + " > " + log + " 2>&1");
+    if (out != nullptr) *out = testing::ReadAll(log);
+    return code;
   }
 
   static testing::TempDir* dir_;
