@@ -66,10 +66,9 @@ cl::PoseSequence ToSequence(const mm::BodyMotion& m) {
 absl::StatusOr<mm::BodyMotion> FromCorpus(const std::string& corpus_path, const std::string& clip) {
   absl::StatusOr<mm::Corpus> corpus = mm::LoadCorpus(corpus_path);
   if (!corpus.ok()) return corpus.status();
-  for (size_t i = 0; i < corpus->info.size(); ++i) {
-    if (corpus->info[i].name == clip) return corpus->clips[i];
-  }
-  return absl::NotFoundError(corpus_path + ": no clip named \"" + clip + "\"");
+  absl::StatusOr<mm::BodyMotion> motion = corpus->Clip(clip);
+  if (!motion.ok()) return absl::NotFoundError(corpus_path + ": " + std::string(motion.status().message()));
+  return motion;
 }
 
 absl::StatusOr<mm::BodyMotion> FromFile(const mm::ClipRequest& request, const std::string& model_path,

@@ -43,10 +43,9 @@ absl::StatusOr<mm::BodyMotion> LoadMotion(const std::string& path, const std::st
   if (!path.empty()) return mm::ReadBodyMotionNpz(path);
   absl::StatusOr<mm::Corpus> corpus = mm::LoadCorpus(corpus_path);
   if (!corpus.ok()) return corpus.status();
-  for (size_t i = 0; i < corpus->info.size(); ++i) {
-    if (corpus->info[i].name == clip) return corpus->clips[i];
-  }
-  return absl::NotFoundError(absl::StrCat(corpus_path, ": no clip named \"", clip, "\""));
+  absl::StatusOr<mm::BodyMotion> motion = corpus->Clip(clip);
+  if (!motion.ok()) return absl::NotFoundError(absl::StrCat(corpus_path, ": ", motion.status().message()));
+  return motion;
 }
 
 // The frames of `motion` within [start, start + duration] (duration <= 0: to the end).

@@ -46,6 +46,13 @@ std::vector<BodyMotion> Corpus::Clips(Split split) const {
   return out;
 }
 
+absl::StatusOr<BodyMotion> Corpus::Clip(const std::string& name) const {
+  for (size_t i = 0; i < info.size(); ++i) {
+    if (info[i].name == name) return clips[i];
+  }
+  return absl::NotFoundError(absl::StrCat("no clip named \"", name, "\""));
+}
+
 double Corpus::Minutes(Split split) const {
   double seconds = 0;
   for (int64_t i : Indices(split)) {

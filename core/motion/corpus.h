@@ -52,6 +52,8 @@ struct Corpus {
   std::vector<int64_t> Indices(Split split) const;
   // The clips of `split` (tensors are shared, not copied).
   std::vector<BodyMotion> Clips(Split split) const;
+  // The clip named `name` (e.g. "cmu_daz/60_01"); NOT_FOUND naming it otherwise.
+  absl::StatusOr<BodyMotion> Clip(const std::string& name) const;
   double Minutes(Split split) const;
   int64_t Frames(Split split) const;
 };

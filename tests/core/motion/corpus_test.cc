@@ -39,6 +39,12 @@ TEST(CorpusTest, WriteLoadRoundTrip) {
   EXPECT_EQ(loaded->Indices(Split::kValidation), (std::vector<int64_t>{2}));
   EXPECT_EQ(loaded->Clips(Split::kTrain).size(), 2u);
   EXPECT_EQ(loaded->Frames(Split::kTrain), 21);
+  absl::StatusOr<BodyMotion> by_name = loaded->Clip("clip1");
+  ASSERT_TRUE(by_name.ok()) << by_name.status();
+  EXPECT_EQ(by_name->num_frames(), 11);
+  const absl::Status missing = loaded->Clip("clip9").status();
+  EXPECT_EQ(missing.code(), absl::StatusCode::kNotFound);
+  EXPECT_NE(missing.message().find("clip9"), std::string::npos) << missing;
   for (int i = 0; i < 3; ++i) {
     EXPECT_TRUE(at::equal(loaded->clips[i].rotations, corpus.clips[i].rotations));
     EXPECT_TRUE(at::equal(loaded->clips[i].translation, corpus.clips[i].translation));
