@@ -35,6 +35,8 @@ struct CompletionOptions {
   std::optional<double> function_tolerance{};
   int64_t patience = 0;
   std::optional<bool> optimize_betas{};
+  int64_t starts = 0;                        // facings given a short fit first, 1..8
+  std::optional<int64_t> chamfer_vertices{};  // 0: every mesh vertex
 };
 
 struct CompleteRequest {
@@ -65,6 +67,8 @@ struct CompletionSummary {
   double init_s = 0.0;
   double run_s = 0.0;
   bool used_init_encoder = false;
+  int64_t best_iteration = 0;  // the iterate returned (0: the start)
+  int64_t starts_tried = 0;    // facings given a short fit first (1: none)
 };
 
 struct Job {

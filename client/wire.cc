@@ -127,6 +127,8 @@ void ToProto(const CompletionOptions& in, v1::CompletionOptions* out) {
   if (in.function_tolerance) out->set_function_tolerance(*in.function_tolerance);
   out->set_patience(in.patience);
   if (in.optimize_betas) out->set_optimize_betas(*in.optimize_betas);
+  out->set_starts(in.starts);
+  if (in.chamfer_vertices) out->set_chamfer_vertices(*in.chamfer_vertices);
 }
 
 v1::JobState ToProto(JobState state) {
@@ -182,8 +184,8 @@ Job FromProto(const v1::Job& in) {
   out.attempts = in.attempts();
   if (in.error_code() != 0) out.error = absl::Status(static_cast<absl::StatusCode>(in.error_code()), in.error_message());
   const v1::CompletionSummary& s = in.summary();
-  out.summary = {s.termination(),      s.iterations(), s.initial_chamfer_mm(), s.final_chamfer_mm(),
-                 s.init_s(),           s.run_s(),      s.used_init_encoder()};
+  out.summary = {s.termination(), s.iterations(), s.initial_chamfer_mm(), s.final_chamfer_mm(), s.init_s(),
+                 s.run_s(),         s.used_init_encoder(), s.best_iteration(), s.starts_tried()};
   if (in.has_latents()) out.latents = FromProto(in.latents());
   out.queue_wait_s = in.queue_wait_s();
   out.expire_time_s = in.expire_time_s();

@@ -95,6 +95,12 @@ absl::Status ResolveCompletionOptions(const CompletionConfig& config, v1::Comple
     return error("function_tolerance", "must be >= 0");
   }
   if (options->patience() < 0) return error("patience", "must be >= 1 (0: the default)");
+  if (options->starts() < 0 || options->starts() > kMaxStarts) {
+    return error("starts", absl::StrCat("must be in 1..", kMaxStarts, " (0: the default)"));
+  }
+  if (options->has_chamfer_vertices() && options->chamfer_vertices() < 0) {
+    return error("chamfer_vertices", "must be >= 0 (0: every vertex)");
+  }
   return absl::OkStatus();
 }
 

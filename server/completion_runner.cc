@@ -36,6 +36,8 @@ void SummaryToProto(const completion::CompletionSummary& summary, bool used_init
   out->set_init_s(summary.init_seconds);
   out->set_run_s(summary.total_seconds);
   out->set_used_init_encoder(used_init_encoder);
+  out->set_best_iteration(summary.best_iteration);
+  out->set_starts_tried(summary.starts_tried);
 }
 
 }  // namespace
@@ -48,6 +50,8 @@ completion::CompletionOptions CompletionOptionsFromProto(const v1::CompletionOpt
   if (options.has_function_tolerance()) out.function_tolerance = options.function_tolerance();
   if (options.patience() > 0) out.patience = options.patience();
   if (options.has_optimize_betas()) out.optimize_betas = options.optimize_betas();
+  if (options.starts() > 0) out.starts = options.starts();
+  if (options.has_chamfer_vertices()) out.chamfer_vertices = options.chamfer_vertices();
   return out;
 }
 

@@ -88,7 +88,8 @@ int main(int argc, char** argv) {
   app.add_option("--corpus", corpus_path, "corpus file")->capture_default_str();
   app.add_option("--body-model", body_path, "body model")->capture_default_str();
   app.add_option("--split", split_name, "train, validation or test")->capture_default_str();
-  app.add_option("--methods", methods_text, "comma-separated: ours, per_frame, single_latent, fixed_segmentation")
+  app.add_option("--methods", methods_text, "comma-separated: ours, per_frame, single_latent, fixed_segmentation; bounds that look at the "
+                 "truth: reconstruction_bound (Encode -> Decode), ours_from_truth (ours started at Encode(truth))")
       ->capture_default_str();
   app.add_option("--prior", prior_path, "our prior")->capture_default_str();
   app.add_option("--init-encoder", init_path, "our initialization encoder ('' = z_init 0)")->capture_default_str();
@@ -153,7 +154,7 @@ int main(int argc, char** argv) {
 
   // The methods, in the table's order.
   std::vector<LoadedPrior> priors;
-  priors.reserve(3);  // the methods keep pointers into it
+  priors.reserve(5);  // the methods keep pointers to what it owns
   std::vector<mc::CompletionMethod> methods;
   std::string per_frame_label;
   for (absl::string_view name : absl::StrSplit(methods_text, ',', absl::SkipEmpty())) {
@@ -168,12 +169,22 @@ int main(int argc, char** argv) {
     if (name == "ours") path = &prior_path, init = &init_path, label = "ours";
     if (name == "single_latent") path = &single_path, init = &single_init, label = "(b) single latent";
     if (name == "fixed_segmentation") path = &fixed_path, init = &fixed_init, label = "(c) fixed segmentation";
+    const bool bound = name == "reconstruction_bound" || name == "ours_from_truth";
+    if (bound) path = &prior_path, init = &init_path;
     if (path == nullptr) return Fail(absl::InvalidArgumentError(absl::StrCat("--methods: unknown method '", name, "'")));
     absl::StatusOr<LoadedPrior> prior = LoadPrior(*path, body_path, *init);
     if (!prior.ok()) return Fail(prior.status());
     priors.push_back(std::move(*prior));
-    methods.push_back(mc::LatentOptimizationMethod(PriorLabel(label, priors.back(), *init),
-                                                   priors.back().completer.get(), priors.back().runtime.get(), latent));
+    const mm::MotionPriorRuntime* runtime = priors.back().runtime.get();
+    if (name == "reconstruction_bound") {
+      methods.push_back(mc::PriorReconstructionBound("bound: our prior's Encode(truth) -> Decode", runtime));
+    } else if (name == "ours_from_truth") {
+      methods.push_back(mc::LatentOptimizationFromTruthBound("bound: ours started at Encode(truth)",
+                                                             priors.back().completer.get(), runtime, latent));
+    } else {
+      methods.push_back(mc::LatentOptimizationMethod(PriorLabel(label, priors.back(), *init),
+                                                     priors.back().completer.get(), runtime, latent));
+    }
   }
   if (methods.empty()) return Fail(absl::InvalidArgumentError("--methods: none given"));
 

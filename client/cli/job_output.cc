@@ -59,7 +59,9 @@ nlohmann::json JobToJson(const Job& job) {
                       {"final_chamfer_mm", s.final_chamfer_mm},
                       {"init_s", s.init_s},
                       {"run_s", s.run_s},
-                      {"used_init_encoder", s.used_init_encoder}};
+                      {"used_init_encoder", s.used_init_encoder},
+                      {"best_iteration", s.best_iteration},
+                      {"starts_tried", s.starts_tried}};
   }
   if (!job.error.ok()) {
     out["error"] = {{"code", absl::StatusCodeToString(job.error.code())}, {"message", std::string(job.error.message())}};

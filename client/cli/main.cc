@@ -344,6 +344,7 @@ struct CompleteArgs {
   double input_fps = 0;
   int64_t iterations = 0, patience = 0;
   double learning_rate = 0, prior_weight = -1, tolerance = -1;
+  int64_t starts = 0, chamfer_vertices = -1;
   bool wait = false;
   double wait_timeout_s = 3600;
   ResultArgs result;
@@ -373,6 +374,8 @@ int RunComplete(const Common& common, CompleteArgs a) {
   if (a.prior_weight >= 0) request.options.prior_weight = a.prior_weight;
   request.options.patience = a.patience;
   if (a.tolerance >= 0) request.options.function_tolerance = a.tolerance;
+  request.options.starts = a.starts;
+  if (a.chamfer_vertices >= 0) request.options.chamfer_vertices = a.chamfer_vertices;
   absl::StatusOr<cl::Job> job = (*client)->Complete(request);
   if (!job.ok()) return Fail(job.status());
   if (!a.wait) {
@@ -587,6 +590,10 @@ int main(int argc, char** argv) {
                        "a plateau: the lowest loss gained less than this fraction in --patience iterations "
                        "(two plateaus lower the learning rate, the third stops)");
   complete->add_option("--patience", complete_args.patience, "iterations a plateau lasts (0: default)");
+  complete->add_option("--starts", complete_args.starts,
+                       "initial facings given a short fit before the main one, 1..8 (0: default)");
+  complete->add_option("--chamfer_vertices", complete_args.chamfer_vertices,
+                       "mesh vertices the Chamfer sees, an even subset (0: all; default: the server's)");
   complete->add_flag("--wait", complete_args.wait, "follow the job (progress bar on stderr) and write its result");
   complete->add_option("--wait_timeout_s", complete_args.wait_timeout_s, "how long --wait follows the job, seconds");
   AddResultFlags(complete, &complete_args.result);

@@ -43,6 +43,27 @@ struct FitVariables {
   torch::Tensor origin;   // [2] (x, z) metres
 };
 
+absl::Status ValidateInitial(const model::Latents& initial, const model::MotionPriorOptions& prior) {
+  const auto has_shape = [](const at::Tensor& t, std::vector<int64_t> shape) {
+    return t.defined() && t.sizes().vec() == shape;
+  };
+  const auto finite = [](const at::Tensor& t) { return at::isfinite(t).all().item<bool>(); };
+  if (!has_shape(initial.z, {prior.num_primitives, prior.latent_dim})) {
+    return absl::InvalidArgumentError(absl::StrCat("initial.z: expected [", prior.num_primitives, ", ",
+                                                   prior.latent_dim, "] for this prior, got ",
+                                                   initial.z.defined() ? c10::str(initial.z.sizes()) : "nothing"));
+  }
+  if (!has_shape(initial.betas, {prior.num_betas})) {
+    return absl::InvalidArgumentError(absl::StrCat("initial.betas: expected [", prior.num_betas, "] for this prior, got ",
+                                                   initial.betas.defined() ? c10::str(initial.betas.sizes()) : "nothing"));
+  }
+  if (!has_shape(initial.origin, {3})) return absl::InvalidArgumentError("initial.origin: expected [3]");
+  if (!finite(initial.z) || !finite(initial.betas) || !finite(initial.origin) || !std::isfinite(initial.heading)) {
+    return absl::InvalidArgumentError("initial: z, betas, origin and heading must be finite");
+  }
+  return absl::OkStatus();
+}
+
 }  // namespace
 
 absl::Status ValidatePointClouds(const PointCloudSequence& clouds, const CompletionLimits& limits) {
@@ -159,6 +180,7 @@ absl::StatusOr<CompletionResult> MotionCompleter::Complete(const PointCloudSeque
   if (options.start_vertices < 0) return absl::InvalidArgumentError("start_vertices: must be >= 0");
   if (options.starts < 1) return absl::InvalidArgumentError("starts: must be >= 1");
   if (options.start_iterations < 0) return absl::InvalidArgumentError("start_iterations: must be >= 0");
+  if (options.initial) MP_RETURN_IF_ERROR(ValidateInitial(*options.initial, state_->network->options));
   MP_ASSIGN_OR_RETURN(geometry::PointCloudChamfer chamfer, geometry::PointCloudChamfer::Create(clouds.points));
 
   return CatchTorchErrors("Complete", [&]() -> absl::StatusOr<CompletionResult> {
@@ -222,7 +244,12 @@ absl::StatusOr<CompletionResult> MotionCompleter::Complete(const PointCloudSeque
     std::vector<double> candidate_chamfer;
     {
       torch::NoGradGuard no_grad;
-      if (state_->init) {
+      if (options.initial) {
+        const model::Latents& initial = *options.initial;
+        candidates.push_back({initial.z.to(torch::kFloat).clone(), initial.betas.to(torch::kFloat).clone(),
+                              torch::full({}, initial.heading, torch::kFloat),
+                              torch::stack({initial.origin[0], initial.origin[2]}).to(torch::kFloat)});
+      } else if (state_->init) {
         const InitEncoderInput input = MakeInitEncoderInput(clouds.points, clouds.timestamps,
                                                             state_->init->metadata.options.points_per_frame, 0);
         std::vector<InitEncoderInput> turned;

@@ -32,6 +32,7 @@
 #include <cstdint>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -104,6 +105,12 @@ struct CompletionOptions {
   int64_t start_frames = 12;
   int64_t start_vertices = 500;
   bool optimize_betas = true;
+  // Warm start: the fit begins at these latents' z, betas, heading and origin
+  // (and the prior term pulls towards this z) instead of the initialization
+  // encoder's candidates, with no multi-start. E.g. an earlier completion of
+  // the same clouds, to refine it, or Encode of a motion known to be close.
+  // z must be [m, D] and betas [S] of this prior.
+  std::optional<model::Latents> initial;
   // Called after every iteration on the calling thread.
   std::function<void(const CompletionProgress&)> progress;
   // Polled every iteration; returning true ends Complete with CANCELLED.

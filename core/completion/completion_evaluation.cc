@@ -55,11 +55,26 @@ double Mean(const std::vector<double>& values) {
 
 std::string ObservationCell::Label() const { return absl::StrFormat("%d pts @ %g fps", points_per_frame, input_fps); }
 
+namespace {
+
+absl::StatusOr<MethodOutput> CompleteAndDecode(const MotionCompleter& completer, const model::MotionPriorRuntime& runtime,
+                                               const PointCloudSequence& clouds, const at::Tensor& timestamps,
+                                               const CompletionOptions& options) {
+  MP_ASSIGN_OR_RETURN(CompletionResult result, completer.Complete(clouds, options));
+  MP_ASSIGN_OR_RETURN(model::DecodedMotion decoded, runtime.Decode(result.latents, timestamps));
+  MethodOutput out;
+  out.motion = std::move(decoded.motion);
+  out.report = result.summary.BriefReport();
+  return out;
+}
+
+}  // namespace
+
 CompletionMethod PerFrameFitMethod(std::string label, const body::BodyModel* body, PerFrameFitOptions options) {
   CompletionMethod method;
   method.label = std::move(label);
-  method.complete = [body, options](const PointCloudSequence& clouds,
-                                    const at::Tensor& timestamps) -> absl::StatusOr<MethodOutput> {
+  method.complete = [body, options](const PointCloudSequence& clouds, const at::Tensor& timestamps,
+                                    const motion::BodyMotion&) -> absl::StatusOr<MethodOutput> {
     MethodOutput out;
     PerFrameFitSummary summary;
     MP_ASSIGN_OR_RETURN(out.motion, CompletePerFrame(*body, clouds, timestamps, options, &summary));
@@ -73,14 +88,37 @@ CompletionMethod LatentOptimizationMethod(std::string label, const MotionComplet
                                           const model::MotionPriorRuntime* runtime, CompletionOptions options) {
   CompletionMethod method;
   method.label = std::move(label);
-  method.complete = [completer, runtime, options](const PointCloudSequence& clouds,
-                                                  const at::Tensor& timestamps) -> absl::StatusOr<MethodOutput> {
-    MP_ASSIGN_OR_RETURN(CompletionResult result, completer->Complete(clouds, options));
-    MP_ASSIGN_OR_RETURN(model::DecodedMotion decoded, runtime->Decode(result.latents, timestamps));
+  method.complete = [completer, runtime, options](const PointCloudSequence& clouds, const at::Tensor& timestamps,
+                                                  const motion::BodyMotion&) -> absl::StatusOr<MethodOutput> {
+    return CompleteAndDecode(*completer, *runtime, clouds, timestamps, options);
+  };
+  return method;
+}
+
+CompletionMethod PriorReconstructionBound(std::string label, const model::MotionPriorRuntime* runtime) {
+  CompletionMethod method;
+  method.label = std::move(label);
+  method.complete = [runtime](const PointCloudSequence&, const at::Tensor& timestamps,
+                              const motion::BodyMotion& truth) -> absl::StatusOr<MethodOutput> {
+    MP_ASSIGN_OR_RETURN(model::Latents latents, runtime->Encode(truth));
+    MP_ASSIGN_OR_RETURN(model::DecodedMotion decoded, runtime->Decode(latents, timestamps));
     MethodOutput out;
     out.motion = std::move(decoded.motion);
-    out.report = result.summary.BriefReport();
+    out.report = "Encode(truth) -> Decode";
     return out;
+  };
+  return method;
+}
+
+CompletionMethod LatentOptimizationFromTruthBound(std::string label, const MotionCompleter* completer,
+                                                  const model::MotionPriorRuntime* runtime, CompletionOptions options) {
+  CompletionMethod method;
+  method.label = std::move(label);
+  method.complete = [completer, runtime, options](const PointCloudSequence& clouds, const at::Tensor& timestamps,
+                                                  const motion::BodyMotion& truth) -> absl::StatusOr<MethodOutput> {
+    CompletionOptions from_truth = options;
+    MP_ASSIGN_OR_RETURN(from_truth.initial, runtime->Encode(truth));
+    return CompleteAndDecode(*completer, *runtime, clouds, timestamps, from_truth);
   };
   return method;
 }
@@ -223,7 +261,7 @@ absl::StatusOr<CompletionEvaluationSummary> EvaluateCompletion(const body::BodyM
       for (const CompletionMethod& method : methods) {
         const std::string where = absl::StrCat(method.label, " on clip ", c, " (", truth.name, "), ", cell.Label());
         const auto method_start = Clock::now();
-        absl::StatusOr<MethodOutput> output = method.complete(clouds, truth.timestamps);
+        absl::StatusOr<MethodOutput> output = method.complete(clouds, truth.timestamps, truth);
         if (!output.ok()) return absl::Status(output.status().code(), absl::StrCat(where, ": ", output.status().message()));
         ObservationRun run;
         run.seconds = std::chrono::duration<double>(Clock::now() - method_start).count();

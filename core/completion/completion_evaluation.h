@@ -57,9 +57,13 @@ struct MethodOutput {
 };
 
 // A completion method under evaluation: clouds -> motion at `timestamps`.
+// `truth` is the window the clouds were sampled from: the methods ignore it,
+// only the bounds below (which say what the prior could reach, not what a
+// user gets) look at it.
 struct CompletionMethod {
   std::string label;
-  std::function<absl::StatusOr<MethodOutput>(const PointCloudSequence& clouds, const at::Tensor& timestamps)>
+  std::function<absl::StatusOr<MethodOutput>(const PointCloudSequence& clouds, const at::Tensor& timestamps,
+                                             const motion::BodyMotion& truth)>
       complete;
 };
 
@@ -69,6 +73,16 @@ CompletionMethod PerFrameFitMethod(std::string label, const body::BodyModel* bod
 // completer's); both must outlive the method.
 CompletionMethod LatentOptimizationMethod(std::string label, const MotionCompleter* completer,
                                           const model::MotionPriorRuntime* runtime, CompletionOptions options);
+
+// Bounds, for the note on what limits the method. The prior's own
+// reconstruction of the truth (Encode, then Decode at `timestamps`; no clouds):
+// how close its latent space comes with the encoder's latents.
+CompletionMethod PriorReconstructionBound(std::string label, const model::MotionPriorRuntime* runtime);
+// Latent optimization on the clouds started at Encode(truth) instead of the
+// initialization encoder's guess: what the fit reaches from the best start
+// the prior offers.
+CompletionMethod LatentOptimizationFromTruthBound(std::string label, const MotionCompleter* completer,
+                                                  const model::MotionPriorRuntime* runtime, CompletionOptions options);
 
 struct ObservationRun;
 

@@ -167,6 +167,9 @@ TEST_F(CompletionJobsTest, SubmitWatchProgressThenResult) {
   EXPECT_EQ(s.termination, "max_iterations");
   EXPECT_FALSE(s.used_init_encoder);
   EXPECT_LT(s.final_chamfer_mm, s.initial_chamfer_mm);  // The optimization fitted something.
+  EXPECT_EQ(s.starts_tried, 4);  // core's default multi-start
+  EXPECT_GE(s.best_iteration, 0);
+  EXPECT_LE(s.best_iteration, 40);
   EXPECT_EQ(final_job->attempts, 1);
   EXPECT_GE(final_job->queue_wait_s, 0);
   EXPECT_GT(final_job->expire_time_s, final_job->end_time_s);
@@ -201,6 +204,28 @@ TEST_F(CompletionJobsTest, SubmitWatchProgressThenResult) {
   EXPECT_EQ(info->workers, 1);
   EXPECT_EQ(info->init_encoder, "");
   EXPECT_EQ(info->queued + info->running, 0);
+}
+
+TEST_F(CompletionJobsTest, StartsAndChamferVerticesReachTheCompleter) {
+  StartServer({});
+  cl::CompleteRequest request = Request({.frames = 6, .fps = 10}, 10, true);
+  request.options.starts = 1;
+  request.options.chamfer_vertices = 0;  // every vertex
+  absl::StatusOr<cl::Job> job = client_->Complete(request);
+  ASSERT_TRUE(job.ok()) << job.status();
+  absl::StatusOr<cl::Job> done = client_->WaitJob(job->job_id, {.timeout_s = 120});
+  ASSERT_TRUE(done.ok()) << done.status();
+  ASSERT_EQ(done->state, cl::JobState::kSucceeded) << done->error;
+  EXPECT_EQ(done->summary.starts_tried, 1);  // no multi-start
+  EXPECT_EQ(done->summary.iterations, 10);
+  request.options.starts = 2;
+  request.options.chamfer_vertices.reset();
+  job = client_->Complete(request);
+  ASSERT_TRUE(job.ok()) << job.status();
+  done = client_->WaitJob(job->job_id, {.timeout_s = 120});
+  ASSERT_TRUE(done.ok()) << done.status();
+  ASSERT_EQ(done->state, cl::JobState::kSucceeded) << done->error;
+  EXPECT_EQ(done->summary.starts_tried, 2);
 }
 
 TEST_F(CompletionJobsTest, CancelARunningJobEndsItWithinTwoSeconds) {
@@ -387,6 +412,12 @@ TEST_F(CompletionJobsTest, BadInputIsInvalidArgumentNamingTheField) {
   r = good;
   r.options.prior_weight = -0.5;
   expect(r, absl::StatusCode::kInvalidArgument, "options.prior_weight: must be >= 0");
+  r = good;
+  r.options.starts = 9;
+  expect(r, absl::StatusCode::kInvalidArgument, "options.starts: must be in 1..8");
+  r = good;
+  r.options.chamfer_vertices = -1;
+  expect(r, absl::StatusCode::kInvalidArgument, "options.chamfer_vertices: must be >= 0");
 
   // The same checks on the stream, naming the frame's index in the whole upload.
   auto uploader = client_->StartUpload({}, {.chunk_frames = 2});

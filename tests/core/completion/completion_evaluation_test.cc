@@ -209,6 +209,46 @@ TEST(CompletionEvaluationTest, EvaluatesMethodsAndWritesTablesAndAPicture) {
   EXPECT_EQ(blue_pixels(1), 0);
 }
 
+TEST(CompletionEvaluationTest, BoundsStartFromTheTruthsOwnLatents) {
+  auto runtime = model::MotionPriorRuntime::Load({.checkpoint = std::string(MOTIONPRIOR_SOURCE_DIR) + "/models/prior.ckpt",
+                                                  .body_model = kBodyPath});
+  ASSERT_TRUE(runtime.ok()) << runtime.status();
+  auto completer = MotionCompleter::Load(runtime->get(), "");
+  ASSERT_TRUE(completer.ok()) << completer.status();
+  CompletionEvaluationOptions options;
+  options.num_clips = 1;
+  options.clip_seconds = 2.0;
+  absl::StatusOr<std::vector<motion::BodyMotion>> clips = SelectEvaluationClips(SomeClips(), options);
+  ASSERT_TRUE(clips.ok()) << clips.status();
+  const motion::BodyMotion& truth = clips->front();
+  absl::StatusOr<PointCloudSequence> clouds = SampleObservations(OpenBody(), truth, {300, 5.0}, 0.005, 1);
+  ASSERT_TRUE(clouds.ok()) << clouds.status();
+  auto encoded = (*runtime)->Encode(truth);
+  ASSERT_TRUE(encoded.ok()) << encoded.status();
+  auto expected = (*runtime)->Decode(*encoded, truth.timestamps);
+  ASSERT_TRUE(expected.ok()) << expected.status();
+
+  // Both bounds, with no optimization step, give Decode(Encode(truth)).
+  CompletionOptions no_steps;
+  no_steps.max_iterations = 0;
+  for (const CompletionMethod& bound :
+       {PriorReconstructionBound("reconstruction", runtime->get()),
+        LatentOptimizationFromTruthBound("from truth", completer->get(), runtime->get(), no_steps)}) {
+    absl::StatusOr<MethodOutput> out = bound.complete(*clouds, truth.timestamps, truth);
+    ASSERT_TRUE(out.ok()) << bound.label << ": " << out.status();
+    EXPECT_TRUE(torch::allclose(out->motion.rotations, expected->motion.rotations, 1e-4, 1e-4)) << bound.label;
+    EXPECT_TRUE(torch::allclose(out->motion.translation, expected->motion.translation, 1e-4, 1e-4)) << bound.label;
+  }
+  // With steps, the fit from the truth moves towards the clouds.
+  CompletionOptions steps;
+  steps.max_iterations = 20;
+  auto fitted = LatentOptimizationFromTruthBound("from truth", completer->get(), runtime->get(), steps)
+                    .complete(*clouds, truth.timestamps, truth);
+  ASSERT_TRUE(fitted.ok()) << fitted.status();
+  EXPECT_NE(fitted->report.find("iterate"), std::string::npos) << fitted->report;
+  EXPECT_FALSE(torch::allclose(fitted->motion.rotations, expected->motion.rotations, 1e-4, 1e-4));
+}
+
 TEST(CompletionEvaluationTest, BadOptionsAreRefused) {
   CompletionEvaluationOptions options;
   options.points_per_frame = {};

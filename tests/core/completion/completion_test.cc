@@ -33,13 +33,19 @@ class CompletionTest : public ::testing::Test {
   static void TearDownTestSuite() { delete runtime_; }
 
   // A motion the prior can represent: sampled latents (moderate temperature),
-  // decoded at `fps` over `seconds`, somewhere off the origin and turned.
-  static motion::BodyMotion GroundTruth(double fps, double seconds, uint64_t seed) {
+  // somewhere off the origin and turned.
+  static model::Latents TruthLatents(double seconds, uint64_t seed) {
     auto latents = runtime_->Sample({.count = 1, .duration = seconds, .seed = seed, .temperature = 0.5});
     EXPECT_TRUE(latents.ok()) << latents.status();
     model::Latents l = (*latents)[0];
     l.origin = torch::tensor({0.7f, 0.0f, -1.2f});
     l.heading = 2.0;
+    return l;
+  }
+
+  // TruthLatents decoded at `fps` over `seconds`.
+  static motion::BodyMotion GroundTruth(double fps, double seconds, uint64_t seed) {
+    const model::Latents l = TruthLatents(seconds, seed);
     const auto t = torch::arange(0.0, seconds + 1e-9, 1.0 / fps, torch::kDouble);
     auto decoded = runtime_->Decode(l, t);
     EXPECT_TRUE(decoded.ok()) << decoded.status();
@@ -111,6 +117,21 @@ TEST_F(CompletionTest, BadOptionsAreRefusedNamingTheOption) {
       {"chamfer_vertices", [](CompletionOptions* o) { o->chamfer_vertices = -1; }},
       {"starts", [](CompletionOptions* o) { o->starts = 0; }},
       {"start_frames", [](CompletionOptions* o) { o->start_frames = -2; }},
+      {"initial.z",
+       [](CompletionOptions* o) {
+         o->initial = TruthLatents(1.0, 5);
+         o->initial->z = torch::zeros({3});
+       }},
+      {"initial.betas",
+       [](CompletionOptions* o) {
+         o->initial = TruthLatents(1.0, 5);
+         o->initial->betas = torch::zeros({2});
+       }},
+      {"initial",
+       [](CompletionOptions* o) {
+         o->initial = TruthLatents(1.0, 5);
+         o->initial->heading = std::nan("");
+       }},
   };
   for (const auto& [name, change] : cases) {
     CompletionOptions options;
@@ -119,6 +140,30 @@ TEST_F(CompletionTest, BadOptionsAreRefusedNamingTheOption) {
     EXPECT_EQ(status.code(), absl::StatusCode::kInvalidArgument) << name;
     EXPECT_EQ(status.message().rfind(name + ":", 0), 0u) << status;
   }
+}
+
+TEST_F(CompletionTest, AWarmStartBeginsAtTheGivenLatents) {
+  const model::Latents truth = TruthLatents(1.0, 11);
+  const PointCloudSequence clouds = Clouds(GroundTruth(5, 1.0, 11), 300, 4);
+  auto completer = MotionCompleter::Load(runtime_, "");
+  ASSERT_TRUE(completer.ok());
+  CompletionOptions options;
+  options.max_iterations = 0;
+  auto cold = (*completer)->Complete(clouds, options);
+  ASSERT_TRUE(cold.ok()) << cold.status();
+  options.initial = truth;
+  auto warm = (*completer)->Complete(clouds, options);
+  ASSERT_TRUE(warm.ok()) << warm.status();
+  // No multi-start, no step: the result is the start, the truth's latents.
+  EXPECT_EQ(warm->summary.starts_tried, 1);
+  EXPECT_TRUE(torch::allclose(warm->latents.z, truth.z));
+  EXPECT_NEAR(warm->latents.heading, truth.heading, 1e-6);
+  EXPECT_TRUE(torch::allclose(warm->latents.origin, truth.origin, 1e-6, 1e-6));
+  // The truth fits its own clouds far better than the cold start does; what
+  // is left is the sampling (300 points leave most vertices ~3-5 cm from the
+  // nearest point) and the 2 mm noise.
+  EXPECT_LT(warm->summary.initial_chamfer_mm, 30.0) << warm->summary.BriefReport();
+  EXPECT_LT(warm->summary.initial_chamfer_mm, 0.5 * cold->summary.initial_chamfer_mm) << cold->summary.BriefReport();
 }
 
 TEST_F(CompletionTest, CancellationEndsWithCancelled) {
