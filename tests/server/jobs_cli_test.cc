@@ -103,7 +103,7 @@ TEST_F(JobsCliTest, CompleteWaitShowsProgressAndWritesTheResult) {
 
 TEST_F(JobsCliTest, SubmitThenListGetWaitResult) {
   std::string id;
-  ASSERT_EQ(Run("complete clouds.npz --iterations 10 --name cli-job", &id), 0) << id;
+  ASSERT_EQ(Run("complete clouds.npz --iterations 10 --name cli-job --starts 2 --chamfer_vertices 500", &id), 0) << id;
   id = Trim(id);
   EXPECT_EQ(id.rfind("job-", 0), 0u) << id;
   std::string out;
@@ -115,6 +115,7 @@ TEST_F(JobsCliTest, SubmitThenListGetWaitResult) {
   EXPECT_EQ(job["name"], "cli-job");
   EXPECT_EQ(job["num_frames"], 6);
   EXPECT_EQ(job["summary"]["iterations"], 10);
+  EXPECT_EQ(job["summary"]["starts_tried"], 2);  // --starts went with the job
   ASSERT_EQ(Run("--json jobs list --state succeeded --all", &out), 0) << out;
   bool listed = false;
   for (const nlohmann::json& j : nlohmann::json::parse(out)) listed |= j["job_id"] == id;
@@ -144,6 +145,9 @@ TEST_F(JobsCliTest, ExitCodesForRunningCancelledMissingAndBadInput) {
   EXPECT_EQ(Run("complete one --input-fps 10", &out, &err), 2) << err;
   EXPECT_NE(err.find("a.xyz:2: y is not a finite number"), std::string::npos) << err;
   EXPECT_EQ(Run("complete clouds.npz -o x.bvh", &out, &err), 2) << err;  // -o needs --wait
+  // The server refuses an option out of range, naming it.
+  EXPECT_EQ(Run("complete clouds.npz --starts 12", &out, &err), 2) << err;
+  EXPECT_NE(err.find("options.starts: must be in 1..8"), std::string::npos) << err;
 }
 
 }  // namespace
