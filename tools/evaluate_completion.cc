@@ -88,8 +88,9 @@ int main(int argc, char** argv) {
   app.add_option("--corpus", corpus_path, "corpus file")->capture_default_str();
   app.add_option("--body-model", body_path, "body model")->capture_default_str();
   app.add_option("--split", split_name, "train, validation or test")->capture_default_str();
-  app.add_option("--methods", methods_text, "comma-separated: ours, per_frame, single_latent, fixed_segmentation; bounds that look at the "
-                 "truth: reconstruction_bound (Encode -> Decode), ours_from_truth (ours started at Encode(truth))")
+  app.add_option("--methods", methods_text, "comma-separated: ours, per_frame, single_latent, fixed_segmentation, ours_from_per_frame (ours "
+                 "started at Encode(per-frame fit)); bounds that look at the truth: reconstruction_bound (Encode -> "
+                 "Decode), ours_from_truth (ours started at Encode(truth))")
       ->capture_default_str();
   app.add_option("--prior", prior_path, "our prior")->capture_default_str();
   app.add_option("--init-encoder", init_path, "our initialization encoder ('' = z_init 0)")->capture_default_str();
@@ -169,8 +170,9 @@ int main(int argc, char** argv) {
     if (name == "ours") path = &prior_path, init = &init_path, label = "ours";
     if (name == "single_latent") path = &single_path, init = &single_init, label = "(b) single latent";
     if (name == "fixed_segmentation") path = &fixed_path, init = &fixed_init, label = "(c) fixed segmentation";
-    const bool bound = name == "reconstruction_bound" || name == "ours_from_truth";
-    if (bound) path = &prior_path, init = &init_path;
+    const bool with_our_prior =
+        name == "reconstruction_bound" || name == "ours_from_truth" || name == "ours_from_per_frame";
+    if (with_our_prior) path = &prior_path, init = &init_path;
     if (path == nullptr) return Fail(absl::InvalidArgumentError(absl::StrCat("--methods: unknown method '", name, "'")));
     absl::StatusOr<LoadedPrior> prior = LoadPrior(*path, body_path, *init);
     if (!prior.ok()) return Fail(prior.status());
@@ -178,6 +180,10 @@ int main(int argc, char** argv) {
     const mm::MotionPriorRuntime* runtime = priors.back().runtime.get();
     if (name == "reconstruction_bound") {
       methods.push_back(mc::PriorReconstructionBound("bound: our prior's Encode(truth) -> Decode", runtime));
+    } else if (name == "ours_from_per_frame") {
+      methods.push_back(mc::LatentOptimizationFromPerFrameFitMethod("ours started at Encode(per-frame fit)", &*body,
+                                                                    per_frame, priors.back().completer.get(), runtime,
+                                                                    latent));
     } else if (name == "ours_from_truth") {
       methods.push_back(mc::LatentOptimizationFromTruthBound("bound: ours started at Encode(truth)",
                                                              priors.back().completer.get(), runtime, latent));

@@ -123,6 +123,26 @@ CompletionMethod LatentOptimizationFromTruthBound(std::string label, const Motio
   return method;
 }
 
+CompletionMethod LatentOptimizationFromPerFrameFitMethod(std::string label, const body::BodyModel* body,
+                                                         PerFrameFitOptions fit_options,
+                                                         const MotionCompleter* completer,
+                                                         const model::MotionPriorRuntime* runtime,
+                                                         CompletionOptions options) {
+  CompletionMethod method;
+  method.label = std::move(label);
+  method.complete = [body, fit_options, completer, runtime, options](
+                        const PointCloudSequence& clouds, const at::Tensor& timestamps,
+                        const motion::BodyMotion&) -> absl::StatusOr<MethodOutput> {
+    MP_ASSIGN_OR_RETURN(PerFrameFitResult fit, FitPerFrame(*body, clouds, fit_options));
+    CompletionOptions from_fit = options;
+    MP_ASSIGN_OR_RETURN(from_fit.initial, runtime->Encode(fit.motion));
+    MP_ASSIGN_OR_RETURN(MethodOutput out, CompleteAndDecode(*completer, *runtime, clouds, timestamps, from_fit));
+    out.report = absl::StrCat(fit.summary.BriefReport(), "; ", out.report);
+    return out;
+  };
+  return method;
+}
+
 std::vector<ObservationCell> CompletionEvaluationOptions::Cells() const {
   std::vector<ObservationCell> cells;
   for (int64_t points : points_per_frame) {

@@ -84,6 +84,16 @@ CompletionMethod PriorReconstructionBound(std::string label, const model::Motion
 CompletionMethod LatentOptimizationFromTruthBound(std::string label, const MotionCompleter* completer,
                                                   const model::MotionPriorRuntime* runtime, CompletionOptions options);
 
+// Latent optimization started at Encode(baseline (a)'s per-frame fit) instead
+// of the initialization encoder's guess: a start that sees every observed
+// pose (a method: it does not look at the truth), at the cost of the
+// per-frame fit's time.
+CompletionMethod LatentOptimizationFromPerFrameFitMethod(std::string label, const body::BodyModel* body,
+                                                         PerFrameFitOptions fit_options,
+                                                         const MotionCompleter* completer,
+                                                         const model::MotionPriorRuntime* runtime,
+                                                         CompletionOptions options);
+
 struct ObservationRun;
 
 struct CompletionEvaluationOptions {

@@ -249,6 +249,39 @@ TEST(CompletionEvaluationTest, BoundsStartFromTheTruthsOwnLatents) {
   EXPECT_FALSE(torch::allclose(fitted->motion.rotations, expected->motion.rotations, 1e-4, 1e-4));
 }
 
+TEST(CompletionEvaluationTest, APerFrameFitCanStartTheLatentOptimization) {
+  auto runtime = model::MotionPriorRuntime::Load({.checkpoint = std::string(MOTIONPRIOR_SOURCE_DIR) + "/models/prior.ckpt",
+                                                  .body_model = kBodyPath});
+  ASSERT_TRUE(runtime.ok()) << runtime.status();
+  auto completer = MotionCompleter::Load(runtime->get(), "");
+  ASSERT_TRUE(completer.ok()) << completer.status();
+  CompletionEvaluationOptions options;
+  options.num_clips = 1;
+  options.clip_seconds = 2.0;
+  absl::StatusOr<std::vector<motion::BodyMotion>> clips = SelectEvaluationClips(SomeClips(), options);
+  ASSERT_TRUE(clips.ok()) << clips.status();
+  const motion::BodyMotion& truth = clips->front();
+  absl::StatusOr<PointCloudSequence> clouds = SampleObservations(OpenBody(), truth, {300, 5.0}, 0.005, 1);
+  ASSERT_TRUE(clouds.ok()) << clouds.status();
+  PerFrameFitOptions quick;
+  quick.iterations = 20;
+  quick.search_iterations = 5;
+  CompletionOptions latent;
+  latent.max_iterations = 10;
+  const CompletionMethod method =
+      LatentOptimizationFromPerFrameFitMethod("from fit", &OpenBody(), quick, completer->get(), runtime->get(), latent);
+  absl::StatusOr<MethodOutput> out = method.complete(*clouds, truth.timestamps, truth);
+  ASSERT_TRUE(out.ok()) << out.status();
+  EXPECT_EQ(out->motion.timestamps.size(0), truth.timestamps.size(0));
+  EXPECT_TRUE(torch::isfinite(out->motion.rotations).all().item<bool>());
+  // Both stages ran: the per-frame fit's report, then the latent fit's (one start: the fit's encoding).
+  EXPECT_NE(out->report.find("per-frame fit"), std::string::npos) << out->report;
+  EXPECT_NE(out->report.find("completion:"), std::string::npos) << out->report;
+  absl::StatusOr<at::Tensor> error = MeshChamferPerFrameMm(OpenBody(), out->motion, truth);
+  ASSERT_TRUE(error.ok()) << error.status();
+  EXPECT_LT(error->mean().item<double>(), 150.0);  // on the body, not anywhere
+}
+
 TEST(CompletionEvaluationTest, BadOptionsAreRefused) {
   CompletionEvaluationOptions options;
   options.points_per_frame = {};
