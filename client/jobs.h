@@ -37,6 +37,7 @@ struct CompletionOptions {
   std::optional<bool> optimize_betas{};
   int64_t starts = 0;                        // facings given a short fit first, 1..8
   std::optional<int64_t> chamfer_vertices{};  // 0: every mesh vertex
+  bool per_frame_start = false;              // a per-frame fit joins the starts
 };
 
 struct CompleteRequest {

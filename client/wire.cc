@@ -129,6 +129,7 @@ void ToProto(const CompletionOptions& in, v1::CompletionOptions* out) {
   if (in.optimize_betas) out->set_optimize_betas(*in.optimize_betas);
   out->set_starts(in.starts);
   if (in.chamfer_vertices) out->set_chamfer_vertices(*in.chamfer_vertices);
+  out->set_per_frame_start(in.per_frame_start);
 }
 
 v1::JobState ToProto(JobState state) {

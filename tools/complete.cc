@@ -99,7 +99,7 @@ int main(int argc, char** argv) {
   std::vector<double> timestamps;
   double fps = 30.0;
   int threads = 2, every_nth = 1;
-  bool quiet = false;
+  bool quiet = false, per_frame_start = false;
   motionprior::cli::PointCloudReadOptions read;
   mc::CompletionOptions latent;
   mc::PerFrameFitOptions per_frame;
@@ -122,6 +122,9 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--learning-rate", latent.learning_rate, "latent optimization: Adam step")->capture_default_str();
   app.add_option("--prior-weight", latent.prior_weight, "lambda_prior on |z - z_init|^2")->capture_default_str();
+  app.add_flag("--per-frame-start", per_frame_start,
+               "latent: a rough per-frame fit of a few clouds joins the starts (better on motion unlike the "
+               "training data, 1.5-3 s slower)");
   app.add_option("--fit-iterations", per_frame.iterations, "per_frame: iterations")->capture_default_str();
   app.add_option("--pose-prior-corpus", pose_prior_corpus,
                  "per_frame: fit a Gaussian pose prior to this corpus's training split (e.g. build/corpus_v1.npz)");
@@ -160,6 +163,7 @@ int main(int argc, char** argv) {
     runtime = std::move(*loaded);
     auto completer = mc::MotionCompleter::Load(runtime.get(), init_path);
     if (!completer.ok()) return Fail(completer.status());
+    if (per_frame_start) latent.per_frame_start = mc::PerFrameStartOptions();
     if (!quiet) {
       latent.progress = [&](const mc::CompletionProgress& p) {
         DrawProgress("optimize", p.iteration, p.max_iterations, p.chamfer_mm, p.eta_seconds, interactive);

@@ -85,6 +85,8 @@ int main(int argc, char** argv) {
   mc::CompletionEvaluationOptions options;
   mc::CompletionOptions latent;
   mc::PerFrameFitOptions per_frame;
+  int64_t per_frame_start_iterations = 0, per_frame_start_search = mc::PerFrameStartOptions().search_iterations;
+  double per_frame_start_prior_weight = 0;
   app.add_option("--corpus", corpus_path, "corpus file")->capture_default_str();
   app.add_option("--body-model", body_path, "body model")->capture_default_str();
   app.add_option("--split", split_name, "train, validation or test")->capture_default_str();
@@ -117,9 +119,22 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--start-iterations", latent.start_iterations, "latent optimization: steps of each start's fit")
       ->capture_default_str();
+  app.add_option("--per-frame-start", per_frame_start_iterations,
+                 "latent optimization: a per-frame fit of the start frames, this many iterations, joins the starts "
+                 "(0: off)")
+      ->capture_default_str();
+  app.add_option("--per-frame-start-search", per_frame_start_search,
+                 "latent optimization: heading-search steps of that fit")
+      ->capture_default_str();
+  app.add_option("--per-frame-start-pose-prior-weight", per_frame_start_prior_weight,
+                 "latent optimization: that fit's weight of the corpus's Gaussian pose prior (0: none)")
+      ->capture_default_str();
   app.add_option("--fit-iterations", per_frame.iterations, "per-frame fit iterations (baseline a)")
       ->capture_default_str();
   app.add_option("--fit-headings", per_frame.heading_candidates, "per-frame fit: yaw candidates per frame")
+      ->capture_default_str();
+  app.add_option("--fit-search-iterations", per_frame.search_iterations,
+                 "per-frame fit: steps of each yaw candidate in the heading search")
       ->capture_default_str();
   app.add_option("--fit-pose-prior-weight", per_frame.pose_prior_weight,
                  "per-frame fit: weight of the Gaussian pose prior (fitted to the corpus's training split)")
@@ -152,6 +167,14 @@ int main(int argc, char** argv) {
   auto pose_prior = mc::FitGaussianPosePrior(corpus->Clips(motionprior::motion::Split::kTrain));
   if (!pose_prior.ok()) return Fail(pose_prior.status());
   per_frame.pose_prior = *pose_prior;
+  if (per_frame_start_iterations > 0) {
+    mc::PerFrameFitOptions start = mc::PerFrameStartOptions();
+    start.iterations = per_frame_start_iterations;
+    start.search_iterations = per_frame_start_search;
+    start.pose_prior = per_frame.pose_prior;
+    start.pose_prior_weight = per_frame_start_prior_weight;
+    latent.per_frame_start = start;
+  }
 
   // The methods, in the table's order.
   std::vector<LoadedPrior> priors;

@@ -345,6 +345,7 @@ struct CompleteArgs {
   int64_t iterations = 0, patience = 0;
   double learning_rate = 0, prior_weight = -1, tolerance = -1;
   int64_t starts = 0, chamfer_vertices = -1;
+  bool per_frame_start = false;
   bool wait = false;
   double wait_timeout_s = 3600;
   ResultArgs result;
@@ -376,6 +377,7 @@ int RunComplete(const Common& common, CompleteArgs a) {
   if (a.tolerance >= 0) request.options.function_tolerance = a.tolerance;
   request.options.starts = a.starts;
   if (a.chamfer_vertices >= 0) request.options.chamfer_vertices = a.chamfer_vertices;
+  request.options.per_frame_start = a.per_frame_start;
   absl::StatusOr<cl::Job> job = (*client)->Complete(request);
   if (!job.ok()) return Fail(job.status());
   if (!a.wait) {
@@ -594,6 +596,8 @@ int main(int argc, char** argv) {
                        "initial facings given a short fit before the main one, 1..8 (0: default)");
   complete->add_option("--chamfer_vertices", complete_args.chamfer_vertices,
                        "mesh vertices the Chamfer sees, an even subset (0: all; default: the server's)");
+  complete->add_flag("--per_frame_start", complete_args.per_frame_start,
+                     "a rough per-frame fit of a few clouds joins the starts (better on unusual motion, 1.5-3 s slower)");
   complete->add_flag("--wait", complete_args.wait, "follow the job (progress bar on stderr) and write its result");
   complete->add_option("--wait_timeout_s", complete_args.wait_timeout_s, "how long --wait follows the job, seconds");
   AddResultFlags(complete, &complete_args.result);

@@ -1,4 +1,4 @@
-add_library(motionprior_completion STATIC completion.cc init_encoder.cc init_encoder_trainer.cc synthetic_clouds.cc
+add_library(motionprior_completion STATIC point_cloud_sequence.cc completion.cc init_encoder.cc init_encoder_trainer.cc synthetic_clouds.cc
             per_frame_fit.cc pose_prior.cc completion_evaluation.cc)
 motionprior_target_defaults(motionprior_completion)
 target_link_libraries(motionprior_completion PUBLIC motionprior_model motionprior_geometry motionprior_body

@@ -66,63 +66,16 @@ absl::Status ValidateInitial(const model::Latents& initial, const model::MotionP
 
 }  // namespace
 
-absl::Status ValidatePointClouds(const PointCloudSequence& clouds, const CompletionLimits& limits) {
-  const int64_t frames = static_cast<int64_t>(clouds.points.size());
-  if (frames == 0) return absl::InvalidArgumentError("points: no frames");
-  if (static_cast<int64_t>(clouds.timestamps.size()) != frames) {
-    return absl::InvalidArgumentError(absl::StrCat("timestamps: ", clouds.timestamps.size(), " timestamps for ",
-                                                   frames, " point clouds"));
-  }
-  if (frames < 2) return absl::InvalidArgumentError("points: completion needs at least 2 frames");
-  if (frames > limits.max_frames) {
-    return absl::ResourceExhaustedError(
-        absl::StrCat("points: ", frames, " frames exceed the limit of ", limits.max_frames));
-  }
-  int64_t total = 0;
-  for (int64_t f = 0; f < frames; ++f) {
-    const at::Tensor& p = clouds.points[f];
-    if (!p.defined() || p.dim() != 2 || p.size(1) != 3) {
-      return absl::InvalidArgumentError(absl::StrCat("points[", f, "]: expected a [P, 3] array, got ",
-                                                     p.defined() ? c10::str(p.sizes()) : "nothing"));
-    }
-    if (p.scalar_type() != at::kFloat && p.scalar_type() != at::kDouble) {
-      return absl::InvalidArgumentError(absl::StrCat("points[", f, "]: expected float32 or float64"));
-    }
-    if (p.size(0) == 0) return absl::InvalidArgumentError(absl::StrCat("points[", f, "]: empty point cloud"));
-    if (p.size(0) > limits.max_points_per_frame) {
-      return absl::ResourceExhaustedError(absl::StrCat("points[", f, "]: ", p.size(0),
-                                                       " points exceed the limit of ", limits.max_points_per_frame,
-                                                       " per frame"));
-    }
-    const at::Tensor bad = (~at::isfinite(p)).any(1).nonzero();
-    if (bad.numel() > 0) {
-      return absl::InvalidArgumentError(
-          absl::StrCat("points[", f, "]: point ", bad[0][0].item<int64_t>(), " is NaN or infinite"));
-    }
-    total += p.size(0);
-    const double t = clouds.timestamps[f];
-    if (!std::isfinite(t)) return absl::InvalidArgumentError(absl::StrCat("timestamps[", f, "]: not finite"));
-    if (f > 0 && !(t > clouds.timestamps[f - 1])) {
-      return absl::InvalidArgumentError(absl::StrCat("timestamps[", f, "] = ", t, " is not after timestamps[",
-                                                     f - 1, "] = ", clouds.timestamps[f - 1],
-                                                     " (timestamps must be strictly increasing)"));
-    }
-  }
-  if (total > limits.max_total_points) {
-    return absl::ResourceExhaustedError(
-        absl::StrCat("points: ", total, " points in all exceed the limit of ", limits.max_total_points));
-  }
-  const double span = clouds.timestamps.back() - clouds.timestamps.front();
-  if (span > limits.max_duration_seconds) {
-    return absl::ResourceExhaustedError(absl::StrCat("timestamps: span of ", span, " s exceeds the limit of ",
-                                                     limits.max_duration_seconds, " s"));
-  }
-  return absl::OkStatus();
-}
-
 absl::StatusOr<at::Tensor> ChamferVertexSubset(const body::BodyModel& body, int64_t count) {
   if (count <= 0 || count >= body.num_vertices()) return at::Tensor();
   return geometry::FarthestPointSubset(body.data().v_template, count);
+}
+
+PerFrameFitOptions PerFrameStartOptions() {
+  PerFrameFitOptions options;
+  options.iterations = 30;
+  options.search_iterations = 15;
+  return options;
 }
 
 std::string CompletionSummary::BriefReport() const {
@@ -181,6 +134,11 @@ absl::StatusOr<CompletionResult> MotionCompleter::Complete(const PointCloudSeque
   if (options.starts < 1) return absl::InvalidArgumentError("starts: must be >= 1");
   if (options.start_iterations < 0) return absl::InvalidArgumentError("start_iterations: must be >= 0");
   if (options.initial) MP_RETURN_IF_ERROR(ValidateInitial(*options.initial, state_->network->options));
+  if (options.per_frame_start) {
+    if (absl::Status s = options.per_frame_start->Validate(); !s.ok()) {
+      return absl::Status(s.code(), absl::StrCat("per_frame_start: ", s.message()));
+    }
+  }
   MP_ASSIGN_OR_RETURN(geometry::PointCloudChamfer chamfer, geometry::PointCloudChamfer::Create(clouds.points));
 
   return CatchTorchErrors("Complete", [&]() -> absl::StatusOr<CompletionResult> {
@@ -207,12 +165,17 @@ absl::StatusOr<CompletionResult> MotionCompleter::Complete(const PointCloudSeque
     // spread over the sequence and a coarse vertex subset.
     FitTarget coarse = full;
     std::optional<geometry::PointCloudChamfer> coarse_chamfer;
+    PointCloudSequence seen_clouds = clouds;  // the frames `coarse` sees
     if (options.start_frames > 0 && options.start_frames < frames) {
-      std::vector<at::Tensor> seen_clouds;
+      seen_clouds = {};
       const torch::Tensor seen =
           torch::linspace(0, frames - 1, options.start_frames, torch::kDouble).round().to(torch::kLong);
-      for (int64_t k = 0; k < seen.size(0); ++k) seen_clouds.push_back(clouds.points[seen[k].item<int64_t>()]);
-      MP_ASSIGN_OR_RETURN(geometry::PointCloudChamfer created, geometry::PointCloudChamfer::Create(seen_clouds));
+      for (int64_t k = 0; k < seen.size(0); ++k) {
+        seen_clouds.points.push_back(clouds.points[seen[k].item<int64_t>()]);
+        seen_clouds.timestamps.push_back(clouds.timestamps[seen[k].item<int64_t>()]);
+      }
+      MP_ASSIGN_OR_RETURN(geometry::PointCloudChamfer created,
+                          geometry::PointCloudChamfer::Create(seen_clouds.points));
       coarse_chamfer.emplace(std::move(created));
       coarse.chamfer = &*coarse_chamfer;
       coarse.tau = tau.index_select(1, seen);
@@ -388,6 +351,18 @@ absl::StatusOr<CompletionResult> MotionCompleter::Complete(const PointCloudSeque
         if (std::abs(apart) < kDistinctFacing) distinct = false;
       }
       if (distinct) starts.push_back(k);
+    }
+    if (options.per_frame_start && !options.initial) {
+      // The fitted poses' encoding: one more start, whatever its facing.
+      PerFrameFitOptions fit_options = *options.per_frame_start;
+      fit_options.cancelled = options.cancelled;
+      MP_ASSIGN_OR_RETURN(PerFrameFitResult fit, FitPerFrame(body, seen_clouds, fit_options, limits));
+      MP_ASSIGN_OR_RETURN(model::Latents encoded, state_->runtime->Encode(fit.motion));
+      torch::NoGradGuard no_grad;
+      candidates.push_back({encoded.mu.to(torch::kFloat).clone(), encoded.betas.to(torch::kFloat).clone(),
+                            torch::full({}, encoded.heading, torch::kFloat),
+                            torch::stack({encoded.origin[0], encoded.origin[2]}).to(torch::kFloat)});
+      starts.push_back(static_cast<int64_t>(candidates.size()) - 1);
     }
     int64_t chosen = starts.front();
     FitVariables from = candidates[chosen];

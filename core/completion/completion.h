@@ -39,27 +39,11 @@
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
 #include "core/body/body_model.h"
+#include "core/completion/per_frame_fit.h"
+#include "core/completion/point_cloud_sequence.h"
 #include "core/model/prior_runtime.h"
 
 namespace motionprior::completion {
-
-// The observations: one unordered cloud per timestamp.
-struct PointCloudSequence {
-  std::vector<at::Tensor> points;  // per frame [P_f, 3] float32, metres, Y up
-  std::vector<double> timestamps;  // seconds, strictly increasing, one per frame
-};
-
-struct CompletionLimits {
-  int64_t max_frames = 600;
-  int64_t max_points_per_frame = 20000;
-  int64_t max_total_points = 4'000'000;
-  double max_duration_seconds = 60.0;
-};
-
-// Checks shapes, counts, finiteness, timestamp order and the limits; the
-// message names the frame and what is wrong (e.g. "frame 3: point 17 is NaN",
-// "timestamps[5] = 0.4 is not after timestamps[4] = 0.4").
-absl::Status ValidatePointClouds(const PointCloudSequence& clouds, const CompletionLimits& limits = {});
 
 struct CompletionProgress {
   int64_t iteration = 0;       // 1-based, after the step
@@ -111,11 +95,28 @@ struct CompletionOptions {
   // the same clouds, to refine it, or Encode of a motion known to be close.
   // z must be [m, D] and betas [S] of this prior.
   std::optional<model::Latents> initial;
+  // A start from the observed poses: when set, the `start_frames` clouds
+  // the starts are scored on are each fitted by a body pose (FitPerFrame with
+  // these options), the prior's motion encoder encodes the fitted poses, and
+  // that encoding joins the multi-start as one more start. It sees what the
+  // initialization encoder misses in motions unlike its training data, at
+  // the cost of the per-frame fit (docs/completion.md). Unset: off;
+  // PerFrameStartOptions() are the measured settings.
+  std::optional<PerFrameFitOptions> per_frame_start;
   // Called after every iteration on the calling thread.
   std::function<void(const CompletionProgress&)> progress;
   // Polled every iteration; returning true ends Complete with CANCELLED.
   std::function<bool()> cancelled;
 };
+
+// The per-frame fit for CompletionOptions::per_frame_start: a rough pose per
+// start frame is all a start needs. Measured on six 4 s validation windows
+// (100 / 1,000 points at 5 and 10 fps): 30 iterations after 15 heading-search
+// steps, no pose prior, turn ours from 57.2 54.2 54.2 55.0 mm into
+// 52.6 49.6 52.0 50.8 mm for 1.5-3 s more (with the corpus's Gaussian pose
+// prior 52.9 51.2 52.3 46.6 mm): better by 4-20 mm on the three windows
+// unlike the training data, worse by up to 6 mm on two others.
+PerFrameFitOptions PerFrameStartOptions();
 
 enum class TerminationType { kConverged, kMaxIterations };
 

@@ -48,7 +48,7 @@
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
 #include "core/body/body_model.h"
-#include "core/completion/completion.h"
+#include "core/completion/point_cloud_sequence.h"
 #include "core/completion/pose_prior.h"
 #include "core/motion/body_motion.h"
 

@@ -206,7 +206,7 @@ TEST_F(CompletionJobsTest, SubmitWatchProgressThenResult) {
   EXPECT_EQ(info->queued + info->running, 0);
 }
 
-TEST_F(CompletionJobsTest, StartsAndChamferVerticesReachTheCompleter) {
+TEST_F(CompletionJobsTest, StartAndChamferOptionsReachTheCompleter) {
   StartServer({});
   cl::CompleteRequest request = Request({.frames = 6, .fps = 10}, 10, true);
   request.options.starts = 1;
@@ -226,6 +226,13 @@ TEST_F(CompletionJobsTest, StartsAndChamferVerticesReachTheCompleter) {
   ASSERT_TRUE(done.ok()) << done.status();
   ASSERT_EQ(done->state, cl::JobState::kSucceeded) << done->error;
   EXPECT_EQ(done->summary.starts_tried, 2);
+  request.options.per_frame_start = true;  // one more start: the per-frame fit's encoding
+  job = client_->Complete(request);
+  ASSERT_TRUE(job.ok()) << job.status();
+  done = client_->WaitJob(job->job_id, {.timeout_s = 120});
+  ASSERT_TRUE(done.ok()) << done.status();
+  ASSERT_EQ(done->state, cl::JobState::kSucceeded) << done->error;
+  EXPECT_EQ(done->summary.starts_tried, 3);
 }
 
 TEST_F(CompletionJobsTest, CancelARunningJobEndsItWithinTwoSeconds) {

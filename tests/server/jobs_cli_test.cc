@@ -103,7 +103,9 @@ TEST_F(JobsCliTest, CompleteWaitShowsProgressAndWritesTheResult) {
 
 TEST_F(JobsCliTest, SubmitThenListGetWaitResult) {
   std::string id;
-  ASSERT_EQ(Run("complete clouds.npz --iterations 10 --name cli-job --starts 2 --chamfer_vertices 500", &id), 0) << id;
+  ASSERT_EQ(Run("complete clouds.npz --iterations 10 --name cli-job --starts 2 --chamfer_vertices 500 --per_frame_start", &id),
+            0)
+      << id;
   id = Trim(id);
   EXPECT_EQ(id.rfind("job-", 0), 0u) << id;
   std::string out;
@@ -115,7 +117,7 @@ TEST_F(JobsCliTest, SubmitThenListGetWaitResult) {
   EXPECT_EQ(job["name"], "cli-job");
   EXPECT_EQ(job["num_frames"], 6);
   EXPECT_EQ(job["summary"]["iterations"], 10);
-  EXPECT_EQ(job["summary"]["starts_tried"], 2);  // --starts went with the job
+  EXPECT_EQ(job["summary"]["starts_tried"], 3);  // --starts 2 and --per_frame_start went with the job
   ASSERT_EQ(Run("--json jobs list --state succeeded --all", &out), 0) << out;
   bool listed = false;
   for (const nlohmann::json& j : nlohmann::json::parse(out)) listed |= j["job_id"] == id;

@@ -127,6 +127,11 @@ TEST_F(CompletionTest, BadOptionsAreRefusedNamingTheOption) {
          o->initial = TruthLatents(1.0, 5);
          o->initial->betas = torch::zeros({2});
        }},
+      {"per_frame_start",
+       [](CompletionOptions* o) {
+         o->per_frame_start = PerFrameFitOptions{};
+         o->per_frame_start->iterations = 0;
+       }},
       {"initial",
        [](CompletionOptions* o) {
          o->initial = TruthLatents(1.0, 5);
@@ -164,6 +169,26 @@ TEST_F(CompletionTest, AWarmStartBeginsAtTheGivenLatents) {
   // nearest point) and the 2 mm noise.
   EXPECT_LT(warm->summary.initial_chamfer_mm, 30.0) << warm->summary.BriefReport();
   EXPECT_LT(warm->summary.initial_chamfer_mm, 0.5 * cold->summary.initial_chamfer_mm) << cold->summary.BriefReport();
+}
+
+TEST_F(CompletionTest, APerFrameStartJoinsTheStarts) {
+  const PointCloudSequence clouds = Clouds(GroundTruth(5, 2.0, 6), 300, 8);
+  auto completer = MotionCompleter::Load(runtime_, "");
+  ASSERT_TRUE(completer.ok());
+  CompletionOptions options;
+  options.max_iterations = 20;
+  options.per_frame_start = PerFrameFitOptions{};
+  options.per_frame_start->iterations = 10;
+  options.per_frame_start->search_iterations = 5;
+  auto result = (*completer)->Complete(clouds, options);
+  ASSERT_TRUE(result.ok()) << result.status();
+  EXPECT_EQ(result->summary.starts_tried, 5);  // 4 facings + the per-frame fit's encoding
+  EXPECT_LT(result->summary.final_chamfer_mm, result->summary.initial_chamfer_mm) << result->summary.BriefReport();
+  // A warm start is taken as given: no per-frame start beside it.
+  options.initial = TruthLatents(2.0, 6);
+  result = (*completer)->Complete(clouds, options);
+  ASSERT_TRUE(result.ok()) << result.status();
+  EXPECT_EQ(result->summary.starts_tried, 1);
 }
 
 TEST_F(CompletionTest, CancellationEndsWithCancelled) {
