@@ -6,6 +6,7 @@
 #include <torch/torch.h>
 
 #include <cmath>
+#include <memory>
 #include <sstream>
 
 #include "core/completion/synthetic_clouds.h"
@@ -209,32 +210,48 @@ TEST(CompletionEvaluationTest, EvaluatesMethodsAndWritesTablesAndAPicture) {
   EXPECT_EQ(blue_pixels(1), 0);
 }
 
-TEST(CompletionEvaluationTest, BoundsStartFromTheTruthsOwnLatents) {
-  auto runtime = model::MotionPriorRuntime::Load({.checkpoint = std::string(MOTIONPRIOR_SOURCE_DIR) + "/models/prior.ckpt",
-                                                  .body_model = kBodyPath});
-  ASSERT_TRUE(runtime.ok()) << runtime.status();
-  auto completer = MotionCompleter::Load(runtime->get(), "");
-  ASSERT_TRUE(completer.ok()) << completer.status();
-  CompletionEvaluationOptions options;
-  options.num_clips = 1;
-  options.clip_seconds = 2.0;
-  absl::StatusOr<std::vector<motion::BodyMotion>> clips = SelectEvaluationClips(SomeClips(), options);
-  ASSERT_TRUE(clips.ok()) << clips.status();
-  const motion::BodyMotion& truth = clips->front();
-  absl::StatusOr<PointCloudSequence> clouds = SampleObservations(OpenBody(), truth, {300, 5.0}, 0.005, 1);
-  ASSERT_TRUE(clouds.ok()) << clouds.status();
-  auto encoded = (*runtime)->Encode(truth);
+// The shipped prior, a completer without encoder, and one 2 s window with
+// its clouds (300 points at 5 fps), for the methods that use a prior.
+class PriorMethodsTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    auto loaded = model::MotionPriorRuntime::Load(
+        {.checkpoint = std::string(MOTIONPRIOR_SOURCE_DIR) + "/models/prior.ckpt", .body_model = kBodyPath});
+    ASSERT_TRUE(loaded.ok()) << loaded.status();
+    runtime_ = std::move(*loaded);
+    auto completer = MotionCompleter::Load(runtime_.get(), "");
+    ASSERT_TRUE(completer.ok()) << completer.status();
+    completer_ = std::move(*completer);
+    CompletionEvaluationOptions options;
+    options.num_clips = 1;
+    options.clip_seconds = 2.0;
+    absl::StatusOr<std::vector<motion::BodyMotion>> clips = SelectEvaluationClips(SomeClips(), options);
+    ASSERT_TRUE(clips.ok()) << clips.status();
+    truth_ = clips->front();
+    absl::StatusOr<PointCloudSequence> clouds = SampleObservations(OpenBody(), truth_, {300, 5.0}, 0.005, 1);
+    ASSERT_TRUE(clouds.ok()) << clouds.status();
+    clouds_ = std::move(*clouds);
+  }
+
+  std::unique_ptr<model::MotionPriorRuntime> runtime_;
+  std::unique_ptr<MotionCompleter> completer_;
+  motion::BodyMotion truth_;
+  PointCloudSequence clouds_;
+};
+
+TEST_F(PriorMethodsTest, BoundsStartFromTheTruthsOwnLatents) {
+  auto encoded = runtime_->Encode(truth_);
   ASSERT_TRUE(encoded.ok()) << encoded.status();
-  auto expected = (*runtime)->Decode(*encoded, truth.timestamps);
+  auto expected = runtime_->Decode(*encoded, truth_.timestamps);
   ASSERT_TRUE(expected.ok()) << expected.status();
 
   // Both bounds, with no optimization step, give Decode(Encode(truth)).
   CompletionOptions no_steps;
   no_steps.max_iterations = 0;
   for (const CompletionMethod& bound :
-       {PriorReconstructionBound("reconstruction", runtime->get()),
-        LatentOptimizationFromTruthBound("from truth", completer->get(), runtime->get(), no_steps)}) {
-    absl::StatusOr<MethodOutput> out = bound.complete(*clouds, truth.timestamps, truth);
+       {PriorReconstructionBound("reconstruction", runtime_.get()),
+        LatentOptimizationFromTruthBound("from truth", completer_.get(), runtime_.get(), no_steps)}) {
+    absl::StatusOr<MethodOutput> out = bound.complete(clouds_, truth_.timestamps, truth_);
     ASSERT_TRUE(out.ok()) << bound.label << ": " << out.status();
     EXPECT_TRUE(torch::allclose(out->motion.rotations, expected->motion.rotations, 1e-4, 1e-4)) << bound.label;
     EXPECT_TRUE(torch::allclose(out->motion.translation, expected->motion.translation, 1e-4, 1e-4)) << bound.label;
@@ -242,42 +259,29 @@ TEST(CompletionEvaluationTest, BoundsStartFromTheTruthsOwnLatents) {
   // With steps, the fit from the truth moves towards the clouds.
   CompletionOptions steps;
   steps.max_iterations = 20;
-  auto fitted = LatentOptimizationFromTruthBound("from truth", completer->get(), runtime->get(), steps)
-                    .complete(*clouds, truth.timestamps, truth);
+  auto fitted = LatentOptimizationFromTruthBound("from truth", completer_.get(), runtime_.get(), steps)
+                    .complete(clouds_, truth_.timestamps, truth_);
   ASSERT_TRUE(fitted.ok()) << fitted.status();
   EXPECT_NE(fitted->report.find("iterate"), std::string::npos) << fitted->report;
   EXPECT_FALSE(torch::allclose(fitted->motion.rotations, expected->motion.rotations, 1e-4, 1e-4));
 }
 
-TEST(CompletionEvaluationTest, APerFrameFitCanStartTheLatentOptimization) {
-  auto runtime = model::MotionPriorRuntime::Load({.checkpoint = std::string(MOTIONPRIOR_SOURCE_DIR) + "/models/prior.ckpt",
-                                                  .body_model = kBodyPath});
-  ASSERT_TRUE(runtime.ok()) << runtime.status();
-  auto completer = MotionCompleter::Load(runtime->get(), "");
-  ASSERT_TRUE(completer.ok()) << completer.status();
-  CompletionEvaluationOptions options;
-  options.num_clips = 1;
-  options.clip_seconds = 2.0;
-  absl::StatusOr<std::vector<motion::BodyMotion>> clips = SelectEvaluationClips(SomeClips(), options);
-  ASSERT_TRUE(clips.ok()) << clips.status();
-  const motion::BodyMotion& truth = clips->front();
-  absl::StatusOr<PointCloudSequence> clouds = SampleObservations(OpenBody(), truth, {300, 5.0}, 0.005, 1);
-  ASSERT_TRUE(clouds.ok()) << clouds.status();
+TEST_F(PriorMethodsTest, APerFrameFitCanStartTheLatentOptimization) {
   PerFrameFitOptions quick;
   quick.iterations = 20;
   quick.search_iterations = 5;
   CompletionOptions latent;
   latent.max_iterations = 10;
   const CompletionMethod method =
-      LatentOptimizationFromPerFrameFitMethod("from fit", &OpenBody(), quick, completer->get(), runtime->get(), latent);
-  absl::StatusOr<MethodOutput> out = method.complete(*clouds, truth.timestamps, truth);
+      LatentOptimizationFromPerFrameFitMethod("from fit", &OpenBody(), quick, completer_.get(), runtime_.get(), latent);
+  absl::StatusOr<MethodOutput> out = method.complete(clouds_, truth_.timestamps, truth_);
   ASSERT_TRUE(out.ok()) << out.status();
-  EXPECT_EQ(out->motion.timestamps.size(0), truth.timestamps.size(0));
+  EXPECT_EQ(out->motion.timestamps.size(0), truth_.timestamps.size(0));
   EXPECT_TRUE(torch::isfinite(out->motion.rotations).all().item<bool>());
   // Both stages ran: the per-frame fit's report, then the latent fit's (one start: the fit's encoding).
   EXPECT_NE(out->report.find("per-frame fit"), std::string::npos) << out->report;
   EXPECT_NE(out->report.find("completion:"), std::string::npos) << out->report;
-  absl::StatusOr<at::Tensor> error = MeshChamferPerFrameMm(OpenBody(), out->motion, truth);
+  absl::StatusOr<at::Tensor> error = MeshChamferPerFrameMm(OpenBody(), out->motion, truth_);
   ASSERT_TRUE(error.ok()) << error.status();
   EXPECT_LT(error->mean().item<double>(), 150.0);  // on the body, not anywhere
 }
