@@ -43,6 +43,14 @@ struct FitVariables {
   torch::Tensor origin;   // [2] (x, z) metres
 };
 
+// A start at given latents: their z, betas, heading and origin (x, z).
+FitVariables StartAt(const model::Latents& latents) {
+  torch::NoGradGuard no_grad;
+  return {latents.z.to(torch::kFloat).clone(), latents.betas.to(torch::kFloat).clone(),
+          torch::full({}, latents.heading, torch::kFloat),
+          torch::stack({latents.origin[0], latents.origin[2]}).to(torch::kFloat)};
+}
+
 absl::Status ValidateInitial(const model::Latents& initial, const model::MotionPriorOptions& prior) {
   const auto has_shape = [](const at::Tensor& t, std::vector<int64_t> shape) {
     return t.defined() && t.sizes().vec() == shape;
@@ -208,10 +216,7 @@ absl::StatusOr<CompletionResult> MotionCompleter::Complete(const PointCloudSeque
     {
       torch::NoGradGuard no_grad;
       if (options.initial) {
-        const model::Latents& initial = *options.initial;
-        candidates.push_back({initial.z.to(torch::kFloat).clone(), initial.betas.to(torch::kFloat).clone(),
-                              torch::full({}, initial.heading, torch::kFloat),
-                              torch::stack({initial.origin[0], initial.origin[2]}).to(torch::kFloat)});
+        candidates.push_back(StartAt(*options.initial));
       } else if (state_->init) {
         const InitEncoderInput input = MakeInitEncoderInput(clouds.points, clouds.timestamps,
                                                             state_->init->metadata.options.points_per_frame, 0);
@@ -357,11 +362,8 @@ absl::StatusOr<CompletionResult> MotionCompleter::Complete(const PointCloudSeque
       PerFrameFitOptions fit_options = *options.per_frame_start;
       fit_options.cancelled = options.cancelled;
       MP_ASSIGN_OR_RETURN(PerFrameFitResult fit, FitPerFrame(body, seen_clouds, fit_options, limits));
-      MP_ASSIGN_OR_RETURN(model::Latents encoded, state_->runtime->Encode(fit.motion));
-      torch::NoGradGuard no_grad;
-      candidates.push_back({encoded.mu.to(torch::kFloat).clone(), encoded.betas.to(torch::kFloat).clone(),
-                            torch::full({}, encoded.heading, torch::kFloat),
-                            torch::stack({encoded.origin[0], encoded.origin[2]}).to(torch::kFloat)});
+      MP_ASSIGN_OR_RETURN(const model::Latents encoded, state_->runtime->Encode(fit.motion));
+      candidates.push_back(StartAt(encoded));
       starts.push_back(static_cast<int64_t>(candidates.size()) - 1);
     }
     int64_t chosen = starts.front();

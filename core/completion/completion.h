@@ -101,7 +101,7 @@ struct CompletionOptions {
   // that encoding joins the multi-start as one more start. It sees what the
   // initialization encoder misses in motions unlike its training data, at
   // the cost of the per-frame fit (docs/completion.md). Unset: off;
-  // PerFrameStartOptions() are the measured settings.
+  // PerFrameStartOptions() are the measured settings. Ignored with `initial`.
   std::optional<PerFrameFitOptions> per_frame_start;
   // Called after every iteration on the calling thread.
   std::function<void(const CompletionProgress&)> progress;
