@@ -72,7 +72,7 @@ int main(int argc, char** argv) {
   int64_t points = 1000;
   double fps = 10.0;
   mc::CompletionOptions options;
-  bool skip_baseline = false;
+  bool skip_baseline = false, per_frame_start = false;
   app.add_option("--corpus", corpus_path, "corpus (the window comes from its validation split)")
       ->capture_default_str();
   app.add_option("--prior", prior_path)->capture_default_str();
@@ -88,7 +88,9 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--starts", options.starts, "Complete: facings given a short fit first")->capture_default_str();
   app.add_flag("--skip-baseline", skip_baseline, "do not time the per-frame fit");
+  app.add_flag("--per-frame-start", per_frame_start, "Complete: with per_frame_start (PerFrameStartOptions)");
   CLI11_PARSE(app, argc, argv);
+  if (per_frame_start) options.per_frame_start = mc::PerFrameStartOptions();
   motionprior::ConfigureProcess(argc, argv, threads);
 
   auto runtime = motionprior::model::MotionPriorRuntime::Load({.checkpoint = prior_path, .body_model = body_path});
