@@ -123,8 +123,8 @@ int main(int argc, char** argv) {
   app.add_option("--learning-rate", latent.learning_rate, "latent optimization: Adam step")->capture_default_str();
   app.add_option("--prior-weight", latent.prior_weight, "lambda_prior on |z - z_init|^2")->capture_default_str();
   app.add_flag("--per-frame-start", per_frame_start,
-               "latent: a rough per-frame fit of a few clouds joins the starts (better on motion unlike the "
-               "training data, 1.5-3 s slower)");
+               "latent: a rough per-frame fit of a few clouds joins the starts (about 2 s slower; helps on some "
+               "motions, hurts on others: docs/completion.md)");
   app.add_option("--fit-iterations", per_frame.iterations, "per_frame: iterations")->capture_default_str();
   app.add_option("--pose-prior-corpus", pose_prior_corpus,
                  "per_frame: fit a Gaussian pose prior to this corpus's training split (e.g. build/corpus_v1.npz)");

@@ -110,12 +110,12 @@ struct CompletionOptions {
 };
 
 // The per-frame fit for CompletionOptions::per_frame_start: a rough pose per
-// start frame is all a start needs. Measured on six 4 s validation windows
-// (100 / 1,000 points at 5 and 10 fps): 30 iterations after 15 heading-search
-// steps, no pose prior, turn ours from 57.2 54.2 54.2 55.0 mm into
-// 52.6 49.6 52.0 50.8 mm for 1.5-3 s more (with the corpus's Gaussian pose
-// prior 52.9 51.2 52.3 46.6 mm): better by 4-20 mm on the three windows
-// unlike the training data, worse by up to 6 mm on two others.
+// start frame is all a start needs (30 iterations after 15 heading-search
+// steps, no pose prior). Measured on six 4 s validation windows (100 / 1,000
+// points at 5 and 10 fps): with the first initialization encoder (step 1,107)
+// it took ours from 57.2 54.2 54.2 55.0 to 52.6 49.6 52.0 50.8 mm; with the
+// shipped one (step 4,500), 52.5 52.4 48.7 49.7 -> 53.7 49.0 49.8 50.1 mm:
+// from 15 mm better to 6 mm worse per window, no gain on average, about 2 s more.
 PerFrameFitOptions PerFrameStartOptions();
 
 enum class TerminationType { kConverged, kMaxIterations };
