@@ -69,7 +69,7 @@ struct CompletionSummary {
   double run_s = 0.0;
   bool used_init_encoder = false;
   int64_t best_iteration = 0;  // the iterate returned (0: the start)
-  int64_t starts_tried = 0;    // facings given a short fit first (1: none)
+  int64_t starts_tried = 0;    // starts given a short fit first (1: none)
 };
 
 struct Job {

@@ -126,7 +126,7 @@ struct CompletionSummary {
   double initial_chamfer_mm = 0.0;  // at z_init, before any step
   double final_chamfer_mm = 0.0;    // of the result: the iterate with the lowest loss
   int64_t best_iteration = 0;       // which iterate that was (0: the start)
-  int64_t starts_tried = 0;         // facings given start_iterations steps (1: none)
+  int64_t starts_tried = 0;         // starts given start_iterations steps: facings + per-frame start (1: none)
   double init_seconds = 0.0;        // initialization encoder and multi-start
   double total_seconds = 0.0;
   std::string BriefReport() const;  // one line for logs
