@@ -51,27 +51,6 @@ FitVariables StartAt(const model::Latents& latents) {
           torch::stack({latents.origin[0], latents.origin[2]}).to(torch::kFloat)};
 }
 
-absl::Status ValidateInitial(const model::Latents& initial, const model::MotionPriorOptions& prior) {
-  const auto has_shape = [](const at::Tensor& t, std::vector<int64_t> shape) {
-    return t.defined() && t.sizes().vec() == shape;
-  };
-  const auto finite = [](const at::Tensor& t) { return at::isfinite(t).all().item<bool>(); };
-  if (!has_shape(initial.z, {prior.num_primitives, prior.latent_dim})) {
-    return absl::InvalidArgumentError(absl::StrCat("initial.z: expected [", prior.num_primitives, ", ",
-                                                   prior.latent_dim, "] for this prior, got ",
-                                                   initial.z.defined() ? c10::str(initial.z.sizes()) : "nothing"));
-  }
-  if (!has_shape(initial.betas, {prior.num_betas})) {
-    return absl::InvalidArgumentError(absl::StrCat("initial.betas: expected [", prior.num_betas, "] for this prior, got ",
-                                                   initial.betas.defined() ? c10::str(initial.betas.sizes()) : "nothing"));
-  }
-  if (!has_shape(initial.origin, {3})) return absl::InvalidArgumentError("initial.origin: expected [3]");
-  if (!finite(initial.z) || !finite(initial.betas) || !finite(initial.origin) || !std::isfinite(initial.heading)) {
-    return absl::InvalidArgumentError("initial: z, betas, origin and heading must be finite");
-  }
-  return absl::OkStatus();
-}
-
 }  // namespace
 
 absl::StatusOr<at::Tensor> ChamferVertexSubset(const body::BodyModel& body, int64_t count) {
@@ -141,7 +120,11 @@ absl::StatusOr<CompletionResult> MotionCompleter::Complete(const PointCloudSeque
   if (options.start_vertices < 0) return absl::InvalidArgumentError("start_vertices: must be >= 0");
   if (options.starts < 1) return absl::InvalidArgumentError("starts: must be >= 1");
   if (options.start_iterations < 0) return absl::InvalidArgumentError("start_iterations: must be >= 0");
-  if (options.initial) MP_RETURN_IF_ERROR(ValidateInitial(*options.initial, state_->network->options));
+  if (options.initial) {
+    if (absl::Status s = state_->runtime->ValidateLatents(*options.initial); !s.ok()) {
+      return absl::Status(s.code(), absl::StrCat("initial.", s.message()));
+    }
+  }
   if (options.per_frame_start) {
     if (absl::Status s = options.per_frame_start->Validate(); !s.ok()) {
       return absl::Status(s.code(), absl::StrCat("per_frame_start: ", s.message()));

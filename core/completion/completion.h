@@ -93,7 +93,7 @@ struct CompletionOptions {
   // (and the prior term pulls towards this z) instead of the initialization
   // encoder's candidates, with no multi-start. E.g. an earlier completion of
   // the same clouds, to refine it, or Encode of a motion known to be close.
-  // z must be [m, D] and betas [S] of this prior.
+  // Checked as Decode checks latents (MotionPriorRuntime::ValidateLatents).
   std::optional<model::Latents> initial;
   // A start from the observed poses: when set, the `start_frames` clouds
   // the starts are scored on are each fitted by a body pose (FitPerFrame with

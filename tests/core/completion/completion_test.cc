@@ -132,7 +132,7 @@ TEST_F(CompletionTest, BadOptionsAreRefusedNamingTheOption) {
          o->per_frame_start = PerFrameFitOptions{};
          o->per_frame_start->iterations = 0;
        }},
-      {"initial",
+      {"initial.heading",
        [](CompletionOptions* o) {
          o->initial = TruthLatents(1.0, 5);
          o->initial->heading = std::nan("");
