@@ -11,7 +11,9 @@
 #include <CLI/CLI.hpp>
 #include <cstdio>
 #include <fstream>
+#include <map>
 #include <memory>
+#include <utility>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
@@ -177,8 +179,9 @@ int main(int argc, char** argv) {
   }
 
   // The methods, in the table's order.
-  std::vector<LoadedPrior> priors;
-  priors.reserve(5);  // the methods keep pointers to what it owns
+  // Each prior (with its encoder) is loaded once, however many methods use it;
+  // the methods keep pointers to what the map owns.
+  std::map<std::pair<std::string, std::string>, LoadedPrior> priors;
   std::vector<mc::CompletionMethod> methods;
   std::string per_frame_label;
   for (absl::string_view name : absl::StrSplit(methods_text, ',', absl::SkipEmpty())) {
@@ -197,22 +200,26 @@ int main(int argc, char** argv) {
         name == "reconstruction_bound" || name == "ours_from_truth" || name == "ours_from_per_frame";
     if (with_our_prior) path = &prior_path, init = &init_path;
     if (path == nullptr) return Fail(absl::InvalidArgumentError(absl::StrCat("--methods: unknown method '", name, "'")));
-    absl::StatusOr<LoadedPrior> prior = LoadPrior(*path, body_path, *init);
-    if (!prior.ok()) return Fail(prior.status());
-    priors.push_back(std::move(*prior));
-    const mm::MotionPriorRuntime* runtime = priors.back().runtime.get();
+    auto [entry, inserted] = priors.try_emplace({*path, *init});
+    if (inserted) {
+      absl::StatusOr<LoadedPrior> prior = LoadPrior(*path, body_path, *init);
+      if (!prior.ok()) return Fail(prior.status());
+      entry->second = std::move(*prior);
+    }
+    const LoadedPrior& loaded = entry->second;
+    const mm::MotionPriorRuntime* runtime = loaded.runtime.get();
     if (name == "reconstruction_bound") {
       methods.push_back(mc::PriorReconstructionBound("bound: our prior's Encode(truth) -> Decode", runtime));
     } else if (name == "ours_from_per_frame") {
       methods.push_back(mc::LatentOptimizationFromPerFrameFitMethod("ours started at Encode(per-frame fit)", &*body,
-                                                                    per_frame, priors.back().completer.get(), runtime,
+                                                                    per_frame, loaded.completer.get(), runtime,
                                                                     latent));
     } else if (name == "ours_from_truth") {
       methods.push_back(mc::LatentOptimizationFromTruthBound("bound: ours started at Encode(truth)",
-                                                             priors.back().completer.get(), runtime, latent));
+                                                             loaded.completer.get(), runtime, latent));
     } else {
-      methods.push_back(mc::LatentOptimizationMethod(PriorLabel(label, priors.back(), *init),
-                                                     priors.back().completer.get(), runtime, latent));
+      methods.push_back(
+          mc::LatentOptimizationMethod(PriorLabel(label, loaded, *init), loaded.completer.get(), runtime, latent));
     }
   }
   if (methods.empty()) return Fail(absl::InvalidArgumentError("--methods: none given"));
