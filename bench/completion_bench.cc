@@ -7,7 +7,7 @@
 // vertices), Chamfer (KD-tree matching + distances) and backward (through all
 // three). Also the per-frame baseline (a) on the same clouds.
 //
-//   build/release/bench/completion_bench [--threads 2] [--repeats 3] [--corpus build/corpus_v1.npz]
+//   build/release/bench/completion_bench [--threads 2] [--repeats 3] [--corpus build/corpus_v2.npz]
 #include <torch/torch.h>
 
 #include <CLI/CLI.hpp>
@@ -66,7 +66,7 @@ int Fail(const absl::Status& status) {
 
 int main(int argc, char** argv) {
   CLI::App app{"Completion wall time and per-iteration cost split."};
-  std::string corpus_path = "build/corpus_v1.npz", prior_path = "models/prior.ckpt";
+  std::string corpus_path = "build/corpus_v2.npz", prior_path = "models/prior.ckpt";
   std::string init_path = "models/completion_encoder.ckpt", body_path = "models/open_body.npz";
   int threads = 2, repeats = 3, split_repeats = 20;
   int64_t points = 1000;

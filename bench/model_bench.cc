@@ -6,9 +6,13 @@
 // poses only or with the 22 joint positions), on the calling thread.
 //
 //   build/release/bench/model_bench [--benchmark_filter=Encode] [--threads=1]   # from the repository root
+//   OMP_WAIT_POLICY=passive build/release/bench/model_bench --keep-denormals  # as before issue 13
+// bench/model_peer.py is the same training step in Python PyTorch eager
+// (Debian's python3-torch), for comparison in the same minutes.
 #include <benchmark/benchmark.h>
 #include <torch/torch.h>
 
+#include <cstdio>
 #include <cstdlib>
 #include <cstring>
 
@@ -151,20 +155,51 @@ void BM_RuntimeDecode(benchmark::State& state) {
                  (state.range(1) ? ", joints" : ", poses only"));
 }
 
+// Arg: refinement steps. One 100-frame motion (4 s) encoded by the shipped
+// prior and refined (semi-amortized Encode); the label has the MPJPE gain.
+void BM_RuntimeEncodeRefined(benchmark::State& state) {
+  const auto& runtime = ShippedRuntime();
+  torch::manual_seed(1);
+  const auto batch = RandomBatch(1, 100);
+  motionprior::motion::BodyMotion m;
+  m.rotations = batch.rotations[0];
+  m.translation = batch.translation[0];
+  m.timestamps = batch.tau[0] * 4.0;
+  m.betas = batch.betas[0];
+  motionprior::model::EncodeReport report;
+  for (auto _ : state) {
+    auto latents = runtime.Encode(m, {.refine_iterations = state.range(0)}, &report);
+    if (!latents.ok()) state.SkipWithError(latents.status().ToString().c_str());
+  }
+  char label[160];
+  std::snprintf(label, sizeof(label), "shipped prior, 100 frames, %ld steps: MPJPE %.1f -> %.1f mm",
+                static_cast<long>(state.range(0)), report.mpjpe_before_mm, report.mpjpe_after_mm);
+  state.SetLabel(label);
+}
+
 BENCHMARK(BM_TrainStep)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(3.0);
 BENCHMARK(BM_Encode)->Args({0, 100})->Args({1, 100})->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_Decode)->Args({0, 30})->Args({1, 30})->Args({1, 1000})->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_RuntimeEncodeRefined)->Arg(0)->Arg(10)->Arg(25)->Arg(50)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_RuntimeDecode)->Args({31, 0})->Args({31, 1})->Args({1000, 1})->Unit(benchmark::kMillisecond)->UseRealTime();
 
 }  // namespace
 
 int main(int argc, char** argv) {
   // --threads=N: libtorch intra-op threads (default 2, the machine's cores).
+  // --keep-denormals: measure without flushing denormals to zero (the
+  // before of issue 13; OMP_WAIT_POLICY=passive in the environment gives the
+  // other half of it).
   int threads = 2;
+  bool keep_denormals = false;
   for (int i = 1; i < argc; ++i) {
     if (std::strncmp(argv[i], "--threads=", 10) == 0) threads = std::max(1, std::atoi(argv[i] + 10));
+    if (std::strcmp(argv[i], "--keep-denormals") == 0) keep_denormals = true;
   }
-  motionprior::ConfigureProcess(argc, argv, threads);
+  motionprior::ConfigureProcess(argc, argv, threads, motionprior::WorkerWait::kActive);
+  if (keep_denormals) at::globalContext().setFlushDenormal(false);
+  fprintf(stderr, "model_bench: %d threads, OMP_WAIT_POLICY=%s, denormals %s\n", threads,
+          std::getenv("OMP_WAIT_POLICY"), keep_denormals ? "kept" : "flushed to zero");
   benchmark::Initialize(&argc, argv);
   benchmark::RunSpecifiedBenchmarks();
   benchmark::Shutdown();

@@ -132,6 +132,18 @@ absl::StatusOr<Latents> MotionPriorClient::Encode(const PoseSequence& motion, co
   return FromProto(response.latents());
 }
 
+absl::StatusOr<EncodeResult> MotionPriorClient::Encode(const PoseSequence& motion, const EncodeRefinement& refinement,
+                                                       const CallOptions& call) const {
+  v1::EncodeRequest request;
+  ToProto(motion, request.mutable_motion());
+  request.mutable_refinement()->set_max_iterations(refinement.max_iterations);
+  request.mutable_refinement()->set_max_milliseconds(refinement.max_milliseconds);
+  v1::EncodeResponse response;
+  absl::Status s = impl_->Call(call, true, [&](grpc::ClientContext* c) { return impl_->stub->Encode(c, request, &response); });
+  if (!s.ok()) return s;
+  return EncodeResult{FromProto(response.latents()), FromProto(response.report())};
+}
+
 absl::StatusOr<DecodedMotion> MotionPriorClient::Decode(const Latents& latents, const std::vector<double>& timestamps_s,
                                                         const DecodeOutputs& outputs, const CallOptions& call) const {
   v1::DecodeRequest request;

@@ -76,7 +76,11 @@ class MotionPriorClient {
   // grpc.health.v1 Check; `service` "" is the whole server,
   // "motionprior.v1.MotionPrior" the prior. Not retried (it is the probe).
   absl::StatusOr<HealthStatus> Health(const std::string& service = "", const CallOptions& call = {}) const;
+  // With the server's default refinement (ModelInfo::default_refine_iterations).
   absl::StatusOr<Latents> Encode(const PoseSequence& motion, const CallOptions& call = {}) const;
+  // With this refinement budget, and the report of what it gained.
+  absl::StatusOr<EncodeResult> Encode(const PoseSequence& motion, const EncodeRefinement& refinement,
+                                      const CallOptions& call = {}) const;
   // At explicit timestamps (seconds, non-decreasing, on the encoded clip's clock).
   absl::StatusOr<DecodedMotion> Decode(const Latents& latents, const std::vector<double>& timestamps_s,
                                        const DecodeOutputs& outputs = {}, const CallOptions& call = {}) const;

@@ -51,6 +51,29 @@ struct Latents {
   double heading_rad = 0.0;  // the first frame's facing direction about +Y
 };
 
+// Semi-amortized Encode: refine the encoder's latents by steps of the
+// reconstruction loss through the decoder (proto EncodeRefinement).
+struct EncodeRefinement {
+  int64_t max_iterations = 0;     // 0 = the encoder's latents as they are
+  double max_milliseconds = 0.0;  // 0 = no time budget beyond the deadline
+};
+
+// What a refining Encode did and gained (proto EncodeReport).
+struct EncodeReport {
+  int64_t refine_iterations = 0;
+  std::string stop_reason;
+  double mpjpe_before_mm = 0.0;
+  double mpjpe_after_mm = 0.0;
+  double loss_before = 0.0;
+  double loss_after = 0.0;
+  double refine_milliseconds = 0.0;
+};
+
+struct EncodeResult {
+  Latents latents;  // z refined; mu the encoder's
+  EncodeReport report;
+};
+
 struct DecodeOutputs {
   RotationFormat rotation_format = RotationFormat::kSixD;
   bool joints = false;    // [T, 22, 3]
@@ -86,6 +109,8 @@ struct Limits {
   int64_t max_message_bytes = 0;
   int64_t max_sample_count = 0;
   double max_duration_s = 0.0;
+  int64_t max_refine_iterations = 0;
+  double max_refine_milliseconds = 0.0;
 };
 
 struct BodyModelInfo {
@@ -108,6 +133,7 @@ struct ModelInfo {
   int64_t training_step = 0;
   double validation_mpjpe_mm = 0.0;
   std::string notes;
+  int64_t default_refine_iterations = 0;  // Encode's refinement when a request names none
   std::string server_version;
 };
 

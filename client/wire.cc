@@ -93,6 +93,11 @@ DecodedMotion FromProto(const v1::DecodedMotion& in) {
   return {FromProto(in.motion()), FromProto(in.joints_m()), FromProto(in.vertices_m()), in.bvh()};
 }
 
+EncodeReport FromProto(const v1::EncodeReport& in) {
+  return {in.refine_iterations(), in.stop_reason(),  in.mpjpe_before_mm(),    in.mpjpe_after_mm(),
+          in.loss_before(),       in.loss_after(),   in.refine_milliseconds()};
+}
+
 ModelInfo FromProto(const v1::ModelInfo& in) {
   ModelInfo out;
   out.model_version = in.model_version();
@@ -105,7 +110,9 @@ ModelInfo FromProto(const v1::ModelInfo& in) {
   out.body_model = {b.name(), b.fingerprint(), b.num_vertices(), b.num_joints(), b.num_betas()};
   const v1::Limits& l = in.limits();
   out.limits = {l.max_frames(),        l.max_timestamps(),   l.max_vertices(),
-                l.max_message_bytes(), l.max_sample_count(), l.max_duration_s()};
+                l.max_message_bytes(), l.max_sample_count(), l.max_duration_s(),
+                l.max_refine_iterations(), l.max_refine_milliseconds()};
+  out.default_refine_iterations = in.default_refine_iterations();
   out.training_step = in.training_step();
   out.validation_mpjpe_mm = in.validation_mpjpe_mm();
   out.notes = in.notes();

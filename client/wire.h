@@ -21,6 +21,7 @@ Latents FromProto(const v1::Latents& in);
 void ToProto(const DecodeOutputs& in, v1::DecodeOutputs* out);
 DecodedMotion FromProto(const v1::DecodedMotion& in);
 ModelInfo FromProto(const v1::ModelInfo& in);
+EncodeReport FromProto(const v1::EncodeReport& in);
 void ToProto(const PointCloudFrame& in, v1::PointCloudFrame* out);
 void ToProto(const CompletionOptions& in, v1::CompletionOptions* out);
 v1::JobState ToProto(JobState state);

@@ -375,6 +375,47 @@ absl::Status DecodedToProto(const model::DecodedMotion& decoded, const at::Tenso
   });
 }
 
+absl::StatusOr<model::EncodeOptions> EncodeOptionsFromProto(const v1::EncodeRequest& request,
+                                                            const ServiceLimits& limits) {
+  model::EncodeOptions options;
+  if (!request.has_refinement()) {
+    options.refine_iterations = limits.default_refine_iterations;
+    return options;
+  }
+  const v1::EncodeRefinement& r = request.refinement();
+  if (r.max_iterations() < 0) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("refinement.max_iterations: must be >= 0, got ", r.max_iterations()));
+  }
+  if (r.max_iterations() > limits.max_refine_iterations) {
+    return absl::ResourceExhaustedError(absl::StrCat("refinement.max_iterations: ", r.max_iterations(),
+                                                     " exceeds the limit of ", limits.max_refine_iterations,
+                                                     " (limits.max_refine_iterations)"));
+  }
+  if (!(std::isfinite(r.max_milliseconds()) && r.max_milliseconds() >= 0)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("refinement.max_milliseconds: must be a finite number >= 0, got ", r.max_milliseconds()));
+  }
+  if (r.max_milliseconds() > limits.max_refine_milliseconds) {
+    return absl::ResourceExhaustedError(absl::StrCat("refinement.max_milliseconds: ", r.max_milliseconds(),
+                                                     " exceeds the limit of ", limits.max_refine_milliseconds,
+                                                     " (limits.max_refine_milliseconds)"));
+  }
+  options.refine_iterations = r.max_iterations();
+  options.refine_milliseconds = r.max_milliseconds();
+  return options;
+}
+
+void EncodeReportToProto(const model::EncodeReport& report, v1::EncodeReport* out) {
+  out->set_refine_iterations(report.refine_iterations);
+  out->set_stop_reason(report.stop_reason);
+  out->set_mpjpe_before_mm(report.mpjpe_before_mm);
+  out->set_mpjpe_after_mm(report.mpjpe_after_mm);
+  out->set_loss_before(report.loss_before);
+  out->set_loss_after(report.loss_after);
+  out->set_refine_milliseconds(report.milliseconds);
+}
+
 absl::StatusOr<model::SampleOptions> SampleOptionsFromProto(const v1::SampleRequest& request,
                                                             const ServiceLimits& limits) {
   if (request.count() < 1) {

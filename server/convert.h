@@ -71,6 +71,12 @@ absl::Status DecodedToProto(const model::DecodedMotion& decoded, const at::Tenso
                             v1::RotationFormat format, v1::DecodedMotion* out);
 
 // Sample options after validating count, duration, temperature and the decode rate.
+// Encode's refinement budget: request.refinement when present (each field
+// checked against the limits, named in errors), else the server's default.
+absl::StatusOr<model::EncodeOptions> EncodeOptionsFromProto(const v1::EncodeRequest& request,
+                                                            const ServiceLimits& limits);
+void EncodeReportToProto(const model::EncodeReport& report, v1::EncodeReport* out);
+
 absl::StatusOr<model::SampleOptions> SampleOptionsFromProto(const v1::SampleRequest& request,
                                                             const ServiceLimits& limits);
 

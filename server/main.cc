@@ -38,6 +38,8 @@ int main(int argc, char** argv) {
   auto* max_ts = app.add_option("--max_timestamps", flags.limits.max_timestamps, "timestamps per Decode request");
   auto* max_vertices = app.add_option("--max_vertices", flags.limits.max_vertices, "frames x vertices per response");
   auto* max_bytes = app.add_option("--max_message_bytes", flags.limits.max_message_bytes, "bytes per message");
+  auto* refine = app.add_option("--encode_refine_iterations", flags.limits.default_refine_iterations,
+                                "refinement steps of an Encode request that asks for none (semi-amortized encoding)");
   ms::CompletionConfig& c = flags.completion;
   auto* store = app.add_option("--job_store", c.store,
                                std::string("completion jobs' SQLite file (default ") + ms::kDefaultJobStore + ")");
@@ -68,6 +70,7 @@ int main(int argc, char** argv) {
   if (*max_ts) config.limits.max_timestamps = flags.limits.max_timestamps;
   if (*max_vertices) config.limits.max_vertices = flags.limits.max_vertices;
   if (*max_bytes) config.limits.max_message_bytes = flags.limits.max_message_bytes;
+  if (*refine) config.limits.default_refine_iterations = flags.limits.default_refine_iterations;
   if (*store) config.completion.store = c.store;
   if (*encoder) config.completion.init_encoder = c.init_encoder;
   if (*job_workers) config.completion.workers = c.workers;

@@ -1,5 +1,8 @@
 #include "server/motion_prior_service.h"
 
+#include <algorithm>
+#include <chrono>
+
 #include <ATen/ATen.h>
 
 #include "absl/strings/str_cat.h"
@@ -54,10 +57,23 @@ absl::Status MotionPriorService::DoEncode(grpc::ServerContext* context, const v1
   MP_ASSIGN_OR_RETURN(auto runtime, Runtime());
   if (!request.has_motion()) return absl::InvalidArgumentError("motion: missing");
   MP_ASSIGN_OR_RETURN(motion::BodyMotion motion, BodyMotionFromProto(request.motion(), limits_, "motion"));
+  MP_ASSIGN_OR_RETURN(model::EncodeOptions options, EncodeOptionsFromProto(request, limits_));
   std::unique_ptr<WorkLimiter::Permit> permit;
   MP_RETURN_IF_ERROR(limiter_->Acquire(context, &permit));
-  MP_ASSIGN_OR_RETURN(model::Latents latents, runtime->Encode(motion));
+  if (options.refine_iterations > 0) {
+    // The refinement ends in time for the answer to beat the call's deadline:
+    // 80 % of what is left once the work slot is ours.
+    const double left_ms =
+        std::chrono::duration<double, std::milli>(context->deadline() - std::chrono::system_clock::now()).count();
+    if (left_ms < 1e9) {
+      const double cap = std::max(1.0, 0.8 * left_ms);
+      options.refine_milliseconds = options.refine_milliseconds > 0 ? std::min(options.refine_milliseconds, cap) : cap;
+    }
+  }
+  model::EncodeReport report;
+  MP_ASSIGN_OR_RETURN(model::Latents latents, runtime->Encode(motion, options, &report));
   LatentsToProto(latents, runtime->metadata().model_version, response->mutable_latents());
+  EncodeReportToProto(report, response->mutable_report());
   return absl::OkStatus();
 }
 
@@ -134,6 +150,9 @@ absl::Status MotionPriorService::DoGetModelInfo(v1::ModelInfo* response) {
   l->set_max_message_bytes(limits_.max_message_bytes);
   l->set_max_sample_count(limits_.max_sample_count);
   l->set_max_duration_s(limits_.max_duration_s);
+  l->set_max_refine_iterations(limits_.max_refine_iterations);
+  l->set_max_refine_milliseconds(limits_.max_refine_milliseconds);
+  response->set_default_refine_iterations(limits_.default_refine_iterations);
   response->set_training_step(meta.step);
   response->set_validation_mpjpe_mm(meta.validation_mpjpe_mm);
   response->set_notes(meta.notes);

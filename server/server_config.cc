@@ -1,5 +1,7 @@
 #include "server/server_config.h"
 
+#include <cmath>
+
 #include <algorithm>
 #include <fstream>
 #include <sstream>
@@ -47,6 +49,18 @@ absl::Status ServiceLimits::Validate() const {
   MP_RETURN_IF_ERROR(Positive(max_vertices, "limits.max_vertices"));
   MP_RETURN_IF_ERROR(Positive(max_sample_count, "limits.max_sample_count"));
   MP_RETURN_IF_ERROR(Positive(max_duration_s, "limits.max_duration_s"));
+  if (max_refine_iterations < 0) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("limits.max_refine_iterations: must be >= 0, got ", max_refine_iterations));
+  }
+  if (!(max_refine_milliseconds >= 0) || !std::isfinite(max_refine_milliseconds)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("limits.max_refine_milliseconds: must be >= 0, got ", max_refine_milliseconds));
+  }
+  if (default_refine_iterations < 0 || default_refine_iterations > max_refine_iterations) {
+    return absl::InvalidArgumentError(absl::StrCat("limits.default_refine_iterations: must be in [0, ",
+                                                   max_refine_iterations, "], got ", default_refine_iterations));
+  }
   if (max_message_bytes < 1024 || max_message_bytes > (int64_t{1} << 31) - 1) {
     return absl::InvalidArgumentError(
         absl::StrCat("limits.max_message_bytes: must be in [1024, 2^31 - 1], got ", max_message_bytes));
@@ -122,7 +136,8 @@ absl::Status ApplyServerConfigJson(const std::string& json_text, const std::stri
     if (!it->is_object()) return absl::InvalidArgumentError(absl::StrCat(where, ": expected an object"));
     MP_RETURN_IF_ERROR(RejectUnknown(*it,
                                      {"max_frames", "max_timestamps", "max_vertices", "max_message_bytes",
-                                      "max_sample_count", "max_duration_s"},
+                                      "max_sample_count", "max_duration_s", "max_refine_iterations",
+                                      "max_refine_milliseconds", "default_refine_iterations"},
                                      where));
     ServiceLimits& l = config->limits;
     MP_RETURN_IF_ERROR(Read(*it, "max_frames", where, &l.max_frames));
@@ -131,6 +146,9 @@ absl::Status ApplyServerConfigJson(const std::string& json_text, const std::stri
     MP_RETURN_IF_ERROR(Read(*it, "max_message_bytes", where, &l.max_message_bytes));
     MP_RETURN_IF_ERROR(Read(*it, "max_sample_count", where, &l.max_sample_count));
     MP_RETURN_IF_ERROR(Read(*it, "max_duration_s", where, &l.max_duration_s));
+    MP_RETURN_IF_ERROR(Read(*it, "max_refine_iterations", where, &l.max_refine_iterations));
+    MP_RETURN_IF_ERROR(Read(*it, "max_refine_milliseconds", where, &l.max_refine_milliseconds));
+    MP_RETURN_IF_ERROR(Read(*it, "default_refine_iterations", where, &l.default_refine_iterations));
   }
   if (auto it = root.find("completion"); it != root.end()) {
     const std::string where = source + ": completion";

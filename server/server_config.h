@@ -34,6 +34,11 @@ struct ServiceLimits {
   int64_t max_sample_count = 64;
   // Longest clip Sample or Decode accepts (duration_s), seconds.
   double max_duration_s = 600.0;
+  // Largest Encode refinement budgets (EncodeRefinement).
+  int64_t max_refine_iterations = 1000;
+  double max_refine_milliseconds = 10000.0;
+  // Refinement steps of an Encode request that names none.
+  int64_t default_refine_iterations = 0;
 
   absl::Status Validate() const;
 };

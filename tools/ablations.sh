@@ -10,7 +10,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 steps="${1:-500}"
 threads="${2:-1}"
-corpus="${CORPUS:-build/corpus_v1.npz}"
+corpus="${CORPUS:-build/corpus_v2.npz}"
 bin=build/release/tools
 common=(--corpus "$corpus" --steps "$steps" --lr 3e-4 --joints-3d-weight 10 --joints-3d-start 0.3
         --eval-every "$steps" --checkpoint-every "$steps" --log-every 50 --width 128 --layers 3 --ff 512

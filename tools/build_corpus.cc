@@ -1,7 +1,7 @@
 // motionprior-build-corpus: manifest (+ AMASS files) -> one corpus .npz.
 //
 //   motionprior-build-corpus --manifest ../shared/data/mocap/manifest.csv
-//       --model models/open_body.npz --out build/corpus_v1.npz
+//       --model models/open_body.npz --out build/corpus_v2.npz
 //
 // Imports and retargets every row (progress bar on stderr), splits by subject
 // (same-take rows and linked subjects together), resamples to --fps, writes
@@ -16,6 +16,7 @@
 #include <filesystem>
 #include <fstream>
 
+#include "absl/strings/str_join.h"
 #include "absl/strings/str_split.h"
 #include "core/body/body_model.h"
 #include "core/motion/corpus.h"
@@ -49,8 +50,9 @@ int main(int argc, char** argv) {
   mm::CorpusBuildOptions options;
   options.manifest_path = "../shared/data/mocap/manifest.csv";
   std::string model_path = "models/open_body.npz";
-  std::string out_path = "build/corpus_v1.npz";
-  std::string validation = "HDM05:mm,CMU:05", test, links = "CMU:60=CMU:61", amass_dir;
+  std::string out_path = "build/corpus_v2.npz";
+  std::string validation = absl::StrJoin(mm::CorpusBuildOptions().validation_subjects, ","), test,
+              links = "CMU:60=CMU:61", amass_dir;
   bool no_fit_betas = false;
   std::string inspect, quality_csv;
   app.add_option("--manifest", options.manifest_path, "manifest CSV (empty: none)");

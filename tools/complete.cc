@@ -7,7 +7,7 @@
 //
 //   motionprior-complete scans/ -o motion.bvh -o motion.npz --obj-dir meshes/ --fps 30
 //   motionprior-complete clouds.npz --input-fps 10 --timestamps 0,0.05,0.1 -o out.npz
-//   motionprior-complete clouds.npz --method per_frame --pose-prior-corpus build/corpus_v1.npz -o baseline.bvh
+//   motionprior-complete clouds.npz --method per_frame --pose-prior-corpus build/corpus_v2.npz -o baseline.bvh
 //
 // Exit codes: 0 success, 2 bad input or failure, 3 file not found.
 #include <CLI/CLI.hpp>
@@ -127,7 +127,7 @@ int main(int argc, char** argv) {
                "motions, hurts on others: docs/completion.md)");
   app.add_option("--fit-iterations", per_frame.iterations, "per_frame: iterations")->capture_default_str();
   app.add_option("--pose-prior-corpus", pose_prior_corpus,
-                 "per_frame: fit a Gaussian pose prior to this corpus's training split (e.g. build/corpus_v1.npz)");
+                 "per_frame: fit a Gaussian pose prior to this corpus's training split (e.g. build/corpus_v2.npz)");
   app.add_option("--threads", threads, "libtorch threads")->capture_default_str();
   app.add_flag("-q,--quiet", quiet, "no progress bar");
   CLI11_PARSE(app, argc, argv);

@@ -3,7 +3,7 @@
 // frame steps turn a joint by more than --jump-degrees (a retargeting flip, not
 // human motion at 30 fps).
 //
-//   motionprior-corpus-stats --corpus build/corpus_v1.npz [--jump-degrees 60]
+//   motionprior-corpus-stats --corpus build/corpus_v2.npz [--jump-degrees 60]
 #include <ATen/ATen.h>
 
 #include <CLI/CLI.hpp>
@@ -16,7 +16,7 @@
 
 int main(int argc, char** argv) {
   CLI::App app{"Per-joint rotation statistics of a corpus (flips, speeds)."};
-  std::string corpus_path = "build/corpus_v1.npz";
+  std::string corpus_path = "build/corpus_v2.npz";
   double jump_degrees = 60.0;
   app.add_option("--corpus", corpus_path, "corpus file")->capture_default_str();
   app.add_option("--jump-degrees", jump_degrees, "a frame step turning a joint more than this is a jump")

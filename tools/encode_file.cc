@@ -6,7 +6,7 @@
 //   motionprior-encode-file walk.bvh --rig cmu_mb -o walk_latents.npz
 //   motionprior-encode-file 02_01.amc --rig cmu_asf -o latents.json
 //   motionprior-encode-file amass/run.npz -o latents.npz             # AMASS .npz: no rig needed
-//   motionprior-encode-file --corpus build/corpus_v1.npz --clip cmu_daz/60_01 -o latents.npz
+//   motionprior-encode-file --corpus build/corpus_v2.npz --clip cmu_daz/60_01 -o latents.npz
 //
 // Exit codes as `motionprior` (0 ok, 1 error, 2 invalid input, 3 not found,
 // 4 server unavailable, 5 over a server limit).
@@ -103,6 +103,10 @@ int main(int argc, char** argv) {
   app.add_option("--motion_out", motion_out, "also write the imported motion (BodyMotion .npz)");
   app.add_option("--target", options.target, "server host:port");
   app.add_option("--timeout_s", options.timeout_s, "deadline of the Encode call, seconds");
+  int64_t refine = -1;
+  double refine_ms = 0;
+  app.add_option("--refine", refine, "refinement steps through the decoder (default: the server's)");
+  app.add_option("--refine_ms", refine_ms, "refinement time budget, milliseconds (0: none)");
   CLI11_PARSE(app, argc, argv);
   if (request.path.empty() == corpus.empty()) {
     return Fail(absl::InvalidArgumentError("give an input file or --corpus with --clip"));
@@ -122,7 +126,18 @@ int main(int argc, char** argv) {
   }
   auto client = cl::MotionPriorClient::Connect(options);
   if (!client.ok()) return Fail(client.status());
-  absl::StatusOr<cl::Latents> latents = (*client)->Encode(ToSequence(*motion));
+  absl::StatusOr<cl::Latents> latents = absl::UnknownError("not encoded");
+  if (refine >= 0 || refine_ms > 0) {
+    absl::StatusOr<cl::EncodeResult> result =
+        (*client)->Encode(ToSequence(*motion), {refine >= 0 ? refine : 1000, refine_ms});
+    if (!result.ok()) return Fail(result.status());
+    std::printf("refined %lld steps in %.0f ms (%s): reconstruction MPJPE %.1f -> %.1f mm\n",
+                (long long)result->report.refine_iterations, result->report.refine_milliseconds,
+                result->report.stop_reason.c_str(), result->report.mpjpe_before_mm, result->report.mpjpe_after_mm);
+    latents = std::move(result->latents);
+  } else {
+    latents = (*client)->Encode(ToSequence(*motion));
+  }
   if (!latents.ok()) return Fail(latents.status());
   if (absl::Status s = motionprior::cli::WriteLatentsFile(output, *latents); !s.ok()) return Fail(s);
   std::printf("%s: %lld frames (%.2f s) -> %s\n", motion->name.c_str(), (long long)motion->num_frames(),

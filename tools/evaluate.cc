@@ -1,19 +1,24 @@
 // motionprior-evaluate: MPJPE of trained priors against clip duration on a
 // corpus split (the paper's Fig. 4), as CSV, a PNG plot and a Markdown table.
 //
-//   motionprior-evaluate --checkpoint models/prior.ckpt --corpus build/corpus_v1.npz
+//   motionprior-evaluate --checkpoint models/prior.ckpt --corpus build/corpus_v2.npz
 //       --csv docs/eval/mpjpe_vs_duration.csv --png docs/images/mpjpe_vs_duration.png
 //   motionprior-evaluate --checkpoint a.ckpt --label "m=8" --checkpoint b.ckpt --label "m=1" --markdown table.md
+//   motionprior-evaluate --checkpoint models/prior.ckpt --diagnose --markdown docs/eval/diagnostic.md
+//       (encoder alone / refined / decoder bound on fixed training and validation windows: diagnostics.h)
 #include <CLI/CLI.hpp>
 #include <fstream>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "absl/strings/str_split.h"
 #include "core/body/body_model.h"
 #include "core/model/checkpoint.h"
 #include "core/motion/corpus.h"
 #include "core/render/plot.h"
+#include "core/train/diagnostics.h"
 #include "core/train/evaluation.h"
+#include "core/train/trainer.h"
 #include "core/util/process_setup.h"
 
 namespace {
@@ -28,7 +33,7 @@ int Fail(const absl::Status& status) {
 int main(int argc, char** argv) {
   CLI::App app{"Evaluates trained motion priors: MPJPE (mm) against clip duration."};
   std::vector<std::string> checkpoints, labels;
-  std::string corpus_path = "build/corpus_v1.npz", body_path = "models/open_body.npz", split_name = "validation";
+  std::string corpus_path = "build/corpus_v2.npz", body_path = "models/open_body.npz", split_name = "validation";
   std::string csv_path, png_path, markdown_path;
   motionprior::train::EvaluationOptions options;
   int threads = 2;
@@ -45,8 +50,27 @@ int main(int argc, char** argv) {
   app.add_option("--png", png_path, "write a plot of MPJPE against duration here");
   app.add_option("--markdown", markdown_path, "write a Markdown table here");
   app.add_option("--threads", threads, "libtorch threads")->capture_default_str();
+  bool diagnose = false;
+  int64_t diagnostic_windows = 256;
+  std::vector<std::string> diagnostic_splits = {"train", "validation"};
+  motionprior::train::DiagnosticOptions diagnostic;
+  app.add_flag("--diagnose", diagnose,
+               "instead of the duration sweep: MPJPE of the encoder alone, refined, and the decoder's bound on fixed "
+               "3-5 s windows of each --diagnose-split");
+  app.add_option("--diagnose-windows", diagnostic_windows, "fixed windows per split")->capture_default_str();
+  app.add_option("--diagnose-split", diagnostic_splits, "splits to diagnose")->capture_default_str();
+  app.add_option("--refine", diagnostic.refine_iterations, "refinement budgets (steps) to report")
+      ->capture_default_str();
+  app.add_option("--bound-iterations", diagnostic.bound_max_iterations,
+                 "most refinement steps of the decoder's bound (0: no bound row)")
+      ->capture_default_str();
+  std::vector<std::string> dataset_weights;
+  app.add_option("--dataset-weight", dataset_weights,
+                 "DATASET=W: weight of that dataset's clips when drawing the diagnostic's windows (as in training)");
+  app.add_option("--refine-lr", diagnostic.refinement.learning_rate, "Adam step of the refinement")
+      ->capture_default_str();
   CLI11_PARSE(app, argc, argv);
-  motionprior::ConfigureProcess(argc, argv, threads);
+  motionprior::ConfigureProcess(argc, argv, threads, motionprior::WorkerWait::kActive);
   if (!labels.empty() && labels.size() != checkpoints.size()) {
     return Fail(absl::InvalidArgumentError("give one --label per --checkpoint"));
   }
@@ -57,6 +81,38 @@ int main(int argc, char** argv) {
   if (!corpus.ok()) return Fail(corpus.status());
   auto split = motionprior::motion::ParseSplit(split_name);
   if (!split.ok()) return Fail(split.status());
+  if (diagnose) {
+    auto weights = motionprior::train::ParseDatasetWeights(dataset_weights);
+    if (!weights.ok()) return Fail(weights.status());
+    std::string markdown = motionprior::train::DiagnosticSummary::MarkdownHeader();
+    std::string csv = "label,split,stage,steps,joint,mpjpe_mm\n";
+    for (size_t c = 0; c < checkpoints.size(); ++c) {
+      auto loaded = motionprior::model::LoadCheckpoint(checkpoints[c], body->fingerprint());
+      if (!loaded.ok()) return Fail(loaded.status());
+      const std::string label = labels.empty() ? checkpoints[c] : labels[c];
+      for (const std::string& name : diagnostic_splits) {
+        auto diagnosed_split = motionprior::motion::ParseSplit(name);
+        if (!diagnosed_split.ok()) return Fail(diagnosed_split.status());
+        auto windows = motionprior::train::FixedWindows(
+            corpus->Clips(*diagnosed_split), *body, {}, diagnostic_windows, /*seed=*/777,
+            motionprior::train::ClipWeights(*corpus, *diagnosed_split, *weights));
+        if (!windows.ok()) return Fail(windows.status());
+        fprintf(stderr, "%s: diagnosing %zu %s windows...\n", label.c_str(), windows->size(), name.c_str());
+        auto result = motionprior::train::DiagnoseReconstruction(*loaded->model, *body, *windows, diagnostic);
+        if (!result.ok()) return Fail(result.status());
+        const std::string rows = result->MarkdownRows(absl::StrCat(label, " ", name));
+        fprintf(stderr, "%s", rows.c_str());
+        markdown += rows;
+        for (absl::string_view line : absl::StrSplit(result->CsvRows(name), '\n', absl::SkipEmpty())) {
+          absl::StrAppend(&csv, label, ",", line, "\n");
+        }
+      }
+    }
+    printf("%s", markdown.c_str());
+    if (!csv_path.empty()) std::ofstream(csv_path) << csv;
+    if (!markdown_path.empty()) std::ofstream(markdown_path) << markdown;
+    return 0;
+  }
   const std::vector<motionprior::motion::BodyMotion> clips = corpus->Clips(*split);
   fprintf(stderr, "%zu %s clips, %.1f min\n", clips.size(), split_name.c_str(), corpus->Minutes(*split));
 

@@ -75,7 +75,7 @@ std::string PriorLabel(const char* name, const LoadedPrior& prior, const std::st
 
 int main(int argc, char** argv) {
   CLI::App app{"Evaluates motion completion from sparse point clouds (the paper's Table 1)."};
-  std::string corpus_path = "build/corpus_v1.npz", body_path = "models/open_body.npz", split_name = "validation";
+  std::string corpus_path = "build/corpus_v2.npz", body_path = "models/open_body.npz", split_name = "validation";
   std::string prior_path = "models/prior.ckpt", init_path = "models/completion_encoder.ckpt";
   std::string single_path = "runs/ablation_m1_d1024/best.ckpt", single_init;
   std::string fixed_path = "runs/ablation_m4_d256_fixed/best.ckpt", fixed_init;
@@ -150,7 +150,7 @@ int main(int argc, char** argv) {
   app.add_option("--picture-fps", picture_fps, "the picture's cell: input fps")->capture_default_str();
   app.add_option("--threads", threads, "libtorch threads")->capture_default_str();
   CLI11_PARSE(app, argc, argv);
-  motionprior::ConfigureProcess(argc, argv, threads);
+  motionprior::ConfigureProcess(argc, argv, threads, motionprior::WorkerWait::kActive);
   if (!png_path.empty()) options.keep_cell = mc::ObservationCell{picture_points, picture_fps};
   if (absl::Status s = options.Validate(); !s.ok()) return Fail(s);
   if (absl::Status s = per_frame.Validate(); !s.ok()) return Fail(s);

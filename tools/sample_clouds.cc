@@ -7,7 +7,7 @@
 //
 //   motionprior-import walk.bvh --rig cmu_mb --npz walk.npz
 //   motionprior-sample-clouds walk.npz --fps 10 --points 1000 --start 2 --duration 4 -o clouds.npz
-//   motionprior-sample-clouds --corpus build/corpus_v1.npz --clip hdm05/amc/HDM_mm_01-01_01_120 -o clouds.npz
+//   motionprior-sample-clouds --corpus build/corpus_v2.npz --clip hdm05/amc/HDM_mm_01-01_01_120 -o clouds.npz
 //
 // Exit codes: 0 success, 2 bad input, 3 file or clip not found.
 #include <CLI/CLI.hpp>

@@ -1,6 +1,6 @@
 // motionprior-train: trains the motion prior on a corpus.
 //
-//   motionprior-train --corpus build/corpus_v1.npz --out runs/default
+//   motionprior-train --corpus build/corpus_v2.npz --out runs/default
 //   motionprior-train --corpus ... --out runs/m1 --primitives 1 --latent-dim 1024   # ablation
 // Ctrl-C (SIGINT) or SIGTERM stops after the current step and saves
 // runs/.../last.ckpt; running the same command again resumes from it.
@@ -9,6 +9,9 @@
 #include <CLI/CLI.hpp>
 #include <atomic>
 #include <csignal>
+#include <map>
+#include <string>
+#include <vector>
 
 #include "core/body/body_model.h"
 #include "core/motion/corpus.h"
@@ -22,7 +25,7 @@ void OnSignal(int) { g_stop = true; }
 
 int main(int argc, char** argv) {
   CLI::App app{"Trains the sequence-of-latent-primitives motion prior."};
-  std::string corpus_path = "build/corpus_v1.npz", body_path = "models/open_body.npz";
+  std::string corpus_path = "build/corpus_v2.npz", body_path = "models/open_body.npz";
   motionprior::train::TrainOptions options;
   options.output_dir = "runs/default";
   motionprior::model::MotionPriorOptions model;
@@ -33,7 +36,21 @@ int main(int argc, char** argv) {
   app.add_option("--out", options.output_dir, "folder for checkpoints and metrics.csv")->capture_default_str();
   app.add_option("--steps", options.steps, "optimizer steps in total")->capture_default_str();
   app.add_option("--batch", options.batch_size, "windows per step")->capture_default_str();
-  app.add_option("--lr", options.learning_rate, "initial Adam learning rate")->capture_default_str();
+  app.add_option("--lr", options.learning_rate, "peak Adam learning rate (after the warm-up)")->capture_default_str();
+  app.add_option("--min-lr", options.min_learning_rate, "learning rate at the end of the cosine, or the plateau floor")
+      ->capture_default_str();
+  app.add_option("--warmup", options.warmup_steps, "steps of linear learning-rate warm-up")->capture_default_str();
+  const std::map<std::string, motionprior::train::LearningRateSchedule> schedules = {
+      {"cosine", motionprior::train::LearningRateSchedule::kCosine},
+      {"plateau", motionprior::train::LearningRateSchedule::kPlateau}};
+  app.add_option("--schedule", options.schedule, "learning-rate schedule after the warm-up: cosine (to --min-lr at "
+                 "--steps) or plateau (x0.1 when validation stalls)")
+      ->transform(CLI::CheckedTransformer(schedules, CLI::ignore_case))
+      ->capture_default_str();
+  std::vector<std::string> dataset_weights;
+  app.add_option("--dataset-weight", dataset_weights,
+                 "DATASET=W: multiply the sampling probability of that dataset's clips (e.g. ReActIdle=0.25); "
+                 "repeatable");
   app.add_option("--frames", options.windows.frames, "frames per training window")->capture_default_str();
   app.add_option("--joints-3d-weight", options.joints_3d_weight, "lambda_3D once enabled")->capture_default_str();
   app.add_option("--translation-weight", options.loss.translation, "weight of the displacement terms, per m^2")
@@ -64,8 +81,18 @@ int main(int argc, char** argv) {
   app.add_option("--decoder-layers", model.decoder_layers, "decoder MLP hidden layers")->capture_default_str();
   app.add_option("--dropout", model.dropout, "transformer dropout")->capture_default_str();
   app.add_flag("--fixed-segmentation", model.fixed_segmentation, "ablation: delta_i = 1/m");
+  app.add_flag("!--no-query-time", model.query_time,
+               "ablation: query tokens without their segment centre (checkpoints before issue 13)");
+  app.add_option("--time-cycles", model.time_max_cycles, "highest frequency of the frames' time encoding, cycles "
+                 "per clip")->capture_default_str();
   CLI11_PARSE(app, argc, argv);
-  motionprior::ConfigureProcess(argc, argv, threads);
+  auto parsed_weights = motionprior::train::ParseDatasetWeights(dataset_weights);
+  if (!parsed_weights.ok()) {
+    fprintf(stderr, "motionprior-train: --dataset-weight: %s\n", std::string(parsed_weights.status().message()).c_str());
+    return 2;
+  }
+  options.dataset_weights = *parsed_weights;
+  motionprior::ConfigureProcess(argc, argv, threads, motionprior::WorkerWait::kActive);
   options.max_seconds = max_minutes * 60.0;
   std::signal(SIGINT, OnSignal);
   std::signal(SIGTERM, OnSignal);

@@ -22,7 +22,7 @@ void OnSignal(int) { g_stop = true; }
 
 int main(int argc, char** argv) {
   CLI::App app{"Trains the completion's initialization encoder for a trained motion prior."};
-  std::string corpus_path = "build/corpus_v1.npz", body_path = "models/open_body.npz", prior_path = "models/prior.ckpt";
+  std::string corpus_path = "build/corpus_v2.npz", body_path = "models/open_body.npz", prior_path = "models/prior.ckpt";
   motionprior::completion::InitEncoderTrainOptions options;
   motionprior::completion::InitEncoderOptions encoder;
   int threads = 2;
@@ -54,7 +54,7 @@ int main(int argc, char** argv) {
   app.add_option("--points-per-frame", encoder.points_per_frame, "points per frame the PointNet sees")
       ->capture_default_str();
   CLI11_PARSE(app, argc, argv);
-  motionprior::ConfigureProcess(argc, argv, threads);
+  motionprior::ConfigureProcess(argc, argv, threads, motionprior::WorkerWait::kActive);
   std::signal(SIGINT, OnSignal);
   std::signal(SIGTERM, OnSignal);
   options.should_stop = [] { return g_stop.load(); };

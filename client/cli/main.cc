@@ -29,6 +29,7 @@
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
+#include <optional>
 #include <cstdio>
 #include <filesystem>
 #include <cstdlib>
@@ -113,6 +114,9 @@ int RunInfo(const Common& common) {
   std::printf("\n  limits: %lld frames, %lld timestamps, %lld vertices, %lld bytes, %lld samples, %.0f s\n",
               (long long)l.max_frames, (long long)l.max_timestamps, (long long)l.max_vertices,
               (long long)l.max_message_bytes, (long long)l.max_sample_count, l.max_duration_s);
+  std::printf("  encode refinement: %lld steps by default, at most %lld steps / %.0f ms\n",
+              (long long)info->default_refine_iterations, (long long)l.max_refine_iterations,
+              l.max_refine_milliseconds);
   return kExitOk;
 }
 
@@ -132,6 +136,8 @@ int RunHealth(const Common& common, const std::string& service) {
 struct EncodeArgs {
   std::string input, output, rig, corpus, clip;
   double fps = 0;
+  int64_t refine = -1;  // -1: the server's default
+  double refine_ms = 0;
 };
 
 // BVH / AMC / AMASS files and corpus clips need core's importers (libtorch),
@@ -158,6 +164,8 @@ int DelegateToImporter(const Common& common, const EncodeArgs& a) {
   if (!a.output.empty()) args.insert(args.end(), {"-o", a.output});
   if (!a.rig.empty()) args.insert(args.end(), {"--rig", a.rig});
   if (a.fps > 0) args.insert(args.end(), {"--fps", std::to_string(a.fps)});
+  if (a.refine >= 0) args.insert(args.end(), {"--refine", std::to_string(a.refine)});
+  if (a.refine_ms > 0) args.insert(args.end(), {"--refine_ms", std::to_string(a.refine_ms)});
   if (!a.corpus.empty()) args.insert(args.end(), {"--corpus", a.corpus, "--clip", a.clip});
   std::vector<char*> argv;
   for (std::string& s : args) argv.push_back(s.data());
@@ -180,8 +188,23 @@ int RunEncode(const Common& common, const EncodeArgs& a) {
   if (!motion.ok()) return Fail(motion.status());
   auto client = Connect(common);
   if (!client.ok()) return Fail(client.status());
-  absl::StatusOr<cl::Latents> latents = (*client)->Encode(*motion);
+  std::optional<cl::EncodeReport> report;
+  absl::StatusOr<cl::Latents> latents = absl::UnknownError("not encoded");
+  if (a.refine >= 0 || a.refine_ms > 0) {
+    const cl::EncodeRefinement refinement{a.refine >= 0 ? a.refine : 1000, a.refine_ms};
+    absl::StatusOr<cl::EncodeResult> result = (*client)->Encode(*motion, refinement);
+    if (!result.ok()) return Fail(result.status());
+    latents = std::move(result->latents);
+    report = result->report;
+  } else {
+    latents = (*client)->Encode(*motion);
+  }
   if (!latents.ok()) return Fail(latents.status());
+  if (report && !common.json) {
+    std::printf("refined %lld steps in %.0f ms (%s): reconstruction MPJPE %.1f -> %.1f mm\n",
+                (long long)report->refine_iterations, report->refine_milliseconds, report->stop_reason.c_str(),
+                report->mpjpe_before_mm, report->mpjpe_after_mm);
+  }
   if (!output.empty()) {
     if (absl::Status s = cli::WriteLatentsFile(output, *latents); !s.ok()) return Fail(s);
   }
@@ -559,6 +582,9 @@ int main(int argc, char** argv) {
   encode->add_option("--fps", encode_args.fps, "BVH / AMC: true frame rate, overriding the file's");
   encode->add_option("--corpus", encode_args.corpus, "corpus file instead of an input (with --clip)");
   encode->add_option("--clip", encode_args.clip, "with --corpus: the clip's name, e.g. cmu_daz/60_01");
+  encode->add_option("--refine", encode_args.refine,
+                     "refine the encoder's latents by this many steps through the decoder (default: the server's)");
+  encode->add_option("--refine_ms", encode_args.refine_ms, "refinement time budget, milliseconds (0: none)");
   DecodeArgs decode_args;
   CLI::App* decode = app.add_subcommand("decode", "latents + timestamps or --fps -> .bvh, .csv, .npz or .json");
   decode->add_option("latents", decode_args.latents, "latents file (.npz or .json)")->required();

@@ -25,11 +25,18 @@ EncoderOutput MotionEncoderImpl::forward(const torch::Tensor& frames, const torc
                                          const torch::Tensor& padding, const torch::Tensor& betas,
                                          const torch::Tensor& log_duration) {
   const int64_t batch = frames.size(0), m = options.num_primitives;
-  const torch::Tensor frame_tokens =
-      frame_embedding_(frames) + time_embedding_(SinusoidalEncoding(tau, options.model_dim));  // [B, n, d]
+  auto time_tokens = [&](const torch::Tensor& t) {
+    return time_embedding_(SinusoidalEncoding(t, options.model_dim, options.time_min_cycles, options.time_max_cycles));
+  };
+  const torch::Tensor frame_tokens = frame_embedding_(frames) + time_tokens(tau);  // [B, n, d]
   const torch::Tensor shape_token =
       shape_embedding_(torch::cat({betas, log_duration.unsqueeze(-1)}, -1)).unsqueeze(1);  // [B, 1, d]
-  const torch::Tensor query_tokens = queries_.unsqueeze(0).expand({batch, m, options.model_dim});
+  torch::Tensor queries = queries_;
+  if (options.query_time) {
+    // Segment centres (i + 1/2) / m in the frames' time encoding.
+    queries = queries + time_tokens((torch::arange(m, frames.options()) + 0.5) / m);
+  }
+  const torch::Tensor query_tokens = queries.unsqueeze(0).expand({batch, m, options.model_dim});
   // libtorch 1.13's transformer is sequence-first: [S, B, d].
   const torch::Tensor tokens = torch::cat({query_tokens, shape_token, frame_tokens}, 1).transpose(0, 1);
   torch::Tensor key_padding;

@@ -5,7 +5,8 @@
 //
 //   frame token   = Linear(123 -> d)(frame) + Linear(sin/cos(tau))
 //   shape token   = Linear(S + 1 -> d)([beta, log T])
-//   query tokens  = m learned vectors
+//   query tokens  = m learned vectors (+ Linear(sin/cos((i + 1/2) / m)) with
+//                   query_time: each query knows its segment's centre)
 //   transformer encoder over [queries, shape token, frame tokens] (padding
 //   masks for batches of unequal length); the m query outputs give
 //   (mu_i, log sigma_i) in R^D.

@@ -28,6 +28,10 @@ absl::Status MotionPriorOptions::Validate() const {
   if (!(dropout >= 0.0 && dropout < 1.0)) {
     return absl::InvalidArgumentError(absl::StrCat("dropout must be in [0, 1), got ", dropout));
   }
+  if (!(time_min_cycles > 0 && time_max_cycles >= time_min_cycles && time_max_cycles <= 1e4)) {
+    return absl::InvalidArgumentError(absl::StrCat("time_min_cycles and time_max_cycles must satisfy 0 < min <= max <= ",
+                                                   "10000, got ", time_min_cycles, " and ", time_max_cycles));
+  }
   if (num_frequencies > 16) {
     return absl::InvalidArgumentError(absl::StrCat("num_frequencies must be <= 16, got ", num_frequencies));
   }
@@ -40,7 +44,9 @@ std::string MotionPriorOptions::ToJson() const {
                       {"num_heads", num_heads},           {"feedforward_dim", feedforward_dim},
                       {"dropout", dropout},               {"decoder_width", decoder_width},
                       {"decoder_layers", decoder_layers}, {"num_frequencies", num_frequencies},
-                      {"num_betas", num_betas},           {"fixed_segmentation", fixed_segmentation}};
+                      {"num_betas", num_betas},           {"fixed_segmentation", fixed_segmentation},
+                      {"query_time", query_time},         {"time_min_cycles", time_min_cycles},
+                      {"time_max_cycles", time_max_cycles}};
   return j.dump();
 }
 
@@ -61,6 +67,10 @@ absl::StatusOr<MotionPriorOptions> MotionPriorOptions::FromJson(const std::strin
     o.num_frequencies = j.at("num_frequencies").get<int64_t>();
     o.num_betas = j.at("num_betas").get<int64_t>();
     o.fixed_segmentation = j.at("fixed_segmentation").get<bool>();
+    // Absent in checkpoints from before issue 13: what those models were trained with.
+    o.query_time = j.value("query_time", false);
+    o.time_min_cycles = j.value("time_min_cycles", 1.0);
+    o.time_max_cycles = j.value("time_max_cycles", 1000.0);
   } catch (const nlohmann::json::exception& e) {
     return absl::InvalidArgumentError(absl::StrCat("model options: ", e.what()));
   }

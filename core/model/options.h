@@ -40,6 +40,18 @@ struct MotionPriorOptions {
   int64_t num_betas = 8;
   // Fixed segmentation (ablation): every primitive covers 1/m of the clip.
   bool fixed_segmentation = false;
+  // Encoder time (issue 13). With `query_time` each query token i also carries
+  // its segment centre (i + 1/2) / m through the frames' time embedding, so a
+  // primitive need not discover which part of the clip it summarizes (learned
+  // queries alone came out alike: cosine 0.70 between the primitives' means).
+  // The frames' sinusoidal time encoding spans `time_min_cycles` ..
+  // `time_max_cycles` cycles per clip: 100 frames resolve at most 50, and at
+  // a whole number of cycles tau = 0 and tau = 1 coincide, hence 0.5 .. 50.
+  // Checkpoints written before these fields existed load with the values they
+  // were trained with (no query time, 1 .. 1000 cycles).
+  bool query_time = true;
+  double time_min_cycles = 0.5;
+  double time_max_cycles = 50.0;
 
   // OK when every field is in range; otherwise names the field.
   absl::Status Validate() const;

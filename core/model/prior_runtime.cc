@@ -8,6 +8,9 @@
 #include "absl/strings/str_cat.h"
 #include "core/body/smpl_skeleton.h"
 #include "core/model/joint_rig.h"
+#include "core/model/latent_refinement.h"
+#include "core/model/losses.h"
+#include "core/model/motion_prior.h"
 #include "core/model/motion_batch.h"
 #include "core/model/vertical_turn.h"
 #include "core/util/status_macros.h"
@@ -73,6 +76,56 @@ int64_t MotionPriorRuntime::latent_dim() const { return metadata().options.laten
 absl::StatusOr<Latents> MotionPriorRuntime::Encode(const motion::BodyMotion& motion) const {
   MP_ASSIGN_OR_RETURN(std::vector<Latents> latents, EncodeBatch({&motion}));
   return std::move(latents[0]);
+}
+
+absl::StatusOr<Latents> MotionPriorRuntime::Encode(const motion::BodyMotion& motion, const EncodeOptions& options,
+                                                   EncodeReport* report) const {
+  MP_ASSIGN_OR_RETURN(Latents latents, Encode(motion));
+  EncodeReport local;
+  EncodeReport& r = report != nullptr ? *report : local;
+  r = EncodeReport();
+  RefinementOptions refinement;
+  refinement.max_iterations = options.refine_iterations;
+  refinement.max_milliseconds = options.refine_milliseconds;
+  refinement.learning_rate = options.refine_learning_rate;
+  MP_RETURN_IF_ERROR(refinement.Validate());
+  if (options.refine_iterations == 0) {
+    r.stop_reason = "no budget";
+    return latents;
+  }
+  // Long motions refine on kRefineFrames evenly spaced frames (first and
+  // last kept, so the clip's time span, and so tau, is unchanged): the cost
+  // of a step is then bounded whatever the input's length.
+  motion::BodyMotion subset = motion;
+  if (motion.num_frames() > kRefineFrames) {
+    const at::Tensor index = at::linspace(0, motion.num_frames() - 1, kRefineFrames).round().to(at::kLong);
+    subset.rotations = motion.rotations.index_select(0, index);
+    subset.translation = motion.translation.index_select(0, index);
+    subset.timestamps = motion.timestamps.index_select(0, index);
+  }
+  MP_ASSIGN_OR_RETURN(MotionBatch batch, MakeMotionBatch({&subset}, metadata().options.num_betas));
+  MotionPriorImpl& prior = *state_->checkpoint.model;
+  RefinementSummary summary;
+  MP_ASSIGN_OR_RETURN(const at::Tensor z, RefineLatents(prior, batch, latents.mu.unsqueeze(0), refinement,
+                                                        &state_->body, &summary));
+  return CatchTorchErrors("Encode", [&]() -> absl::StatusOr<Latents> {
+    torch::NoGradGuard no_grad;
+    const torch::Tensor truth = BodyJoints(state_->body, batch.betas, batch.rotations, batch.translation);
+    auto mpjpe_mm = [&](const torch::Tensor& codes) {
+      const DecoderOutput d = prior.Decode(codes, batch.betas, batch.duration, batch.tau);
+      return 1000.0 *
+             (BodyJoints(state_->body, batch.betas, d.rotations, d.translation) - truth).norm(2, -1).mean().item<double>();
+    };
+    r.refine_iterations = summary.iterations;
+    r.stop_reason = summary.stop_reason;
+    r.loss_before = summary.initial_loss;
+    r.loss_after = summary.final_loss;
+    r.milliseconds = summary.milliseconds;
+    r.mpjpe_before_mm = mpjpe_mm(latents.mu.unsqueeze(0));
+    r.mpjpe_after_mm = mpjpe_mm(z);
+    latents.z = z[0].contiguous();
+    return latents;
+  });
 }
 
 absl::StatusOr<std::vector<Latents>> MotionPriorRuntime::EncodeBatch(

@@ -65,6 +65,28 @@ struct DecodedMotion {
   at::Tensor vertices;        // [T, V, 3] metres, when requested.
 };
 
+// Semi-amortized Encode (issue 13): the encoder's latents refined by steps of
+// the reconstruction loss of the motion through the decoder (RefineLatents;
+// latent_refinement.h). The zero budget is the plain encoder.
+// Frames of a motion a refining Encode fits (evenly spaced, ends kept).
+inline constexpr int64_t kRefineFrames = 256;
+
+struct EncodeOptions {
+  int64_t refine_iterations = 0;       // Most refinement steps (0 = none).
+  double refine_milliseconds = 0.0;    // Wall-time budget (0 = none).
+  double refine_learning_rate = 1e-2;  // Adam step on z.
+};
+
+// What a refining Encode did, and what it gained: the reconstruction of the
+// input frames before (encoder alone) and after refinement.
+struct EncodeReport {
+  int64_t refine_iterations = 0;
+  std::string stop_reason;  // "no budget", "iterations", "time"
+  double loss_before = 0.0, loss_after = 0.0;
+  double mpjpe_before_mm = 0.0, mpjpe_after_mm = 0.0;  // 22 body joints over the input frames
+  double milliseconds = 0.0;                           // refinement wall time
+};
+
 struct RuntimeOptions {
   std::string checkpoint;  // motionprior checkpoint (.ckpt)
   std::string body_model;  // SMPL-layout .npz the checkpoint was trained with
@@ -99,6 +121,10 @@ class MotionPriorRuntime {
   // `motion` must pass ValidateBodyMotion and have >= 2 frames over a positive
   // duration. Its betas are cut or zero-padded to the model's num_betas.
   absl::StatusOr<Latents> Encode(const motion::BodyMotion& motion) const;
+  // With refinement (options) and its report (optional). With a zero budget
+  // it gives Encode(motion)'s latents.
+  absl::StatusOr<Latents> Encode(const motion::BodyMotion& motion, const EncodeOptions& options,
+                                 EncodeReport* report) const;
   // Several motions in one forward pass (padding handles unequal lengths).
   absl::StatusOr<std::vector<Latents>> EncodeBatch(const std::vector<const motion::BodyMotion*>& motions) const;
 

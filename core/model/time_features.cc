@@ -7,12 +7,14 @@
 
 namespace motionprior::model {
 
-at::Tensor SinusoidalEncoding(const at::Tensor& tau, int64_t dim) {
+at::Tensor SinusoidalEncoding(const at::Tensor& tau, int64_t dim, double min_cycles, double max_cycles) {
   TORCH_CHECK_VALUE(dim > 0 && dim % 2 == 0, "sinusoidal encoding size must be even, got ", dim);
+  TORCH_CHECK_VALUE(min_cycles > 0 && max_cycles >= min_cycles, "sinusoidal encoding: bad cycle range ", min_cycles,
+                    " .. ", max_cycles);
   const int64_t half = dim / 2;
-  // 2*pi*f with f from 1 to 1000, geometric.
+  // 2*pi*f with f from min_cycles to max_cycles, geometric.
   const at::Tensor exponents = at::arange(half, tau.options()) / std::max<int64_t>(1, half - 1);
-  const at::Tensor freqs = 2.0 * M_PI * at::pow(1000.0, exponents);
+  const at::Tensor freqs = 2.0 * M_PI * min_cycles * at::pow(max_cycles / min_cycles, exponents);
   const at::Tensor angles = tau.unsqueeze(-1) * freqs;
   return at::cat({angles.sin(), angles.cos()}, -1);
 }

@@ -15,9 +15,11 @@
 
 namespace motionprior::model {
 
-// tau [...] -> [..., dim]; dim must be even. Frequencies span 1 .. 1000 cycles
-// per unit of tau, so 1/100 of a clip stays distinguishable.
-at::Tensor SinusoidalEncoding(const at::Tensor& tau, int64_t dim);
+// tau [...] -> [..., dim]; dim must be even. The dim / 2 frequencies are
+// spaced geometrically from `min_cycles` to `max_cycles` cycles per unit of
+// tau (defaults: 1 .. 1000, what the completion's encoder uses; the motion
+// encoder takes its range from MotionPriorOptions).
+at::Tensor SinusoidalEncoding(const at::Tensor& tau, int64_t dim, double min_cycles = 1.0, double max_cycles = 1000.0);
 
 // x [...] -> [..., 1 + 2n].
 at::Tensor FourierFeatures(const at::Tensor& x, int64_t num_frequencies);

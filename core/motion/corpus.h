@@ -11,7 +11,7 @@
 //   clip_start [C + 1] int64 (clip c is rows clip_start[c] .. clip_start[c+1])
 //   betas      [C, S] float32       fps [C] float64     split [C] int64
 //
-//   MP_ASSIGN_OR_RETURN(Corpus corpus, LoadCorpus("build/corpus_v1.npz"));
+//   MP_ASSIGN_OR_RETURN(Corpus corpus, LoadCorpus("build/corpus_v2.npz"));
 //   for (int64_t i : corpus.Indices(Split::kTrain)) Use(corpus.clips[i]);
 #ifndef MOTIONPRIOR_CORE_MOTION_CORPUS_H_
 #define MOTIONPRIOR_CORE_MOTION_CORPUS_H_

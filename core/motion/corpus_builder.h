@@ -37,8 +37,12 @@ struct CorpusBuildOptions {
   std::string joint_map_dir = DefaultJointMapDir();
   // Common frame rate of the corpus (SLERP resampling); 0 keeps native rates.
   double fps = 30.0;
-  // Subject keys ("dataset:subject") held out for validation / test.
-  std::vector<std::string> validation_subjects = {"HDM05:mm", "CMU:05"};
+  // Subject keys ("dataset:subject") held out for validation / test. Corpus
+  // v2 (docs/motion_data.md): one HDM05 actor (all 11 action classes), CMU 05
+  // (dance), 02 (washing, punching, running, jumping), 08 (walks) and two
+  // ReActIdle people: six subjects, every kind of action the corpus has.
+  std::vector<std::string> validation_subjects = {"HDM05:mm", "CMU:05",        "CMU:02",
+                                                  "CMU:08",   "ReActIdle:014", "ReActIdle:015"};
   std::vector<std::string> test_subjects = {};
   // Subject keys that must share a split ("CMU:60" with "CMU:61": one salsa take).
   std::vector<std::pair<std::string, std::string>> linked_subjects = {{"CMU:60", "CMU:61"}};

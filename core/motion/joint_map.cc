@@ -44,7 +44,7 @@ absl::StatusOr<JointMap> ParseJointMap(absl::string_view json_text, absl::string
   if (!j.contains("rig") || !j["rig"].is_string()) return MapError(source, "needs a \"rig\" string");
   map.rig = j["rig"].get<std::string>();
   static const char* kKnown[] = {"rig", "aliases", "units_to_metres", "trim_start_frames", "source_to_target_axes",
-                                 "flip_axis", "joints", "description", "notes"};
+                                 "flip_axis", "joint_translation_channels", "joints", "description", "notes"};
   for (auto it = j.begin(); it != j.end(); ++it) {
     bool known = false;
     for (const char* k : kKnown) known |= it.key() == k;
@@ -68,6 +68,13 @@ absl::StatusOr<JointMap> ParseJointMap(absl::string_view json_text, absl::string
       return MapError(source, "\"trim_start_frames\" must be a non-negative integer");
     }
     map.trim_start_frames = j["trim_start_frames"].get<int64_t>();
+  }
+  if (j.contains("joint_translation_channels")) {
+    const auto& v = j["joint_translation_channels"];
+    if (!v.is_string() || (v.get<std::string>() != "add" && v.get<std::string>() != "ignore")) {
+      return MapError(source, "\"joint_translation_channels\" must be \"add\" or \"ignore\"");
+    }
+    map.ignore_joint_translations = v.get<std::string>() == "ignore";
   }
   if (j.contains("source_to_target_axes")) {
     const auto& rows = j["source_to_target_axes"];

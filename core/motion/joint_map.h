@@ -16,6 +16,10 @@
 //     "flip_axis": [0,0,1],            // optional: axis of the 180-degree turn
 //                                      // when a source bone points opposite to
 //                                      // the T-pose (bone-local rigs)
+//     "joint_translation_channels": "add",  // optional: "add" position
+//                                      // channels of non-root joints to their
+//                                      // OFFSETs, or "ignore" them (rigs that
+//                                      // repeat the OFFSETs there)
 //     "joints": {"pelvis": "Hips", "left_hip": "LeftUpLeg", ...}
 //   }
 //
@@ -45,6 +49,8 @@ struct JointMap {
   int64_t trim_start_frames = 0;
   Eigen::Matrix3d source_to_target = Eigen::Matrix3d::Identity();
   Eigen::Vector3d flip_axis = Eigen::Vector3d::UnitZ();
+  // Drop the position channels of non-root joints (keep the OFFSETs).
+  bool ignore_joint_translations = false;
   // Per SMPL joint (24), the source joint name, or empty when unmapped.
   std::array<std::string, body::kSmplNumJoints> joints;
 };

@@ -154,10 +154,19 @@ std::array<Eigen::Vector3d, body::kSmplNumJoints> RetargetTarget::RestJoints(con
   return joints;
 }
 
-absl::StatusOr<BodyMotion> Retarget(const SkeletonMotion& m, const JointMap& map, const RetargetTarget& target,
+absl::StatusOr<BodyMotion> Retarget(const SkeletonMotion& input, const JointMap& map, const RetargetTarget& target,
                                     const RetargetOptions& options, RetargetSummary* summary) {
   MP_RETURN_IF_ERROR(options.Validate());
-  MP_RETURN_IF_ERROR(ValidateSkeletonMotion(m));
+  MP_RETURN_IF_ERROR(ValidateSkeletonMotion(input));
+  // Rigs whose non-root position channels only repeat the OFFSETs (ReActIdle)
+  // would get every bone twice as long if the channels were added.
+  const bool strip = map.ignore_joint_translations && !input.joint_translations.empty();
+  SkeletonMotion stripped;
+  if (strip) {
+    stripped = input;
+    stripped.joint_translations.clear();
+  }
+  const SkeletonMotion& m = strip ? stripped : input;
   const auto& smpl_names = body::SmplJointNames();
   const auto& smpl_parents = body::SmplParents();
 

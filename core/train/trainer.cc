@@ -2,8 +2,11 @@
 
 #include <torch/torch.h>
 
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 
@@ -12,6 +15,7 @@
 #include "core/model/checkpoint.h"
 #include "core/model/motion_batch.h"
 #include "core/model/motion_prior.h"
+#include "core/train/diagnostics.h"
 #include "core/train/evaluation.h"
 #include "core/util/status_macros.h"
 #include "core/util/torch_boundary.h"
@@ -57,6 +61,14 @@ absl::Status FitTranslationRange(model::MotionPriorImpl& prior, WindowSampler& s
   return absl::OkStatus();
 }
 
+// SplitMix64 of (seed, step): well-spread seeds for neighbouring steps.
+uint64_t StepSeed(uint64_t seed, int64_t step) {
+  uint64_t x = seed * 0x9E3779B97F4A7C15ull + static_cast<uint64_t>(step) + 1;
+  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
+  x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
+  return x ^ (x >> 31);
+}
+
 struct Metrics {
   double total = 0, rotation = 0, translation = 0, segment = 0, kl = 0, joints = 0;
   int64_t count = 0;
@@ -76,6 +88,12 @@ struct Metrics {
 
 absl::Status TrainOptions::Validate() const {
   if (steps < 1 || batch_size < 1) return absl::InvalidArgumentError("steps and batch_size must be >= 1");
+  if (warmup_steps < 0) return absl::InvalidArgumentError("warmup_steps must be >= 0");
+  for (const auto& [dataset, weight] : dataset_weights) {
+    if (!(weight >= 0 && std::isfinite(weight))) {
+      return absl::InvalidArgumentError(absl::StrCat("dataset weight of ", dataset, " must be >= 0, got ", weight));
+    }
+  }
   if (!(learning_rate > 0) || !(min_learning_rate > 0) || !(plateau_factor > 0 && plateau_factor < 1)) {
     return absl::InvalidArgumentError("learning rates must be positive and plateau_factor in (0, 1)");
   }
@@ -87,6 +105,40 @@ absl::Status TrainOptions::Validate() const {
   }
   if (output_dir.empty()) return absl::InvalidArgumentError("output_dir is required");
   return windows.Validate();
+}
+
+absl::StatusOr<std::map<std::string, double>> ParseDatasetWeights(const std::vector<std::string>& entries) {
+  std::map<std::string, double> weights;
+  for (const std::string& entry : entries) {
+    const size_t eq = entry.find('=');
+    char* end = nullptr;
+    const double weight = eq == std::string::npos ? -1 : std::strtod(entry.c_str() + eq + 1, &end);
+    if (eq == std::string::npos || eq == 0 || end == entry.c_str() + eq + 1 || *end != '\0' || !(weight >= 0) ||
+        !std::isfinite(weight)) {
+      return absl::InvalidArgumentError(absl::StrCat("dataset weight '", entry, "': expected DATASET=W with W >= 0"));
+    }
+    weights[entry.substr(0, eq)] = weight;
+  }
+  return weights;
+}
+
+std::vector<double> ClipWeights(const motion::Corpus& corpus, motion::Split split,
+                                const std::map<std::string, double>& dataset_weights) {
+  std::vector<double> weights;
+  for (int64_t i : corpus.Indices(split)) {
+    const auto it = dataset_weights.find(corpus.info[i].dataset);
+    weights.push_back(it == dataset_weights.end() ? 1.0 : it->second);
+  }
+  return weights;
+}
+
+double ScheduledLearningRate(const TrainOptions& options, int64_t step) {
+  if (step < options.warmup_steps) return options.learning_rate * (step + 1.0) / options.warmup_steps;
+  if (options.schedule == LearningRateSchedule::kPlateau) return options.learning_rate;
+  const double span = std::max<int64_t>(1, options.steps - options.warmup_steps);
+  const double progress = std::clamp((step - options.warmup_steps) / span, 0.0, 1.0);
+  return options.min_learning_rate +
+         (options.learning_rate - options.min_learning_rate) * 0.5 * (1.0 + std::cos(M_PI * progress));
 }
 
 std::string TrainSummary::BriefReport() const {
@@ -102,6 +154,16 @@ absl::StatusOr<TrainSummary> Train(const TrainOptions& options, const model::Mot
   MP_RETURN_IF_ERROR(options.Validate());
   MP_RETURN_IF_ERROR(model_options.Validate());
   const std::vector<motion::BodyMotion> train_clips = corpus.Clips(motion::Split::kTrain);
+  const std::vector<double> clip_weights = ClipWeights(corpus, motion::Split::kTrain, options.dataset_weights);
+  // The validation windows are drawn with the same weights, so they measure
+  // the mixture training optimizes.
+  const std::vector<double> validation_weights =
+      ClipWeights(corpus, motion::Split::kValidation, options.dataset_weights);
+  for (const auto* w : {&clip_weights, &validation_weights}) {
+    if (!w->empty() && *std::max_element(w->begin(), w->end()) <= 0) {
+      return absl::InvalidArgumentError("dataset weights leave no clip of a split to sample");
+    }
+  }
   const std::vector<motion::BodyMotion> validation_clips = corpus.Clips(motion::Split::kValidation);
   if (train_clips.empty()) return absl::FailedPreconditionError("the corpus has no training clips");
   if (validation_clips.empty()) return absl::FailedPreconditionError("the corpus has no validation clips");
@@ -112,7 +174,7 @@ absl::StatusOr<TrainSummary> Train(const TrainOptions& options, const model::Mot
 
   return CatchTorchErrors("Train", [&]() -> absl::StatusOr<TrainSummary> {
     torch::manual_seed(options.seed);
-    WindowSampler sampler(&train_clips, &body, options.windows, options.seed);
+    WindowSampler sampler(&train_clips, &body, options.windows, options.seed, clip_weights);
     model::MotionPrior prior(model_options);
     model::CheckpointMetadata metadata;
     metadata.model_version = options.model_version;
@@ -144,8 +206,6 @@ absl::StatusOr<TrainSummary> Train(const TrainOptions& options, const model::Mot
           best = best_loaded->metadata.validation_mpjpe_mm;
         }
       }
-      // Re-seed differently so a resumed run does not replay the same windows.
-      sampler.rng().seed(options.seed + static_cast<uint64_t>(summary.first_step));
       fprintf(stderr, "resuming %s at step %ld (lr %.2e)\n", last_path.c_str(), static_cast<long>(summary.first_step),
               LearningRate(*optimizer_holder));
     } else {
@@ -157,18 +217,9 @@ absl::StatusOr<TrainSummary> Train(const TrainOptions& options, const model::Mot
 
     torch::optim::Adam& optimizer = *optimizer_holder;
     // Fixed validation windows: same every evaluation, no augmentation.
-    std::vector<motion::BodyMotion> validation_windows;
-    {
-      WindowOptions fixed = options.windows;
-      fixed.max_speed_factor = 1.0;
-      fixed.random_rotation = false;
-      fixed.random_mirror = false;
-      WindowSampler validation_sampler(&validation_clips, &body, fixed, /*seed=*/12345);
-      for (int64_t i = 0; i < options.validation_windows; ++i) {
-        MP_ASSIGN_OR_RETURN(motion::BodyMotion w, validation_sampler.Sample());
-        validation_windows.push_back(std::move(w));
-      }
-    }
+    MP_ASSIGN_OR_RETURN(const std::vector<motion::BodyMotion> validation_windows,
+                        FixedWindows(validation_clips, body, options.windows, options.validation_windows,
+                                     /*seed=*/12345, validation_weights));
     auto validate = [&]() -> absl::StatusOr<double> {
       prior->eval();
       MP_ASSIGN_OR_RETURN(const MpjpeSums sums, WindowsMpjpe(*prior, body, validation_windows, /*batch_size=*/32));
@@ -197,6 +248,12 @@ absl::StatusOr<TrainSummary> Train(const TrainOptions& options, const model::Mot
         summary.stop_reason = "time budget spent";
         break;
       }
+      // Every step's randomness (windows, augmentation, z noise, dropout) is a
+      // function of (seed, step): a run resumed from last.ckpt takes exactly
+      // the steps an uninterrupted run would have taken.
+      const uint64_t step_seed = StepSeed(options.seed, step);
+      sampler.rng().seed(step_seed);
+      torch::manual_seed(step_seed);
       std::vector<motion::BodyMotion> windows;
       windows.reserve(options.batch_size);
       for (int64_t i = 0; i < options.batch_size; ++i) {
@@ -207,6 +264,9 @@ absl::StatusOr<TrainSummary> Train(const TrainOptions& options, const model::Mot
       for (const auto& w : windows) pointers.push_back(&w);
       MP_ASSIGN_OR_RETURN(model::MotionBatch batch, model::MakeMotionBatch(pointers, model_options.num_betas));
 
+      if (options.schedule == LearningRateSchedule::kCosine || step <= options.warmup_steps) {
+        SetLearningRate(optimizer, ScheduledLearningRate(options, step));
+      }
       model::LossWeights weights = options.loss;
       const bool use_joints = step >= static_cast<int64_t>(options.joints_3d_start * options.steps);
       weights.joints_3d = use_joints ? options.joints_3d_weight : 0.0;
@@ -239,7 +299,8 @@ absl::StatusOr<TrainSummary> Train(const TrainOptions& options, const model::Mot
           metadata.training_seconds = previous_seconds + Seconds(start);
           metadata.validation_mpjpe_mm = val_mpjpe;
           MP_RETURN_IF_ERROR(model::SaveCheckpoint(best_path, prior, metadata));
-        } else if (++evaluations_without_gain >= options.plateau_patience) {
+        } else if (options.schedule == LearningRateSchedule::kPlateau &&
+                   ++evaluations_without_gain >= options.plateau_patience) {
           const double lr = std::max(options.min_learning_rate, LearningRate(optimizer) * options.plateau_factor);
           SetLearningRate(optimizer, lr);
           evaluations_without_gain = 0;

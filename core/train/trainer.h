@@ -1,12 +1,15 @@
 // File: trainer.h
 //
 // Training of the motion prior (METHOD.md, "Losses"; paper values in
-// comments): Adam with a plateau schedule on the validation MPJPE, the
+// comments): Adam with a warm-up and a cosine decay (or a plateau schedule on
+// the validation MPJPE), the
 // lambda_3D schedule (0 for the first part of training, then on), random
 // 3-5 s windows of n frames at random timestamps with augmentation, a progress
 // line on stderr (loss terms, windows/s, ETA), metrics to CSV, checkpoints
 // (last.ckpt with optimizer state for resuming; best.ckpt by validation
-// MPJPE). Seeded: the same options and corpus give the same run.
+// MPJPE). Seeded: the same options and corpus give the same run, and every
+// step's randomness is a function of (seed, step), so a run resumed from
+// last.ckpt continues exactly as an uninterrupted one.
 //
 //   TrainOptions options;  options.output_dir = "runs/default";
 //   MP_ASSIGN_OR_RETURN(TrainSummary s, Train(options, model_options, corpus, body));
@@ -16,7 +19,9 @@
 
 #include <cstdint>
 #include <functional>
+#include <map>
 #include <string>
+#include <vector>
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
@@ -28,15 +33,27 @@
 
 namespace motionprior::train {
 
+enum class LearningRateSchedule {
+  // Linear warm-up, then a half cosine from `learning_rate` at the end of the
+  // warm-up to `min_learning_rate` at `steps`: a function of the step alone,
+  // so a resumed run follows the same curve.
+  kCosine,
+  // Linear warm-up, then divided by `plateau_factor` each time the validation
+  // MPJPE has not improved by 1 % for `plateau_patience` evaluations.
+  kPlateau,
+};
+
 struct TrainOptions {
   // Optimizer steps in total (a resumed run continues up to this count).
   int64_t steps = 20000;
   // Windows per step (paper: 16).
   int64_t batch_size = 16;
-  // Adam learning rate at the start (paper: 1e-4), divided by
-  // `plateau_factor` each time the validation MPJPE has not improved by 1% for
-  // `plateau_patience` evaluations, down to `min_learning_rate`.
-  double learning_rate = 2e-4;
+  // Adam's peak learning rate (paper: 1e-4; 1e-3 with warm-up learnt faster
+  // than 3e-4 here, but swings without a decay: issue 13).
+  double learning_rate = 1e-3;
+  LearningRateSchedule schedule = LearningRateSchedule::kCosine;
+  // Steps of linear warm-up from 0 to `learning_rate` (0 = none).
+  int64_t warmup_steps = 50;
   double plateau_factor = 0.1;
   int64_t plateau_patience = 6;
   double min_learning_rate = 1e-6;
@@ -48,6 +65,10 @@ struct TrainOptions {
   // Other loss weights (lambda_KL, lambda_reg, segment); joints_3d there is ignored.
   model::LossWeights loss;
   WindowOptions windows;
+  // Clips are drawn in proportion to their duration times the weight of their
+  // dataset (ClipInfo::dataset; absent = 1): e.g. {"ReActIdle", 0.25} keeps
+  // 47 minutes of standing idle from taking half of every batch.
+  std::map<std::string, double> dataset_weights;
   // Validation: fixed windows of the validation split, every `eval_every` steps.
   int64_t eval_every = 250;
   int64_t validation_windows = 96;
@@ -87,6 +108,19 @@ struct TrainSummary {
 
   std::string BriefReport() const;
 };
+
+// "DATASET=W" entries (W >= 0) -> TrainOptions::dataset_weights; errors name
+// the entry.
+absl::StatusOr<std::map<std::string, double>> ParseDatasetWeights(const std::vector<std::string>& entries);
+
+// The sampling weight of each clip of `split` (parallel to corpus.Clips(split)):
+// its dataset's weight, 1 where none is given.
+std::vector<double> ClipWeights(const motion::Corpus& corpus, motion::Split split,
+                                const std::map<std::string, double>& dataset_weights);
+
+// The learning rate of `schedule` at `step` (0-based) before any plateau
+// reduction; exposed for tests and the docs' plot.
+double ScheduledLearningRate(const TrainOptions& options, int64_t step);
 
 absl::StatusOr<TrainSummary> Train(const TrainOptions& options, const model::MotionPriorOptions& model_options,
                                    const motion::Corpus& corpus, const body::BodyModel& body);

@@ -56,11 +56,13 @@ motion::BodyMotion CutWindow(const motion::BodyMotion& clip, double start, doubl
 }
 
 WindowSampler::WindowSampler(const std::vector<motion::BodyMotion>* clips, const body::BodyModel* body,
-                             WindowOptions options, uint64_t seed)
+                             WindowOptions options, uint64_t seed, const std::vector<double>& clip_weights)
     : clips_(clips), options_(options), rng_(seed) {
   std::vector<double> durations;
-  for (const motion::BodyMotion& clip : *clips_) {
-    durations.push_back(std::max(clip.duration(), 1e-3));
+  for (size_t i = 0; i < clips_->size(); ++i) {
+    const motion::BodyMotion& clip = (*clips_)[i];
+    const double weight = i < clip_weights.size() ? clip_weights[i] : 1.0;
+    durations.push_back(std::max(clip.duration(), 1e-3) * weight);
     const int64_t s = std::min<int64_t>(clip.betas.size(0), body->num_betas());
     const at::Tensor betas = clip.betas.narrow(0, 0, s).to(at::kDouble).unsqueeze(0);
     pelvis_rest_.push_back(body->RestJoints(body->ShapedVertices(betas))[0][0].to(at::kFloat));

@@ -45,12 +45,13 @@ struct WindowOptions {
 class WindowSampler {
  public:
   // `clips` must outlive the sampler; `body` gives each clip's rest pelvis
-  // (needed to mirror and rotate the displacement).
+  // (needed to mirror and rotate the displacement). `clip_weights`, when
+  // given, multiplies each clip's probability (parallel to `clips`).
   WindowSampler(const std::vector<motion::BodyMotion>* clips, const body::BodyModel* body, WindowOptions options,
-                uint64_t seed);
+                uint64_t seed, const std::vector<double>& clip_weights = {});
 
   // One augmented window of a clip chosen with probability proportional to
-  // its duration.
+  // its duration times its weight.
   absl::StatusOr<motion::BodyMotion> Sample();
 
   std::mt19937_64& rng() { return rng_; }

@@ -2,11 +2,20 @@
 //
 // Process-wide settings every motionprior program that runs libtorch wants,
 // applied once at the top of main():
-// - OpenMP workers wait passively (OMP_WAIT_POLICY=passive). Spinning workers
-//   take the cores other threads need; on a loaded 2-core machine that made
-//   small tensor ops 100x slower. libgomp reads the variable when it loads,
-//   before main, so when it is unset the program re-executes itself with it
-//   set (once; an explicit value is respected).
+// - How idle OpenMP workers wait (OMP_WAIT_POLICY). Servers keep them passive:
+//   spinning workers take the cores the gRPC threads and other requests need,
+//   and on a loaded 2-core machine that made small tensor ops 100x slower.
+//   Training, evaluation and benchmarks own the machine while they run and
+//   want them active: every parallel op then starts without waking sleeping
+//   threads (training step 829 -> 742 ms, 2-thread Encode 6.5 -> 2.9 ms;
+//   issue 13). libgomp reads the variable when it loads, before main, so when
+//   it is unset the program re-executes itself with it set (once; an explicit
+//   value in the environment is respected).
+// - Denormal floats are flushed to zero (FTZ/DAZ). The decoder's Gaussian
+//   masks exp(-u^2) and their gradients underflow into denormals in ~4 % of
+//   entries, and matrix products over such data run ~6x slower (training step
+//   849 -> 508 ms). Values below 1.2e-38 change nothing the model computes.
+//   Set before any worker thread starts, so every thread inherits it.
 // - glibc malloc keeps freed memory instead of returning it to the OS, and
 //   serves large tensors from the heap rather than fresh mmaps: page faults on
 //   freshly mapped 100 MB tensors cost as much as the arithmetic
@@ -17,8 +26,13 @@
 
 namespace motionprior {
 
+enum class WorkerWait {
+  kPassive,  // Servers and anything sharing the cores with other work.
+  kActive,   // Offline programs that own the cores (training, evaluation, benchmarks).
+};
+
 // `threads` <= 0 keeps libtorch's default. May not return (re-exec).
-void ConfigureProcess(int argc, char** argv, int threads);
+void ConfigureProcess(int argc, char** argv, int threads, WorkerWait wait = WorkerWait::kPassive);
 
 }  // namespace motionprior
 

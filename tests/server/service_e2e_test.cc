@@ -215,6 +215,45 @@ TEST_F(ServiceTest, EncodeDecodeRoundTripMatchesCore) {
   EXPECT_TRUE(decoded->vertices_m.values.empty());
 }
 
+TEST_F(ServiceTest, EncodeWithRefinementMatchesCoreAndReportsItsGain) {
+  auto client = NewClient();
+  const motion::BodyMotion m = testing::MakeTestMotion(60, 30.0, 12);
+  absl::StatusOr<cl::EncodeResult> refined = client->Encode(ToSequence(m), cl::EncodeRefinement{15, 0});
+  ASSERT_TRUE(refined.ok()) << refined.status();
+  const cl::EncodeReport& r = refined->report;
+  EXPECT_EQ(r.refine_iterations, 15);
+  EXPECT_EQ(r.stop_reason, "iterations");
+  EXPECT_LT(r.loss_after, r.loss_before);
+  EXPECT_LT(r.mpjpe_after_mm, r.mpjpe_before_mm);
+  EXPECT_GT(r.refine_milliseconds, 0);
+  model::EncodeReport core_report;
+  absl::StatusOr<model::Latents> expected = reference_->Encode(m, {.refine_iterations = 15}, &core_report);
+  ASSERT_TRUE(expected.ok()) << expected.status();
+  EXPECT_LT(MaxAbsDiff(ToTensor(refined->latents.z), expected->z), 1e-4);
+  EXPECT_LT(MaxAbsDiff(ToTensor(refined->latents.mu), expected->mu), 1e-5) << "mu stays the encoder's";
+  EXPECT_GT(MaxAbsDiff(ToTensor(refined->latents.z), expected->mu), 1e-4) << "z moved";
+  EXPECT_NEAR(r.mpjpe_after_mm, core_report.mpjpe_after_mm, 1e-2);
+
+  // A zero budget (and the server's default of 0) is the plain encoder; so is the old call.
+  absl::StatusOr<cl::EncodeResult> plain = client->Encode(ToSequence(m), cl::EncodeRefinement{});
+  ASSERT_TRUE(plain.ok()) << plain.status();
+  EXPECT_EQ(plain->report.refine_iterations, 0);
+  EXPECT_EQ(plain->report.stop_reason, "no budget");
+  EXPECT_LT(MaxAbsDiff(ToTensor(plain->latents.z), expected->mu), 1e-5);
+
+  // A time budget stops the refinement early, and so does the call's deadline.
+  absl::StatusOr<cl::EncodeResult> timed = client->Encode(ToSequence(m), cl::EncodeRefinement{1000, 40});
+  ASSERT_TRUE(timed.ok()) << timed.status();
+  EXPECT_EQ(timed->report.stop_reason, "time");
+  EXPECT_LT(timed->report.refine_iterations, 1000);
+  EXPECT_LT(timed->report.refine_milliseconds, 40 + 500);
+  cl::CallOptions call;
+  call.timeout_s = 0.5;
+  absl::StatusOr<cl::EncodeResult> bounded = client->Encode(ToSequence(m), cl::EncodeRefinement{1000, 0}, call);
+  ASSERT_TRUE(bounded.ok()) << "the refinement must end before the deadline: " << bounded.status();
+  EXPECT_EQ(bounded->report.stop_reason, "time");
+}
+
 TEST_F(ServiceTest, EncodeAcceptsAxisAngleAndMatrices) {
   auto client = NewClient();
   const motion::BodyMotion m = testing::MakeTestMotion(45, 30.0, 12);
@@ -496,6 +535,21 @@ TEST_F(BadInputTest, EncodeEnforcesLimits) {
   EXPECT_EQ(s.code(), absl::StatusCode::kResourceExhausted) << s;
 }
 
+TEST_F(BadInputTest, EncodeRejectsBadRefinementBudgetsNamingTheField) {
+  auto client = NewClient();
+  const cl::PoseSequence good = ToSequence(testing::MakeTestMotion(30, 30.0, 7));
+  Expect(client->Encode(good, cl::EncodeRefinement{-1, 0}).status(),
+         {"negative steps", absl::StatusCode::kInvalidArgument, "refinement.max_iterations"});
+  Expect(client->Encode(good, cl::EncodeRefinement{limits_.max_refine_iterations + 1, 0}).status(),
+         {"too many steps", absl::StatusCode::kResourceExhausted, "limits.max_refine_iterations"});
+  Expect(client->Encode(good, cl::EncodeRefinement{5, -3}).status(),
+         {"negative time", absl::StatusCode::kInvalidArgument, "refinement.max_milliseconds"});
+  Expect(client->Encode(good, cl::EncodeRefinement{5, NAN}).status(),
+         {"NaN time", absl::StatusCode::kInvalidArgument, "refinement.max_milliseconds"});
+  Expect(client->Encode(good, cl::EncodeRefinement{5, limits_.max_refine_milliseconds * 2}).status(),
+         {"too long", absl::StatusCode::kResourceExhausted, "limits.max_refine_milliseconds"});
+}
+
 TEST_F(BadInputTest, DecodeRejectsBadLatentsAndTimestamps) {
   auto client = NewClient();
   absl::StatusOr<cl::Latents> good = client->Encode(ToSequence(testing::MakeTestMotion(30, 30.0, 5)));
@@ -555,7 +609,9 @@ TEST_F(BadInputTest, ExpiredDeadlineIsDeadlineExceeded) {
   auto client = NewClient();
   cl::CallOptions call;
   call.timeout_s = 1e-6;
-  absl::Status s = client->Encode(ToSequence(testing::MakeTestMotion(30, 30.0, 6)), call).status();
+  // gRPC keeps deadlines to the millisecond, and a warm channel answers a
+  // 30-frame Encode within one: a 1,500-frame Encode takes longer than that.
+  absl::Status s = client->Encode(ToSequence(testing::MakeTestMotion(1500, 30.0, 6)), call).status();
   EXPECT_EQ(s.code(), absl::StatusCode::kDeadlineExceeded) << s;
 }
 

@@ -36,6 +36,48 @@ TEST(MotionPriorTest, OptionsValidateAndRoundTripThroughJson) {
   EXPECT_FALSE(MotionPriorOptions::FromJson("{\"num_primitives\": 2}").ok());
 }
 
+TEST(MotionPriorTest, OptionsWithoutTheEncoderTimeFieldsAreThoseOfOlderCheckpoints) {
+  // A checkpoint written before issue 13 has no query_time / time_*_cycles:
+  // it loads with what it was trained with.
+  std::string json = TinyOptions().ToJson();
+  for (const char* key : {"query_time", "time_min_cycles", "time_max_cycles"}) {
+    const size_t at = json.find(std::string("\"") + key + "\"");
+    ASSERT_NE(at, std::string::npos) << key;
+    const size_t end = json.find_first_of(",}", at);
+    json.erase(at, end - at + (json[end] == ',' ? 1 : 0));
+  }
+  if (json[json.size() - 2] == ',') json.erase(json.size() - 2, 1);
+  auto old = MotionPriorOptions::FromJson(json);
+  ASSERT_TRUE(old.ok()) << old.status() << " " << json;
+  EXPECT_FALSE(old->query_time);
+  EXPECT_EQ(old->time_min_cycles, 1.0);
+  EXPECT_EQ(old->time_max_cycles, 1000.0);
+  const MotionPriorOptions current;
+  EXPECT_TRUE(current.query_time);
+  EXPECT_EQ(current.time_max_cycles, 50.0);
+  MotionPriorOptions bad = TinyOptions();
+  bad.time_min_cycles = 0;
+  EXPECT_NE(bad.Validate().ToString().find("time_min_cycles"), std::string::npos);
+}
+
+TEST(MotionPriorTest, QueryTimeGivesThePrimitivesDistinctStarts) {
+  // With the same weights, the query tokens' segment centres are the only
+  // difference between the two encoders.
+  torch::manual_seed(3);
+  MotionPriorOptions with = TinyOptions(), without = TinyOptions();
+  without.query_time = false;
+  MotionPrior a(with), b(without);
+  torch::NoGradGuard no_grad;
+  auto pa = a->named_parameters(), pb = b->named_parameters();
+  for (const auto& item : pa) pb[item.key()].copy_(item.value());
+  for (const auto& item : a->named_buffers()) b->named_buffers()[item.key()].copy_(item.value());
+  a->eval();
+  b->eval();
+  const MotionBatch batch = Batch({testing::SyntheticMotion(30, 15.0, 4)});
+  const torch::Tensor mu_a = a->Encode(batch).mu, mu_b = b->Encode(batch).mu;
+  EXPECT_GT((mu_a - mu_b).abs().max().item<double>(), 1e-4);
+}
+
 TEST(MotionPriorTest, OutputShapesForAnyNumberOfFrames) {
   torch::manual_seed(0);
   MotionPrior prior(TinyOptions());

@@ -58,7 +58,8 @@ TEST_F(RealDataTest, EveryRigRetargetsWithinGoals) {
        {Case{"cmu_mb/02_01.bvh.gz", "cmu_mb", 0}, Case{"cmu_daz/60_01.bvh.gz", "cmu_daz", 60},
         Case{"cmu_daz2/02_02.bvh.gz", "cmu_daz2", 0}, Case{"cmu_iclone_cc/01_08.bvh.gz", "cmu_iclone_cc", 0},
         Case{"cmu_iclone_cc/02_01.bvh.gz", "cmu_iclone_cc", 0},
-        Case{"hdm05/amc/HDM_bd_lieDownFloor_001_120.amc.gz", "hdm05", 0}}) {
+        Case{"hdm05/amc/HDM_bd_lieDownFloor_001_120.amc.gz", "hdm05", 0},
+        Case{"cmu_asf/amc/03_03.amc.gz", "cmu_asf", 120}, Case{"reactidle/002_genuine.bvh.gz", "reactidle", 24}}) {
     SCOPED_TRACE(c.file);
     ClipRequest request{shared + "/mocap/" + c.file, MotionFormat::kAuto, c.rig, c.fps, ""};
     RetargetSummary summary;
@@ -76,6 +77,10 @@ TEST_F(RealDataTest, EveryRigRetargetsWithinGoals) {
     ASSERT_TRUE(posed.ok()) << posed.status();
     const double lowest = posed->joints[0].narrow(1, body::kLeftAnkle, 2).select(2, 1).min().item<double>();
     EXPECT_LT(std::abs(lowest), 0.2) << "lowest ankle at " << lowest << " m";
+    // Every performer's legs are 0.6-1.05 m (ReActIdle: 0.67; ReActIdle's position channels
+    // repeat its OFFSETs: added, they would double every bone).
+    EXPECT_GT(summary.source_leg_length, 0.6);
+    EXPECT_LT(summary.source_leg_length, 1.05);
   }
 }
 

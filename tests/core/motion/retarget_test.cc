@@ -104,6 +104,43 @@ TEST(RetargetTest, UnmappedJointsStayAtRest) {
   EXPECT_LT(summary.MaxDegrees(), 0.01);
 }
 
+TEST(RetargetTest, PositionChannelsThatRepeatTheOffsetsCanBeIgnored) {
+  // ReActIdle's BVH gives every joint position channels equal to its OFFSET:
+  // added to the offsets they double every bone; its joint map ignores them.
+  const body::BodyModel model = BoxModel();
+  auto target = RetargetTarget::FromBodyModel(model);
+  ASSERT_TRUE(target.ok()) << target.status();
+  BodyMotion motion = RandomMotion(20, 30.0, 4, 7, 0.6);
+  motion.betas.zero_();
+  SkeletonMotion skeleton = ExportedSkeleton(model, motion);
+  skeleton.joint_translations.clear();
+  for (int64_t f = 0; f < skeleton.num_frames; ++f) {
+    for (int64_t j = 0; j < skeleton.num_joints(); ++j) {
+      skeleton.joint_translations.push_back(j == 0 ? Eigen::Vector3d::Zero() : skeleton.offsets[j]);
+    }
+  }
+  RetargetOptions options;
+  options.fit_betas = false;
+  std::string json = IdentityMapJson();
+  auto added = ParseJointMap(json, "add.json");
+  json.insert(1, "\"joint_translation_channels\": \"ignore\", ");
+  auto ignored = ParseJointMap(json, "ignore.json");
+  ASSERT_TRUE(added.ok() && ignored.ok()) << ignored.status();
+  EXPECT_TRUE(ignored->ignore_joint_translations);
+  RetargetSummary doubled, plain;
+  ASSERT_TRUE(Retarget(skeleton, *added, *target, options, &doubled).ok());
+  auto back = Retarget(skeleton, *ignored, *target, options, &plain);
+  ASSERT_TRUE(back.ok()) << back.status();
+  EXPECT_NEAR(doubled.source_leg_length, 2 * plain.source_leg_length, 1e-3 * plain.source_leg_length);
+  EXPECT_NEAR(plain.translation_scale, 1.0, 1e-6);
+  EXPECT_LT(MaxRotationDifferenceDegrees(motion, *back), 0.05);
+
+  auto bad = ParseJointMap(R"({"rig": "x", "joint_translation_channels": "keep", "joints": {"pelvis": "P"}})", "e.json");
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(std::string(bad.status().message()).find("e.json: \"joint_translation_channels\""), std::string::npos)
+      << bad.status();
+}
+
 TEST(JointMapTest, ParseErrorsNameTheFileAndKey) {
   EXPECT_NE(std::string(ParseJointMap("{", "a.json").status().message()).find("a.json: not valid JSON"),
             std::string::npos);
@@ -120,12 +157,14 @@ TEST(JointMapTest, ParseErrorsNameTheFileAndKey) {
 TEST(JointMapTest, ShippedMapsLoadAndAliasesResolve) {
   auto library = JointMapLibrary::Load(DefaultJointMapDir());
   ASSERT_TRUE(library.ok()) << library.status();
-  for (const char* rig : {"cmu_mb", "cmu_daz", "cmu_daz2", "cmu_iclone_cc", "hdm05"}) {
+  for (const char* rig : {"cmu_mb", "cmu_daz", "cmu_daz2", "cmu_iclone_cc", "hdm05", "cmu_asf", "reactidle"}) {
     auto map = library->Find(rig);
     ASSERT_TRUE(map.ok()) << map.status();
     EXPECT_FALSE((*map)->joints[body::kPelvis].empty());
   }
   EXPECT_EQ((*library->Find("cmu_daz2"))->trim_start_frames, 10);
+  EXPECT_TRUE((*library->Find("reactidle"))->ignore_joint_translations);
+  EXPECT_FALSE((*library->Find("cmu_mb"))->ignore_joint_translations);
   EXPECT_FALSE(library->Find("unknown_rig").ok());
 }
 

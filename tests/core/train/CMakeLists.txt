@@ -1,0 +1,1 @@
+motionprior_add_test(train_test SOURCES trainer_test.cc diagnostics_test.cc LIBS motionprior_train)

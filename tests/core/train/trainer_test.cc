@@ -1,0 +1,161 @@
+// Training: the learning-rate schedule, per-dataset sampling weights, and a
+// resumed run that continues exactly as an uninterrupted one (tiny model,
+// synthetic clips, the box body model).
+#include "core/train/trainer.h"
+
+#include <gtest/gtest.h>
+#include <torch/torch.h>
+
+#include <set>
+
+#include "core/model/checkpoint.h"
+#include "tests/core/model/synthetic_motion.h"
+#include "tests/core/model/tiny_options.h"
+#include "tests/support/test_support.h"
+
+namespace motionprior::train {
+namespace {
+
+motion::Corpus TinyCorpus() {
+  motion::Corpus corpus;
+  for (int i = 0; i < 4; ++i) {
+    corpus.clips.push_back(testing::SyntheticMotion(120, 20.0, 30 + i));
+    motion::ClipInfo info;
+    info.name = corpus.clips.back().name;
+    info.dataset = i == 1 ? "Idle" : "Synthetic";
+    info.subject = std::to_string(i);
+    info.split = i == 3 ? motion::Split::kValidation : motion::Split::kTrain;
+    corpus.info.push_back(info);
+  }
+  return corpus;
+}
+
+body::BodyModel Box() {
+  auto body = body::BodyModel::Create(testing::MakeBoxBodyModelData(), "box");
+  EXPECT_TRUE(body.ok()) << body.status();
+  return *body;
+}
+
+TrainOptions TinyTraining(const std::string& dir) {
+  TrainOptions o;
+  o.output_dir = dir;
+  o.steps = 6;
+  o.batch_size = 2;
+  o.warmup_steps = 2;
+  o.learning_rate = 1e-3;
+  o.joints_3d_start = 0.5;
+  o.windows.frames = 20;
+  o.windows.min_seconds = 2.0;
+  o.windows.max_seconds = 3.0;
+  o.windows.betas_noise = 0.1;
+  o.eval_every = 3;
+  o.checkpoint_every = 3;
+  o.validation_windows = 2;
+  o.show_progress = false;
+  return o;
+}
+
+TEST(ScheduleTest, WarmsUpLinearlyThenFollowsAHalfCosineToTheFloor) {
+  TrainOptions o;
+  o.steps = 1050;
+  o.warmup_steps = 50;
+  o.learning_rate = 1e-3;
+  o.min_learning_rate = 1e-5;
+  EXPECT_NEAR(ScheduledLearningRate(o, 0), 1e-3 / 50, 1e-12);
+  EXPECT_NEAR(ScheduledLearningRate(o, 24), 1e-3 / 2, 1e-12);
+  EXPECT_NEAR(ScheduledLearningRate(o, 50), 1e-3, 1e-12);
+  EXPECT_NEAR(ScheduledLearningRate(o, 550), (1e-3 + 1e-5) / 2, 1e-9);
+  EXPECT_NEAR(ScheduledLearningRate(o, 1050), 1e-5, 1e-12);
+  for (int64_t s = 51; s < 1050; s += 50) EXPECT_LT(ScheduledLearningRate(o, s), ScheduledLearningRate(o, s - 1));
+  o.schedule = LearningRateSchedule::kPlateau;
+  EXPECT_NEAR(ScheduledLearningRate(o, 800), 1e-3, 1e-12);
+}
+
+TEST(DatasetWeightsTest, ParseAndApplyPerClip) {
+  auto parsed = ParseDatasetWeights({"Idle=0.25", "CMU=1"});
+  ASSERT_TRUE(parsed.ok()) << parsed.status();
+  EXPECT_DOUBLE_EQ(parsed->at("Idle"), 0.25);
+  for (const char* bad : {"Idle", "=1", "Idle=-1", "Idle=x", "Idle=", "Idle=nan"}) {
+    auto r = ParseDatasetWeights({bad});
+    EXPECT_FALSE(r.ok()) << bad;
+    EXPECT_NE(std::string(r.status().message()).find(bad), std::string::npos) << r.status();
+  }
+  const motion::Corpus corpus = TinyCorpus();
+  const std::vector<double> w = ClipWeights(corpus, motion::Split::kTrain, {{"Idle", 0.0}});
+  EXPECT_EQ(w, (std::vector<double>{1.0, 0.0, 1.0}));
+
+  // A weight of 0 keeps a clip out of training windows altogether.
+  const body::BodyModel body = Box();
+  const std::vector<motion::BodyMotion> clips = corpus.Clips(motion::Split::kTrain);
+  WindowOptions options;
+  options.min_seconds = 2.0;
+  options.max_seconds = 3.0;
+  WindowSampler sampler(&clips, &body, options, /*seed=*/3, w);
+  std::set<std::string> seen;
+  for (int i = 0; i < 60; ++i) {
+    auto window = sampler.Sample();
+    ASSERT_TRUE(window.ok()) << window.status();
+    seen.insert(window->name);
+  }
+  EXPECT_EQ(seen.count(clips[1].name), 0u);
+  EXPECT_EQ(seen.size(), 2u);
+}
+
+TEST(TrainTest, AResumedRunTakesTheStepsAnUninterruptedRunTakes) {
+  const motion::Corpus corpus = TinyCorpus();
+  const body::BodyModel body = Box();
+  const model::MotionPriorOptions model_options = testing::TinyModelOptions();
+  testing::TempDir straight_dir, resumed_dir;
+
+  auto straight = Train(TinyTraining(straight_dir.path()), model_options, corpus, body);
+  ASSERT_TRUE(straight.ok()) << straight.status();
+  EXPECT_EQ(straight->steps_done, 6);
+
+  // Interrupted after 4 steps (between checkpoints), then the same command again.
+  TrainOptions interrupted = TinyTraining(resumed_dir.path());
+  int polls = 0;
+  interrupted.should_stop = [&polls] { return polls++ == 4; };
+  auto first = Train(interrupted, model_options, corpus, body);
+  ASSERT_TRUE(first.ok()) << first.status();
+  EXPECT_EQ(first->steps_done, 4);
+  EXPECT_EQ(first->stop_reason, "interrupted");
+  auto second = Train(TinyTraining(resumed_dir.path()), model_options, corpus, body);
+  ASSERT_TRUE(second.ok()) << second.status();
+  EXPECT_EQ(second->first_step, 4);
+  EXPECT_EQ(second->steps_done, 6);
+
+  auto a = model::LoadCheckpoint(straight_dir.File("last.ckpt"));
+  auto b = model::LoadCheckpoint(resumed_dir.File("last.ckpt"));
+  ASSERT_TRUE(a.ok() && b.ok());
+  EXPECT_EQ(a->metadata.step, b->metadata.step);
+  const auto pa = a->model->named_parameters(), pb = b->model->named_parameters();
+  ASSERT_EQ(pa.size(), pb.size());
+  double largest = 0, moved = 0;
+  torch::manual_seed(0);
+  model::MotionPrior fresh(model_options);
+  for (const auto& item : pa) {
+    largest = std::max(largest, (item.value() - pb[item.key()]).abs().max().item<double>());
+    moved = std::max(moved, (item.value() - fresh->named_parameters()[item.key()]).abs().max().item<double>());
+  }
+  EXPECT_LT(largest, 1e-6) << "the resumed run diverged from the uninterrupted one";
+  EXPECT_GT(moved, 1e-4) << "training changed nothing, so the comparison says nothing";
+}
+
+TEST(TrainTest, BadOptionsAreRefusedNamingTheField) {
+  const motion::Corpus corpus = TinyCorpus();
+  const body::BodyModel body = Box();
+  testing::TempDir dir;
+  TrainOptions o = TinyTraining(dir.path());
+  o.warmup_steps = -1;
+  auto r = Train(o, testing::TinyModelOptions(), corpus, body);
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(std::string(r.status().message()).find("warmup_steps"), std::string::npos);
+  o = TinyTraining(dir.path());
+  o.dataset_weights = {{"Synthetic", 0.0}, {"Idle", 0.0}};
+  r = Train(o, testing::TinyModelOptions(), corpus, body);
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(std::string(r.status().message()).find("dataset weights"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace motionprior::train
