@@ -70,8 +70,10 @@ const motionprior::body::BodyModel& Body() {
   return body;
 }
 
+// Args: configuration, sparse pairs (0: dense; 1: blend weight >= 1e-4, as training).
 void BM_TrainStep(benchmark::State& state) {
   torch::manual_seed(0);
+  const double negligible = state.range(1) ? 1e-4 : 0.0;
   motionprior::model::MotionPrior prior(Config(state.range(0)));
   torch::optim::Adam adam(prior->parameters(), torch::optim::AdamOptions(1e-4));
   const auto batch = RandomBatch(16, 100);
@@ -80,13 +82,13 @@ void BM_TrainStep(benchmark::State& state) {
   for (auto _ : state) {
     const auto enc = prior->Encode(batch);
     const auto z = enc.mu + torch::randn_like(enc.mu) * enc.log_sigma.exp();
-    const auto dec = prior->Decode(z, batch.betas, batch.duration, batch.tau);
+    const auto dec = prior->Decode(z, batch.betas, batch.duration, batch.tau, negligible);
     const auto terms = motionprior::model::ComputeLosses(*prior, batch, enc, dec, weights, &Body());
     adam.zero_grad();
     terms.total.backward();
     adam.step();
   }
-  state.SetLabel(ConfigName(state.range(0)) + ", batch 16 x 100 frames");
+  state.SetLabel(ConfigName(state.range(0)) + ", batch 16 x 100 frames" + (negligible > 0 ? ", sparse pairs" : ", dense"));
 }
 
 void BM_Encode(benchmark::State& state) {
@@ -177,7 +179,7 @@ void BM_RuntimeEncodeRefined(benchmark::State& state) {
   state.SetLabel(label);
 }
 
-BENCHMARK(BM_TrainStep)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(3.0);
+BENCHMARK(BM_TrainStep)->Args({0, 0})->Args({0, 1})->Args({1, 0})->Args({1, 1})->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(3.0);
 BENCHMARK(BM_Encode)->Args({0, 100})->Args({1, 100})->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_Decode)->Args({0, 30})->Args({1, 30})->Args({1, 1000})->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_RuntimeEncodeRefined)->Arg(0)->Arg(10)->Arg(25)->Arg(50)->Unit(benchmark::kMillisecond)->UseRealTime();

@@ -58,8 +58,10 @@ int main(int argc, char** argv) {
                "instead of the duration sweep: MPJPE of the encoder alone, refined, and the decoder's bound on fixed "
                "3-5 s windows of each --diagnose-split");
   app.add_option("--diagnose-windows", diagnostic_windows, "fixed windows per split")->capture_default_str();
-  app.add_option("--diagnose-split", diagnostic_splits, "splits to diagnose")->capture_default_str();
-  app.add_option("--refine", diagnostic.refine_iterations, "refinement budgets (steps) to report")
+  app.add_option("--diagnose-split", diagnostic_splits, "splits to diagnose, e.g. train,validation")
+      ->delimiter(',')->capture_default_str();
+  app.add_option("--refine", diagnostic.refine_iterations, "refinement budgets (steps) to report, e.g. 10,50")
+      ->delimiter(',')
       ->capture_default_str();
   app.add_option("--bound-iterations", diagnostic.bound_max_iterations,
                  "most refinement steps of the decoder's bound (0: no bound row)")

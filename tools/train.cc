@@ -36,6 +36,9 @@ int main(int argc, char** argv) {
   app.add_option("--out", options.output_dir, "folder for checkpoints and metrics.csv")->capture_default_str();
   app.add_option("--steps", options.steps, "optimizer steps in total")->capture_default_str();
   app.add_option("--batch", options.batch_size, "windows per step")->capture_default_str();
+  app.add_option("--sparse-pairs", options.negligible_blend_weight,
+                 "decode only primitive-timestamp pairs with at least this blend weight (0: all pairs)")
+      ->capture_default_str();
   app.add_option("--lr", options.learning_rate, "peak Adam learning rate (after the warm-up)")->capture_default_str();
   app.add_option("--min-lr", options.min_learning_rate, "learning rate at the end of the cosine, or the plateau floor")
       ->capture_default_str();

@@ -2,6 +2,8 @@
 
 #include <torch/torch.h>
 
+#include <limits>
+
 #include "core/geometry/rotations.h"
 #include "core/model/motion_batch.h"
 #include "core/model/time_features.h"
@@ -53,7 +55,7 @@ std::pair<torch::Tensor, torch::Tensor> MotionDecoderImpl::Segment(const torch::
 DecoderOutput MotionDecoderImpl::forward(const torch::Tensor& z, const torch::Tensor& betas,
                                          const torch::Tensor& log_duration, const torch::Tensor& tau,
                                          const torch::Tensor& translation_centre,
-                                         const torch::Tensor& translation_scale) {
+                                         const torch::Tensor& translation_scale, double negligible_weight) {
   const int64_t batch = z.size(0), m = options.num_primitives, n = tau.size(1);
   const torch::Tensor conditioning =
       torch::cat({z, betas.unsqueeze(1).expand({batch, m, betas.size(-1)}),
@@ -72,9 +74,29 @@ DecoderOutput MotionDecoderImpl::forward(const torch::Tensor& z, const torch::Te
   const torch::Tensor time_features = torch::cat({FourierFeatures(t.expand({batch, m, n}), options.num_frequencies),
                                                   FourierFeatures(local, options.num_frequencies)},
                                                  -1);  // [B, m, n, F]
-  torch::Tensor h = torch::gelu(motion_code_(conditioning).unsqueeze(2) + motion_time_(time_features));
-  for (const auto& layer : *motion_hidden_) h = torch::gelu(layer->as<torch::nn::Linear>()->forward(h));
-  const torch::Tensor out = motion_out_(h);  // [B, m, n, 123]
+  auto motion_mlp = [&](torch::Tensor h) {
+    h = torch::gelu(h);
+    for (const auto& layer : *motion_hidden_) h = torch::gelu(layer->as<torch::nn::Linear>()->forward(h));
+    return motion_out_(h);
+  };
+  torch::Tensor out;  // [B, m, n, 123]
+  torch::Tensor log_weights = log_gaussians;
+  if (negligible_weight > 0) {
+    // Only the pairs whose blend weight matters go through the MLP; the
+    // others give a zero output and take no part in the blend (their weights
+    // are dropped and the rest renormalized), as in DecodeSparse.
+    const torch::Tensor kept = torch::softmax(log_gaussians, 1).detach() >= negligible_weight;  // [B, m, n]
+    const torch::Tensor pairs = kept.flatten().nonzero().squeeze(-1);                            // [P]
+    const torch::Tensor code_rows = torch::div(pairs, n, "floor");                               // b * m + i
+    const torch::Tensor h = motion_code_(conditioning).flatten(0, 1).index_select(0, code_rows) +
+                            motion_time_(time_features.flatten(0, 2).index_select(0, pairs));
+    out = torch::zeros({batch * m * n, kFrameFeatures}, z.options())
+              .index_copy(0, pairs, motion_mlp(h))
+              .view({batch, m, n, kFrameFeatures});
+    log_weights = log_gaussians.masked_fill(kept.logical_not(), -std::numeric_limits<float>::infinity());
+  } else {
+    out = motion_mlp(motion_code_(conditioning).unsqueeze(2) + motion_time_(time_features));
+  }
 
   const torch::Tensor identity = torch::tensor({1.0, 0.0, 0.0, 0.0, 1.0, 0.0}, out.options());
   const torch::Tensor raw_rotations = out.narrow(-1, 0, kJoints * 6).unflatten(-1, {kJoints, 6}) + identity;
@@ -83,14 +105,15 @@ DecoderOutput MotionDecoderImpl::forward(const torch::Tensor& z, const torch::Te
   const torch::Tensor offset = translation_scale * rigid.narrow(-1, 1, 3).unsqueeze(2);  // [B, m, 1, 3]
   auto [rotations_i, turned_translation] = RotateRootAboutVertical(raw_rotations, raw_translation, angle);
   const torch::Tensor translation_i = turned_translation + offset;
-  const torch::Tensor weights = torch::softmax(log_gaussians, 1);  // [B, m, n]
+  const torch::Tensor weights = torch::softmax(log_weights, 1);  // [B, m, n]
 
   DecoderOutput result;
   result.rotations = Orthonormalize6D((weights.unsqueeze(-1).unsqueeze(-1) * rotations_i).sum(1));
   result.translation = (weights.unsqueeze(-1) * translation_i).sum(1);
   result.primitive_rotations = Orthonormalize6D(rotations_i);
   result.primitive_translation = translation_i;
-  result.gaussians = log_gaussians.exp();
+  // Pairs left out count nowhere, the segment loss included.
+  result.gaussians = log_weights.exp();
   result.blend_weights = weights;
   result.durations = durations;
   result.starts = starts;

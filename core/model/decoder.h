@@ -30,7 +30,7 @@ struct DecoderOutput {
   torch::Tensor translation;            // [B, n, 3], metres.
   torch::Tensor primitive_rotations;    // [B, m, n, 20, 6], rho_i * theta_i, orthonormalized.
   torch::Tensor primitive_translation;  // [B, m, n, 3], rho_i * gamma_i.
-  torch::Tensor gaussians;              // [B, m, n], G_i(tau).
+  torch::Tensor gaussians;              // [B, m, n], G_i(tau) (0 for pairs a sparse forward left out).
   torch::Tensor blend_weights;          // [B, m, n], G_i / sum_j G_j (sums to 1 over m).
   torch::Tensor durations;              // [B, m], delta_i (sums to 1).
   torch::Tensor starts;                 // [B, m], Delta_i.
@@ -53,9 +53,14 @@ class MotionDecoderImpl : public torch::nn::Module {
   // units; `translation_centre` and `translation_scale` [3] (metres, metres per
   // unit) map them to metres, so several metres of travel need no large
   // weights.
+  //
+  // `negligible_weight` > 0 (training's sparse pairs): the motion MLP runs only
+  // for the (primitive, timestamp) pairs whose blend weight is at least that
+  // (about 3 of 8 at 1e-4); the others output zero, drop out of the blend
+  // (the kept weights renormalized) and out of `gaussians`. 0: every pair.
   DecoderOutput forward(const torch::Tensor& z, const torch::Tensor& betas, const torch::Tensor& log_duration,
                         const torch::Tensor& tau, const torch::Tensor& translation_centre,
-                        const torch::Tensor& translation_scale);
+                        const torch::Tensor& translation_scale, double negligible_weight = 0.0);
 
   // Inference only (decoder_inference.cc; call under NoGradGuard): the
   // blended poses of forward() for one motion, z [m, D], betas [S],

@@ -32,9 +32,10 @@ EncoderOutput MotionPriorImpl::Encode(const MotionBatch& batch) {
 }
 
 DecoderOutput MotionPriorImpl::Decode(const torch::Tensor& z, const torch::Tensor& betas,
-                                      const torch::Tensor& duration, const torch::Tensor& tau) {
-  return decoder(z, betas, duration.log(), tau, (translation_high + translation_low) / 2,
-                 (translation_high - translation_low) / 2);
+                                      const torch::Tensor& duration, const torch::Tensor& tau,
+                                      double negligible_weight) {
+  return decoder->forward(z, betas, duration.log(), tau, (translation_high + translation_low) / 2,
+                          (translation_high - translation_low) / 2, negligible_weight);
 }
 
 SparseDecoderOutput MotionPriorImpl::DecodeSparse(const torch::Tensor& z, const torch::Tensor& betas,

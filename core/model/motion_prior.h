@@ -33,8 +33,9 @@ class MotionPriorImpl : public torch::nn::Module {
   torch::Tensor TranslationScale() const;
 
   EncoderOutput Encode(const MotionBatch& batch);
+  // `negligible_weight`: MotionDecoderImpl::forward's sparse pairs (0 = all).
   DecoderOutput Decode(const torch::Tensor& z, const torch::Tensor& betas, const torch::Tensor& duration,
-                       const torch::Tensor& tau);
+                       const torch::Tensor& tau, double negligible_weight = 0.0);
   // Inference: one motion (z [m, D], betas [S], duration [] seconds, tau [n])
   // through MotionDecoderImpl::DecodeSparse with this model's normalization.
   SparseDecoderOutput DecodeSparse(const torch::Tensor& z, const torch::Tensor& betas, const torch::Tensor& duration,

@@ -89,6 +89,10 @@ struct Metrics {
 absl::Status TrainOptions::Validate() const {
   if (steps < 1 || batch_size < 1) return absl::InvalidArgumentError("steps and batch_size must be >= 1");
   if (warmup_steps < 0) return absl::InvalidArgumentError("warmup_steps must be >= 0");
+  if (!(negligible_blend_weight >= 0 && negligible_blend_weight < 0.1)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("negligible_blend_weight must be in [0, 0.1), got ", negligible_blend_weight));
+  }
   for (const auto& [dataset, weight] : dataset_weights) {
     if (!(weight >= 0 && std::isfinite(weight))) {
       return absl::InvalidArgumentError(absl::StrCat("dataset weight of ", dataset, " must be >= 0, got ", weight));
@@ -272,7 +276,8 @@ absl::StatusOr<TrainSummary> Train(const TrainOptions& options, const model::Mot
       weights.joints_3d = use_joints ? options.joints_3d_weight : 0.0;
       const model::EncoderOutput encoded = prior->Encode(batch);
       const torch::Tensor z = encoded.mu + torch::randn_like(encoded.mu) * encoded.log_sigma.exp();
-      const model::DecoderOutput decoded = prior->Decode(z, batch.betas, batch.duration, batch.tau);
+      const model::DecoderOutput decoded =
+          prior->Decode(z, batch.betas, batch.duration, batch.tau, options.negligible_blend_weight);
       const model::LossTerms terms =
           model::ComputeLosses(*prior, batch, encoded, decoded, weights, use_joints ? &body : nullptr);
       if (!std::isfinite(terms.total.item<double>())) {

@@ -48,6 +48,10 @@ struct TrainOptions {
   int64_t steps = 20000;
   // Windows per step (paper: 16).
   int64_t batch_size = 16;
+  // Sparse primitive-timestamp pairs: the decoder's MLP runs only where a
+  // primitive's blend weight is at least this (MotionDecoderImpl::forward);
+  // 0 = every pair (the paper's dense decoder).
+  double negligible_blend_weight = 1e-4;
   // Adam's peak learning rate (paper: 1e-4; 1e-3 with warm-up learnt faster
   // than 3e-4 here, but swings without a decay: issue 13).
   double learning_rate = 1e-3;

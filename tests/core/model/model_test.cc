@@ -78,6 +78,39 @@ TEST(MotionPriorTest, QueryTimeGivesThePrimitivesDistinctStarts) {
   EXPECT_GT((mu_a - mu_b).abs().max().item<double>(), 1e-4);
 }
 
+TEST(MotionPriorTest, SparseTrainingPairsGiveTheDenseLossAndGradients) {
+  // Training's sparse pairs (blend weight >= 1e-4) against every pair: the
+  // loss within 1e-3 relative, the gradients within 1e-2 of their scale.
+  torch::manual_seed(21);
+  MotionPriorOptions o = TinyOptions();
+  o.num_primitives = 8;
+  MotionPrior prior(o);
+  const MotionBatch batch =
+      Batch({testing::SyntheticMotion(100, 25.0, 1), testing::SyntheticMotion(80, 20.0, 2)});
+  auto loss_and_grads = [&](double negligible, int64_t* kept) {
+    for (auto& p : prior->parameters()) p.mutable_grad() = torch::Tensor();
+    const EncoderOutput enc = prior->Encode(batch);
+    const DecoderOutput dec = prior->Decode(enc.mu, batch.betas, batch.duration, batch.tau, negligible);
+    *kept = (dec.blend_weights > 0).sum().item<int64_t>();
+    const LossTerms terms = ComputeLosses(*prior, batch, enc, dec, LossWeights{}, nullptr);
+    terms.total.backward();
+    std::vector<torch::Tensor> grads;
+    for (auto& p : prior->parameters()) grads.push_back(p.grad().clone());
+    return std::make_pair(terms.total.item<double>(), grads);
+  };
+  int64_t dense_pairs = 0, sparse_pairs = 0;
+  const auto [dense_loss, dense_grads] = loss_and_grads(0.0, &dense_pairs);
+  const auto [sparse_loss, sparse_grads] = loss_and_grads(1e-4, &sparse_pairs);
+  EXPECT_LT(sparse_pairs, 2 * 8 * 100 / 2) << "sparse pairs must skip most of the work (dense: " << dense_pairs << ")";
+  EXPECT_NEAR(sparse_loss, dense_loss, 1e-3 * std::abs(dense_loss));
+  double scale = 0, diff = 0;
+  for (size_t i = 0; i < dense_grads.size(); ++i) {
+    scale = std::max(scale, dense_grads[i].abs().max().item<double>());
+    diff = std::max(diff, (dense_grads[i] - sparse_grads[i]).abs().max().item<double>());
+  }
+  EXPECT_LT(diff, 1e-2 * scale) << "largest gradient difference " << diff << " of " << scale;
+}
+
 TEST(MotionPriorTest, OutputShapesForAnyNumberOfFrames) {
   torch::manual_seed(0);
   MotionPrior prior(TinyOptions());
