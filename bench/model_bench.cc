@@ -127,16 +127,21 @@ const motionprior::model::MotionPriorRuntime& ShippedRuntime() {
   return *runtime;
 }
 
-// Latents of a smooth random 100-frame motion, played back over 1 s.
-motionprior::model::Latents OneSecondLatents() {
-  torch::manual_seed(0);
+// A smooth random 100-frame motion over 4 s.
+motionprior::motion::BodyMotion RandomMotion(uint64_t seed) {
+  torch::manual_seed(seed);
   const auto batch = RandomBatch(1, 100);
   motionprior::motion::BodyMotion m;
   m.rotations = batch.rotations[0];
   m.translation = batch.translation[0];
   m.timestamps = batch.tau[0] * 4.0;
   m.betas = batch.betas[0];
-  auto latents = ShippedRuntime().Encode(m);
+  return m;
+}
+
+// Latents of a smooth random 100-frame motion, played back over 1 s.
+motionprior::model::Latents OneSecondLatents() {
+  auto latents = ShippedRuntime().Encode(RandomMotion(0));
   if (!latents.ok()) std::exit(1);
   latents->duration = 1.0;
   latents->start_time = 0.0;
@@ -161,13 +166,7 @@ void BM_RuntimeDecode(benchmark::State& state) {
 // prior and refined (semi-amortized Encode); the label has the MPJPE gain.
 void BM_RuntimeEncodeRefined(benchmark::State& state) {
   const auto& runtime = ShippedRuntime();
-  torch::manual_seed(1);
-  const auto batch = RandomBatch(1, 100);
-  motionprior::motion::BodyMotion m;
-  m.rotations = batch.rotations[0];
-  m.translation = batch.translation[0];
-  m.timestamps = batch.tau[0] * 4.0;
-  m.betas = batch.betas[0];
+  const motionprior::motion::BodyMotion m = RandomMotion(1);
   motionprior::model::EncodeReport report;
   for (auto _ : state) {
     auto latents = runtime.Encode(m, {.refine_iterations = state.range(0)}, &report);
