@@ -42,7 +42,7 @@ int main(int argc, char** argv) {
   app.add_option("--corpus", corpus_path, "corpus file")->capture_default_str();
   app.add_option("--body-model", body_path, "body model")->capture_default_str();
   app.add_option("--split", split_name, "train, validation or test")->capture_default_str();
-  app.add_option("--durations", options.durations, "window durations in seconds");
+  app.add_option("--durations", options.durations, "window durations in seconds, e.g. 3,4,5")->delimiter(',');
   app.add_option("--fps", options.fps, "frame rate of the evaluated windows")->capture_default_str();
   app.add_option("--windows-per-clip", options.windows_per_clip, "windows per clip and duration")
       ->capture_default_str();

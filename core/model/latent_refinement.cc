@@ -22,6 +22,10 @@ absl::Status RefinementOptions::Validate() const {
   if (!(tolerance >= 0 && tolerance < 1)) {
     return absl::InvalidArgumentError(absl::StrCat("tolerance must be in [0, 1), got ", tolerance));
   }
+  if (!(negligible_blend_weight >= 0 && negligible_blend_weight < 0.1)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("negligible_blend_weight must be in [0, 0.1), got ", negligible_blend_weight));
+  }
   if (!(learning_rate > 0) || !std::isfinite(learning_rate)) {
     return absl::InvalidArgumentError(absl::StrCat("learning_rate must be positive, got ", learning_rate));
   }
@@ -57,7 +61,9 @@ absl::StatusOr<at::Tensor> RefineLatents(MotionPriorImpl& prior, const MotionBat
       truth_joints = BodyJoints(*body, batch.betas, batch.rotations, batch.translation);
     }
     auto loss_of = [&](const torch::Tensor& z) {
-      const DecoderOutput decoded = prior.Decode(z, batch.betas, batch.duration, batch.tau);
+      // Training's sparse pairs: the same loss to 1e-3, ~0.4x the decoder's work.
+      const DecoderOutput decoded =
+          prior.Decode(z, batch.betas, batch.duration, batch.tau, options.negligible_blend_weight);
       torch::Tensor per_frame = (decoded.rotations - batch.rotations).square().sum({-1, -2}) +
                                 options.translation_weight * (decoded.translation - batch.translation).square().sum(-1);
       if (use_joints) {

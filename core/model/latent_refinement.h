@@ -48,6 +48,9 @@ struct RefinementOptions {
   double joints_3d_weight = 10.0;
   // lambda_z: the pull of |z|^2 / 2 toward the prior's mean.
   double prior_weight = 1e-4;
+  // The decoder evaluates only the primitive-timestamp pairs with at least
+  // this blend weight (as training does; 0 = all pairs).
+  double negligible_blend_weight = 1e-4;
 
   // OK when every field is in range; otherwise names the field.
   absl::Status Validate() const;

@@ -83,6 +83,9 @@ class ServiceTest : public ::testing::Test {
     config.limits.max_vertices = 50000;
     config.limits.max_message_bytes = 4 << 20;
     config.limits.max_sample_count = 8;
+    // The plain encoder, so answers compare with core's Encode (the default
+    // refinement has its own test below).
+    config.limits.default_refine_iterations = 0;
     limits_ = config.limits;
     auto server = server::MotionPriorServer::Start(config);
     ASSERT_TRUE(server.ok()) << server.status();
@@ -697,6 +700,41 @@ TEST(ServerDeadlineTest, QueuedCallsEndAtTheirDeadline) {
   }
   std::printf("%d of %zu heavy calls ended at their 20 ms deadline\n", expired, codes.size());
   EXPECT_TRUE((*client)->Decode(*latents, {0.0, 0.5}).ok());
+}
+
+TEST(ServerDefaultRefinementTest, AnEncodeThatNamesNoBudgetGetsTheServersDefault) {
+  testing::TempDir dir;
+  auto files = testing::WriteTinyPrior(dir.path(), 0);
+  ASSERT_TRUE(files.ok()) << files.status();
+  server::ServerConfig config;
+  config.address = "127.0.0.1:0";
+  config.log_level = "error";
+  config.limits.default_refine_iterations = 7;
+  auto server = server::MotionPriorServer::Start(config);
+  ASSERT_TRUE(server.ok()) << server.status();
+  auto runtime = model::MotionPriorRuntime::Load({.checkpoint = files->checkpoint, .body_model = files->body_model});
+  ASSERT_TRUE(runtime.ok());
+  auto reference = model::MotionPriorRuntime::Load({.checkpoint = files->checkpoint, .body_model = files->body_model});
+  ASSERT_TRUE(reference.ok());
+  (*server)->SetModel(std::shared_ptr<const model::MotionPriorRuntime>(std::move(*runtime)));
+  cl::ClientOptions options;
+  options.target = "127.0.0.1:" + std::to_string((*server)->port());
+  auto client = cl::MotionPriorClient::Connect(options);
+  ASSERT_TRUE(client.ok());
+  auto info = (*client)->GetModelInfo();
+  ASSERT_TRUE(info.ok()) << info.status();
+  EXPECT_EQ(info->default_refine_iterations, 7);
+  EXPECT_EQ(info->limits.max_refine_iterations, config.limits.max_refine_iterations);
+  const motion::BodyMotion m = testing::MakeTestMotion(40, 30.0, 13);
+  absl::StatusOr<cl::Latents> latents = (*client)->Encode(ToSequence(m));
+  ASSERT_TRUE(latents.ok()) << latents.status();
+  auto expected = (*reference)->Encode(m, {.refine_iterations = 7}, nullptr);
+  ASSERT_TRUE(expected.ok()) << expected.status();
+  EXPECT_LT(MaxAbsDiff(ToTensor(latents->z), expected->z), 1e-4);
+  EXPECT_GT(MaxAbsDiff(ToTensor(latents->z), expected->mu), 1e-5) << "the default refinement ran";
+  EXPECT_EQ(server::ServerConfig().limits.default_refine_iterations, 10) << "the documented default";
+  config.limits.default_refine_iterations = config.limits.max_refine_iterations + 1;
+  EXPECT_NE(std::string(config.Validate().message()).find("limits.default_refine_iterations"), std::string::npos);
 }
 
 TEST(ServerConfigTest, JsonOverlaysDefaultsAndRejectsUnknownKeys) {
