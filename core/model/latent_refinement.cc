@@ -81,6 +81,13 @@ absl::StatusOr<at::Tensor> RefineLatents(MotionPriorImpl& prior, const MotionBat
       s.initial_loss = loss_of(best).item<double>();
     }
     double best_loss = s.initial_loss, previous = s.initial_loss;
+    // Keeps z as the best iterate when `value` (L at z) beats it.
+    auto keep_if_best = [&](double value) {
+      if (value >= best_loss) return;
+      best_loss = value;
+      best = z.detach().clone();
+      s.best_iteration = s.iterations;
+    };
     int64_t stalled = 0;
     if (options.max_iterations == 0) {
       s.stop_reason = "no budget";
@@ -94,12 +101,7 @@ absl::StatusOr<at::Tensor> RefineLatents(MotionPriorImpl& prior, const MotionBat
         }
         const torch::Tensor loss = loss_of(z);
         const double value = loss.item<double>();
-        // `value` is L at the current z (before this step).
-        if (value < best_loss) {
-          best_loss = value;
-          best = z.detach().clone();
-          s.best_iteration = s.iterations;
-        }
+        keep_if_best(value);  // L at the current z, before this step.
         if (options.patience > 0) {
           stalled = value > previous * (1.0 - options.tolerance) ? stalled + 1 : 0;
           previous = std::min(previous, value);
@@ -117,12 +119,7 @@ absl::StatusOr<at::Tensor> RefineLatents(MotionPriorImpl& prior, const MotionBat
       if (s.stop_reason != "converged") {
         // The last step's result has not been scored yet.
         torch::NoGradGuard no_grad;
-        const double value = loss_of(z.detach()).item<double>();
-        if (value < best_loss) {
-          best_loss = value;
-          best = z.detach().clone();
-          s.best_iteration = s.iterations;
-        }
+        keep_if_best(loss_of(z.detach()).item<double>());
       }
     }
     s.final_loss = best_loss;

@@ -13,6 +13,7 @@
 #include "client/motionprior_client.h"
 #include "core/geometry/rotations.h"
 #include "core/model/prior_runtime.h"
+#include "core/util/status_macros.h"
 #include "server/server.h"
 #include "tests/server/tiny_prior.h"
 #include "tests/support/test_support.h"
@@ -662,24 +663,38 @@ TEST(ServerLifecycleTest, NotServingUntilTheModelIsSetThenServingThenStopped) {
 // One worker, many heavy calls with short deadlines: every call ends OK or
 // DEADLINE_EXCEEDED (queued calls give up at their deadline instead of
 // running late), and the server serves normally afterwards.
-TEST(ServerDeadlineTest, QueuedCallsEndAtTheirDeadline) {
+// A server of its own on a fresh tiny prior, for tests that need another
+// configuration than ServiceTest's, and a client of it.
+struct OwnServer {
   testing::TempDir dir;
-  auto files = testing::WriteTinyPrior(dir.path(), 0);
-  ASSERT_TRUE(files.ok()) << files.status();
-  server::ServerConfig config;
+  testing::TinyPriorFiles files;
+  std::unique_ptr<server::MotionPriorServer> server;
+  std::unique_ptr<cl::MotionPriorClient> client;
+};
+
+absl::Status StartOwnServer(server::ServerConfig config, OwnServer* out) {
+  MP_ASSIGN_OR_RETURN(out->files, testing::WriteTinyPrior(out->dir.path(), 0));
   config.address = "127.0.0.1:0";
+  MP_ASSIGN_OR_RETURN(out->server, server::MotionPriorServer::Start(config));
+  MP_ASSIGN_OR_RETURN(std::unique_ptr<model::MotionPriorRuntime> runtime,
+                      model::MotionPriorRuntime::Load({.checkpoint = out->files.checkpoint,
+                                                       .body_model = out->files.body_model}));
+  out->server->SetModel(std::shared_ptr<const model::MotionPriorRuntime>(std::move(runtime)));
+  cl::ClientOptions options;
+  options.target = "127.0.0.1:" + std::to_string(out->server->port());
+  MP_ASSIGN_OR_RETURN(out->client, cl::MotionPriorClient::Connect(options));
+  return absl::OkStatus();
+}
+
+TEST(ServerDeadlineTest, QueuedCallsEndAtTheirDeadline) {
+  server::ServerConfig config;
   config.workers = 1;
   config.log_level = "error";
-  auto server = server::MotionPriorServer::Start(config);
-  ASSERT_TRUE(server.ok()) << server.status();
-  auto runtime = model::MotionPriorRuntime::Load({.checkpoint = files->checkpoint, .body_model = files->body_model});
-  ASSERT_TRUE(runtime.ok());
-  (*server)->SetModel(std::shared_ptr<const model::MotionPriorRuntime>(std::move(*runtime)));
-  cl::ClientOptions options;
-  options.target = "127.0.0.1:" + std::to_string((*server)->port());
-  auto client = cl::MotionPriorClient::Connect(options);
-  ASSERT_TRUE(client.ok());
-  absl::StatusOr<cl::Latents> latents = (*client)->Encode(ToSequence(testing::MakeTestMotion(30, 30.0, 9)));
+  OwnServer own;
+  const absl::Status started = StartOwnServer(config, &own);
+  ASSERT_TRUE(started.ok()) << started;
+  cl::MotionPriorClient* client = own.client.get();
+  absl::StatusOr<cl::Latents> latents = client->Encode(ToSequence(testing::MakeTestMotion(30, 30.0, 9)));
   ASSERT_TRUE(latents.ok());
   std::vector<double> many(3000);
   for (size_t i = 0; i < many.size(); ++i) many[i] = i * 1e-4;
@@ -689,7 +704,7 @@ TEST(ServerDeadlineTest, QueuedCallsEndAtTheirDeadline) {
     threads.emplace_back([&, i] {
       cl::CallOptions call;
       call.timeout_s = 0.02;
-      codes[i] = (*client)->Decode(*latents, many, {.joints = true}, call).status().code();
+      codes[i] = client->Decode(*latents, many, {.joints = true}, call).status().code();
     });
   }
   for (auto& t : threads) t.join();
@@ -699,34 +714,26 @@ TEST(ServerDeadlineTest, QueuedCallsEndAtTheirDeadline) {
     expired += code == absl::StatusCode::kDeadlineExceeded;
   }
   std::printf("%d of %zu heavy calls ended at their 20 ms deadline\n", expired, codes.size());
-  EXPECT_TRUE((*client)->Decode(*latents, {0.0, 0.5}).ok());
+  EXPECT_TRUE(client->Decode(*latents, {0.0, 0.5}).ok());
 }
 
 TEST(ServerDefaultRefinementTest, AnEncodeThatNamesNoBudgetGetsTheServersDefault) {
-  testing::TempDir dir;
-  auto files = testing::WriteTinyPrior(dir.path(), 0);
-  ASSERT_TRUE(files.ok()) << files.status();
   server::ServerConfig config;
-  config.address = "127.0.0.1:0";
   config.log_level = "error";
   config.limits.default_refine_iterations = 7;
-  auto server = server::MotionPriorServer::Start(config);
-  ASSERT_TRUE(server.ok()) << server.status();
-  auto runtime = model::MotionPriorRuntime::Load({.checkpoint = files->checkpoint, .body_model = files->body_model});
-  ASSERT_TRUE(runtime.ok());
-  auto reference = model::MotionPriorRuntime::Load({.checkpoint = files->checkpoint, .body_model = files->body_model});
+  OwnServer own;
+  const absl::Status started = StartOwnServer(config, &own);
+  ASSERT_TRUE(started.ok()) << started;
+  cl::MotionPriorClient* client = own.client.get();
+  auto reference =
+      model::MotionPriorRuntime::Load({.checkpoint = own.files.checkpoint, .body_model = own.files.body_model});
   ASSERT_TRUE(reference.ok());
-  (*server)->SetModel(std::shared_ptr<const model::MotionPriorRuntime>(std::move(*runtime)));
-  cl::ClientOptions options;
-  options.target = "127.0.0.1:" + std::to_string((*server)->port());
-  auto client = cl::MotionPriorClient::Connect(options);
-  ASSERT_TRUE(client.ok());
-  auto info = (*client)->GetModelInfo();
+  auto info = client->GetModelInfo();
   ASSERT_TRUE(info.ok()) << info.status();
   EXPECT_EQ(info->default_refine_iterations, 7);
   EXPECT_EQ(info->limits.max_refine_iterations, config.limits.max_refine_iterations);
   const motion::BodyMotion m = testing::MakeTestMotion(40, 30.0, 13);
-  absl::StatusOr<cl::Latents> latents = (*client)->Encode(ToSequence(m));
+  absl::StatusOr<cl::Latents> latents = client->Encode(ToSequence(m));
   ASSERT_TRUE(latents.ok()) << latents.status();
   auto expected = (*reference)->Encode(m, {.refine_iterations = 7}, nullptr);
   ASSERT_TRUE(expected.ok()) << expected.status();
