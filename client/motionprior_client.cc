@@ -38,6 +38,24 @@ absl::StatusOr<RotationFormat> ParseRotationFormat(const std::string& name) {
   return absl::InvalidArgumentError(absl::StrCat("rotation format \"", name, "\": expected 6d, axis_angle or matrix"));
 }
 
+const char* SamplePriorName(SamplePrior prior) {
+  switch (prior) {
+    case SamplePrior::kLearned:
+      return "learned";
+    case SamplePrior::kGaussian:
+      return "gaussian";
+    default:
+      return "default";
+  }
+}
+
+absl::StatusOr<SamplePrior> ParseSamplePrior(const std::string& name) {
+  if (name == "default") return SamplePrior::kDefault;
+  if (name == "learned") return SamplePrior::kLearned;
+  if (name == "gaussian") return SamplePrior::kGaussian;
+  return absl::InvalidArgumentError(absl::StrCat("prior \"", name, "\": expected default, learned or gaussian"));
+}
+
 int RotationWidth(RotationFormat format) {
   return format == RotationFormat::kAxisAngle ? 3 : format == RotationFormat::kMatrix ? 9 : 6;
 }
@@ -177,12 +195,19 @@ absl::StatusOr<SampleResult> MotionPriorClient::Sample(const SampleRequest& in, 
   if (in.temperature) request.set_temperature(*in.temperature);
   request.set_decode_fps(in.decode_fps);
   ToProto(in.decode_outputs, request.mutable_decode_outputs());
+  request.set_prior(ToProto(in.prior));
+  for (float b : in.betas) request.add_betas(b);
+  if (in.given_z) ToProto(*in.given_z, request.mutable_given_z());
+  if (in.continue_from) ToProto(*in.continue_from, request.mutable_continue_from());
+  if (in.continue_fit_iterations) request.set_continue_fit_iterations(*in.continue_fit_iterations);
   v1::SampleResponse response;
   absl::Status s = impl_->Call(call, true, [&](grpc::ClientContext* c) { return impl_->stub->Sample(c, request, &response); });
   if (!s.ok()) return s;
   SampleResult out;
   for (const v1::Latents& l : response.latents()) out.latents.push_back(FromProto(l));
   for (const v1::DecodedMotion& d : response.decoded()) out.decoded.push_back(FromProto(d));
+  out.prior = FromProto(response.prior());
+  out.sequence_prior_version = response.sequence_prior_version();
   return out;
 }
 

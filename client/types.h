@@ -88,18 +88,37 @@ struct DecodedMotion {
   std::string bvh;
 };
 
+// The distribution Sample draws primitives from (proto SamplePrior).
+enum class SamplePrior {
+  kDefault,   // the server's learned sequence prior when it has one, else kGaussian
+  kLearned,   // p(z_1..z_m | T, betas) learned from real motion
+  kGaussian,  // N(0, I) per primitive (the paper's)
+};
+// "default", "learned", "gaussian".
+const char* SamplePriorName(SamplePrior prior);
+absl::StatusOr<SamplePrior> ParseSamplePrior(const std::string& name);
+
 struct SampleRequest {
   int count = 1;
-  double duration_s = 4.0;
+  double duration_s = 4.0;              // with continue_from: the seconds after it
   uint64_t seed = 0;
-  std::optional<double> temperature{};  // unset: 1
+  std::optional<double> temperature{};  // unset: 1; in [0, 10]
   double decode_fps = 0.0;            // > 0: decode each sample at this rate
   DecodeOutputs decode_outputs{};
+  SamplePrior prior = SamplePrior::kDefault;
+  std::vector<float> betas;             // body shape (empty: the mean body)
+  std::optional<FloatArray> given_z;    // [k, D], 1 <= k < m: the first primitives, kept
+  // Continue this motion (learned prior only): its primitives are fitted and
+  // the rest drawn for duration_s seconds more.
+  std::optional<PoseSequence> continue_from;
+  std::optional<int> continue_fit_iterations;  // unset: 100
 };
 
 struct SampleResult {
   std::vector<Latents> latents;
   std::vector<DecodedMotion> decoded;  // empty unless decode_fps > 0
+  SamplePrior prior = SamplePrior::kGaussian;  // what was drawn from: kLearned or kGaussian
+  std::string sequence_prior_version;          // "" for kGaussian
 };
 
 struct Limits {
@@ -134,6 +153,10 @@ struct ModelInfo {
   double validation_mpjpe_mm = 0.0;
   std::string notes;
   int64_t default_refine_iterations = 0;  // Encode's refinement when a request names none
+  // The learned sequence prior Sample uses by default ("" = none: N(0, I)).
+  std::string sequence_prior_version;
+  int64_t sequence_prior_step = 0;
+  double sequence_prior_validation_nll = 0.0;  // nats per latent dimension, held-out subjects
   std::string server_version;
 };
 

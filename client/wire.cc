@@ -113,6 +113,11 @@ ModelInfo FromProto(const v1::ModelInfo& in) {
                 l.max_message_bytes(), l.max_sample_count(), l.max_duration_s(),
                 l.max_refine_iterations(), l.max_refine_milliseconds()};
   out.default_refine_iterations = in.default_refine_iterations();
+  if (in.has_sequence_prior()) {
+    out.sequence_prior_version = in.sequence_prior().version();
+    out.sequence_prior_step = in.sequence_prior().training_step();
+    out.sequence_prior_validation_nll = in.sequence_prior().validation_nll();
+  }
   out.training_step = in.training_step();
   out.validation_mpjpe_mm = in.validation_mpjpe_mm();
   out.notes = in.notes();
@@ -215,6 +220,28 @@ CompletionInfo FromProto(const v1::CompletionInfo& in) {
   out.retention_s = in.retention_s();
   out.default_iterations = in.default_iterations();
   return out;
+}
+
+v1::SamplePrior ToProto(SamplePrior prior) {
+  switch (prior) {
+    case SamplePrior::kLearned:
+      return v1::SAMPLE_PRIOR_LEARNED;
+    case SamplePrior::kGaussian:
+      return v1::SAMPLE_PRIOR_GAUSSIAN;
+    default:
+      return v1::SAMPLE_PRIOR_DEFAULT;
+  }
+}
+
+SamplePrior FromProto(v1::SamplePrior prior) {
+  switch (prior) {
+    case v1::SAMPLE_PRIOR_LEARNED:
+      return SamplePrior::kLearned;
+    case v1::SAMPLE_PRIOR_GAUSSIAN:
+      return SamplePrior::kGaussian;
+    default:
+      return SamplePrior::kDefault;
+  }
 }
 
 }  // namespace motionprior::client

@@ -26,6 +26,8 @@ void ToProto(const PointCloudFrame& in, v1::PointCloudFrame* out);
 void ToProto(const CompletionOptions& in, v1::CompletionOptions* out);
 v1::JobState ToProto(JobState state);
 JobState FromProto(v1::JobState state);
+v1::SamplePrior ToProto(SamplePrior prior);
+SamplePrior FromProto(v1::SamplePrior prior);
 Job FromProto(const v1::Job& in);
 CompletionInfo FromProto(const v1::CompletionInfo& in);
 

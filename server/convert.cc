@@ -142,6 +142,8 @@ absl::Status CheckRotationFormat(v1::RotationFormat format, absl::string_view fi
   return absl::OkStatus();
 }
 
+}  // namespace
+
 absl::Status CheckDuration(double duration, const ServiceLimits& limits, absl::string_view field) {
   if (!(std::isfinite(duration) && duration > 0)) {
     return absl::InvalidArgumentError(absl::StrCat(field, ": must be a positive number of seconds, got ", duration));
@@ -152,8 +154,6 @@ absl::Status CheckDuration(double duration, const ServiceLimits& limits, absl::s
   }
   return absl::OkStatus();
 }
-
-}  // namespace
 
 ModelShape ShapeOf(const model::MotionPriorRuntime& runtime) {
   const model::CheckpointMetadata& m = runtime.metadata();
@@ -417,7 +417,7 @@ void EncodeReportToProto(const model::EncodeReport& report, v1::EncodeReport* ou
 }
 
 absl::StatusOr<model::SampleOptions> SampleOptionsFromProto(const v1::SampleRequest& request,
-                                                            const ServiceLimits& limits) {
+                                                            const ModelShape& shape, const ServiceLimits& limits) {
   if (request.count() < 1) {
     return absl::InvalidArgumentError(absl::StrCat("count: must be >= 1, got ", request.count()));
   }
@@ -431,16 +431,83 @@ absl::StatusOr<model::SampleOptions> SampleOptionsFromProto(const v1::SampleRequ
   options.duration = request.duration_s();
   options.seed = request.seed();
   if (request.has_temperature()) {
-    if (!(std::isfinite(request.temperature()) && request.temperature() >= 0)) {
-      return absl::InvalidArgumentError(absl::StrCat("temperature: must be >= 0, got ", request.temperature()));
+    // The runtime's range check names the field too; this one gives the wire name first.
+    if (!(request.temperature() >= 0 && request.temperature() <= 10)) {
+      return absl::InvalidArgumentError(absl::StrCat("temperature: must be in [0, 10], got ", request.temperature()));
     }
     options.temperature = request.temperature();
+  }
+  switch (request.prior()) {
+    case v1::SAMPLE_PRIOR_DEFAULT:
+      options.prior = model::SamplePrior::kDefault;
+      break;
+    case v1::SAMPLE_PRIOR_LEARNED:
+      options.prior = model::SamplePrior::kLearned;
+      break;
+    case v1::SAMPLE_PRIOR_GAUSSIAN:
+      options.prior = model::SamplePrior::kGaussian;
+      break;
+    default:
+      return absl::InvalidArgumentError(absl::StrCat("prior: unknown value ", static_cast<int>(request.prior())));
+  }
+  if (request.betas_size() > shape.num_betas) {
+    return absl::InvalidArgumentError(absl::StrCat("betas: at most ", shape.num_betas, " values, got ",
+                                                   request.betas_size()));
+  }
+  MP_RETURN_IF_ERROR(CheckFiniteValues(request.betas(), "betas"));
+  if (request.betas_size() > 0) options.betas = VectorTensor(request.betas());
+  if (request.has_given_z()) {
+    const v1::FloatArray& given = request.given_z();
+    const int64_t k = given.shape_size() == 2 ? given.shape(0) : 0;
+    if (k < 1 || k >= shape.num_primitives) {
+      return absl::InvalidArgumentError(absl::StrCat("given_z.shape: expected [k, ", shape.latent_dim,
+                                                     "] with 1 <= k < ", shape.num_primitives, ", got ",
+                                                     ShapeString(ShapeOfArray(given.shape()))));
+    }
+    MP_RETURN_IF_ERROR(CheckArray(given, {k, shape.latent_dim}, "given_z"));
+    options.given = ToTensor(given.values().data(), {k, shape.latent_dim});
   }
   if (request.decode_fps() != 0) {
     // Checked here so a bad rate fails before any sampling.
     MP_RETURN_IF_ERROR(UniformTimestamps(0.0, options.duration, request.decode_fps(), limits, "decode_fps").status());
   }
   return options;
+}
+
+absl::StatusOr<model::ContinueOptions> ContinueOptionsFromProto(const v1::SampleRequest& request,
+                                                                const model::SampleOptions& sample) {
+  if (request.has_given_z() || request.betas_size() > 0) {
+    return absl::InvalidArgumentError(
+        "continue_from: not with given_z or betas (the given motion's primitives and shape are used)");
+  }
+  if (request.prior() == v1::SAMPLE_PRIOR_GAUSSIAN) {
+    return absl::InvalidArgumentError("prior: continuing a motion needs the learned prior, not GAUSSIAN");
+  }
+  model::ContinueOptions options;
+  options.extra_duration = sample.duration;
+  options.count = sample.count;
+  options.seed = sample.seed;
+  options.temperature = sample.temperature;
+  if (request.has_continue_fit_iterations()) {
+    if (request.continue_fit_iterations() < 0 || request.continue_fit_iterations() > 10000) {
+      return absl::InvalidArgumentError(absl::StrCat("continue_fit_iterations: must be in [0, 10000], got ",
+                                                     request.continue_fit_iterations()));
+    }
+    options.fit_iterations = request.continue_fit_iterations();
+  }
+  return options;
+}
+
+v1::SamplePrior SamplePriorToProto(model::SamplePrior prior) {
+  switch (prior) {
+    case model::SamplePrior::kLearned:
+      return v1::SAMPLE_PRIOR_LEARNED;
+    case model::SamplePrior::kGaussian:
+      return v1::SAMPLE_PRIOR_GAUSSIAN;
+    case model::SamplePrior::kDefault:
+      break;
+  }
+  return v1::SAMPLE_PRIOR_DEFAULT;
 }
 
 }  // namespace motionprior::server

@@ -77,8 +77,17 @@ absl::StatusOr<model::EncodeOptions> EncodeOptionsFromProto(const v1::EncodeRequ
                                                             const ServiceLimits& limits);
 void EncodeReportToProto(const model::EncodeReport& report, v1::EncodeReport* out);
 
-absl::StatusOr<model::SampleOptions> SampleOptionsFromProto(const v1::SampleRequest& request,
+// duration > 0, finite and within limits.max_duration_s; errors name `field`.
+absl::Status CheckDuration(double duration, const ServiceLimits& limits, absl::string_view field);
+
+// Sample's fields; shape gives m, D and S for betas and given_z.
+absl::StatusOr<model::SampleOptions> SampleOptionsFromProto(const v1::SampleRequest& request, const ModelShape& shape,
                                                             const ServiceLimits& limits);
+// A request with continue_from: its count, seed and temperature from `sample`
+// (SampleOptionsFromProto's), duration_s as the extra duration.
+absl::StatusOr<model::ContinueOptions> ContinueOptionsFromProto(const v1::SampleRequest& request,
+                                                                const model::SampleOptions& sample);
+v1::SamplePrior SamplePriorToProto(model::SamplePrior prior);
 
 // FloatArray helpers (exposed for tests).
 void TensorToFloatArray(const at::Tensor& tensor, v1::FloatArray* out);

@@ -30,6 +30,8 @@ int main(int argc, char** argv) {
   auto* address = app.add_option("--address", flags.address, "host:port to listen on (port 0: any free port)");
   auto* checkpoint = app.add_option("--checkpoint", flags.checkpoint, "trained prior (.ckpt)");
   auto* body = app.add_option("--body_model", flags.body_model, "body model .npz the prior was trained with");
+  auto* sequence = app.add_option("--sequence_prior", flags.sequence_prior,
+                                  "learned sequence prior for Sample (.ckpt; \"\" = N(0, I) only)");
   auto* workers = app.add_option("--workers", flags.workers, "requests running tensor work at once (0: one per core)");
   auto* threads = app.add_option("--torch_threads", flags.torch_threads, "libtorch threads per request (0: cores / workers)");
   auto* grace = app.add_option("--shutdown_grace_s", flags.shutdown_grace_s, "seconds running calls get on SIGTERM");
@@ -62,6 +64,7 @@ int main(int argc, char** argv) {
   if (*address) config.address = flags.address;
   if (*checkpoint) config.checkpoint = flags.checkpoint;
   if (*body) config.body_model = flags.body_model;
+  if (*sequence) config.sequence_prior = flags.sequence_prior;
   if (*workers) config.workers = flags.workers;
   if (*threads) config.torch_threads = flags.torch_threads;
   if (*grace) config.shutdown_grace_s = flags.shutdown_grace_s;

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <optional>
 
 #include <ATen/ATen.h>
 
@@ -105,20 +106,37 @@ absl::Status MotionPriorService::DoDecode(grpc::ServerContext* context, const v1
 absl::Status MotionPriorService::DoSample(grpc::ServerContext* context, const v1::SampleRequest& request,
                                           v1::SampleResponse* response) {
   MP_ASSIGN_OR_RETURN(auto runtime, Runtime());
-  MP_ASSIGN_OR_RETURN(model::SampleOptions options, SampleOptionsFromProto(request, limits_));
-  at::Tensor timestamps;
+  MP_ASSIGN_OR_RETURN(model::SampleOptions options, SampleOptionsFromProto(request, ShapeOf(*runtime), limits_));
+  std::optional<motion::BodyMotion> given_motion;
+  model::ContinueOptions continuation;
+  if (request.has_continue_from()) {
+    MP_ASSIGN_OR_RETURN(continuation, ContinueOptionsFromProto(request, options));
+    MP_ASSIGN_OR_RETURN(given_motion, BodyMotionFromProto(request.continue_from(), limits_, "continue_from"));
+    // The result spans the given motion and the extra seconds.
+    options.duration += given_motion->duration();
+    MP_RETURN_IF_ERROR(CheckDuration(options.duration, limits_, "continue_from + duration_s"));
+  }
   if (request.decode_fps() > 0) {
-    MP_ASSIGN_OR_RETURN(timestamps, UniformTimestamps(0.0, options.duration, request.decode_fps(), limits_, "decode_fps"));
+    // Sizes checked before any work (every sample spans the same duration).
+    MP_ASSIGN_OR_RETURN(const at::Tensor timestamps,
+                        UniformTimestamps(0.0, options.duration, request.decode_fps(), limits_, "decode_fps"));
     MP_RETURN_IF_ERROR(CheckDecodeOutputs(request.decode_outputs(), timestamps.size(0) * options.count,
                                           runtime->body_model().num_vertices(), limits_, "decode_outputs"));
   }
   std::unique_ptr<WorkLimiter::Permit> permit;
   MP_RETURN_IF_ERROR(limiter_->Acquire(context, &permit));
-  MP_ASSIGN_OR_RETURN(std::vector<model::Latents> samples, runtime->Sample(options));
+  model::SampleReport report;
+  MP_ASSIGN_OR_RETURN(std::vector<model::Latents> samples,
+                      given_motion.has_value() ? runtime->Continue(*given_motion, continuation, &report)
+                                               : runtime->Sample(options, &report));
+  response->set_prior(SamplePriorToProto(report.prior));
+  response->set_sequence_prior_version(report.sequence_prior_version);
   for (const model::Latents& latents : samples) {
     LatentsToProto(latents, runtime->metadata().model_version, response->add_latents());
-    if (!timestamps.defined()) continue;
+    if (request.decode_fps() <= 0) continue;
     MP_RETURN_IF_ERROR(CheckCallAlive(context));  // Stop between samples once the caller is gone.
+    MP_ASSIGN_OR_RETURN(const at::Tensor timestamps, UniformTimestamps(latents.start_time, latents.duration,
+                                                                       request.decode_fps(), limits_, "decode_fps"));
     MP_RETURN_IF_ERROR(DecodeInto(*runtime, latents, timestamps, request.decode_fps(), request.decode_outputs(),
                                   response->add_decoded()));
   }
@@ -153,6 +171,14 @@ absl::Status MotionPriorService::DoGetModelInfo(v1::ModelInfo* response) {
   l->set_max_refine_iterations(limits_.max_refine_iterations);
   l->set_max_refine_milliseconds(limits_.max_refine_milliseconds);
   response->set_default_refine_iterations(limits_.default_refine_iterations);
+  if (runtime->has_sequence_prior()) {
+    const model::SequencePriorMetadata& sequence = runtime->sequence_prior_metadata();
+    v1::SequencePriorInfo* info = response->mutable_sequence_prior();
+    info->set_version(sequence.version);
+    info->set_prior_model_version(sequence.prior_model_version);
+    info->set_training_step(sequence.step);
+    info->set_validation_nll(sequence.validation_nll);
+  }
   response->set_training_step(meta.step);
   response->set_validation_mpjpe_mm(meta.validation_mpjpe_mm);
   response->set_notes(meta.notes);

@@ -53,6 +53,22 @@ absl::StatusOr<std::shared_ptr<const completion::MotionCompleter>> LoadCompleter
   return std::shared_ptr<const completion::MotionCompleter>(std::move(completer));
 }
 
+// The learned sequence prior for Sample when its file is there and fits the
+// runtime's prior; otherwise a warning, and Sample draws from N(0, I).
+void LoadSequencePrior(const std::string& path, model::MotionPriorRuntime* runtime) {
+  if (path.empty()) return;
+  if (!std::filesystem::exists(path)) {
+    spdlog::warn("sample: no sequence prior at {}; Sample draws from N(0, I) (incoherent motion)", path);
+    return;
+  }
+  if (absl::Status loaded = runtime->LoadSequencePrior(path); !loaded.ok()) {
+    spdlog::warn("sample: cannot use the sequence prior {}: {}; Sample draws from N(0, I)", path,
+                 std::string(loaded.message()));
+    return;
+  }
+  spdlog::info("sample: sequence prior {} ({})", path, runtime->sequence_prior_metadata().version);
+}
+
 }  // namespace
 
 MotionPriorServer::MotionPriorServer(const ServerConfig& config)
@@ -161,6 +177,7 @@ absl::Status RunServer(const ServerConfig& config) {
   absl::StatusOr<std::unique_ptr<model::MotionPriorRuntime>> runtime =
       model::MotionPriorRuntime::Load({.checkpoint = config.checkpoint, .body_model = config.body_model});
   if (runtime.ok()) {
+    LoadSequencePrior(config.sequence_prior, runtime->get());
     const model::CheckpointMetadata& meta = (*runtime)->metadata();
     spdlog::info("model {} loaded in {:.2f} s (m={}, D={}, body {}); health SERVING", meta.model_version,
                  std::chrono::duration<double>(std::chrono::steady_clock::now() - load_start).count(),

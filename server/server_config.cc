@@ -118,13 +118,14 @@ absl::Status ApplyServerConfigJson(const std::string& json_text, const std::stri
   }
   if (!root.is_object()) return absl::InvalidArgumentError(absl::StrCat(source, ": expected a JSON object"));
   MP_RETURN_IF_ERROR(RejectUnknown(root,
-                                   {"address", "checkpoint", "body_model", "workers", "torch_threads",
+                                   {"address", "checkpoint", "body_model", "sequence_prior", "workers", "torch_threads",
                                     "shutdown_grace_s", "keepalive_time_ms", "keepalive_timeout_ms", "log_level",
                                     "limits", "completion"},
                                    source));
   MP_RETURN_IF_ERROR(Read(root, "address", source, &config->address));
   MP_RETURN_IF_ERROR(Read(root, "checkpoint", source, &config->checkpoint));
   MP_RETURN_IF_ERROR(Read(root, "body_model", source, &config->body_model));
+  MP_RETURN_IF_ERROR(Read(root, "sequence_prior", source, &config->sequence_prior));
   MP_RETURN_IF_ERROR(Read(root, "workers", source, &config->workers));
   MP_RETURN_IF_ERROR(Read(root, "torch_threads", source, &config->torch_threads));
   MP_RETURN_IF_ERROR(Read(root, "shutdown_grace_s", source, &config->shutdown_grace_s));

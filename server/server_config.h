@@ -92,6 +92,9 @@ struct ServerConfig {
   // The trained prior and the body model it was trained with.
   std::string checkpoint = "models/prior.ckpt";
   std::string body_model = "models/open_body.npz";
+  // The learned sequence prior Sample draws from (trained for `checkpoint`);
+  // missing or unusable: a warning, and Sample draws from N(0, I). "" = none.
+  std::string sequence_prior = "models/sequence_prior.ckpt";
   // Requests doing tensor work at once (a semaphore; others queue, honouring
   // their deadline). 0: one per core.
   int workers = 0;

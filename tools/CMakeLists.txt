@@ -55,3 +55,12 @@ target_link_libraries(motionprior-sample-clouds PRIVATE motionprior_completion m
 add_executable(motionprior-complete complete.cc)
 motionprior_target_defaults(motionprior-complete)
 target_link_libraries(motionprior-complete PRIVATE motionprior_completion motionprior_point_cloud_files CLI11::CLI11)
+
+add_executable(motionprior-train-sequence-prior train_sequence_prior.cc)
+motionprior_target_defaults(motionprior-train-sequence-prior)
+target_link_libraries(motionprior-train-sequence-prior PRIVATE motionprior_train CLI11::CLI11)
+
+# Realism of sampled motions (issue 14): real windows, reconstructions, N(0, I) and learned-prior samples.
+add_executable(motionprior-evaluate-sampling evaluate_sampling.cc)
+motionprior_target_defaults(motionprior-evaluate-sampling)
+target_link_libraries(motionprior-evaluate-sampling PRIVATE motionprior_train motionprior_render CLI11::CLI11)

@@ -117,6 +117,13 @@ int RunInfo(const Common& common) {
   std::printf("  encode refinement: %lld steps by default, at most %lld steps / %.0f ms\n",
               (long long)info->default_refine_iterations, (long long)l.max_refine_iterations,
               l.max_refine_milliseconds);
+  if (info->sequence_prior_version.empty()) {
+    std::printf("  sample: N(0, I) per primitive (the server has no learned sequence prior)\n");
+  } else {
+    std::printf("  sample: learned sequence prior %s (step %lld, validation NLL %.3f nats/dim)\n",
+                info->sequence_prior_version.c_str(), (long long)info->sequence_prior_step,
+                info->sequence_prior_validation_nll);
+  }
   return kExitOk;
 }
 
@@ -514,6 +521,14 @@ struct SampleArgs {
   uint64_t seed = 0;
   double temperature = 1.0;
   std::string output;
+  std::string prior = "default";
+  std::vector<float> betas;
+  // A latents file whose first `given_primitives` primitives are kept.
+  std::string given;
+  int given_primitives = 0;
+  // `continue`: the motion file to continue, and the fit's steps (-1: the server's).
+  std::string continue_from;
+  int fit_iterations = -1;
 };
 
 // "out.bvh" -> "out_1.bvh" for the second of several samples.
@@ -532,6 +547,31 @@ int RunSample(const Common& common, const SampleArgs& a) {
   request.duration_s = a.duration_s;
   request.seed = a.seed;
   request.temperature = a.temperature;
+  absl::StatusOr<cl::SamplePrior> prior = cl::ParseSamplePrior(a.prior);
+  if (!prior.ok()) return Fail(prior.status());
+  request.prior = *prior;
+  request.betas = a.betas;
+  if (!a.given.empty()) {
+    absl::StatusOr<cl::Latents> given = cli::ReadLatentsFile(a.given);
+    if (!given.ok()) return Fail(given.status());
+    const int64_t m = given->z.shape.empty() ? 0 : given->z.shape[0];
+    if (a.given_primitives < 1 || a.given_primitives >= m) {
+      return Fail(absl::InvalidArgumentError(absl::StrCat("--given_primitives: must be in [1, ", m - 1, "] for ",
+                                                          a.given, " (", m, " primitives)")));
+    }
+    const int64_t d = given->z.shape[1];
+    cl::FloatArray z;
+    z.shape = {a.given_primitives, d};
+    z.values.assign(given->z.values.begin(), given->z.values.begin() + a.given_primitives * d);
+    request.given_z = std::move(z);
+    if (request.betas.empty()) request.betas = given->betas;
+  }
+  if (!a.continue_from.empty()) {
+    absl::StatusOr<cl::PoseSequence> motion = cli::ReadMotionFile(a.continue_from);
+    if (!motion.ok()) return Fail(motion.status());
+    request.continue_from = std::move(*motion);
+    if (a.fit_iterations >= 0) request.continue_fit_iterations = a.fit_iterations;
+  }
   if (!latents_only) request.decode_fps = a.fps;
   request.decode_outputs.bvh = ext == "bvh";
   auto client = Connect(common);
@@ -551,7 +591,11 @@ int RunSample(const Common& common, const SampleArgs& a) {
     nlohmann::json item = {{"latents", cli::LatentsToJson(result->latents[i])}};
     if (i < static_cast<int>(result->decoded.size())) item["decoded"] = cli::DecodedToJson(result->decoded[i]);
     json.push_back(item);
-    if (!common.json) std::printf("sample %d (seed %llu)%s%s\n", i, (unsigned long long)a.seed, path.empty() ? "" : " -> ", path.c_str());
+    if (!common.json) {
+      std::printf("sample %d (seed %llu, %s prior%s%s)%s%s\n", i, (unsigned long long)a.seed,
+                  cl::SamplePriorName(result->prior), result->sequence_prior_version.empty() ? "" : " ",
+                  result->sequence_prior_version.c_str(), path.empty() ? "" : " -> ", path.c_str());
+    }
   }
   if (common.json) PrintJson(json);
   return kExitOk;
@@ -603,6 +647,25 @@ int main(int argc, char** argv) {
   sample->add_option("--temperature", sample_args.temperature, "scales the prior's standard deviation");
   sample->add_option("--fps", sample_args.fps, "decode rate (0 with .npz output: latents only)");
   sample->add_option("-o,--output", sample_args.output, "output; several samples get _0, _1, ... suffixes");
+  sample->add_option("--prior", sample_args.prior,
+                     "default (the server's learned prior when it has one), learned, or gaussian (N(0, I))");
+  sample->add_option("--betas", sample_args.betas, "body shape, comma-separated (default: the mean body)")
+      ->delimiter(',');
+  sample->add_option("--given", sample_args.given, "latents file whose first --given_primitives are kept");
+  sample->add_option("--given_primitives", sample_args.given_primitives, "k: primitives of --given to keep");
+  SampleArgs continue_args;
+  CLI::App* continue_motion = app.add_subcommand(
+      "continue", "a motion file -> the same motion going on for --duration_s more (learned prior), .bvh / .npz");
+  continue_motion->add_option("input", continue_args.continue_from, "motion file (.npz, .json, .csv)")->required();
+  continue_motion->add_option("--duration_s", continue_args.duration_s, "seconds after the given motion");
+  continue_motion->add_option("--count", continue_args.count, "continuations");
+  continue_motion->add_option("--seed", continue_args.seed, "random seed (same seed, same continuations)");
+  continue_motion->add_option("--temperature", continue_args.temperature, "scales the prior's standard deviations");
+  continue_motion->add_option("--fps", continue_args.fps, "decode rate (0 with .npz output: latents only)");
+  continue_motion->add_option("--fit_iterations", continue_args.fit_iterations,
+                              "steps fitting the given motion's primitives (default: the server's, 100)");
+  continue_motion->add_option("-o,--output", continue_args.output, "output; several get _0, _1, ... suffixes");
+  continue_args.duration_s = 2.0;
 
   CompleteArgs complete_args;
   CLI::App* complete = app.add_subcommand(
@@ -665,6 +728,7 @@ int main(int argc, char** argv) {
   if (*encode) return RunEncode(common, encode_args);
   if (*decode) return RunDecode(common, decode_args);
   if (*sample) return RunSample(common, sample_args);
+  if (*continue_motion) return RunSample(common, continue_args);
   if (*complete) return RunComplete(common, complete_args);
   if (*jobs) return RunJobs(common, jobs, jobs_args);
   return kExitInvalid;

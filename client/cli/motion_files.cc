@@ -389,7 +389,11 @@ json ModelInfoToJson(const client::ModelInfo& i) {
               {"training_step", i.training_step},
               {"validation_mpjpe_mm", i.validation_mpjpe_mm},
               {"notes", i.notes},
-              {"server_version", i.server_version}};
+              {"server_version", i.server_version},
+              {"sequence_prior",
+               {{"version", i.sequence_prior_version},
+                {"training_step", i.sequence_prior_step},
+                {"validation_nll", i.sequence_prior_validation_nll}}}};
 }
 
 }  // namespace motionprior::cli

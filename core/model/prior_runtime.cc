@@ -12,6 +12,7 @@
 #include "core/model/losses.h"
 #include "core/model/motion_prior.h"
 #include "core/model/motion_batch.h"
+#include "core/model/sequence_prior.h"
 #include "core/model/vertical_turn.h"
 #include "core/util/status_macros.h"
 #include "core/util/torch_boundary.h"
@@ -35,12 +36,51 @@ bool AllFinite(const at::Tensor& t) {
   return at::isfinite(t).all().item<bool>();
 }
 
+// Beyond these the request is not a motion anyone meant: temperature scales
+// standard deviations (10 is already noise), shape coefficients are in
+// standard deviations of the body model's shape space, and the prior's
+// latents stay within a few units of 0.
+constexpr double kMaxTemperature = 10.0;
+constexpr double kMaxAbsBeta = 10.0;
+constexpr double kMaxAbsLatent = 1e4;
+constexpr double kMaxSampleSeconds = 1e6;
+
+absl::Status CheckRange(const at::Tensor& t, double limit, const char* field) {
+  if (!AllFinite(t)) return absl::InvalidArgumentError(absl::StrCat(field, ": contains NaN or infinite values"));
+  if (t.numel() > 0 && t.abs().max().item<double>() > limit) {
+    return absl::InvalidArgumentError(absl::StrCat(field, ": values must be within +-", limit));
+  }
+  return absl::OkStatus();
+}
+
+absl::Status CheckTemperature(double temperature) {
+  if (!(temperature >= 0 && temperature <= kMaxTemperature)) {
+    return absl::InvalidArgumentError(absl::StrCat("temperature: must be in [0, ", kMaxTemperature, "], got ",
+                                                   temperature));
+  }
+  return absl::OkStatus();
+}
+
+// `motion` cut to kRefineFrames evenly spaced frames (first and last kept, so
+// the clip's time span, and so tau, is unchanged): what an optimization
+// through the decoder fits, at a cost bounded whatever the input's length.
+motion::BodyMotion FramesToFit(const motion::BodyMotion& motion) {
+  if (motion.num_frames() <= kRefineFrames) return motion;
+  motion::BodyMotion subset = motion;
+  const at::Tensor index = at::linspace(0, motion.num_frames() - 1, kRefineFrames).round().to(at::kLong);
+  subset.rotations = motion.rotations.index_select(0, index);
+  subset.translation = motion.translation.index_select(0, index);
+  subset.timestamps = motion.timestamps.index_select(0, index);
+  return subset;
+}
+
 }  // namespace
 
 struct MotionPriorRuntime::State {
   LoadedCheckpoint checkpoint;
   body::BodyModel body;
   JointRig joints;  // The body's joints folded for posing decoded motions.
+  LoadedSequencePrior sequence;  // .prior is empty when none is loaded.
 };
 
 MotionPriorRuntime::MotionPriorRuntime(std::unique_ptr<State> state) : state_(std::move(state)) {}
@@ -51,8 +91,19 @@ absl::StatusOr<std::unique_ptr<MotionPriorRuntime>> MotionPriorRuntime::Load(con
   MP_ASSIGN_OR_RETURN(LoadedCheckpoint checkpoint,
                       LoadCheckpoint(options.checkpoint,
                                      options.require_matching_body_model ? body.fingerprint() : std::string()));
-  return Create(std::move(checkpoint), std::move(body));
+  MP_ASSIGN_OR_RETURN(std::unique_ptr<MotionPriorRuntime> runtime, Create(std::move(checkpoint), std::move(body)));
+  if (!options.sequence_prior.empty()) MP_RETURN_IF_ERROR(runtime->LoadSequencePrior(options.sequence_prior));
+  return runtime;
 }
+
+absl::Status MotionPriorRuntime::LoadSequencePrior(const std::string& path) {
+  MP_ASSIGN_OR_RETURN(LoadedSequencePrior loaded, model::LoadSequencePrior(path, &metadata()));
+  state_->sequence = std::move(loaded);
+  return absl::OkStatus();
+}
+
+bool MotionPriorRuntime::has_sequence_prior() const { return !state_->sequence.prior.is_empty(); }
+const SequencePriorMetadata& MotionPriorRuntime::sequence_prior_metadata() const { return state_->sequence.metadata; }
 
 absl::StatusOr<std::unique_ptr<MotionPriorRuntime>> MotionPriorRuntime::Create(LoadedCheckpoint checkpoint,
                                                                                body::BodyModel body) {
@@ -63,7 +114,7 @@ absl::StatusOr<std::unique_ptr<MotionPriorRuntime>> MotionPriorRuntime::Create(L
   }
   checkpoint.model->eval();
   JointRig joints = JointRig::FromBodyModel(body);
-  auto state = std::make_unique<State>(State{std::move(checkpoint), std::move(body), std::move(joints)});
+  auto state = std::make_unique<State>(State{std::move(checkpoint), std::move(body), std::move(joints), {}});
   return std::unique_ptr<MotionPriorRuntime>(new MotionPriorRuntime(std::move(state)));
 }
 
@@ -93,16 +144,7 @@ absl::StatusOr<Latents> MotionPriorRuntime::Encode(const motion::BodyMotion& mot
     r.stop_reason = "no budget";
     return latents;
   }
-  // Long motions refine on kRefineFrames evenly spaced frames (first and
-  // last kept, so the clip's time span, and so tau, is unchanged): the cost
-  // of a step is then bounded whatever the input's length.
-  motion::BodyMotion subset = motion;
-  if (motion.num_frames() > kRefineFrames) {
-    const at::Tensor index = at::linspace(0, motion.num_frames() - 1, kRefineFrames).round().to(at::kLong);
-    subset.rotations = motion.rotations.index_select(0, index);
-    subset.translation = motion.translation.index_select(0, index);
-    subset.timestamps = motion.timestamps.index_select(0, index);
-  }
+  const motion::BodyMotion subset = FramesToFit(motion);
   MP_ASSIGN_OR_RETURN(MotionBatch batch, MakeMotionBatch({&subset}, metadata().options.num_betas));
   MotionPriorImpl& prior = *state_->checkpoint.model;
   RefinementSummary summary;
@@ -232,25 +274,81 @@ absl::StatusOr<DecodedMotion> MotionPriorRuntime::Decode(const Latents& latents,
   });
 }
 
-absl::StatusOr<std::vector<Latents>> MotionPriorRuntime::Sample(const SampleOptions& options) const {
-  if (options.count < 1) return absl::InvalidArgumentError("count: must be >= 1");
-  if (!(std::isfinite(options.duration) && options.duration > 0)) {
-    return absl::InvalidArgumentError("duration: must be a positive number of seconds");
+const char* SamplePriorName(SamplePrior prior) {
+  switch (prior) {
+    case SamplePrior::kLearned:
+      return "learned";
+    case SamplePrior::kGaussian:
+      return "gaussian";
+    case SamplePrior::kDefault:
+      break;
   }
-  if (!(options.temperature >= 0 && std::isfinite(options.temperature))) {
-    return absl::InvalidArgumentError("temperature: must be >= 0");
+  return "default";
+}
+
+
+absl::StatusOr<std::vector<Latents>> MotionPriorRuntime::Sample(const SampleOptions& options,
+                                                                SampleReport* report) const {
+  const int64_t m = num_primitives(), d = latent_dim(), s = metadata().options.num_betas;
+  if (options.count < 1) return absl::InvalidArgumentError("count: must be >= 1");
+  if (!(std::isfinite(options.duration) && options.duration > 0 && options.duration <= kMaxSampleSeconds)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("duration: must be a positive number of seconds up to ", kMaxSampleSeconds));
+  }
+  MP_RETURN_IF_ERROR(CheckTemperature(options.temperature));
+  if (options.betas.defined()) {
+    if (options.betas.dim() != 1 || options.betas.size(0) > s) {
+      return absl::InvalidArgumentError(absl::StrCat("betas: expected at most ", s, " shape coefficients, got shape ",
+                                                     c10::str(options.betas.sizes())));
+    }
+    MP_RETURN_IF_ERROR(CheckRange(options.betas, kMaxAbsBeta, "betas"));
+  }
+  if (options.given.defined()) {
+    if (options.given.dim() != 2 || options.given.size(0) < 1 || options.given.size(0) >= m ||
+        options.given.size(1) != d) {
+      return absl::InvalidArgumentError(absl::StrCat("given: expected [k, ", d, "] primitives with 1 <= k < ", m,
+                                                     ", got shape ", c10::str(options.given.sizes())));
+    }
+    MP_RETURN_IF_ERROR(CheckRange(options.given, kMaxAbsLatent, "given"));
+  }
+  SamplePrior prior = options.prior;
+  if (prior == SamplePrior::kDefault) prior = has_sequence_prior() ? SamplePrior::kLearned : SamplePrior::kGaussian;
+  if (prior == SamplePrior::kLearned && !has_sequence_prior()) {
+    return absl::FailedPreconditionError(
+        "prior: the learned sequence prior was asked for, but none is loaded (server: --sequence_prior)");
   }
   return CatchTorchErrors("Sample", [&]() -> absl::StatusOr<std::vector<Latents>> {
+    torch::NoGradGuard no_grad;
     // A private generator: concurrent calls with the same seed give the same
     // latents and do not disturb the global one.
     auto generator = at::make_generator<at::CPUGeneratorImpl>(options.seed);
+    at::Tensor betas = at::zeros({s}, at::kFloat);
+    if (options.betas.defined()) betas.narrow(0, 0, options.betas.size(0)).copy_(options.betas);
+    const at::Tensor given = options.given.defined() ? options.given.to(at::kFloat) : at::Tensor();
+    at::Tensor z;  // [count, m, D]
+    if (prior == SamplePrior::kLearned) {
+      z = state_->sequence.prior->Sample(
+          betas.unsqueeze(0).expand({options.count, s}).contiguous(),
+          at::full({options.count}, std::log(options.duration), at::kFloat),
+          given.defined() ? given.unsqueeze(0).expand({options.count, given.size(0), d}).contiguous() : at::Tensor(),
+          options.temperature, generator);
+    } else {
+      z = at::normal(0.0, options.temperature, {options.count, m, d}, generator);
+      if (given.defined()) z.narrow(1, 0, given.size(0)).copy_(given.unsqueeze(0).expand({options.count, -1, -1}));
+    }
+    if (report != nullptr) {
+      report->prior = prior;
+      report->sequence_prior_version = prior == SamplePrior::kLearned ? sequence_prior_metadata().version : "";
+    }
     std::vector<Latents> out;
     for (int64_t i = 0; i < options.count; ++i) {
       Latents l;
-      l.z = at::normal(0.0, options.temperature, {num_primitives(), latent_dim()}, generator);
-      l.mu = at::zeros_like(l.z);
+      l.z = z[i].contiguous();
+      // N(0, I)'s samples keep the prior's own mean and spread; a learned
+      // sample is its own best guess.
+      l.mu = prior == SamplePrior::kLearned ? l.z : at::zeros_like(l.z);
       l.sigma = at::ones_like(l.z);
-      l.betas = at::zeros({metadata().options.num_betas}, at::kFloat);
+      l.betas = betas;
       l.duration = options.duration;
       l.start_time = 0.0;
       l.origin = at::zeros({3}, at::kFloat);
@@ -258,6 +356,66 @@ absl::StatusOr<std::vector<Latents>> MotionPriorRuntime::Sample(const SampleOpti
     }
     return out;
   });
+}
+
+absl::StatusOr<std::vector<Latents>> MotionPriorRuntime::Continue(const motion::BodyMotion& motion,
+                                                                  const ContinueOptions& options,
+                                                                  SampleReport* report) const {
+  const int64_t m = num_primitives();
+  if (!(std::isfinite(options.extra_duration) && options.extra_duration > 0 &&
+        options.extra_duration <= kMaxSampleSeconds)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("extra_duration: must be a positive number of seconds up to ", kMaxSampleSeconds));
+  }
+  if (options.count < 1) return absl::InvalidArgumentError("count: must be >= 1");
+  MP_RETURN_IF_ERROR(CheckTemperature(options.temperature));
+  if (options.fit_iterations < 0 || options.fit_iterations > 10000) {
+    return absl::InvalidArgumentError("fit_iterations: must be in [0, 10000]");
+  }
+  if (!has_sequence_prior()) {
+    return absl::FailedPreconditionError("continuing a motion needs the learned sequence prior; none is loaded");
+  }
+  const motion::BodyMotion subset = FramesToFit(motion);
+  MP_ASSIGN_OR_RETURN(MotionBatch batch, MakeMotionBatch({&subset}, metadata().options.num_betas));
+  MotionPriorImpl& prior = *state_->checkpoint.model;
+  at::Tensor given;
+  MP_RETURN_IF_ERROR(CatchTorchErrors("Continue", [&]() -> absl::Status {
+    // The given motion is the first part of a motion of the total duration:
+    // its frames' tau shrink to [0, T_given / T].
+    const double given_duration = batch.duration[0].item<double>();
+    const double total = given_duration + options.extra_duration;
+    batch.tau = batch.tau * (given_duration / total);
+    batch.duration = at::full_like(batch.duration, total);
+    // The primitives whose segments the given motion covers: k of m, in
+    // proportion to its share of the total (at least 1, at most m - 1).
+    const int64_t k =
+        std::clamp<int64_t>(static_cast<int64_t>(std::llround(m * given_duration / total)), 1, m - 1);
+    at::Tensor start;
+    {
+      torch::NoGradGuard no_grad;
+      start = prior.Encode(batch).mu;
+    }
+    RefinementOptions fit;
+    fit.max_iterations = options.fit_iterations;
+    MP_ASSIGN_OR_RETURN(const at::Tensor z, RefineLatents(prior, batch, start, fit, &state_->body, nullptr));
+    given = z[0].narrow(0, 0, k).contiguous();
+    return absl::OkStatus();
+  }));
+  SampleOptions sample;
+  sample.count = options.count;
+  sample.duration = batch.duration[0].item<double>();
+  sample.seed = options.seed;
+  sample.temperature = options.temperature;
+  sample.prior = SamplePrior::kLearned;
+  sample.betas = batch.betas[0];
+  sample.given = given;
+  MP_ASSIGN_OR_RETURN(std::vector<Latents> out, Sample(sample, report));
+  for (Latents& l : out) {
+    l.start_time = batch.start_time[0].item<double>();
+    l.origin = batch.origin[0].contiguous();
+    l.heading = batch.heading[0].item<double>();
+  }
+  return out;
 }
 
 }  // namespace motionprior::model

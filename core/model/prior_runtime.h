@@ -32,6 +32,7 @@
 #include "absl/status/statusor.h"
 #include "core/body/body_model.h"
 #include "core/model/checkpoint.h"
+#include "core/model/sequence_prior_metadata.h"
 #include "core/motion/body_motion.h"
 
 namespace motionprior::model {
@@ -92,13 +93,49 @@ struct RuntimeOptions {
   std::string body_model;  // SMPL-layout .npz the checkpoint was trained with
   // Refuse a body model whose fingerprint differs from the checkpoint's.
   bool require_matching_body_model = true;
+  // Learned sequence prior for Sample (.ckpt, trained for `checkpoint`);
+  // "" = none (Sample then draws from N(0, I)).
+  std::string sequence_prior;
 };
+
+// The distribution Sample draws a motion's primitives from.
+enum class SamplePrior {
+  kDefault,   // the learned sequence prior when one is loaded, else kGaussian
+  kLearned,   // p(z_1..z_m | T, beta): the sequence prior (sequence_prior.h)
+  kGaussian,  // N(0, I) for every primitive independently (the paper's)
+};
+const char* SamplePriorName(SamplePrior prior);  // "learned", "gaussian", "default"
 
 struct SampleOptions {
   int64_t count = 1;
   double duration = 4.0;  // seconds
   uint64_t seed = 0;
-  double temperature = 1.0;  // Scales the standard deviation of the prior.
+  double temperature = 1.0;  // Scales the prior's spread (standard deviations).
+  SamplePrior prior = SamplePrior::kDefault;
+  // [S] body shape the motions are sampled for; undefined = the mean body.
+  at::Tensor betas;
+  // [k, D] with 1 <= k < m: the first k primitives are given and kept, the
+  // rest are drawn after them (learned prior only).
+  at::Tensor given;
+};
+
+// What Sample drew from.
+struct SampleReport {
+  SamplePrior prior = SamplePrior::kGaussian;  // kLearned or kGaussian, never kDefault
+  std::string sequence_prior_version;          // the learned prior's version ("" for kGaussian)
+};
+
+// Continue a motion (prediction): the result's primitives reproduce `motion`
+// over its own time span and go on for `extra_duration` seconds more, drawn
+// from the learned prior after the primitives that cover the given motion.
+struct ContinueOptions {
+  double extra_duration = 2.0;  // seconds (> 0)
+  int64_t count = 1;
+  uint64_t seed = 0;
+  double temperature = 1.0;
+  // Adam steps fitting the given motion's primitives (the fit is what makes
+  // the given part of the continuation match the input).
+  int64_t fit_iterations = 100;
 };
 
 class MotionPriorRuntime {
@@ -132,9 +169,20 @@ class MotionPriorRuntime {
   absl::StatusOr<DecodedMotion> Decode(const Latents& latents, const at::Tensor& timestamps,
                                        const DecodeOptions& options = {}) const;
 
-  // Latents drawn from the model's latent prior N(0, I) per primitive, with
-  // betas 0 (the mean body), start_time 0, origin 0 and heading 0.
-  absl::StatusOr<std::vector<Latents>> Sample(const SampleOptions& options) const;
+  // Latents drawn from the learned sequence prior or N(0, I) (options.prior),
+  // with the options' betas (default the mean body), start_time 0, origin 0
+  // and heading 0. The same options and seed give the same latents bit for bit.
+  absl::StatusOr<std::vector<Latents>> Sample(const SampleOptions& options, SampleReport* report = nullptr) const;
+  // `motion` as for Encode; needs the learned prior.
+  absl::StatusOr<std::vector<Latents>> Continue(const motion::BodyMotion& motion, const ContinueOptions& options,
+                                                SampleReport* report = nullptr) const;
+
+  // Loads a sequence prior trained for this runtime's prior (version, step,
+  // m, D and S must match). Call before sharing the runtime.
+  absl::Status LoadSequencePrior(const std::string& path);
+  bool has_sequence_prior() const;
+  // Its metadata; only when has_sequence_prior().
+  const SequencePriorMetadata& sequence_prior_metadata() const;
 
   // Checks a Latents against this model (shapes, finiteness, duration > 0).
   absl::Status ValidateLatents(const Latents& latents) const;

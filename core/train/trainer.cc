@@ -17,6 +17,7 @@
 #include "core/model/motion_prior.h"
 #include "core/train/diagnostics.h"
 #include "core/train/evaluation.h"
+#include "core/train/training_loop.h"
 #include "core/util/status_macros.h"
 #include "core/util/torch_boundary.h"
 
@@ -26,21 +27,6 @@ namespace {
 using Clock = std::chrono::steady_clock;
 
 double Seconds(Clock::time_point since) { return std::chrono::duration<double>(Clock::now() - since).count(); }
-
-std::string FormatDuration(double seconds) {
-  if (!(seconds >= 0) || seconds > 1e7) return "--";
-  const int64_t s = static_cast<int64_t>(seconds);
-  if (s >= 3600) return absl::StrFormat("%dh%02dm", s / 3600, (s / 60) % 60);
-  return absl::StrFormat("%dm%02ds", s / 60, s % 60);
-}
-
-void SetLearningRate(torch::optim::Adam& optimizer, double lr) {
-  for (auto& group : optimizer.param_groups()) static_cast<torch::optim::AdamOptions&>(group.options()).lr(lr);
-}
-
-double LearningRate(torch::optim::Adam& optimizer) {
-  return static_cast<torch::optim::AdamOptions&>(optimizer.param_groups()[0].options()).lr();
-}
 
 // Per-axis statistics of the root displacement over sampled training windows
 // (as the network sees it: relative to each window's first frame, facing +Z).
@@ -137,12 +123,9 @@ std::vector<double> ClipWeights(const motion::Corpus& corpus, motion::Split spli
 }
 
 double ScheduledLearningRate(const TrainOptions& options, int64_t step) {
-  if (step < options.warmup_steps) return options.learning_rate * (step + 1.0) / options.warmup_steps;
-  if (options.schedule == LearningRateSchedule::kPlateau) return options.learning_rate;
-  const double span = std::max<int64_t>(1, options.steps - options.warmup_steps);
-  const double progress = std::clamp((step - options.warmup_steps) / span, 0.0, 1.0);
-  return options.min_learning_rate +
-         (options.learning_rate - options.min_learning_rate) * 0.5 * (1.0 + std::cos(M_PI * progress));
+  if (options.schedule == LearningRateSchedule::kPlateau && step >= options.warmup_steps) return options.learning_rate;
+  return WarmupCosineLearningRate(options.learning_rate, options.min_learning_rate, options.warmup_steps, options.steps,
+                                  step);
 }
 
 std::string TrainSummary::BriefReport() const {
