@@ -672,18 +672,138 @@ struct OwnServer {
   std::unique_ptr<cl::MotionPriorClient> client;
 };
 
-absl::Status StartOwnServer(server::ServerConfig config, OwnServer* out) {
+// With `with_sequence_prior`, the runtime also loads a tiny learned sequence
+// prior trained for the tiny checkpoint.
+absl::Status StartOwnServer(server::ServerConfig config, OwnServer* out, bool with_sequence_prior = false) {
   MP_ASSIGN_OR_RETURN(out->files, testing::WriteTinyPrior(out->dir.path(), 0));
+  std::string sequence_prior;
+  if (with_sequence_prior) {
+    MP_ASSIGN_OR_RETURN(sequence_prior, testing::WriteTinySequencePrior(out->dir.path(), out->files));
+  }
   config.address = "127.0.0.1:0";
   MP_ASSIGN_OR_RETURN(out->server, server::MotionPriorServer::Start(config));
   MP_ASSIGN_OR_RETURN(std::unique_ptr<model::MotionPriorRuntime> runtime,
                       model::MotionPriorRuntime::Load({.checkpoint = out->files.checkpoint,
-                                                       .body_model = out->files.body_model}));
+                                                       .body_model = out->files.body_model,
+                                                       .sequence_prior = sequence_prior}));
   out->server->SetModel(std::shared_ptr<const model::MotionPriorRuntime>(std::move(runtime)));
   cl::ClientOptions options;
   options.target = "127.0.0.1:" + std::to_string(out->server->port());
   MP_ASSIGN_OR_RETURN(out->client, cl::MotionPriorClient::Connect(options));
   return absl::OkStatus();
+}
+
+TEST(ServerSampleTest, TheLearnedPriorSamplesContinuesAndValidatesOverTheWire) {
+  server::ServerConfig config;
+  config.log_level = "error";
+  OwnServer own;
+  const absl::Status started = StartOwnServer(config, &own, /*with_sequence_prior=*/true);
+  ASSERT_TRUE(started.ok()) << started;
+  cl::MotionPriorClient* client = own.client.get();
+  absl::StatusOr<cl::ModelInfo> info = client->GetModelInfo();
+  ASSERT_TRUE(info.ok()) << info.status();
+  EXPECT_EQ(info->sequence_prior_version, "test-seq-1");
+  EXPECT_EQ(info->sequence_prior_step, 20);
+
+  cl::SampleRequest request;
+  request.count = 2;
+  request.duration_s = 1.5;
+  request.seed = 5;
+  request.decode_fps = 10;
+  absl::StatusOr<cl::SampleResult> a = client->Sample(request);
+  ASSERT_TRUE(a.ok()) << a.status();
+  EXPECT_EQ(a->prior, cl::SamplePrior::kLearned);
+  EXPECT_EQ(a->sequence_prior_version, "test-seq-1");
+  ASSERT_EQ(a->latents.size(), 2u);
+  ASSERT_EQ(a->decoded.size(), 2u);
+  EXPECT_EQ(a->decoded[0].motion.timestamps_s.size(), 16u);
+  EXPECT_NE(a->latents[0].z.values, a->latents[1].z.values);
+  absl::StatusOr<cl::SampleResult> again = client->Sample(request);
+  ASSERT_TRUE(again.ok());
+  EXPECT_EQ(again->latents[1].z.values, a->latents[1].z.values) << "same request, same latents";
+  for (float v : a->latents[0].z.values) ASSERT_TRUE(std::isfinite(v));
+
+  request.prior = cl::SamplePrior::kGaussian;
+  absl::StatusOr<cl::SampleResult> gaussian = client->Sample(request);
+  ASSERT_TRUE(gaussian.ok()) << gaussian.status();
+  EXPECT_EQ(gaussian->prior, cl::SamplePrior::kGaussian);
+  EXPECT_EQ(gaussian->sequence_prior_version, "");
+
+  // Given primitives come back unchanged.
+  request.prior = cl::SamplePrior::kDefault;
+  cl::FloatArray given;
+  given.shape = {2, 16};
+  for (int i = 0; i < 32; ++i) given.values.push_back(0.1f * i - 1.0f);
+  request.given_z = given;
+  absl::StatusOr<cl::SampleResult> kept = client->Sample(request);
+  ASSERT_TRUE(kept.ok()) << kept.status();
+  EXPECT_EQ(std::vector<float>(kept->latents[0].z.values.begin(), kept->latents[0].z.values.begin() + 32),
+            given.values);
+
+  // Continue a motion: its clock and duration plus the extra seconds.
+  cl::SampleRequest continuation;
+  continuation.count = 1;
+  continuation.duration_s = 1.0;
+  continuation.decode_fps = 10;
+  motion::BodyMotion motion = testing::MakeTestMotion(31, 30.0, 4);
+  motion.timestamps = motion.timestamps + 2.0f;
+  continuation.continue_from = ToSequence(motion);
+  continuation.continue_fit_iterations = 5;
+  absl::StatusOr<cl::SampleResult> continued = client->Sample(continuation);
+  ASSERT_TRUE(continued.ok()) << continued.status();
+  EXPECT_EQ(continued->prior, cl::SamplePrior::kLearned);
+  EXPECT_NEAR(continued->latents[0].start_time_s, 2.0, 1e-5);
+  EXPECT_NEAR(continued->latents[0].duration_s, 2.0, 1e-5);
+  ASSERT_EQ(continued->decoded.size(), 1u);
+  EXPECT_NEAR(continued->decoded[0].motion.timestamps_s.front(), 2.0, 1e-5);
+  EXPECT_EQ(continued->decoded[0].motion.timestamps_s.size(), 21u);
+
+  // Bad requests name their field.
+  auto expect_invalid = [&](const cl::SampleRequest& bad, const std::string& field) {
+    const absl::Status s = client->Sample(bad).status();
+    EXPECT_EQ(s.code(), absl::StatusCode::kInvalidArgument) << field << ": " << s;
+    EXPECT_NE(s.message().find(field), std::string::npos) << s;
+  };
+  cl::SampleRequest bad = request;
+  bad.given_z->shape = {4, 16};
+  bad.given_z->values.resize(64, 0.0f);
+  expect_invalid(bad, "given_z");
+  bad = request;
+  bad.given_z->values[3] = std::nanf("");
+  expect_invalid(bad, "given_z");
+  bad = request;
+  bad.betas.assign(9, 0.0f);
+  expect_invalid(bad, "betas");
+  bad = request;
+  bad.betas = {3e38f};
+  expect_invalid(bad, "betas");
+  bad = request;
+  bad.temperature = 1e308;
+  expect_invalid(bad, "temperature");
+  bad = continuation;
+  bad.given_z = given;
+  expect_invalid(bad, "continue_from");
+  bad = continuation;
+  bad.continue_fit_iterations = -1;
+  expect_invalid(bad, "continue_fit_iterations");
+  bad = continuation;
+  bad.prior = cl::SamplePrior::kGaussian;
+  expect_invalid(bad, "prior");
+}
+
+TEST_F(ServiceTest, WithoutALearnedPriorSampleDrawsFromTheGaussianAndSaysSo) {
+  auto client = NewClient();
+  cl::SampleRequest request;
+  absl::StatusOr<cl::SampleResult> result = client->Sample(request);
+  ASSERT_TRUE(result.ok()) << result.status();
+  EXPECT_EQ(result->prior, cl::SamplePrior::kGaussian);
+  absl::StatusOr<cl::ModelInfo> info = client->GetModelInfo();
+  ASSERT_TRUE(info.ok());
+  EXPECT_EQ(info->sequence_prior_version, "");
+  request.prior = cl::SamplePrior::kLearned;
+  const absl::Status learned = client->Sample(request).status();
+  EXPECT_EQ(learned.code(), absl::StatusCode::kFailedPrecondition) << learned;
+  EXPECT_NE(learned.message().find("prior"), std::string::npos) << learned;
 }
 
 TEST(ServerDeadlineTest, QueuedCallsEndAtTheirDeadline) {

@@ -8,6 +8,7 @@
 #include "core/model/losses.h"
 #include "core/model/motion_batch.h"
 #include "core/model/motion_prior.h"
+#include "core/model/sequence_prior.h"
 #include "core/util/status_macros.h"
 #include "core/util/torch_boundary.h"
 #include "tests/core/model/tiny_options.h"
@@ -90,6 +91,47 @@ absl::StatusOr<TinyPriorFiles> WriteTestPrior(const std::string& dir, const Test
     MP_RETURN_IF_ERROR(model::SaveCheckpoint(files.checkpoint, prior, metadata));
     return files;
   });
+}
+
+absl::StatusOr<std::string> WriteTinySequencePrior(const std::string& dir, const TinyPriorFiles& prior,
+                                                   int adam_steps) {
+  MP_ASSIGN_OR_RETURN(const model::LoadedCheckpoint motion_prior, model::LoadCheckpoint(prior.checkpoint));
+  const model::MotionPriorOptions& o = motion_prior.metadata.options;
+  const std::string path = dir + "/sequence.ckpt";
+  MP_RETURN_IF_ERROR(CatchTorchErrors("WriteTinySequencePrior", [&]() -> absl::Status {
+    torch::manual_seed(21);
+    model::SequencePriorMetadata metadata;
+    metadata.options.num_primitives = o.num_primitives;
+    metadata.options.latent_dim = o.latent_dim;
+    metadata.options.num_betas = o.num_betas;
+    metadata.options.model_dim = 32;
+    metadata.options.num_layers = 1;
+    metadata.options.num_heads = 2;
+    metadata.options.feedforward_dim = 64;
+    metadata.options.num_components = 2;
+    metadata.version = "test-seq-1";
+    metadata.prior_model_version = motion_prior.metadata.model_version;
+    metadata.prior_step = motion_prior.metadata.step;
+    metadata.body_model_fingerprint = motion_prior.metadata.body_model_fingerprint;
+    metadata.step = adam_steps;
+    model::SequencePrior sequence(metadata.options);
+    // Each primitive a noisy copy of the one before.
+    std::vector<torch::Tensor> chain = {torch::randn({512, o.latent_dim})};
+    for (int64_t i = 1; i < o.num_primitives; ++i) chain.push_back(0.8 * chain.back() + 0.3 * torch::randn_like(chain[0]));
+    const torch::Tensor z = torch::stack(chain, 1);
+    sequence->SetLatentStatistics(z.mean(0), z.std(0));
+    torch::optim::Adam adam(sequence->parameters(), torch::optim::AdamOptions(3e-3));
+    for (int step = 0; step < adam_steps; ++step) {
+      const torch::Tensor loss =
+          sequence->NegativeLogLikelihood(z, torch::zeros({512, o.num_betas}), torch::full({512}, 1.0)).mean();
+      adam.zero_grad();
+      loss.backward();
+      adam.step();
+    }
+    sequence->eval();
+    return model::SaveSequencePrior(path, sequence, metadata);
+  }));
+  return path;
 }
 
 }  // namespace motionprior::testing

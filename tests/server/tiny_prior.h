@@ -38,6 +38,12 @@ absl::StatusOr<TinyPriorFiles> WriteTestPrior(const std::string& dir, const Test
 // WriteTestPrior with the tiny architecture and the box body model.
 absl::StatusOr<TinyPriorFiles> WriteTinyPrior(const std::string& dir, int adam_steps = 5);
 
+// A tiny learned sequence prior (d = 32, one layer, 2 components) for the
+// checkpoint in `prior`, fitted for `adam_steps` steps to latents drawn from a
+// correlated chain, saved as <dir>/sequence.ckpt; returns its path.
+absl::StatusOr<std::string> WriteTinySequencePrior(const std::string& dir, const TinyPriorFiles& prior,
+                                                   int adam_steps = 20);
+
 // A smooth generated motion: `frames` frames at `fps`, every modelled joint
 // swinging about its own axis, the root walking forward; betas [4]. `seed`
 // changes phases and amplitudes.
