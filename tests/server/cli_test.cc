@@ -29,7 +29,10 @@ class CliTest : public ::testing::Test {
     auto server = server::MotionPriorServer::Start(config);
     ASSERT_TRUE(server.ok()) << server.status();
     server_ = server->release();
-    auto runtime = model::MotionPriorRuntime::Load({.checkpoint = files->checkpoint, .body_model = files->body_model});
+    auto sequence_prior = testing::WriteTinySequencePrior(dir_->path(), *files);
+    ASSERT_TRUE(sequence_prior.ok()) << sequence_prior.status();
+    auto runtime = model::MotionPriorRuntime::Load(
+        {.checkpoint = files->checkpoint, .body_model = files->body_model, .sequence_prior = *sequence_prior});
     ASSERT_TRUE(runtime.ok()) << runtime.status();
     server_->SetModel(std::shared_ptr<const model::MotionPriorRuntime>(std::move(*runtime)));
     WriteMotionFiles(40);
@@ -127,6 +130,35 @@ TEST_F(CliTest, EncodeThenDecodeToEveryFormat) {
   EXPECT_EQ(Run("sample --count 2 --duration_s 1 --seed 3 -o " + dir_->File("s.bvh"), &out), 0) << out;
   EXPECT_TRUE(std::ifstream(dir_->File("s_0.bvh")).good());
   EXPECT_TRUE(std::ifstream(dir_->File("s_1.bvh")).good());
+  EXPECT_NE(out.find("learned prior test-seq-1"), std::string::npos) << out;
+  EXPECT_EQ(Run("sample --prior gaussian --seed 3 --fps 0 -o " + dir_->File("g.npz"), &out), 0) << out;
+  EXPECT_NE(out.find("gaussian prior"), std::string::npos) << out;
+  // Keep the first 3 primitives of a latents file, draw the rest.
+  ASSERT_EQ(Run("sample --given " + dir_->File("l.npz") + " --given_primitives 3 --fps 0 -o " + dir_->File("k.npz"),
+                &out),
+            0)
+      << out;
+  auto given = io::ReadNpz(dir_->File("l.npz"));
+  auto kept = io::ReadNpz(dir_->File("k.npz"));
+  ASSERT_TRUE(given.ok() && kept.ok());
+  const std::vector<uint8_t>& a = given->Find("z")->data;
+  const std::vector<uint8_t>& b = kept->Find("z")->data;
+  ASSERT_EQ(a.size(), b.size());
+  const size_t kept_bytes = 3 * 16 * given->Find("z")->item_size;
+  EXPECT_TRUE(std::equal(a.begin(), a.begin() + kept_bytes, b.begin()));
+  EXPECT_FALSE(std::equal(a.begin() + kept_bytes, a.end(), b.begin() + kept_bytes));
+  EXPECT_EQ(Run("sample --given " + dir_->File("l.npz") + " --given_primitives 4 -o " + dir_->File("x.bvh"), &out), 2)
+      << out;
+  EXPECT_NE(out.find("--given_primitives"), std::string::npos) << out;
+  EXPECT_EQ(Run("sample --prior bogus -o " + dir_->File("x.bvh"), &out), 2) << out;
+  // The walk (40 frames, 1.3 s) and 1 s more, at 30 fps.
+  ASSERT_EQ(Run("continue " + dir_->File("walk.json") + " --duration_s 1 --fit_iterations 5 -o " +
+                    dir_->File("more.bvh"),
+                &out),
+            0)
+      << out;
+  const std::string continued = testing::ReadAll(dir_->File("more.bvh"));
+  EXPECT_NE(continued.find("Frames: 70"), std::string::npos) << continued.substr(0, 200);
 }
 
 TEST_F(CliTest, ExitCodesSayWhatWentWrong) {
