@@ -40,8 +40,11 @@ double MeanNll(model::SequencePriorImpl& prior, const LatentSet& set) {
   return total / (static_cast<double>(set.size()) * set.z.size(1) * set.z.size(2));
 }
 
-double GaussianNll(const LatentSet& set) {
-  return (0.5 * set.z.square().mean() + 0.5 * std::log(2.0 * M_PI)).item<double>();
+// Mean -log N(z; mean, std^2) per dimension: with mean 0 and std 1 the N(0, I)
+// that Sample drew from before; with the training set's per-primitive
+// statistics the best model that treats every dimension alone.
+double DiagonalGaussianNll(const LatentSet& set, const at::Tensor& mean, const at::Tensor& std) {
+  return (0.5 * ((set.z - mean) / std).square() + std.log() + 0.5 * std::log(2.0 * M_PI)).mean().item<double>();
 }
 
 }  // namespace
@@ -70,10 +73,10 @@ absl::Status SequencePriorTrainOptions::Validate() const {
 
 std::string SequencePriorTrainSummary::BriefReport() const {
   return absl::StrFormat(
-      "trained steps %d..%d in %s; train NLL %.4f nats/dim; best validation NLL %.4f at step %d (N(0, I): %.4f); "
-      "stopped: %s",
+      "trained steps %d..%d in %s; train NLL %.4f nats/dim; best validation NLL %.4f at step %d (N(0, I): %.4f; "
+      "independent Gaussians fitted to the training latents: %.4f); stopped: %s",
       first_step, steps_done, FormatDuration(seconds), final_train_nll, best_validation_nll, best_step,
-      gaussian_validation_nll, stop_reason);
+      gaussian_validation_nll, fitted_gaussian_validation_nll, stop_reason);
 }
 
 absl::StatusOr<LatentSet> EncodeWindows(model::MotionPriorImpl& prior, const body::BodyModel& body,
@@ -161,7 +164,9 @@ absl::StatusOr<SequencePriorTrainSummary> TrainSequencePrior(const SequencePrior
     metadata.notes = options.notes;
     std::unique_ptr<torch::optim::Adam> optimizer;
     SequencePriorTrainSummary summary;
-    summary.gaussian_validation_nll = GaussianNll(validation_set);
+    summary.gaussian_validation_nll = DiagonalGaussianNll(validation_set, torch::zeros({}), torch::ones({}));
+    summary.fitted_gaussian_validation_nll =
+        DiagonalGaussianNll(validation_set, train_set.z.mean(0), train_set.z.std(0).clamp_min(1e-6));
     summary.best_validation_nll = std::numeric_limits<double>::infinity();
     if (options.resume && std::filesystem::exists(last_path)) {
       MP_ASSIGN_OR_RETURN(model::LoadedSequencePrior loaded, model::LoadSequencePrior(last_path, &motion_prior.metadata));
@@ -211,9 +216,10 @@ absl::StatusOr<SequencePriorTrainSummary> TrainSequencePrior(const SequencePrior
         summary.stop_reason = "time budget";
         break;
       }
-      // Each step's batch is a function of (seed, step): resuming is exact.
-      torch::Generator generator = at::make_generator<at::CPUGeneratorImpl>(options.seed * 1000003 + step);
-      const torch::Tensor index = torch::randint(train_set.size(), {options.batch_size}, generator, torch::kLong);
+      // Each step's batch and dropout are a function of (seed, step):
+      // resuming is exact.
+      torch::manual_seed(StepSeed(options.seed, step));
+      const torch::Tensor index = torch::randint(train_set.size(), {options.batch_size}, torch::kLong);
       SetLearningRate(*optimizer, WarmupCosineLearningRate(options.learning_rate, options.min_learning_rate,
                                                            options.warmup_steps, options.steps, step));
       const torch::Tensor nll = prior->NegativeLogLikelihood(train_set.z.index_select(0, index),

@@ -75,6 +75,9 @@ struct SequencePriorTrainSummary {
   // The same held-out latents under N(0, I) (what Sample drew from before):
   // the learned prior's reference.
   double gaussian_validation_nll = 0.0;
+  // ... and under independent Gaussians per primitive and dimension fitted to
+  // the training latents: what modelling the dependence between them gains.
+  double fitted_gaussian_validation_nll = 0.0;
   std::string stop_reason;
   std::string BriefReport() const;
 };

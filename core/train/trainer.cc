@@ -47,14 +47,6 @@ absl::Status FitTranslationRange(model::MotionPriorImpl& prior, WindowSampler& s
   return absl::OkStatus();
 }
 
-// SplitMix64 of (seed, step): well-spread seeds for neighbouring steps.
-uint64_t StepSeed(uint64_t seed, int64_t step) {
-  uint64_t x = seed * 0x9E3779B97F4A7C15ull + static_cast<uint64_t>(step) + 1;
-  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
-  x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
-  return x ^ (x >> 31);
-}
-
 struct Metrics {
   double total = 0, rotation = 0, translation = 0, segment = 0, kl = 0, joints = 0;
   int64_t count = 0;

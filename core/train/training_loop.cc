@@ -24,6 +24,13 @@ double LearningRate(torch::optim::Adam& optimizer) {
   return static_cast<torch::optim::AdamOptions&>(optimizer.param_groups()[0].options()).lr();
 }
 
+uint64_t StepSeed(uint64_t seed, int64_t step) {
+  uint64_t x = seed * 0x9E3779B97F4A7C15ull + static_cast<uint64_t>(step) + 1;
+  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
+  x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
+  return x ^ (x >> 31);
+}
+
 std::string FormatDuration(double seconds) {
   if (!(seconds >= 0) || seconds > 1e7) return "--";
   const int64_t s = static_cast<int64_t>(seconds);

@@ -22,6 +22,10 @@ double WarmupCosineLearningRate(double peak, double floor, int64_t warmup_steps,
 void SetLearningRate(torch::optim::Adam& optimizer, double lr);
 double LearningRate(torch::optim::Adam& optimizer);
 
+// SplitMix64 of (seed, step): well-spread seeds for neighbouring steps. A
+// loop that seeds every step's randomness with it resumes exactly.
+uint64_t StepSeed(uint64_t seed, int64_t step);
+
 // "12m05s", "1h02m"; "--" for a negative or absurd estimate.
 std::string FormatDuration(double seconds);
 
