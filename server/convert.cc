@@ -475,7 +475,8 @@ absl::StatusOr<model::SampleOptions> SampleOptionsFromProto(const v1::SampleRequ
 }
 
 absl::StatusOr<model::ContinueOptions> ContinueOptionsFromProto(const v1::SampleRequest& request,
-                                                                const model::SampleOptions& sample) {
+                                                                const model::SampleOptions& sample,
+                                                                const ServiceLimits& limits) {
   if (request.has_given_z() || request.betas_size() > 0) {
     return absl::InvalidArgumentError(
         "continue_from: not with given_z or betas (the given motion's primitives and shape are used)");
@@ -489,9 +490,14 @@ absl::StatusOr<model::ContinueOptions> ContinueOptionsFromProto(const v1::Sample
   options.seed = sample.seed;
   options.temperature = sample.temperature;
   if (request.has_continue_fit_iterations()) {
-    if (request.continue_fit_iterations() < 0 || request.continue_fit_iterations() > 10000) {
-      return absl::InvalidArgumentError(absl::StrCat("continue_fit_iterations: must be in [0, 10000], got ",
+    if (request.continue_fit_iterations() < 0) {
+      return absl::InvalidArgumentError(absl::StrCat("continue_fit_iterations: must be >= 0, got ",
                                                      request.continue_fit_iterations()));
+    }
+    if (request.continue_fit_iterations() > limits.max_refine_iterations) {
+      return absl::ResourceExhaustedError(absl::StrCat("continue_fit_iterations: ", request.continue_fit_iterations(),
+                                                       " exceeds the limit of ", limits.max_refine_iterations,
+                                                       " (limits.max_refine_iterations)"));
     }
     options.fit_iterations = request.continue_fit_iterations();
   }

@@ -85,8 +85,10 @@ absl::StatusOr<model::SampleOptions> SampleOptionsFromProto(const v1::SampleRequ
                                                             const ServiceLimits& limits);
 // A request with continue_from: its count, seed and temperature from `sample`
 // (SampleOptionsFromProto's), duration_s as the extra duration.
+// continue_fit_iterations is bounded by limits.max_refine_iterations.
 absl::StatusOr<model::ContinueOptions> ContinueOptionsFromProto(const v1::SampleRequest& request,
-                                                                const model::SampleOptions& sample);
+                                                                const model::SampleOptions& sample,
+                                                                const ServiceLimits& limits);
 v1::SamplePrior SamplePriorToProto(model::SamplePrior prior);
 
 // FloatArray helpers (exposed for tests).

@@ -53,6 +53,21 @@ grpc::Status MotionPriorService::GetModelInfo(grpc::ServerContext* context, cons
   return log.Finish(DoGetModelInfo(response));
 }
 
+namespace {
+
+// A budget in milliseconds for an optimization that must end in time for the
+// answer to beat the call's deadline: 80 % of what is left once the work slot
+// is ours, or `requested` (0 = none) when that is sooner.
+double WithinDeadline(grpc::ServerContext* context, double requested_ms) {
+  const double left_ms =
+      std::chrono::duration<double, std::milli>(context->deadline() - std::chrono::system_clock::now()).count();
+  if (left_ms >= 1e9) return requested_ms;  // No deadline.
+  const double cap = std::max(1.0, 0.8 * left_ms);
+  return requested_ms > 0 ? std::min(requested_ms, cap) : cap;
+}
+
+}  // namespace
+
 absl::Status MotionPriorService::DoEncode(grpc::ServerContext* context, const v1::EncodeRequest& request,
                                           v1::EncodeResponse* response) {
   MP_ASSIGN_OR_RETURN(auto runtime, Runtime());
@@ -62,14 +77,7 @@ absl::Status MotionPriorService::DoEncode(grpc::ServerContext* context, const v1
   std::unique_ptr<WorkLimiter::Permit> permit;
   MP_RETURN_IF_ERROR(limiter_->Acquire(context, &permit));
   if (options.refine_iterations > 0) {
-    // The refinement ends in time for the answer to beat the call's deadline:
-    // 80 % of what is left once the work slot is ours.
-    const double left_ms =
-        std::chrono::duration<double, std::milli>(context->deadline() - std::chrono::system_clock::now()).count();
-    if (left_ms < 1e9) {
-      const double cap = std::max(1.0, 0.8 * left_ms);
-      options.refine_milliseconds = options.refine_milliseconds > 0 ? std::min(options.refine_milliseconds, cap) : cap;
-    }
+    options.refine_milliseconds = WithinDeadline(context, options.refine_milliseconds);
   }
   model::EncodeReport report;
   MP_ASSIGN_OR_RETURN(model::Latents latents, runtime->Encode(motion, options, &report));
@@ -110,7 +118,7 @@ absl::Status MotionPriorService::DoSample(grpc::ServerContext* context, const v1
   std::optional<motion::BodyMotion> given_motion;
   model::ContinueOptions continuation;
   if (request.has_continue_from()) {
-    MP_ASSIGN_OR_RETURN(continuation, ContinueOptionsFromProto(request, options));
+    MP_ASSIGN_OR_RETURN(continuation, ContinueOptionsFromProto(request, options, limits_));
     MP_ASSIGN_OR_RETURN(given_motion, BodyMotionFromProto(request.continue_from(), limits_, "continue_from"));
     // The result spans the given motion and the extra seconds.
     options.duration += given_motion->duration();
@@ -125,6 +133,7 @@ absl::Status MotionPriorService::DoSample(grpc::ServerContext* context, const v1
   }
   std::unique_ptr<WorkLimiter::Permit> permit;
   MP_RETURN_IF_ERROR(limiter_->Acquire(context, &permit));
+  if (given_motion.has_value()) continuation.fit_milliseconds = WithinDeadline(context, 0.0);
   model::SampleReport report;
   MP_ASSIGN_OR_RETURN(std::vector<model::Latents> samples,
                       given_motion.has_value() ? runtime->Continue(*given_motion, continuation, &report)

@@ -372,6 +372,9 @@ absl::StatusOr<std::vector<Latents>> MotionPriorRuntime::Continue(const motion::
   if (options.fit_iterations < 0 || options.fit_iterations > 10000) {
     return absl::InvalidArgumentError("fit_iterations: must be in [0, 10000]");
   }
+  if (!(options.fit_milliseconds >= 0 && std::isfinite(options.fit_milliseconds))) {
+    return absl::InvalidArgumentError("fit_milliseconds: must be >= 0");
+  }
   if (!has_sequence_prior()) {
     return absl::FailedPreconditionError("continuing a motion needs the learned sequence prior; none is loaded");
   }
@@ -397,6 +400,7 @@ absl::StatusOr<std::vector<Latents>> MotionPriorRuntime::Continue(const motion::
     }
     RefinementOptions fit;
     fit.max_iterations = options.fit_iterations;
+    fit.max_milliseconds = options.fit_milliseconds;
     MP_ASSIGN_OR_RETURN(const at::Tensor z, RefineLatents(prior, batch, start, fit, &state_->body, nullptr));
     given = z[0].narrow(0, 0, k).contiguous();
     return absl::OkStatus();

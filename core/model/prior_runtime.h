@@ -136,6 +136,7 @@ struct ContinueOptions {
   // Adam steps fitting the given motion's primitives (the fit is what makes
   // the given part of the continuation match the input).
   int64_t fit_iterations = 100;
+  double fit_milliseconds = 0.0;  // wall-time budget of that fit (0 = none)
 };
 
 class MotionPriorRuntime {
