@@ -6,6 +6,7 @@
 #include <random>
 
 #include "absl/strings/str_cat.h"
+#include "core/model/module_archive.h"
 #include "core/model/time_features.h"
 #include "core/util/status_macros.h"
 #include "core/util/torch_boundary.h"
@@ -205,52 +206,24 @@ InitEncoderOutput InitEncoderImpl::forward(const InitEncoderInput& input) {
 }
 
 absl::Status SaveInitEncoder(const std::string& path, InitEncoder& encoder, const InitEncoderMetadata& m) {
-  return CatchTorchErrors(absl::StrCat("SaveInitEncoder ", path), [&]() -> absl::Status {
-    const nlohmann::json meta = {{"options", nlohmann::json::parse(m.options.ToJson())},
-                                 {"prior_model_version", m.prior_model_version},
-                                 {"prior_step", m.prior_step},
-                                 {"body_model_fingerprint", m.body_model_fingerprint},
-                                 {"step", m.step},
-                                 {"training_seconds", m.training_seconds},
-                                 {"validation_latent_mse", m.validation_latent_mse},
-                                 {"validation_mpjpe_mm", m.validation_mpjpe_mm},
-                                 {"notes", m.notes}};
-    torch::serialize::OutputArchive archive;
-    archive.write("format", c10::IValue(std::string(kFormatTag)));
-    archive.write("format_version", c10::IValue(kFormatVersion));
-    archive.write("metadata", c10::IValue(meta.dump()));
-    torch::serialize::OutputArchive weights;
-    encoder->save(weights);
-    archive.write("model", weights);
-    const std::string temp = path + ".tmp";
-    archive.save_to(temp);
-    std::error_code error;
-    std::filesystem::rename(temp, path, error);
-    if (error) return absl::PermissionDeniedError(absl::StrCat(path, ": cannot move into place: ", error.message()));
-    return absl::OkStatus();
-  });
+  const nlohmann::json meta = {{"options", nlohmann::json::parse(m.options.ToJson())},
+                               {"prior_model_version", m.prior_model_version},
+                               {"prior_step", m.prior_step},
+                               {"body_model_fingerprint", m.body_model_fingerprint},
+                               {"step", m.step},
+                               {"training_seconds", m.training_seconds},
+                               {"validation_latent_mse", m.validation_latent_mse},
+                               {"validation_mpjpe_mm", m.validation_mpjpe_mm},
+                               {"notes", m.notes}};
+  return model::SaveModuleArchive(path, kFormatTag, kFormatVersion, meta.dump(), *encoder, nullptr, "init encoder");
 }
 
 absl::StatusOr<LoadedInitEncoder> LoadInitEncoder(const std::string& path, const model::CheckpointMetadata* prior) {
-  if (!std::filesystem::exists(path)) return absl::NotFoundError(absl::StrCat(path, ": no such init encoder file"));
   torch::serialize::InputArchive archive;
-  try {
-    archive.load_from(path);
-  } catch (...) {
-    return absl::DataLossError(absl::StrCat(path, ": not a readable init encoder (corrupt or truncated)"));
-  }
+  MP_ASSIGN_OR_RETURN(const std::string metadata_json,
+                      model::OpenModuleArchive(path, kFormatTag, kFormatVersion, "init encoder", &archive));
   return CatchTorchErrors(path, [&]() -> absl::StatusOr<LoadedInitEncoder> {
-    c10::IValue value;
-    if (!archive.try_read("format", value) || !value.isString() || value.toStringRef() != kFormatTag) {
-      return absl::DataLossError(absl::StrCat(path, ": not a motionprior initialization encoder"));
-    }
-    if (!archive.try_read("format_version", value) || !value.isInt() || value.toInt() != kFormatVersion) {
-      return absl::FailedPreconditionError(absl::StrCat(path, ": unsupported init encoder format version"));
-    }
-    if (!archive.try_read("metadata", value) || !value.isString()) {
-      return absl::DataLossError(absl::StrCat(path, ": no metadata"));
-    }
-    const nlohmann::json j = nlohmann::json::parse(value.toStringRef(), nullptr, false);
+    const nlohmann::json j = nlohmann::json::parse(metadata_json, nullptr, false);
     if (j.is_discarded() || !j.is_object()) return absl::DataLossError(absl::StrCat(path, ": corrupt metadata"));
     LoadedInitEncoder loaded;
     InitEncoderMetadata& m = loaded.metadata;

@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include "absl/strings/str_cat.h"
+#include "core/model/module_archive.h"
 #include "core/util/status_macros.h"
 #include "core/util/torch_boundary.h"
 
@@ -52,27 +53,8 @@ absl::StatusOr<CheckpointMetadata> ParseMetadata(const std::string& text, const 
 
 absl::Status SaveCheckpoint(const std::string& path, MotionPrior& model, const CheckpointMetadata& metadata,
                             torch::optim::Optimizer* optimizer) {
-  return CatchTorchErrors(absl::StrCat("SaveCheckpoint ", path), [&]() -> absl::Status {
-    torch::serialize::OutputArchive archive;
-    archive.write("format", c10::IValue(std::string(kFormatTag)));
-    archive.write("format_version", c10::IValue(kCheckpointFormatVersion));
-    archive.write("metadata", c10::IValue(MetadataJson(metadata)));
-    torch::serialize::OutputArchive weights;
-    model->save(weights);
-    archive.write("model", weights);
-    if (optimizer != nullptr) {
-      torch::serialize::OutputArchive state;
-      optimizer->save(state);
-      archive.write("optimizer", state);
-    }
-    const std::string temp = path + ".tmp";
-    archive.save_to(temp);
-    std::error_code error;
-    std::filesystem::rename(temp, path, error);
-    if (error) return absl::PermissionDeniedError(absl::StrCat(path, ": cannot move checkpoint into place: ",
-                                                                 error.message()));
-    return absl::OkStatus();
-  });
+  return SaveModuleArchive(path, kFormatTag, kCheckpointFormatVersion, MetadataJson(metadata), *model, optimizer,
+                           "checkpoint");
 }
 
 absl::StatusOr<LoadedCheckpoint> LoadCheckpoint(const std::string& path,

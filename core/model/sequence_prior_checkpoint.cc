@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include "absl/strings/str_cat.h"
+#include "core/model/module_archive.h"
 #include "core/model/sequence_prior.h"
 #include "core/util/status_macros.h"
 #include "core/util/torch_boundary.h"
@@ -56,50 +57,18 @@ absl::StatusOr<SequencePriorMetadata> ParseMetadata(const std::string& text, con
 
 absl::Status SaveSequencePrior(const std::string& path, SequencePrior& prior, const SequencePriorMetadata& metadata,
                                torch::optim::Optimizer* optimizer) {
-  return CatchTorchErrors(absl::StrCat("SaveSequencePrior ", path), [&]() -> absl::Status {
-    torch::serialize::OutputArchive archive;
-    archive.write("format", c10::IValue(std::string(kFormatTag)));
-    archive.write("format_version", c10::IValue(kFormatVersion));
-    archive.write("metadata", c10::IValue(MetadataJson(metadata)));
-    torch::serialize::OutputArchive weights;
-    prior->save(weights);
-    archive.write("model", weights);
-    if (optimizer != nullptr) {
-      torch::serialize::OutputArchive state;
-      optimizer->save(state);
-      archive.write("optimizer", state);
-    }
-    const std::string temp = path + ".tmp";
-    archive.save_to(temp);
-    std::error_code error;
-    std::filesystem::rename(temp, path, error);
-    if (error) return absl::PermissionDeniedError(absl::StrCat(path, ": cannot move into place: ", error.message()));
-    return absl::OkStatus();
-  });
+  return SaveModuleArchive(path, kFormatTag, kFormatVersion, MetadataJson(metadata), *prior, optimizer,
+                           "sequence prior");
 }
 
 absl::StatusOr<LoadedSequencePrior> LoadSequencePrior(const std::string& path,
                                                       const CheckpointMetadata* motion_prior) {
-  if (!std::filesystem::exists(path)) return absl::NotFoundError(absl::StrCat(path, ": no such sequence prior file"));
   torch::serialize::InputArchive archive;
-  try {
-    archive.load_from(path);
-  } catch (...) {
-    return absl::DataLossError(absl::StrCat(path, ": not a readable sequence prior (corrupt or truncated)"));
-  }
+  MP_ASSIGN_OR_RETURN(const std::string metadata_json,
+                      OpenModuleArchive(path, kFormatTag, kFormatVersion, "sequence prior", &archive));
   return CatchTorchErrors(path, [&]() -> absl::StatusOr<LoadedSequencePrior> {
-    c10::IValue value;
-    if (!archive.try_read("format", value) || !value.isString() || value.toStringRef() != kFormatTag) {
-      return absl::DataLossError(absl::StrCat(path, ": not a motionprior sequence prior"));
-    }
-    if (!archive.try_read("format_version", value) || !value.isInt() || value.toInt() != kFormatVersion) {
-      return absl::FailedPreconditionError(absl::StrCat(path, ": unsupported sequence prior format version"));
-    }
-    if (!archive.try_read("metadata", value) || !value.isString()) {
-      return absl::DataLossError(absl::StrCat(path, ": no metadata"));
-    }
     LoadedSequencePrior loaded;
-    MP_ASSIGN_OR_RETURN(loaded.metadata, ParseMetadata(value.toStringRef(), path));
+    MP_ASSIGN_OR_RETURN(loaded.metadata, ParseMetadata(metadata_json, path));
     const SequencePriorMetadata& m = loaded.metadata;
     if (motion_prior != nullptr) {
       if (m.prior_model_version != motion_prior->model_version || m.prior_step != motion_prior->step ||

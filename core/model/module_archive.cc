@@ -1,0 +1,61 @@
+#include "core/model/module_archive.h"
+
+#include <filesystem>
+
+#include "absl/strings/str_cat.h"
+#include "core/util/torch_boundary.h"
+
+namespace motionprior::model {
+
+absl::Status SaveModuleArchive(const std::string& path, const char* format_tag, int64_t format_version,
+                               const std::string& metadata_json, torch::nn::Module& module,
+                               torch::optim::Optimizer* optimizer, const char* what) {
+  return CatchTorchErrors(absl::StrCat("saving ", what, " ", path), [&]() -> absl::Status {
+    torch::serialize::OutputArchive archive;
+    archive.write("format", c10::IValue(std::string(format_tag)));
+    archive.write("format_version", c10::IValue(format_version));
+    archive.write("metadata", c10::IValue(metadata_json));
+    torch::serialize::OutputArchive weights;
+    module.save(weights);
+    archive.write("model", weights);
+    if (optimizer != nullptr) {
+      torch::serialize::OutputArchive state;
+      optimizer->save(state);
+      archive.write("optimizer", state);
+    }
+    const std::string temp = path + ".tmp";
+    archive.save_to(temp);
+    std::error_code error;
+    std::filesystem::rename(temp, path, error);
+    if (error) {
+      return absl::PermissionDeniedError(absl::StrCat(path, ": cannot move ", what, " into place: ", error.message()));
+    }
+    return absl::OkStatus();
+  });
+}
+
+absl::StatusOr<std::string> OpenModuleArchive(const std::string& path, const char* format_tag,
+                                              int64_t format_version, const char* what,
+                                              torch::serialize::InputArchive* archive) {
+  if (!std::filesystem::exists(path)) return absl::NotFoundError(absl::StrCat(path, ": no such ", what, " file"));
+  try {
+    archive->load_from(path);
+  } catch (...) {
+    return absl::DataLossError(absl::StrCat(path, ": not a readable ", what, " (corrupt or truncated)"));
+  }
+  return CatchTorchErrors(path, [&]() -> absl::StatusOr<std::string> {
+    c10::IValue value;
+    if (!archive->try_read("format", value) || !value.isString() || value.toStringRef() != format_tag) {
+      return absl::DataLossError(absl::StrCat(path, ": not a motionprior ", what));
+    }
+    if (!archive->try_read("format_version", value) || !value.isInt() || value.toInt() != format_version) {
+      return absl::FailedPreconditionError(absl::StrCat(path, ": unsupported ", what, " format version"));
+    }
+    if (!archive->try_read("metadata", value) || !value.isString()) {
+      return absl::DataLossError(absl::StrCat(path, ": no metadata"));
+    }
+    return value.toStringRef();
+  });
+}
+
+}  // namespace motionprior::model
