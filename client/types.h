@@ -106,12 +106,12 @@ struct SampleRequest {
   double decode_fps = 0.0;            // > 0: decode each sample at this rate
   DecodeOutputs decode_outputs{};
   SamplePrior prior = SamplePrior::kDefault;
-  std::vector<float> betas;             // body shape (empty: the mean body)
-  std::optional<FloatArray> given_z;    // [k, D], 1 <= k < m: the first primitives, kept
+  std::vector<float> betas{};           // body shape (empty: the mean body)
+  std::optional<FloatArray> given_z{};    // [k, D], 1 <= k < m: the first primitives, kept
   // Continue this motion (learned prior only): its primitives are fitted and
   // the rest drawn for duration_s seconds more.
-  std::optional<PoseSequence> continue_from;
-  std::optional<int> continue_fit_iterations;  // unset: 100
+  std::optional<PoseSequence> continue_from{};
+  std::optional<int> continue_fit_iterations{};  // unset: 100
 };
 
 struct SampleResult {

@@ -3,7 +3,7 @@
 # Completion jobs: their store (SQLite, libsqlite3-dev in deploy/setup.sh)
 # and life cycle, independent of the work a job does (no libtorch).
 find_package(SQLite3 REQUIRED)
-add_library(motionprior_jobs STATIC job_store.cc job_manager.cc completion_input.cc)
+add_library(motionprior_jobs STATIC job_store.cc job_manager.cc completion_input.cc safe_text.cc)
 motionprior_target_defaults(motionprior_jobs)
 target_link_libraries(motionprior_jobs
   PUBLIC motionprior_proto absl::status absl::statusor

@@ -5,6 +5,7 @@
 #include "absl/strings/str_cat.h"
 #include "core/motion/bvh_export.h"
 #include "core/util/status_macros.h"
+#include "server/safe_text.h"
 #include "server/completion_input.h"
 #include "server/convert.h"
 #include "server/request_log.h"
@@ -16,9 +17,16 @@ constexpr int kDefaultPageSize = 50;
 constexpr int kMaxPageSize = 1000;
 constexpr double kDefaultUpdatesPerSecond = 10.0;
 constexpr double kMaxUpdatesPerSecond = 100.0;
+constexpr size_t kMaxJobIdBytes = 128;
 
 absl::Status CheckJobId(const std::string& job_id) {
   if (job_id.empty()) return absl::InvalidArgumentError("job_id: empty");
+  // Ids are "job-" and 16 hex digits: a longer one names no job, and is not
+  // echoed whole (a 32 MB id came back as a 32 MB message).
+  if (job_id.size() > kMaxJobIdBytes) {
+    return absl::NotFoundError(absl::StrCat("job_id: no job \"", SafeText(job_id, 32), "\" (", job_id.size(),
+                                            " bytes; ids are job- and 16 hex digits)"));
+  }
   return absl::OkStatus();
 }
 

@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <cstring>
+#include <limits>
 #include <vector>
 
 #include "absl/strings/str_cat.h"
@@ -23,8 +24,24 @@ std::vector<int64_t> ShapeOfArray(const Repeated& shape) {
   return std::vector<int64_t>(shape.begin(), shape.end());
 }
 
-// Checks `array` has exactly `expected` shape, matching values and finite entries.
-absl::Status CheckArray(const v1::FloatArray& array, const std::vector<int64_t>& expected, absl::string_view field) {
+// Magnitudes past which the network's float32 arithmetic overflows (6D
+// rotations x 1e30, betas or translations of 3e38, a duration of 1e-300 s all
+// gave all-NaN answers), each far outside anything a real motion holds:
+// rotation parameters are O(1) (axis-angle a few pi), shape coefficients are
+// standard deviations of the body model's shape space (Sample takes +-10 too),
+// the prior's latents stay within a few units of 0.
+constexpr double kMaxAbsRotationValue = 1e3;
+constexpr double kMaxAbsPositionM = 1e5;
+constexpr double kMaxAbsBeta = 10.0;
+constexpr double kMaxAbsLatent = 1e4;
+constexpr double kMaxAbsHeadingRad = 1e4;
+constexpr double kMaxAbsStartTimeS = 1e9;
+constexpr double kMinDurationS = 1e-3;
+
+// Checks `array` has exactly `expected` shape, matching values and finite
+// entries within +-max_abs.
+absl::Status CheckArray(const v1::FloatArray& array, const std::vector<int64_t>& expected, absl::string_view field,
+                        double max_abs) {
   const std::vector<int64_t> shape = ShapeOfArray(array.shape());
   if (shape != expected) {
     return absl::InvalidArgumentError(absl::StrCat(field, ".shape: expected ", ShapeString(expected), ", got ",
@@ -41,16 +58,33 @@ absl::Status CheckArray(const v1::FloatArray& array, const std::vector<int64_t>&
       return absl::InvalidArgumentError(absl::StrCat(field, ".values[", i, "]: ", array.values(i),
                                                      " is not a finite number"));
     }
+    if (std::abs(array.values(i)) > max_abs) {
+      return absl::InvalidArgumentError(absl::StrCat(field, ".values[", i, "]: ", array.values(i),
+                                                     " is outside +-", max_abs));
+    }
   }
   return absl::OkStatus();
 }
 
+// Checks every value is finite and within +-max_abs (infinity: finite only).
 template <typename Repeated>
-absl::Status CheckFiniteValues(const Repeated& values, absl::string_view field) {
+absl::Status CheckFiniteValues(const Repeated& values, absl::string_view field,
+                               double max_abs = std::numeric_limits<double>::infinity()) {
   for (int i = 0; i < values.size(); ++i) {
     if (!std::isfinite(values.Get(i))) {
       return absl::InvalidArgumentError(absl::StrCat(field, "[", i, "]: ", values.Get(i), " is not a finite number"));
     }
+    if (std::abs(values.Get(i)) > max_abs) {
+      return absl::InvalidArgumentError(absl::StrCat(field, "[", i, "]: ", values.Get(i), " is outside +-", max_abs));
+    }
+  }
+  return absl::OkStatus();
+}
+
+absl::Status CheckFiniteScalar(double value, absl::string_view field, double max_abs) {
+  if (!std::isfinite(value)) return absl::InvalidArgumentError(absl::StrCat(field, ": must be finite"));
+  if (std::abs(value) > max_abs) {
+    return absl::InvalidArgumentError(absl::StrCat(field, ": ", value, " is outside +-", max_abs));
   }
   return absl::OkStatus();
 }
@@ -109,7 +143,7 @@ absl::StatusOr<at::Tensor> RotationsToSixD(const v1::FloatArray& array, v1::Rota
   const int64_t joints = body::kNumModelledJoints;
   std::vector<int64_t> expected = {frames, joints, RotationWidth(format)};
   if (format == v1::ROTATION_FORMAT_MATRIX) expected = {frames, joints, 3, 3};
-  MP_RETURN_IF_ERROR(CheckArray(array, expected, field));
+  MP_RETURN_IF_ERROR(CheckArray(array, expected, field, kMaxAbsRotationValue));
   const float* data = array.values().data();
   const int64_t width = RotationWidth(format);
   for (int64_t i = 0; i < frames * joints; ++i) {
@@ -145,8 +179,9 @@ absl::Status CheckRotationFormat(v1::RotationFormat format, absl::string_view fi
 }  // namespace
 
 absl::Status CheckDuration(double duration, const ServiceLimits& limits, absl::string_view field) {
-  if (!(std::isfinite(duration) && duration > 0)) {
-    return absl::InvalidArgumentError(absl::StrCat(field, ": must be a positive number of seconds, got ", duration));
+  if (!(std::isfinite(duration) && duration >= kMinDurationS)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(field, ": must be a number of seconds >= ", kMinDurationS, ", got ", duration));
   }
   if (duration > limits.max_duration_s) {
     return absl::ResourceExhaustedError(absl::StrCat(field, ": ", duration, " s exceeds the limit of ",
@@ -181,8 +216,15 @@ absl::StatusOr<motion::BodyMotion> BodyMotionFromProto(const v1::PoseSequence& s
     }
   }
   MP_RETURN_IF_ERROR(CheckRotationFormat(sequence.rotation_format(), absl::StrCat(field, ".rotation_format")));
-  MP_RETURN_IF_ERROR(CheckArray(sequence.translation_m(), {frames, 3}, absl::StrCat(field, ".translation_m")));
-  MP_RETURN_IF_ERROR(CheckFiniteValues(sequence.betas(), absl::StrCat(field, ".betas")));
+  const double span = sequence.timestamps_s(frames - 1) - sequence.timestamps_s(0);
+  if (span < kMinDurationS) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(ts_field, ": the motion spans ", span, " s; at least ", kMinDurationS, " s"));
+  }
+  MP_RETURN_IF_ERROR(CheckFiniteScalar(sequence.timestamps_s(0), absl::StrCat(ts_field, "[0]"), kMaxAbsStartTimeS));
+  MP_RETURN_IF_ERROR(CheckArray(sequence.translation_m(), {frames, 3}, absl::StrCat(field, ".translation_m"),
+                                kMaxAbsPositionM));
+  MP_RETURN_IF_ERROR(CheckFiniteValues(sequence.betas(), absl::StrCat(field, ".betas"), kMaxAbsBeta));
   if (!std::isfinite(sequence.fps()) || sequence.fps() < 0) {
     return absl::InvalidArgumentError(absl::StrCat(field, ".fps: must be >= 0 (0: irregular), got ", sequence.fps()));
   }
@@ -206,31 +248,28 @@ absl::StatusOr<model::Latents> LatentsFromProto(const v1::Latents& latents, cons
                                                       latents.model_version(), "\", this server runs \"",
                                                       shape.model_version, "\" (clear the field to force)"));
   }
-  MP_RETURN_IF_ERROR(CheckArray(latents.z(), {shape.num_primitives, shape.latent_dim}, absl::StrCat(field, ".z")));
+  MP_RETURN_IF_ERROR(
+      CheckArray(latents.z(), {shape.num_primitives, shape.latent_dim}, absl::StrCat(field, ".z"), kMaxAbsLatent));
   out.z = ToTensor(latents.z().values().data(), {shape.num_primitives, shape.latent_dim});
   const std::string betas_field = absl::StrCat(field, ".betas");
   if (latents.betas_size() != 0 && latents.betas_size() != shape.num_betas) {
     return absl::InvalidArgumentError(absl::StrCat(betas_field, ": expected ", shape.num_betas,
                                                    " values (or none: the mean body), got ", latents.betas_size()));
   }
-  MP_RETURN_IF_ERROR(CheckFiniteValues(latents.betas(), betas_field));
+  MP_RETURN_IF_ERROR(CheckFiniteValues(latents.betas(), betas_field, kMaxAbsBeta));
   out.betas = latents.betas_size() == 0 ? at::zeros({shape.num_betas}, at::kFloat) : VectorTensor(latents.betas());
   const std::string origin_field = absl::StrCat(field, ".origin_m");
   if (latents.origin_m_size() != 0 && latents.origin_m_size() != 3) {
     return absl::InvalidArgumentError(absl::StrCat(origin_field, ": expected 3 values (or none), got ",
                                                    latents.origin_m_size()));
   }
-  MP_RETURN_IF_ERROR(CheckFiniteValues(latents.origin_m(), origin_field));
+  MP_RETURN_IF_ERROR(CheckFiniteValues(latents.origin_m(), origin_field, kMaxAbsPositionM));
   out.origin = latents.origin_m_size() == 0 ? at::zeros({3}, at::kFloat) : VectorTensor(latents.origin_m());
   MP_RETURN_IF_ERROR(CheckDuration(latents.duration_s(), limits, absl::StrCat(field, ".duration_s")));
   out.duration = latents.duration_s();
-  if (!std::isfinite(latents.start_time_s())) {
-    return absl::InvalidArgumentError(absl::StrCat(field, ".start_time_s: must be finite"));
-  }
+  MP_RETURN_IF_ERROR(CheckFiniteScalar(latents.start_time_s(), absl::StrCat(field, ".start_time_s"), kMaxAbsStartTimeS));
   out.start_time = latents.start_time_s();
-  if (!std::isfinite(latents.heading_rad())) {
-    return absl::InvalidArgumentError(absl::StrCat(field, ".heading_rad: must be finite"));
-  }
+  MP_RETURN_IF_ERROR(CheckFiniteScalar(latents.heading_rad(), absl::StrCat(field, ".heading_rad"), kMaxAbsHeadingRad));
   out.heading = latents.heading_rad();
   // mu / sigma are informational for Decode; keep them when well formed.
   out.mu = out.z;
@@ -454,7 +493,7 @@ absl::StatusOr<model::SampleOptions> SampleOptionsFromProto(const v1::SampleRequ
     return absl::InvalidArgumentError(absl::StrCat("betas: at most ", shape.num_betas, " values, got ",
                                                    request.betas_size()));
   }
-  MP_RETURN_IF_ERROR(CheckFiniteValues(request.betas(), "betas"));
+  MP_RETURN_IF_ERROR(CheckFiniteValues(request.betas(), "betas", kMaxAbsBeta));
   if (request.betas_size() > 0) options.betas = VectorTensor(request.betas());
   if (request.has_given_z()) {
     const v1::FloatArray& given = request.given_z();
@@ -464,7 +503,7 @@ absl::StatusOr<model::SampleOptions> SampleOptionsFromProto(const v1::SampleRequ
                                                      "] with 1 <= k < ", shape.num_primitives, ", got ",
                                                      ShapeString(ShapeOfArray(given.shape()))));
     }
-    MP_RETURN_IF_ERROR(CheckArray(given, {k, shape.latent_dim}, "given_z"));
+    MP_RETURN_IF_ERROR(CheckArray(given, {k, shape.latent_dim}, "given_z", kMaxAbsLatent));
     options.given = ToTensor(given.values().data(), {k, shape.latent_dim});
   }
   if (request.decode_fps() != 0) {

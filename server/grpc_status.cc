@@ -2,6 +2,8 @@
 
 #include <string>
 
+#include "server/safe_text.h"
+
 namespace motionprior::server {
 
 grpc::Status ToGrpcStatus(const absl::Status& status) {
@@ -10,7 +12,8 @@ grpc::Status ToGrpcStatus(const absl::Status& status) {
   // grpc::StatusCode spans 0..16 (OK .. UNAUTHENTICATED), as absl's does.
   const grpc::StatusCode grpc_code =
       (code > 0 && code <= 16) ? static_cast<grpc::StatusCode>(code) : grpc::StatusCode::UNKNOWN;
-  return grpc::Status(grpc_code, std::string(status.message()));
+  // Messages echo what callers sent: bounded and escaped on the way out.
+  return grpc::Status(grpc_code, SafeText(status.message(), kMaxStatusMessageBytes));
 }
 
 }  // namespace motionprior::server

@@ -14,6 +14,7 @@
 #include "absl/strings/str_format.h"
 #include "absl/strings/strip.h"
 #include "core/util/status_macros.h"
+#include "server/safe_text.h"
 
 namespace motionprior::server {
 
@@ -218,7 +219,7 @@ absl::StatusOr<v1::Job> JobManager::Submit(const v1::CompleteRequest& request, c
   queue_.push_back(job.job_id());
   active_.emplace(job.job_id(), std::move(entry));
   spdlog::info("job id={} queued: {} frames, {} points, {:.2f} s{}{}", copy.job_id(), copy.num_frames(),
-               copy.num_points(), copy.duration_s(), copy.name().empty() ? "" : ", name=", copy.name());
+               copy.num_points(), copy.duration_s(), copy.name().empty() ? "" : ", name=", SafeText(copy.name()));
   work_.notify_one();
   changed_.notify_all();
   return copy;
@@ -392,8 +393,12 @@ absl::StatusOr<v1::Job> JobManager::Wait(const std::string& job_id, Deadline dea
 absl::Status JobManager::Watch(const std::string& job_id, double max_updates_per_s, Deadline deadline,
                                const std::function<absl::Status()>& alive,
                                const std::function<bool(const v1::Job&)>& send) const {
+  // At most a day between progress updates: 1 / 1e-11 s in nanoseconds would
+  // overflow the clock's int64 (it did, and every update went out at once);
+  // state changes are sent whatever the rate.
+  constexpr double kMaxIntervalS = 86400.0;
   const auto min_interval = std::chrono::duration_cast<std::chrono::system_clock::duration>(
-      std::chrono::duration<double>(1.0 / max_updates_per_s));
+      std::chrono::duration<double>(std::min(1.0 / max_updates_per_s, kMaxIntervalS)));
   uint64_t sent_version = 0;
   v1::JobState sent_state = v1::JOB_STATE_UNSPECIFIED;
   auto last_send = std::chrono::system_clock::time_point::min();

@@ -6,6 +6,7 @@
 
 #include "absl/status/status.h"
 #include "server/grpc_status.h"
+#include "server/safe_text.h"
 
 namespace motionprior::server {
 namespace {
@@ -16,7 +17,7 @@ RequestLog::RequestLog(grpc::ServerContext* context, const char* method)
     : context_(context), method_(method), start_(std::chrono::steady_clock::now()) {
   const auto& metadata = context->client_metadata();
   if (auto it = metadata.find("x-request-id"); it != metadata.end()) {
-    id_.assign(it->second.data(), std::min<size_t>(it->second.size(), 64));
+    id_ = SafeText(absl::string_view(it->second.data(), it->second.size()), 64);
   } else {
     id_ = std::to_string(next_request_id.fetch_add(1));
   }
@@ -29,7 +30,7 @@ grpc::Status RequestLog::Finish(const absl::Status& status) {
     spdlog::info("rpc id={} method={} peer={} status=OK latency_ms={:.3f}", id_, method_, context_->peer(), ms);
   } else {
     spdlog::warn("rpc id={} method={} peer={} status={} latency_ms={:.3f} error=\"{}\"", id_, method_,
-                 context_->peer(), code, ms, std::string(status.message()));
+                 context_->peer(), code, ms, SafeText(status.message(), kMaxStatusMessageBytes));
   }
   return ToGrpcStatus(status);
 }

@@ -33,7 +33,9 @@
 #include <cstdio>
 #include <filesystem>
 #include <cstdlib>
+#include <exception>
 #include <iostream>
+#include <new>
 #include <map>
 
 #include "absl/strings/str_cat.h"
@@ -723,13 +725,24 @@ int main(int argc, char** argv) {
     const int code = app.exit(e);
     return code == 0 ? kExitOk : kExitInvalid;
   }
-  if (*info) return RunInfo(common);
-  if (*health) return RunHealth(common, service);
-  if (*encode) return RunEncode(common, encode_args);
-  if (*decode) return RunDecode(common, decode_args);
-  if (*sample) return RunSample(common, sample_args);
-  if (*continue_motion) return RunSample(common, continue_args);
-  if (*complete) return RunComplete(common, complete_args);
-  if (*jobs) return RunJobs(common, jobs, jobs_args);
+  // The readers return statuses for what they know to check; anything that
+  // still throws (an allocation a file's claims provoke, a library's own
+  // exception) ends as a message and an exit status, never as an abort.
+  try {
+    if (*info) return RunInfo(common);
+    if (*health) return RunHealth(common, service);
+    if (*encode) return RunEncode(common, encode_args);
+    if (*decode) return RunDecode(common, decode_args);
+    if (*sample) return RunSample(common, sample_args);
+    if (*continue_motion) return RunSample(common, continue_args);
+    if (*complete) return RunComplete(common, complete_args);
+    if (*jobs) return RunJobs(common, jobs, jobs_args);
+  } catch (const std::bad_alloc&) {
+    std::cerr << "error: out of memory (an input claims more data than this machine holds)\n";
+    return kExitError;
+  } catch (const std::exception& e) {
+    std::cerr << "error: " << e.what() << "\n";
+    return kExitError;
+  }
   return kExitInvalid;
 }

@@ -87,13 +87,22 @@ absl::StatusOr<client::PoseSequence> ReadMotionNpz(const std::string& path) {
   return s;
 }
 
-void Flatten(const json& value, std::vector<double>* out, std::vector<int64_t>* shape, size_t depth) {
+// A motion's arrays nest at most four deep ([T, 20, 3, 3] matrices); deeper
+// input is refused before the recursion could exhaust the stack.
+constexpr size_t kMaxArrayDepth = 4;
+
+absl::Status Flatten(const json& value, std::vector<double>* out, std::vector<int64_t>* shape, size_t depth,
+                     const std::string& where) {
   if (!value.is_array()) {
     out->push_back(value.is_number() ? value.get<double>() : NAN);
-    return;
+    return absl::OkStatus();
+  }
+  if (depth >= kMaxArrayDepth) {
+    return absl::InvalidArgumentError(absl::StrCat(where, ": arrays nest deeper than ", kMaxArrayDepth, " levels"));
   }
   if (shape->size() <= depth) shape->push_back(static_cast<int64_t>(value.size()));
-  for (const json& v : value) Flatten(v, out, shape, depth + 1);
+  for (const json& v : value) MP_RETURN_IF_ERROR(Flatten(v, out, shape, depth + 1, where));
+  return absl::OkStatus();
 }
 
 absl::StatusOr<std::vector<double>> JsonNumbers(const json& root, const char* key, const std::string& path,
@@ -102,10 +111,41 @@ absl::StatusOr<std::vector<double>> JsonNumbers(const json& root, const char* ke
   if (it == root.end()) return absl::InvalidArgumentError(absl::StrCat(path, ": missing \"", key, "\""));
   std::vector<double> out;
   std::vector<int64_t> s;
-  Flatten(*it, &out, &s, 0);
-  MP_RETURN_IF_ERROR(NeedFinite(out, absl::StrCat(path, ":", key)));
+  const std::string where = absl::StrCat(path, ":", key);
+  MP_RETURN_IF_ERROR(Flatten(*it, &out, &s, 0, where));
+  MP_RETURN_IF_ERROR(NeedFinite(out, where));
   if (shape != nullptr) *shape = s;
   return out;
+}
+
+// Optional scalar fields. nlohmann's value(key, fallback) throws (and the CLI
+// aborted) when the key holds another type, e.g. "fps": "30": these name
+// the field and the type expected instead.
+absl::StatusOr<std::string> OptionalString(const json& root, const char* key, std::string fallback,
+                                           const std::string& path) {
+  auto it = root.find(key);
+  if (it == root.end() || it->is_null()) return fallback;
+  if (!it->is_string()) {
+    return absl::InvalidArgumentError(absl::StrCat(path, ": \"", key, "\" must be a string, got ", it->type_name()));
+  }
+  return it->get<std::string>();
+}
+
+absl::StatusOr<double> OptionalNumber(const json& root, const char* key, double fallback, const std::string& path) {
+  auto it = root.find(key);
+  if (it == root.end() || it->is_null()) return fallback;
+  if (!it->is_number()) {
+    return absl::InvalidArgumentError(absl::StrCat(path, ": \"", key, "\" must be a number, got ", it->type_name()));
+  }
+  const double value = it->get<double>();
+  if (!std::isfinite(value)) return absl::InvalidArgumentError(absl::StrCat(path, ": \"", key, "\" is not finite"));
+  return value;
+}
+
+absl::StatusOr<std::vector<float>> OptionalNumbers(const json& root, const char* key, const std::string& path) {
+  if (!root.contains(key) || root.at(key).is_null()) return std::vector<float>{};
+  MP_ASSIGN_OR_RETURN(std::vector<double> values, JsonNumbers(root, key, path));
+  return std::vector<float>(values.begin(), values.end());
 }
 
 absl::StatusOr<json> ReadJson(const std::string& path) {
@@ -121,7 +161,8 @@ absl::StatusOr<client::PoseSequence> ReadMotionJson(const std::string& path) {
   MP_ASSIGN_OR_RETURN(json root, ReadJson(path));
   if (!root.is_object()) return absl::InvalidArgumentError(absl::StrCat(path, ": expected a JSON object"));
   client::PoseSequence s;
-  MP_ASSIGN_OR_RETURN(s.rotation_format, client::ParseRotationFormat(root.value("rotation_format", "6d")));
+  MP_ASSIGN_OR_RETURN(const std::string format, OptionalString(root, "rotation_format", "6d", path));
+  MP_ASSIGN_OR_RETURN(s.rotation_format, client::ParseRotationFormat(format));
   MP_ASSIGN_OR_RETURN(std::vector<double> r, JsonNumbers(root, "rotations", path));
   MP_ASSIGN_OR_RETURN(std::vector<double> tr, JsonNumbers(root, "translation", path));
   const int64_t width = client::RotationWidth(s.rotation_format);
@@ -134,7 +175,7 @@ absl::StatusOr<client::PoseSequence> ReadMotionJson(const std::string& path) {
                                                                    : std::vector<int64_t>{frames, kJoints, width};
   s.rotations.values.assign(r.begin(), r.end());
   s.translation_m = {{frames, 3}, std::vector<float>(tr.begin(), tr.end())};
-  s.fps = root.value("fps", 0.0);
+  MP_ASSIGN_OR_RETURN(s.fps, OptionalNumber(root, "fps", 0.0, path));
   if (root.contains("timestamps")) {
     MP_ASSIGN_OR_RETURN(s.timestamps_s, JsonNumbers(root, "timestamps", path));
   } else if (s.fps > 0) {
@@ -142,11 +183,8 @@ absl::StatusOr<client::PoseSequence> ReadMotionJson(const std::string& path) {
   } else {
     return absl::InvalidArgumentError(absl::StrCat(path, ": needs \"timestamps\" or \"fps\""));
   }
-  if (root.contains("betas")) {
-    MP_ASSIGN_OR_RETURN(std::vector<double> b, JsonNumbers(root, "betas", path));
-    s.betas.assign(b.begin(), b.end());
-  }
-  s.name = root.value("name", path);
+  MP_ASSIGN_OR_RETURN(s.betas, OptionalNumbers(root, "betas", path));
+  MP_ASSIGN_OR_RETURN(s.name, OptionalString(root, "name", path, path));
   return s;
 }
 
@@ -258,17 +296,15 @@ absl::StatusOr<client::Latents> ReadLatentsFile(const std::string& path) {
   const std::string ext = Extension(path);
   if (ext == "json") {
     MP_ASSIGN_OR_RETURN(json root, ReadJson(path));
+    if (!root.is_object()) return absl::InvalidArgumentError(absl::StrCat(path, ": expected a JSON object"));
     MP_ASSIGN_OR_RETURN(l.z, ArrayFromJson(root, "z", path));
-    try {
-      l.betas = root.value("betas", std::vector<float>{});
-      l.origin_m = root.value("origin_m", std::vector<float>{});
-      l.duration_s = root.at("duration_s").get<double>();
-      l.start_time_s = root.value("start_time_s", 0.0);
-      l.heading_rad = root.value("heading_rad", 0.0);
-      l.model_version = root.value("model_version", "");
-    } catch (const json::exception& e) {
-      return absl::InvalidArgumentError(absl::StrCat(path, ": ", e.what()));
-    }
+    MP_ASSIGN_OR_RETURN(l.betas, OptionalNumbers(root, "betas", path));
+    MP_ASSIGN_OR_RETURN(l.origin_m, OptionalNumbers(root, "origin_m", path));
+    if (!root.contains("duration_s")) return absl::InvalidArgumentError(absl::StrCat(path, ": missing \"duration_s\""));
+    MP_ASSIGN_OR_RETURN(l.duration_s, OptionalNumber(root, "duration_s", 0.0, path));
+    MP_ASSIGN_OR_RETURN(l.start_time_s, OptionalNumber(root, "start_time_s", 0.0, path));
+    MP_ASSIGN_OR_RETURN(l.heading_rad, OptionalNumber(root, "heading_rad", 0.0, path));
+    MP_ASSIGN_OR_RETURN(l.model_version, OptionalString(root, "model_version", "", path));
     return l;
   }
   if (ext != "npz") return absl::InvalidArgumentError(absl::StrCat(path, ": latents are read from .npz or .json"));

@@ -194,6 +194,14 @@ absl::StatusOr<std::array<int, 3>> VertexXyz(const PlyElement& vertex, const std
   return index;
 }
 
+// What to reserve for the vertex element: its count, but no more items than
+// the data could hold (an item takes at least one byte), so that a header
+// claiming 10^12 vertices reads to its "truncated" error instead of failing
+// to allocate.
+int64_t ReservableVertices(const PlyElement& element, const std::string& bytes, const PlyHeader& header) {
+  return std::min<int64_t>(element.count, static_cast<int64_t>(bytes.size() - header.data_offset) + 1);
+}
+
 absl::StatusOr<std::vector<float>> ReadPlyAscii(const std::string& bytes, const PlyHeader& header,
                                                 const std::string& path) {
   std::vector<absl::string_view> lines = Lines(absl::string_view(bytes).substr(header.data_offset));
@@ -204,7 +212,7 @@ absl::StatusOr<std::vector<float>> ReadPlyAscii(const std::string& bytes, const 
     std::array<int, 3> xyz = {-1, -1, -1};
     if (element.name == "vertex") {
       MP_ASSIGN_OR_RETURN(xyz, VertexXyz(element, path));
-      points.reserve(element.count * 3);
+      points.reserve(ReservableVertices(element, bytes, header) * 3);
     }
     for (int64_t item = 0; item < element.count; ++item) {
       // One item per line; blank lines between items are tolerated.
@@ -262,7 +270,7 @@ absl::StatusOr<std::vector<float>> ReadPlyBinary(const std::string& bytes, const
     std::array<int, 3> xyz = {-1, -1, -1};
     if (element.name == "vertex") {
       MP_ASSIGN_OR_RETURN(xyz, VertexXyz(element, path));
-      points.reserve(element.count * 3);
+      points.reserve(ReservableVertices(element, bytes, header) * 3);
     }
     auto truncated = [&](int64_t item) {
       return absl::InvalidArgumentError(absl::StrCat(path, ": the binary data ends in ", element.name, " ", item,
@@ -334,6 +342,12 @@ absl::StatusOr<std::vector<PointCloudFrame>> ReadPointCloudNpz(const std::string
       if (counts[f] < 1) {
         return absl::InvalidArgumentError(
             absl::StrCat(path, ":counts[", f, "] = ", counts[f], ": every frame needs at least one point"));
+      }
+      // Checked before adding, so a sum past int64 cannot wrap around to
+      // the row count.
+      if (counts[f] > shape[0] - total) {
+        return absl::InvalidArgumentError(absl::StrCat(path, ":counts: frames 0-", f, " claim more points than the ",
+                                                       shape[0], " rows of points"));
       }
       total += counts[f];
     }

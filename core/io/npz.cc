@@ -69,6 +69,14 @@ absl::StatusOr<NpzArchive> ReadMembers(zip_t* archive, absl::string_view source)
       }
       got += n;
     }
+    // libzip compares the member's CRC-32 only when a read reaches its end:
+    // one more read makes it, so a corrupt stored (uncompressed) member —
+    // numpy's default — is refused instead of parsed.
+    char past_end;
+    if (zip_fread(file.get(), &past_end, 1) != 0) {
+      return absl::InvalidArgumentError(absl::StrCat(source, ":", name, ": corrupt member (CRC-32 mismatch or trailing data): ",
+                                                     zip_file_strerror(file.get())));
+    }
     std::string key(absl::StripSuffix(name, ".npy"));
     MP_ASSIGN_OR_RETURN(NpyArray array, ParseNpy(bytes, absl::StrCat(source, ":", key)));
     result.arrays.emplace(std::move(key), std::move(array));
@@ -86,7 +94,9 @@ const NpyArray* NpzArchive::Find(absl::string_view key) const {
 absl::StatusOr<const NpyArray*> NpzArchive::Get(absl::string_view key) const {
   const NpyArray* array = Find(key);
   if (array == nullptr) {
-    return absl::NotFoundError(absl::StrCat(source, ": missing key '", key, "'"));
+    // The file is there but not what was expected: a bad argument, not a
+    // missing file (tools map NOT_FOUND to "file not found").
+    return absl::InvalidArgumentError(absl::StrCat(source, ": missing key '", key, "'"));
   }
   return array;
 }

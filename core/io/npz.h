@@ -25,7 +25,8 @@ struct NpzArchive {
 
   // Returns the array stored under `key`, or nullptr.
   const NpyArray* Find(absl::string_view key) const;
-  // Like Find, but a missing key is a NotFound error naming the file and key.
+  // Like Find, but a missing key is an InvalidArgument error naming the file
+  // and key.
   absl::StatusOr<const NpyArray*> Get(absl::string_view key) const;
 };
 

@@ -41,7 +41,13 @@ struct RefinementOptions {
   // `tolerance` (relative) — the decoder's bound is reached (0 = never).
   int64_t patience = 0;
   double tolerance = 1e-3;
-  double learning_rate = 1e-2;
+  // Adam's step on z. Measured on 128 held-out 3-5 s windows of
+  // mp-prior-2.1 (docs/training.md 2b), MPJPE after 10 / 25 / 50 steps:
+  // 1e-2 (the first default) 75 / 65 / 57 mm, 3e-2 66 / 56 / 48, 0.1
+  // 63 / 51 / 42, 0.2 75 / 54 / 42 (the pelvis overshoots in the first
+  // steps), 0.4 98 / 65 / 49. A cosine decay to a tenth over the budget
+  // was worse than the constant 0.1 (64 / 54 / 47).
+  double learning_rate = 0.1;
   // w_gamma (per m^2) and lambda_3D, as in training (the joint term needs a
   // body model; without one it is left out).
   double translation_weight = 100.0;

@@ -61,6 +61,15 @@ absl::Status CheckTemperature(double temperature) {
   return absl::OkStatus();
 }
 
+// The last guard before an answer leaves: inputs are range-checked where
+// they arrive, and should the network still produce NaN or infinity the
+// caller gets an error, never numbers it cannot use (issue 18).
+absl::Status CheckOutputFinite(const at::Tensor& t, const char* call, const char* what) {
+  if (!t.defined() || AllFinite(t)) return absl::OkStatus();
+  return absl::InternalError(absl::StrCat(call, " produced non-finite ", what,
+                                          " for this input (outside what the model handles; please report it)"));
+}
+
 // `motion` cut to kRefineFrames evenly spaced frames (first and last kept, so
 // the clip's time span, and so tau, is unchanged): what an optimization
 // through the decoder fits, at a cost bounded whatever the input's length.
@@ -189,6 +198,8 @@ absl::StatusOr<std::vector<Latents>> MotionPriorRuntime::EncodeBatch(
       l.heading = batch.heading[i].item<double>();
       out.push_back(std::move(l));
     }
+    MP_RETURN_IF_ERROR(CheckOutputFinite(encoded.mu, "Encode", "latents"));
+    MP_RETURN_IF_ERROR(CheckOutputFinite(encoded.log_sigma, "Encode", "latent spreads"));
     return out;
   });
 }
@@ -270,6 +281,10 @@ absl::StatusOr<DecodedMotion> MotionPriorRuntime::Decode(const Latents& latents,
                          .vertices[0]
                          .contiguous();
     }
+    MP_RETURN_IF_ERROR(CheckOutputFinite(out.motion.rotations, "Decode", "rotations"));
+    MP_RETURN_IF_ERROR(CheckOutputFinite(out.motion.translation, "Decode", "translations"));
+    MP_RETURN_IF_ERROR(CheckOutputFinite(out.joints, "Decode", "joint positions"));
+    MP_RETURN_IF_ERROR(CheckOutputFinite(out.vertices, "Decode", "vertices"));
     return out;
   });
 }
@@ -336,6 +351,7 @@ absl::StatusOr<std::vector<Latents>> MotionPriorRuntime::Sample(const SampleOpti
       z = at::normal(0.0, options.temperature, {options.count, m, d}, generator);
       if (given.defined()) z.narrow(1, 0, given.size(0)).copy_(given.unsqueeze(0).expand({options.count, -1, -1}));
     }
+    MP_RETURN_IF_ERROR(CheckOutputFinite(z, "Sample", "latents"));
     if (report != nullptr) {
       report->prior = prior;
       report->sequence_prior_version = prior == SamplePrior::kLearned ? sequence_prior_metadata().version : "";

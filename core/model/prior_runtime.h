@@ -75,7 +75,7 @@ inline constexpr int64_t kRefineFrames = 256;
 struct EncodeOptions {
   int64_t refine_iterations = 0;       // Most refinement steps (0 = none).
   double refine_milliseconds = 0.0;    // Wall-time budget (0 = none).
-  double refine_learning_rate = 1e-2;  // Adam step on z.
+  double refine_learning_rate = 0.1;  // Adam step on z at the start (latent_refinement.h).
 };
 
 // What a refining Encode did, and what it gained: the reconstruction of the
@@ -95,7 +95,7 @@ struct RuntimeOptions {
   bool require_matching_body_model = true;
   // Learned sequence prior for Sample (.ckpt, trained for `checkpoint`);
   // "" = none (Sample then draws from N(0, I)).
-  std::string sequence_prior;
+  std::string sequence_prior{};
 };
 
 // The distribution Sample draws a motion's primitives from.
@@ -113,10 +113,12 @@ struct SampleOptions {
   double temperature = 1.0;  // Scales the prior's spread (standard deviations).
   SamplePrior prior = SamplePrior::kDefault;
   // [S] body shape the motions are sampled for; undefined = the mean body.
-  at::Tensor betas;
+  // (The {} initializers let designated initializers leave these out without
+  // -Wmissing-field-initializers.)
+  at::Tensor betas{};
   // [k, D] with 1 <= k < m: the first k primitives are given and kept, the
   // rest are drawn after them (learned prior only).
-  at::Tensor given;
+  at::Tensor given{};
 };
 
 // What Sample drew from.

@@ -22,6 +22,8 @@ struct Channel {
   int axis = 0;  // 0 X, 1 Y, 2 Z.
 };
 
+constexpr int kMaxJointDepth = 256;
+
 class BvhParser {
  public:
   BvhParser(absl::string_view text, absl::string_view source) : cursor_(text), source_(source) {}
@@ -31,7 +33,7 @@ class BvhParser {
     MP_RETURN_IF_ERROR(ExpectKeyword("HIERARCHY"));
     MP_RETURN_IF_ERROR(NextTokens());
     if (tokens_.empty() || tokens_[0] != "ROOT") return Error("expected 'ROOT <name>'");
-    MP_RETURN_IF_ERROR(ParseJoint(-1));
+    MP_RETURN_IF_ERROR(ParseJoint(-1, 0));
     MP_RETURN_IF_ERROR(NextTokens());
     if (tokens_.size() > 0 && tokens_[0] == "ROOT") {
       return Error("a second ROOT: files with several skeletons are not supported");
@@ -104,9 +106,14 @@ class BvhParser {
     return absl::OkStatus();
   }
 
-  // Current tokens are "ROOT name" or "JOINT name".
-  absl::Status ParseJoint(int64_t parent) {
+  // Current tokens are "ROOT name" or "JOINT name", `depth` joints below the
+  // root. Joints recurse: the depth is bounded so that a hostile file cannot
+  // exhaust the stack (real rigs nest 10-30 deep).
+  absl::Status ParseJoint(int64_t parent, int depth) {
     if (tokens_.size() < 2) return Error(absl::StrCat("'", tokens_[0], "' needs a joint name"));
+    if (depth > kMaxJointDepth) {
+      return Error(absl::StrCat("joints nest deeper than ", kMaxJointDepth, " levels"));
+    }
     const int64_t joint = motion_.num_joints();
     // Names with spaces are rare but legal in some exporters: keep them whole.
     std::vector<absl::string_view> name_parts(tokens_.begin() + 1, tokens_.end());
@@ -124,7 +131,7 @@ class BvhParser {
       } else if (key == "CHANNELS") {
         MP_RETURN_IF_ERROR(ParseChannels(joint));
       } else if (key == "JOINT") {
-        MP_RETURN_IF_ERROR(ParseJoint(joint));
+        MP_RETURN_IF_ERROR(ParseJoint(joint, depth + 1));
       } else if (key == "End") {
         MP_RETURN_IF_ERROR(ParseEndSite(joint));
       } else if (key == "}") {

@@ -32,6 +32,11 @@ motionprior_add_test(point_cloud_files_test
   SOURCES point_cloud_files_test.cc
   LIBS motionprior_point_cloud_files)
 
+# The CLI's motion and latents files on malformed input (client/cli/motion_files.h).
+motionprior_add_test(motion_files_test
+  SOURCES motion_files_test.cc
+  LIBS motionprior_cli_files)
+
 # The completion job store on real SQLite files.
 find_package(SQLite3 REQUIRED)
 motionprior_add_test(job_store_test

@@ -280,6 +280,19 @@ TEST_F(CompletionJobsTest, WaitWithAShortDeadlineExceedsItWhileTheJobKeepsRunnin
   absl::StatusOr<cl::Job> watched = client_->WatchJob(
       job->job_id, [](const cl::Job&) { return true; }, 0, {.timeout_s = 0.3});
   EXPECT_EQ(watched.status().code(), absl::StatusCode::kDeadlineExceeded) << watched.status();
+  // At 1e-12 updates per second (the interval overflowed the clock, and every
+  // progress update went out at once: 212 in 3 s) it sends the running state
+  // and then nothing more until the deadline.
+  int slow_updates = 0;
+  absl::StatusOr<cl::Job> slow = client_->WatchJob(
+      job->job_id,
+      [&](const cl::Job&) {
+        ++slow_updates;
+        return true;
+      },
+      1e-12, {.timeout_s = 1.0});
+  EXPECT_EQ(slow.status().code(), absl::StatusCode::kDeadlineExceeded) << slow.status();
+  EXPECT_EQ(slow_updates, 1);
   ASSERT_TRUE(client_->CancelJob(job->job_id).ok());
 }
 
@@ -447,6 +460,16 @@ TEST_F(CompletionJobsTest, BadInputIsInvalidArgumentNamingTheField) {
   EXPECT_NE(unknown.status().message().find("job_id"), absl::string_view::npos);
   EXPECT_EQ(client_->WaitJob("nope").status().code(), absl::StatusCode::kNotFound);
   EXPECT_EQ(client_->CancelJob("nope").status().code(), absl::StatusCode::kNotFound);
+  // A 32 MB id (issue 18) is NOT_FOUND with a short message — it used to come
+  // back whole and the client refused the oversized status — and an id with a
+  // newline is echoed escaped, so it cannot forge a log line.
+  absl::StatusOr<cl::Job> huge = client_->GetJob(std::string(32 << 20, 'j'));
+  EXPECT_EQ(huge.status().code(), absl::StatusCode::kNotFound) << huge.status().ToString().substr(0, 200);
+  EXPECT_LT(huge.status().message().size(), 256u);
+  absl::StatusOr<cl::Job> forged = client_->GetJob("job-1\nrpc id=1 method=Encode status=OK");
+  EXPECT_EQ(forged.status().code(), absl::StatusCode::kNotFound);
+  EXPECT_EQ(forged.status().message().find('\n'), absl::string_view::npos) << forged.status();
+  EXPECT_NE(forged.status().message().find("job-1\\x0arpc"), absl::string_view::npos) << forged.status();
   absl::StatusOr<cl::JobList> all = client_->ListJobs();
   ASSERT_TRUE(all.ok());
   EXPECT_TRUE(all->jobs.empty());  // Nothing bad was ever stored.

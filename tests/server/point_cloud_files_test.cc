@@ -246,5 +246,40 @@ TEST(PointCloudFilesTest, FolderInNameOrderWithTimestampsFileOrFps) {
               "expected an .npz file or a folder");
 }
 
+TEST(PointCloudFilesTest, HeaderClaimsBeyondTheFileEndAsTruncatedNotBadAlloc) {
+  testing::TempDir dir;
+  // ASCII: 10^12 vertices promised, one line present (it died in bad_alloc).
+  const std::string ascii = dir.File("huge.ply");
+  WriteFile(ascii, "ply\nformat ascii 1.0\nelement vertex 1000000000000\nproperty float x\nproperty float y\n"
+                   "property float z\nend_header\n0 0 0\n");
+  ExpectError(cli::ReadPlyPoints(ascii).status(), absl::StatusCode::kInvalidArgument,
+              "the file ends after 1 of 1000000000000 vertex lines (truncated?)");
+  // Binary: 4e9 vertices of 12 bytes in a file of one.
+  std::string binary = "ply\nformat binary_little_endian 1.0\nelement vertex 4000000000\nproperty float x\n"
+                       "property float y\nproperty float z\nend_header\n";
+  for (float v : {0.f, 1.f, 2.f}) Append(&binary, v);
+  const std::string binary_path = dir.File("huge_binary.ply");
+  WriteFile(binary_path, binary);
+  ExpectError(cli::ReadPlyPoints(binary_path).status(), absl::StatusCode::kInvalidArgument,
+              "the binary data ends in vertex 1 of 4000000000");
+}
+
+TEST(PointCloudFilesTest, NpzCountsThatOverflowTheSumAreRefused) {
+  testing::TempDir dir;
+  const std::vector<float> points(6 * 3, 0.5f);
+  // 2^62 + 2^62 + 2^62 + 2^62 + 6 wraps to 6 in int64: it used to pass the sum
+  // check and then allocate 2^62 points.
+  const int64_t huge = int64_t{1} << 62;
+  const std::vector<int64_t> counts = {huge, huge, huge, huge, 6};
+  std::map<std::string, io::NpyArray> arrays = {
+      {"points", io::NpyArray::FromFloat32({6, 3}, points.data())},
+      {"counts", io::NpyArray::FromInt64({5}, counts.data())},
+      {"timestamps", io::NpyArray::FromFloat64({5}, std::vector<double>{0, 0.1, 0.2, 0.3, 0.4}.data())}};
+  const std::string path = dir.File("overflow.npz");
+  ASSERT_TRUE(io::WriteNpz(path, arrays).ok());
+  ExpectError(cli::ReadPointClouds(path).status(), absl::StatusCode::kInvalidArgument,
+              "claim more points than the 6 rows of points");
+}
+
 }  // namespace
 }  // namespace motionprior

@@ -527,6 +527,54 @@ TEST_F(BadInputTest, EncodeRejectsBadMotions) {
   Expect(with([](cl::PoseSequence& s) { s.betas[1] = NAN; }), {"NaN betas", kInvalid, "motion.betas[1]"});
 }
 
+// Finite but extreme values used to pass and come back as all-NaN latents or
+// poses in an OK answer (issue 18): each is now refused, naming the field.
+TEST_F(BadInputTest, ExtremeFiniteValuesAreRefusedNotAnsweredWithNaN) {
+  auto client = NewClient();
+  const cl::PoseSequence good = ToSequence(testing::MakeTestMotion(30, 30.0, 2));
+  auto encode_with = [&](auto mutate) {
+    cl::PoseSequence s = good;
+    mutate(s);
+    return client->Encode(s).status();
+  };
+  const absl::StatusCode kInvalid = absl::StatusCode::kInvalidArgument;
+  Expect(encode_with([](cl::PoseSequence& s) {
+           for (float& v : s.rotations.values) v *= 1e30f;
+         }),
+         {"6D x 1e30", kInvalid, "motion.rotations.values[0]"});
+  Expect(encode_with([](cl::PoseSequence& s) { s.translation_m.values[4] = 3e38f; }),
+         {"translation 3e38", kInvalid, "motion.translation_m.values[4]"});
+  Expect(encode_with([](cl::PoseSequence& s) { s.betas[0] = 3e38f; }), {"betas 3e38", kInvalid, "motion.betas[0]"});
+  Expect(encode_with([](cl::PoseSequence& s) {
+           for (size_t i = 0; i < s.timestamps_s.size(); ++i) s.timestamps_s[i] = 1e-6 * i;
+         }),
+         {"a 30 us motion", kInvalid, "motion.timestamps_s: the motion spans"});
+
+  absl::StatusOr<cl::Latents> latents = client->Encode(good);
+  ASSERT_TRUE(latents.ok()) << latents.status();
+  auto decode_with = [&](auto mutate) {
+    cl::Latents l = *latents;
+    mutate(l);
+    return client->Decode(l, {0.0, 0.1}).status();
+  };
+  Expect(decode_with([](cl::Latents& l) { l.duration_s = 1e-300; }), {"duration 1e-300", kInvalid, "latents.duration_s"});
+  Expect(decode_with([](cl::Latents& l) { l.heading_rad = 1e300; }), {"heading 1e300", kInvalid, "latents.heading_rad"});
+  Expect(decode_with([](cl::Latents& l) { l.z.values[3] = 3e38f; }), {"z 3e38", kInvalid, "latents.z.values[3]"});
+  Expect(decode_with([](cl::Latents& l) { l.betas[2] = 1e20f; }), {"betas 1e20", kInvalid, "latents.betas[2]"});
+  Expect(decode_with([](cl::Latents& l) { l.origin_m[1] = 3e38f; }), {"origin 3e38", kInvalid, "latents.origin_m[1]"});
+  // The largest accepted values still give finite poses.
+  absl::StatusOr<cl::DecodedMotion> edge = [&] {
+    cl::Latents l = *latents;
+    l.heading_rad = 1e4;
+    l.betas.assign(l.betas.size(), 10.0f);
+    l.duration_s = 1e-3;
+    return client->Decode(l, {0.0, 0.0005, 0.001});
+  }();
+  ASSERT_TRUE(edge.ok()) << edge.status();
+  for (float v : edge->motion.rotations.values) ASSERT_TRUE(std::isfinite(v));
+  for (float v : edge->motion.translation_m.values) ASSERT_TRUE(std::isfinite(v));
+}
+
 TEST_F(BadInputTest, EncodeEnforcesLimits) {
   auto client = NewClient();
   const cl::PoseSequence huge = ToSequence(testing::MakeTestMotion(limits_.max_frames + 1, 100.0, 3));
@@ -859,7 +907,7 @@ TEST(ServerDefaultRefinementTest, AnEncodeThatNamesNoBudgetGetsTheServersDefault
   ASSERT_TRUE(expected.ok()) << expected.status();
   EXPECT_LT(MaxAbsDiff(ToTensor(latents->z), expected->z), 1e-4);
   EXPECT_GT(MaxAbsDiff(ToTensor(latents->z), expected->mu), 1e-5) << "the default refinement ran";
-  EXPECT_EQ(server::ServerConfig().limits.default_refine_iterations, 10) << "the documented default";
+  EXPECT_EQ(server::ServerConfig().limits.default_refine_iterations, 25) << "the documented default";
   config.limits.default_refine_iterations = config.limits.max_refine_iterations + 1;
   EXPECT_NE(std::string(config.Validate().message()).find("limits.default_refine_iterations"), std::string::npos);
 }

@@ -117,7 +117,7 @@ TEST(NpzTest, WriteReadRoundTrip) {
     EXPECT_TRUE(at::equal(*NpyToTensor(*archive->Find("b"), "b"), b));
     EXPECT_TRUE(at::equal(*NpyToTensor(*archive->Find("c"), "c"), c));
     EXPECT_EQ(archive->Find("name")->StringAt(0), "female");
-    EXPECT_FALSE(archive->Get("missing").ok());
+    EXPECT_EQ(archive->Get("missing").status().code(), absl::StatusCode::kInvalidArgument);
     EXPECT_NE(archive->Get("missing").status().message().find("missing key 'missing'"), std::string::npos);
   }
 }
@@ -149,6 +149,27 @@ TEST(NpzTest, TruncatedAndCorruptArchivesFailCleanly) {
   std::ofstream(corrupt_path, std::ios::binary) << corrupt;
   EXPECT_FALSE(ReadNpz(corrupt_path).ok());
   EXPECT_EQ(ReadNpz(dir.File("does_not_exist.npz")).status().code(), absl::StatusCode::kNotFound);
+  // A stored (uncompressed, numpy's default) member with one data byte
+  // changed: only its CRC-32 tells.
+  {
+    const std::string stored_path = dir.File("stored.npz");
+    const at::Tensor values = at::arange(64, at::kFloat);
+    ASSERT_TRUE(WriteNpz(stored_path, {{"v", TensorToNpy(values)}}, /*compress=*/false).ok());
+    std::string stored;
+    {
+      std::ifstream in(stored_path, std::ios::binary);
+      stored.assign(std::istreambuf_iterator<char>(in), {});
+    }
+    ASSERT_TRUE(ReadNpz(stored_path).ok());
+    // The last float of the payload sits just before the central directory.
+    const size_t directory = stored.rfind(std::string("PK\x01\x02", 4));
+    ASSERT_NE(directory, std::string::npos);
+    stored[directory - 2] = static_cast<char>(stored[directory - 2] ^ 0x01);
+    std::ofstream(stored_path, std::ios::binary | std::ios::trunc) << stored;
+    const absl::Status status = ReadNpz(stored_path).status();
+    EXPECT_EQ(status.code(), absl::StatusCode::kInvalidArgument) << status;
+    EXPECT_NE(status.message().find("CRC"), std::string::npos) << status;
+  }
   // In-memory parsing takes the same checks.
   EXPECT_TRUE(ParseNpz(bytes, "mem").ok());
   EXPECT_FALSE(ParseNpz(bytes.substr(0, bytes.size() / 2), "mem").ok());

@@ -76,8 +76,11 @@ void ExpectSparseMatchesForward(MotionPrior prior, uint64_t seed) {
       const Case c = RandomCase(prior->options, 97);
       const DecoderOutput full = Forward(prior, c);
       const SparseDecoderOutput sparse = prior->DecodeSparse(c.z, c.betas, c.duration, c.tau, negligible);
-      EXPECT_LT(MaxAbsDiff(sparse.rotations, full.rotations[0]), 1e-5) << "trial " << trial << ", " << negligible;
-      EXPECT_LT(MaxAbsDiff(sparse.translation, full.translation[0]), 1e-5) << "trial " << trial << ", " << negligible;
+      // Both are float32 with sums in different orders: on these wild z the
+      // shipped mp-prior-2.2 differs by up to 1.5e-5 (how close each is to
+      // the exact result: IsAsAccurateAsTheFloat32Forward).
+      EXPECT_LT(MaxAbsDiff(sparse.rotations, full.rotations[0]), 3e-5) << "trial " << trial << ", " << negligible;
+      EXPECT_LT(MaxAbsDiff(sparse.translation, full.translation[0]), 3e-5) << "trial " << trial << ", " << negligible;
     }
   }
 }

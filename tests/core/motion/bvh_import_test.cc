@@ -121,6 +121,10 @@ TEST(BvhImportTest, MalformedInputNamesFileAndLine) {
   // A missing brace runs into MOTION.
   ExpectError(absl::StrReplaceAll(kBvh, {{"\t\t\t}\n\t\t}\n", "\t\t\t}\n"}}), "unexpected 'MOTION'");
   ExpectError("", "unexpected end of file");
+  // 100,000 nested joints: refused by depth (it overflowed the stack).
+  std::string deep = "HIERARCHY\nROOT j\n{\nOFFSET 0 0 0\n";
+  for (int i = 0; i < 100000; ++i) deep += "JOINT j\n{\nOFFSET 0 0 1\n";
+  ExpectError(deep, "joints nest deeper than 256 levels");
 }
 
 TEST(MotionImportTest, FindsAsfByPrefix) {
