@@ -11,6 +11,7 @@
 #include "absl/strings/str_join.h"
 #include "core/body/smpl_skeleton.h"
 #include "core/geometry/rotations.h"
+#include "core/model/value_ranges.h"
 #include "core/util/status_macros.h"
 #include "core/util/torch_boundary.h"
 
@@ -24,19 +25,14 @@ std::vector<int64_t> ShapeOfArray(const Repeated& shape) {
   return std::vector<int64_t>(shape.begin(), shape.end());
 }
 
-// Magnitudes past which the network's float32 arithmetic overflows (6D
-// rotations x 1e30, betas or translations of 3e38, a duration of 1e-300 s all
-// gave all-NaN answers), each far outside anything a real motion holds:
-// rotation parameters are O(1) (axis-angle a few pi), shape coefficients are
-// standard deviations of the body model's shape space (Sample takes +-10 too),
-// the prior's latents stay within a few units of 0.
-constexpr double kMaxAbsRotationValue = 1e3;
-constexpr double kMaxAbsPositionM = 1e5;
-constexpr double kMaxAbsBeta = 10.0;
-constexpr double kMaxAbsLatent = 1e4;
-constexpr double kMaxAbsHeadingRad = 1e4;
-constexpr double kMaxAbsStartTimeS = 1e9;
-constexpr double kMinDurationS = 1e-3;
+// Range limits of request values: core/model/value_ranges.h.
+using model::kMaxAbsBeta;
+using model::kMaxAbsHeadingRad;
+using model::kMaxAbsLatent;
+using model::kMaxAbsPositionM;
+using model::kMaxAbsRotationValue;
+using model::kMaxAbsStartTimeS;
+using model::kMinDurationS;
 
 // Checks `array` has exactly `expected` shape, matching values and finite
 // entries within +-max_abs.

@@ -8,9 +8,11 @@
 //
 // Flags override the config file, which overrides the defaults.
 // Exit codes: 0 clean shutdown, 1 could not load or serve, 2 bad flags/config.
+#include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 
 #include <CLI/CLI.hpp>
+#include <memory>
 #include <iostream>
 #include <thread>
 
@@ -84,6 +86,10 @@ int main(int argc, char** argv) {
     std::cerr << "motionprior-server: " << s.message() << "\n";
     return 2;
   }
+  // Logs go to stderr, as documented (spdlog's default logger writes to
+  // stdout); stdout stays free for what a supervisor pipes elsewhere.
+  spdlog::set_default_logger(
+      std::make_shared<spdlog::logger>("", std::make_shared<spdlog::sinks::stderr_color_sink_mt>()));
   spdlog::set_level(spdlog::level::from_str(config.log_level));
   if (absl::Status s = ms::RunServer(config); !s.ok()) {
     spdlog::error("{}", std::string(s.message()));

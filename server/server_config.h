@@ -39,7 +39,7 @@ struct ServiceLimits {
   double max_refine_milliseconds = 10000.0;
   // Refinement steps of an Encode request that names none. 25 steps halve
   // the shipped prior's held-out MPJPE (94 -> 46 mm; 10 steps: 59 mm;
-  // models/prior.md, diagnostic) for ~0.3-0.6 s of one core per 100-frame
+  // models/prior.md, diagnostic) for ~0.3 s of an idle core per 100-frame
   // motion, against ~6 ms for the encoder alone (docs/api.md); 0 gives the
   // encoder's latents.
   int64_t default_refine_iterations = 25;

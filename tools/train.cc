@@ -61,6 +61,9 @@ int main(int argc, char** argv) {
   app.add_option("--kl-weight", options.loss.kl, "lambda_KL")->capture_default_str();
   app.add_option("--joints-3d-start", options.joints_3d_start, "fraction of steps before lambda_3D is on")
       ->capture_default_str();
+  app.add_option("--speed-factor", options.windows.max_speed_factor,
+                 "speed augmentation: play each window at a factor in [1/s, s] (1: off); validation is never augmented")
+      ->capture_default_str();
   app.add_option("--betas-noise", options.windows.betas_noise,
                  "std of Gaussian noise added to each window's betas (augmentation)")
       ->capture_default_str();

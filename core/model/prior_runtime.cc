@@ -9,6 +9,7 @@
 #include "core/body/smpl_skeleton.h"
 #include "core/model/joint_rig.h"
 #include "core/model/latent_refinement.h"
+#include "core/model/value_ranges.h"
 #include "core/model/losses.h"
 #include "core/model/motion_prior.h"
 #include "core/model/motion_batch.h"
@@ -36,14 +37,6 @@ bool AllFinite(const at::Tensor& t) {
   return at::isfinite(t).all().item<bool>();
 }
 
-// Beyond these the request is not a motion anyone meant: temperature scales
-// standard deviations (10 is already noise), shape coefficients are in
-// standard deviations of the body model's shape space, and the prior's
-// latents stay within a few units of 0.
-constexpr double kMaxTemperature = 10.0;
-constexpr double kMaxAbsBeta = 10.0;
-constexpr double kMaxAbsLatent = 1e4;
-constexpr double kMaxSampleSeconds = 1e6;
 
 absl::Status CheckRange(const at::Tensor& t, double limit, const char* field) {
   if (!AllFinite(t)) return absl::InvalidArgumentError(absl::StrCat(field, ": contains NaN or infinite values"));

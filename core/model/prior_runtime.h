@@ -75,7 +75,7 @@ inline constexpr int64_t kRefineFrames = 256;
 struct EncodeOptions {
   int64_t refine_iterations = 0;       // Most refinement steps (0 = none).
   double refine_milliseconds = 0.0;    // Wall-time budget (0 = none).
-  double refine_learning_rate = 0.1;  // Adam step on z at the start (latent_refinement.h).
+  double refine_learning_rate = 0.1;  // Adam step on z (latent_refinement.h: the measured sweep).
 };
 
 // What a refining Encode did, and what it gained: the reconstruction of the
