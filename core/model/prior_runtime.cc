@@ -140,7 +140,6 @@ absl::StatusOr<Latents> MotionPriorRuntime::Encode(const motion::BodyMotion& mot
   RefinementOptions refinement;
   refinement.max_iterations = options.refine_iterations;
   refinement.max_milliseconds = options.refine_milliseconds;
-  refinement.learning_rate = options.refine_learning_rate;
   MP_RETURN_IF_ERROR(refinement.Validate());
   if (options.refine_iterations == 0) {
     r.stop_reason = "no budget";

@@ -72,10 +72,11 @@ struct DecodedMotion {
 // Frames of a motion a refining Encode fits (evenly spaced, ends kept).
 inline constexpr int64_t kRefineFrames = 256;
 
+// The step size and loss weights are RefinementOptions' defaults (measured
+// there); only the budget is the caller's.
 struct EncodeOptions {
   int64_t refine_iterations = 0;       // Most refinement steps (0 = none).
   double refine_milliseconds = 0.0;    // Wall-time budget (0 = none).
-  double refine_learning_rate = 0.1;  // Adam step on z (latent_refinement.h: the measured sweep).
 };
 
 // What a refining Encode did, and what it gained: the reconstruction of the
