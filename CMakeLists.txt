@@ -12,6 +12,7 @@ endif()
 
 option(MOTIONPRIOR_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(MOTIONPRIOR_BUILD_BENCH "Build the benchmark programs" ON)
+option(MOTIONPRIOR_FUZZ "Build the libFuzzer targets in fuzz/ (clang; the fuzz preset)" OFF)
 
 # Project code is warning-clean under -Wall -Wextra; third-party headers are
 # included as SYSTEM so their warnings do not drown ours.
@@ -56,4 +57,7 @@ if(MOTIONPRIOR_BUILD_TESTS)
 endif()
 if(MOTIONPRIOR_BUILD_BENCH)
   add_subdirectory(bench)
+endif()
+if(MOTIONPRIOR_FUZZ)
+  add_subdirectory(fuzz)
 endif()

@@ -3,7 +3,14 @@
 // loopback network), for
 //   Decode: 1 s at 30 fps (31 timestamps) with joint positions,
 //   Encode: a 100-frame motion,
-// with 1, 8 and 32 concurrent clients (each its own connection and thread).
+// with 1, 8 and 32 concurrent clients (each its own connection and thread);
+// and on request (--rows long,beside):
+//   Encode of a 5,000-frame motion (the server's default refinement), and
+//   the Decode row's latency while two other clients send those Encodes
+//   (admission by size, server/work_limiter.h).
+// With --server_pid it also prints the server's resident memory (RSS) before,
+// after each row and after 3 idle seconds at the end (it should come back
+// near where it started).
 //
 //   motionprior-server --checkpoint ... &      # or deploy/run.sh
 //   build/release/bench/service_load --target 127.0.0.1:50051 --seconds 5
@@ -141,6 +148,17 @@ Row Measure(const cl::ClientOptions& options, int clients, double warmup_s, doub
   return row;
 }
 
+// Resident memory of a process (MB) from /proc/PID/status; -1 when unknown.
+double ResidentMegabytes(int pid) {
+  std::ifstream in("/proc/" + std::to_string(pid) + "/status");
+  std::string line;
+  while (std::getline(in, line)) {
+    double kb = 0;
+    if (line.rfind("VmRSS:", 0) == 0 && std::sscanf(line.c_str() + 6, "%lf", &kb) == 1) return kb / 1024.0;
+  }
+  return -1;
+}
+
 std::string LoadAverage() {
   std::ifstream in("/proc/loadavg");
   std::string a, b, c;
@@ -158,6 +176,7 @@ int main(int argc, char** argv) {
   double seconds = 5.0, warmup_s = 1.0;
   std::string clients_text = "1,8,32";
   std::string rows_text = "info,decode,poses,encode";
+  constexpr int kLongFrames = 5000;
   int server_pid = 0;
   app.add_option("--target", options.target, "server host:port");
   app.add_option("--seconds", seconds, "measured seconds per row");
@@ -165,7 +184,8 @@ int main(int argc, char** argv) {
   app.add_option("--clients", clients_text, "comma-separated client counts");
   app.add_option("--rows", rows_text,
                  "comma-separated rows to measure: info (GetModelInfo), decode (joints), poses (Decode without "
-                 "joints), encode");
+                 "joints), encode, long (Encode of 5,000 frames), beside (decode while two clients send long "
+                 "Encodes)");
   app.add_option("--server_pid", server_pid,
                  "the server's process id, when it runs on this machine: also print its CPU time per call");
   CLI11_PARSE(app, argc, argv);
@@ -180,8 +200,8 @@ int main(int argc, char** argv) {
   }
   std::set<std::string> rows;
   for (absl::string_view s : absl::StrSplit(rows_text, ',')) {
-    if (s != "info" && s != "decode" && s != "poses" && s != "encode") {
-      std::fprintf(stderr, "service_load: --rows: \"%s\" is not one of info, decode, poses, encode\n",
+    if (s != "info" && s != "decode" && s != "poses" && s != "encode" && s != "long" && s != "beside") {
+      std::fprintf(stderr, "service_load: --rows: \"%s\" is not one of info, decode, poses, encode, long, beside\n",
                    std::string(s).c_str());
       return 2;
     }
@@ -226,11 +246,16 @@ int main(int argc, char** argv) {
     if (ms >= 0) std::snprintf(text, sizeof(text), "%.3f ms", ms);
     return std::string(text);
   };
+  auto print_rss = [&](const char* when) {
+    if (server_pid > 0) std::printf("server RSS %s: %.0f MB\n", when, ResidentMegabytes(server_pid));
+  };
   auto print = [&](const char* what, int clients, const Row& r) {
     std::printf("%-40s %8d %9.3f %9.3f %11.1f %8lld %12s %12s\n", what, clients, r.p50_ms, r.p99_ms, r.throughput,
                 (long long)r.errors, cpu(r.server_cpu_ms).c_str(), cpu(r.client_cpu_ms).c_str());
+    print_rss("after it");
     std::fflush(stdout);
   };
+  print_rss("before");
   // The transport floor: a call that does no tensor work.
   if (rows.count("info")) {
     print("GetModelInfo (no tensor work)", client_counts.front(),
@@ -256,6 +281,31 @@ int main(int argc, char** argv) {
             return c.Encode(motion).ok();
           }));
   }
+  const cl::PoseSequence long_motion = MakeMotion(kLongFrames, 120.0);
+  auto encode_long = [&](const cl::MotionPriorClient& c) { return c.Encode(long_motion).ok(); };
+  if (rows.count("long")) {
+    print("Encode 5,000 frames (default refinement)", client_counts.front(),
+          Measure(options, client_counts.front(), warmup_s, seconds, server_pid, encode_long));
+  }
+  if (rows.count("beside")) {
+    // Two clients keep the server busy with long Encodes meanwhile.
+    std::atomic<bool> stop{false};
+    std::vector<std::thread> background;
+    for (int i = 0; i < 2; ++i) {
+      background.emplace_back([&] {
+        auto client = cl::MotionPriorClient::Connect(options);
+        while (client.ok() && !stop.load()) encode_long(**client);
+      });
+    }
+    print("Decode 31 t, joints, beside 2 long Encodes", 1,
+          Measure(options, 1, warmup_s, seconds, server_pid, [&](const cl::MotionPriorClient& c) {
+            return c.Decode(one_second, timestamps, joints).ok();
+          }));
+    stop = true;
+    for (auto& t : background) t.join();
+  }
+  std::this_thread::sleep_for(std::chrono::seconds(3));
+  print_rss("after 3 idle seconds");
   std::printf("load average after: %s\n", LoadAverage().c_str());
   return 0;
 }

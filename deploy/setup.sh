@@ -15,6 +15,7 @@ packages=(
   libeigen3-dev libspdlog-dev libabsl-dev libcli11-dev nlohmann-json3-dev
   libzip-dev zlib1g-dev libnanoflann-dev libsqlite3-dev
   libgtest-dev libgmock-dev libbenchmark-dev
+  clang libclang-rt-14-dev   # the fuzz preset (fuzz/run.sh): libFuzzer, ASan, UBSan
 )
 
 missing=()

@@ -10,7 +10,8 @@ target_link_libraries(motionprior_jobs
   PRIVATE SQLite::SQLite3 spdlog::spdlog absl::strings absl::str_format)
 
 add_library(motionprior_server_lib STATIC grpc_status.cc server_config.cc convert.cc work_limiter.cc request_log.cc
-            motion_prior_service.cc completion_runner.cc completion_service.cc server.cc)
+            motion_prior_service.cc completion_runner.cc completion_service.cc unparsable_request_interceptor.cc
+            server.cc)
 motionprior_target_defaults(motionprior_server_lib)
 target_link_libraries(motionprior_server_lib
   PUBLIC motionprior_proto motionprior_model motionprior_completion motionprior_jobs gRPC::grpc++ absl::status

@@ -225,7 +225,8 @@ absl::Status CompletionService::DoGetJobResult(grpc::ServerContext* context, con
   MP_RETURN_IF_ERROR(CheckDecodeOutputs(request.outputs(), timestamps.size(0), runtime->body_model().num_vertices(),
                                         limits_, "outputs"));
   std::unique_ptr<WorkLimiter::Permit> permit;
-  MP_RETURN_IF_ERROR(limiter_->Acquire(context, &permit));
+  MP_RETURN_IF_ERROR(
+      limiter_->Acquire(context, DecodeWorkSize(timestamps.size(0), request.outputs().vertices()), &permit));
   MP_ASSIGN_OR_RETURN(model::DecodedMotion decoded,
                       runtime->Decode(latents, timestamps, DecodeOptionsFromProto(request.outputs())));
   decoded.motion.fps = request.fps();

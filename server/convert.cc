@@ -357,6 +357,9 @@ absl::Status CheckDecodeOutputs(const v1::DecodeOutputs& outputs, int64_t frames
   // Bytes per frame in the response: rotations (<= 9 x 20), translation, timestamp, joints, vertices.
   double bytes_per_frame = 4.0 * (9 * body::kNumModelledJoints + 3) + 8;
   if (outputs.joints()) bytes_per_frame += 4.0 * 3 * body::kSmplNumBodyJoints;
+  static_assert(4 * (9 * body::kNumModelledJoints + 3) + 8 + 4 * 3 * body::kSmplNumBodyJoints ==
+                    kPoseAndJointsBytesPerFrame,
+                "ServiceLimits::Validate must see the same response size");
   if (outputs.vertices()) {
     if (frames * num_vertices > limits.max_vertices) {
       return absl::ResourceExhaustedError(absl::StrCat(field, ".vertices: ", frames, " frames x ", num_vertices,

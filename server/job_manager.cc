@@ -67,6 +67,20 @@ void WaitAWhile(std::condition_variable& cv, Lock& lock, Deadline deadline,
   cv.wait_until(lock, std::min(deadline, std::chrono::system_clock::now() + poll));
 }
 
+// After the store refused a write: sleeps `*pause_s` (doubling it for the
+// next time, up to 5 s) or until `stop()`; returns false when stopped.
+template <typename Stop>
+bool PauseBeforeRetry(std::condition_variable& cv, std::unique_lock<std::mutex>& lock, double* pause_s, Stop stop) {
+  const auto pause = std::chrono::duration<double>(*pause_s);
+  *pause_s = std::min(2 * *pause_s, 5.0);
+  return !cv.wait_for(lock, pause, stop);
+}
+
+// Refusals that may pass (a full disk, a busy file), as JobStore reports them.
+bool MayPass(const absl::Status& status) {
+  return absl::IsResourceExhausted(status) || absl::IsFailedPrecondition(status);
+}
+
 }  // namespace
 
 JobRun::JobRun(JobManager* manager, std::shared_ptr<Entry> entry) : manager_(manager), entry_(std::move(entry)) {}
@@ -148,6 +162,7 @@ void JobManager::Stop(Deadline deadline) {
       spdlog::info("stopping: interrupting {} running job(s); they run again after the restart", running_);
     }
     interrupting_ = true;
+    changed_.notify_all();  // Runs retrying a refused write give up.
     threads.swap(threads_);
   }
   work_.notify_all();
@@ -231,6 +246,7 @@ void JobManager::WorkerLoop() {
   if (options_.nice > 0 && setpriority(PRIO_PROCESS, static_cast<id_t>(syscall(SYS_gettid)), options_.nice) != 0) {
     spdlog::warn("completion worker: cannot set niceness {}", options_.nice);
   }
+  double pause_s = options_.store_retry_pause_s;
   while (true) {
     std::string job_id;
     std::shared_ptr<Entry> entry;
@@ -239,17 +255,28 @@ void JobManager::WorkerLoop() {
       work_.wait(lock, [this] { return stopping_ || !queue_.empty(); });
       if (stopping_) return;
       job_id = queue_.front();
-      queue_.pop_front();
       entry = active_.at(job_id);
-      v1::Job& job = entry->job;
-      job.set_state(v1::JOB_STATE_RUNNING);
-      job.set_attempts(job.attempts() + 1);
-      job.set_start_time_s(Now());
-      job.set_queue_wait_s(job.start_time_s() - job.create_time_s());
-      job.mutable_progress()->set_stage("initializing");
+      v1::Job started = entry->job;
+      started.set_state(v1::JOB_STATE_RUNNING);
+      started.set_attempts(started.attempts() + 1);
+      started.set_start_time_s(Now());
+      started.set_queue_wait_s(started.start_time_s() - started.create_time_s());
+      started.mutable_progress()->set_stage("initializing");
+      if (absl::Status s = store_->Update(started); !s.ok()) {
+        // Not started: it stays QUEUED, first in line, in memory as on disk.
+        spdlog::error("job id={}: cannot store its start, it stays QUEUED: {}", job_id, s.ToString());
+        entry->job.mutable_progress()->set_stage(
+            absl::StrCat("queued (the job store refused its start, retrying: ", s.message(), ")"));
+        ++entry->version;
+        changed_.notify_all();
+        if (!PauseBeforeRetry(changed_, lock, &pause_s, [this] { return stopping_; })) return;
+        continue;
+      }
+      pause_s = options_.store_retry_pause_s;
+      queue_.pop_front();
+      entry->job = std::move(started);
       ++entry->version;
       ++running_;
-      if (absl::Status s = store_->Update(job); !s.ok()) spdlog::error("job id={}: {}", job_id, s.ToString());
       changed_.notify_all();
     }
     RunOne(job_id, std::move(entry));
@@ -266,35 +293,75 @@ void JobManager::RunOne(const std::string& job_id, std::shared_ptr<Entry> entry)
 }
 
 void JobManager::Finish(const std::string& job_id, Entry* entry, const absl::StatusOr<JobOutput>& output) {
-  std::lock_guard<std::mutex> lock(mutex_);
-  v1::Job& job = entry->job;
-  const bool interrupted = !output.ok() && interrupting_ && !job.cancel_requested();
-  if (interrupted) {
-    // Graceful shutdown: this run does not count; the job runs after the restart.
-    job.set_attempts(job.attempts() - 1);
-    Requeue(&job, "queued (again: the server was shut down during its run)");
-  } else if (output.ok()) {
-    End(&job, v1::JOB_STATE_SUCCEEDED, absl::OkStatus());
-    *job.mutable_summary() = output->summary;
-  } else if (absl::IsCancelled(output.status())) {
-    End(&job, v1::JOB_STATE_CANCELLED,
-        job.cancel_requested() ? absl::CancelledError("cancelled by CancelJob while running") : output.status());
+  std::unique_lock<std::mutex> lock(mutex_);
+  const bool interrupted = !output.ok() && interrupting_ && !entry->job.cancel_requested();
+  if (StoreEnd(lock, entry, output, interrupted)) {
+    const v1::Job& job = entry->job;
+    const v1::CompletionSummary& summary = job.summary();
+    spdlog::info("job id={} state={} attempt={} queue_wait_s={:.3f} run_s={:.3f} iterations={} "
+                 "initial_chamfer_mm={:.2f} final_chamfer_mm={:.2f}{}{}",
+                 job_id, StateName(job.state()), job.attempts() + (interrupted ? 1 : 0), job.queue_wait_s(),
+                 Now() - job.start_time_s(), interrupted ? job.progress().iteration() : summary.iterations(),
+                 summary.initial_chamfer_mm(), summary.final_chamfer_mm(),
+                 job.error_message().empty() ? "" : " error=", job.error_message());
   } else {
-    End(&job, v1::JOB_STATE_FAILED, output.status());
+    spdlog::error("job id={}: its end was not stored before the server stopped; it stays RUNNING in the store and "
+                  "runs again after the restart",
+                  job_id);
   }
-  if (absl::Status s = store_->Update(job, output.ok() ? &output->latents : nullptr); !s.ok()) {
-    spdlog::error("job id={}: cannot store its end: {}", job_id, s.ToString());
-  }
-  const v1::CompletionSummary& summary = job.summary();
-  spdlog::info("job id={} state={} attempt={} queue_wait_s={:.3f} run_s={:.3f} iterations={} initial_chamfer_mm={:.2f} "
-               "final_chamfer_mm={:.2f}{}{}",
-               job_id, StateName(job.state()), job.attempts() + (interrupted ? 1 : 0), job.queue_wait_s(),
-               Now() - job.start_time_s(), interrupted ? job.progress().iteration() : summary.iterations(),
-               summary.initial_chamfer_mm(), summary.final_chamfer_mm(),
-               job.error_message().empty() ? "" : " error=", job.error_message());
   --running_;
-  active_.erase(job_id);  // Final (or, when interrupted, left QUEUED in the store for the next start).
+  active_.erase(job_id);  // Final (or left QUEUED / RUNNING in the store for the next start).
   changed_.notify_all();
+}
+
+bool JobManager::StoreEnd(std::unique_lock<std::mutex>& lock, Entry* entry, const absl::StatusOr<JobOutput>& output,
+                          bool interrupted) {
+  const std::string job_id = entry->job.job_id();
+  const auto first_try = std::chrono::steady_clock::now();
+  double pause_s = options_.store_retry_pause_s;
+  absl::Status result_refused;  // Set once the result is given up: the job then ends FAILED.
+  while (true) {
+    // Derived from the entry on every try: a cancel may arrive meanwhile.
+    v1::Job end = entry->job;
+    const v1::Latents* result = nullptr;
+    if (interrupted) {
+      // Graceful shutdown: this run does not count; the job runs after the restart.
+      end.set_attempts(end.attempts() - 1);
+      Requeue(&end, "queued (again: the server was shut down during its run)");
+    } else if (!result_refused.ok()) {
+      End(&end, v1::JOB_STATE_FAILED, result_refused);
+    } else if (output.ok()) {
+      End(&end, v1::JOB_STATE_SUCCEEDED, absl::OkStatus());
+      *end.mutable_summary() = output->summary;
+      result = &output->latents;
+    } else if (absl::IsCancelled(output.status())) {
+      End(&end, v1::JOB_STATE_CANCELLED,
+          end.cancel_requested() ? absl::CancelledError("cancelled by CancelJob while running") : output.status());
+    } else {
+      End(&end, v1::JOB_STATE_FAILED, output.status());
+    }
+    const absl::Status stored = store_->Update(end, result);
+    if (stored.ok()) {
+      entry->job = std::move(end);
+      ++entry->version;
+      return true;
+    }
+    spdlog::error("job id={}: cannot store its end ({}): {}", job_id, StateName(end.state()), stored.ToString());
+    if (absl::IsNotFound(stored)) return false;  // Deleted behind the server's back.
+    const double waited_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - first_try).count();
+    if (result != nullptr && (!MayPass(stored) || waited_s >= options_.store_retry_s)) {
+      result_refused = absl::Status(
+          stored.code(), absl::StrFormat("the run succeeded but the job store refused its result for %.1f s "
+                                         "(completion.store_retry_s = %g): %s",
+                                         waited_s, options_.store_retry_s, stored.message()));
+      continue;  // The smaller write, at once.
+    }
+    entry->job.mutable_progress()->set_stage(
+        absl::StrCat("storing the run's end (the job store refused it, retrying: ", stored.message(), ")"));
+    ++entry->version;
+    changed_.notify_all();
+    if (!PauseBeforeRetry(changed_, lock, &pause_s, [this] { return interrupting_.load(); })) return false;
+  }
 }
 
 void JobManager::Progress(Entry* entry, const v1::JobProgress& progress) {
@@ -334,6 +401,14 @@ absl::StatusOr<v1::Job> JobManager::FromStore(const std::string& job_id, bool wi
   }
   AddExpiry(&*job);
   return job;
+}
+
+absl::StatusOr<v1::Job> JobManager::FinalFromStore(const std::string& job_id) const {
+  MP_ASSIGN_OR_RETURN(v1::Job job, FromStore(job_id, /*with_latents=*/true));
+  if (IsFinal(job.state())) return job;
+  // Only while stopping: a run interrupted before its end was stored.
+  return absl::UnavailableError(absl::StrCat("job ", job_id, " is ", StateName(job.state()),
+                                             " and this server is stopping; wait again after the restart"));
 }
 
 absl::StatusOr<v1::Job> JobManager::Get(const std::string& job_id) const {
@@ -387,7 +462,7 @@ absl::StatusOr<v1::Job> JobManager::Wait(const std::string& job_id, Deadline dea
       WaitAWhile(changed_, lock, deadline);
     }
   }
-  return FromStore(job_id, /*with_latents=*/true);
+  return FinalFromStore(job_id);
 }
 
 absl::Status JobManager::Watch(const std::string& job_id, double max_updates_per_s, Deadline deadline,
@@ -407,7 +482,7 @@ absl::Status JobManager::Watch(const std::string& job_id, double max_updates_per
     auto it = active_.find(job_id);
     if (it == active_.end()) {
       lock.unlock();
-      MP_ASSIGN_OR_RETURN(v1::Job job, FromStore(job_id, /*with_latents=*/true));
+      MP_ASSIGN_OR_RETURN(v1::Job job, FinalFromStore(job_id));
       return send(job) ? absl::OkStatus() : absl::CancelledError("the client closed the stream");
     }
     const Entry& entry = *it->second;
@@ -437,15 +512,22 @@ absl::StatusOr<v1::Job> JobManager::Cancel(const std::string& job_id) {
     std::lock_guard<std::mutex> lock(mutex_);
     if (auto it = active_.find(job_id); it != active_.end()) {
       Entry& entry = *it->second;
+      v1::Job cancelled = entry.job;
+      cancelled.set_cancel_requested(true);
+      const bool queued = cancelled.state() == v1::JOB_STATE_QUEUED;
+      if (queued) End(&cancelled, v1::JOB_STATE_CANCELLED, absl::CancelledError("cancelled by CancelJob while queued"));
+      // Stored first (a crash now still ends it CANCELLED); refused, nothing changes.
+      if (absl::Status s = store_->Update(cancelled); !s.ok()) {
+        return absl::Status(s.code(), absl::StrCat("job ", job_id, " is not cancelled, it is still ",
+                                                   StateName(entry.job.state()), ": ", s.message()));
+      }
       v1::Job& job = entry.job;
-      job.set_cancel_requested(true);
-      if (job.state() == v1::JOB_STATE_QUEUED) {
+      job = std::move(cancelled);
+      if (queued) {
         queue_.erase(std::remove(queue_.begin(), queue_.end(), job_id), queue_.end());
-        End(&job, v1::JOB_STATE_CANCELLED, absl::CancelledError("cancelled by CancelJob while queued"));
       } else {
         entry.cancel = true;  // The run polls it every iteration.
       }
-      MP_RETURN_IF_ERROR(store_->Update(job));  // Persisted: a crash now still ends it CANCELLED.
       ++entry.version;
       v1::Job copy = job;
       if (IsFinal(job.state())) active_.erase(it);

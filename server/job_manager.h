@@ -19,6 +19,12 @@
 // requested. Stop() (graceful shutdown) lets running jobs finish until its
 // deadline, then interrupts them and leaves them QUEUED for the next start.
 //
+// A store that cannot be written (a full disk): Submit and Cancel answer its
+// error and change nothing; a worker leaves the job QUEUED and tries again
+// later; a run that ended keeps its job RUNNING (stage "storing the result")
+// and retries the write for store_retry_s, then ends the job FAILED saying
+// why, without its result. Wait returns only final states.
+//
 // Retention: finished jobs are deleted retention_s after they ended.
 #ifndef MOTIONPRIOR_SERVER_JOB_MANAGER_H_
 #define MOTIONPRIOR_SERVER_JOB_MANAGER_H_
@@ -53,6 +59,10 @@ struct JobManagerOptions {
   int queue_capacity = 16;
   double retention_s = 7 * 24 * 3600.0;
   int max_attempts = 2;
+  // How long a run's end (its result) is retried while the store refuses it.
+  double store_retry_s = 600.0;
+  // The first pause between tries of a refused write; doubles up to 5 s.
+  double store_retry_pause_s = 0.1;
 };
 
 // What the input holds, recorded on the job (the service computes it while
@@ -154,9 +164,16 @@ class JobManager {
   void JanitorLoop();
   void RunOne(const std::string& job_id, std::shared_ptr<Entry> entry);
   void Finish(const std::string& job_id, Entry* entry, const absl::StatusOr<JobOutput>& output);
+  // Writes a run's end to the store and then to the entry, retrying while the
+  // store refuses it (see the file comment); false when the server was
+  // interrupted first or the job is gone. Holds `lock` except while pausing.
+  bool StoreEnd(std::unique_lock<std::mutex>& lock, Entry* entry, const absl::StatusOr<JobOutput>& output,
+                bool interrupted);
   void Progress(Entry* entry, const v1::JobProgress& progress);
   // Final jobs get expire_time_s; succeeded ones their latents when asked.
   absl::StatusOr<v1::Job> FromStore(const std::string& job_id, bool with_latents) const;
+  // A job no worker holds, which must be final (Wait and Watch end with it).
+  absl::StatusOr<v1::Job> FinalFromStore(const std::string& job_id) const;
   void AddExpiry(v1::Job* job) const;
   std::string NewJobId();
 

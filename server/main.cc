@@ -23,7 +23,7 @@
 int main(int argc, char** argv) {
   // Passive OpenMP waits and the malloc settings; torch threads are set per
   // worker by the WorkLimiter once the config is known.
-  motionprior::ConfigureProcess(argc, argv, 0);
+  motionprior::ConfigureProcess(argc, argv, 0, motionprior::WorkerWait::kPassive, motionprior::MemoryUse::kReturn);
   namespace ms = motionprior::server;
   CLI::App app("motionprior-server: the motion-prior gRPC service");
   std::string config_path;
@@ -36,6 +36,8 @@ int main(int argc, char** argv) {
                                   "learned sequence prior for Sample (.ckpt; \"\" = N(0, I) only)");
   auto* workers = app.add_option("--workers", flags.workers, "requests running tensor work at once (0: one per core)");
   auto* threads = app.add_option("--torch_threads", flags.torch_threads, "libtorch threads per request (0: cores / workers)");
+  auto* large = app.add_option("--large_workers", flags.large_workers,
+                               "workers large calls may hold at once (0: workers - 1, at least 1)");
   auto* grace = app.add_option("--shutdown_grace_s", flags.shutdown_grace_s, "seconds running calls get on SIGTERM");
   auto* level = app.add_option("--log_level", flags.log_level, "trace, debug, info, warn, error, off");
   auto* max_frames = app.add_option("--max_frames", flags.limits.max_frames, "frames per Encode request");
@@ -69,6 +71,7 @@ int main(int argc, char** argv) {
   if (*sequence) config.sequence_prior = flags.sequence_prior;
   if (*workers) config.workers = flags.workers;
   if (*threads) config.torch_threads = flags.torch_threads;
+  if (*large) config.large_workers = flags.large_workers;
   if (*grace) config.shutdown_grace_s = flags.shutdown_grace_s;
   if (*level) config.log_level = flags.log_level;
   if (*max_frames) config.limits.max_frames = flags.limits.max_frames;

@@ -74,8 +74,11 @@ absl::Status MotionPriorService::DoEncode(grpc::ServerContext* context, const v1
   if (!request.has_motion()) return absl::InvalidArgumentError("motion: missing");
   MP_ASSIGN_OR_RETURN(motion::BodyMotion motion, BodyMotionFromProto(request.motion(), limits_, "motion"));
   MP_ASSIGN_OR_RETURN(model::EncodeOptions options, EncodeOptionsFromProto(request, limits_));
+  // The encoder sees at most model::kEncoderFrames frames: refinement is what
+  // makes an Encode large.
+  const WorkSize size = options.refine_iterations > 0 ? WorkSize::kLarge : WorkSize::kSmall;
   std::unique_ptr<WorkLimiter::Permit> permit;
-  MP_RETURN_IF_ERROR(limiter_->Acquire(context, &permit));
+  MP_RETURN_IF_ERROR(limiter_->Acquire(context, size, &permit));
   if (options.refine_iterations > 0) {
     options.refine_milliseconds = WithinDeadline(context, options.refine_milliseconds);
   }
@@ -107,7 +110,8 @@ absl::Status MotionPriorService::DoDecode(grpc::ServerContext* context, const v1
   MP_RETURN_IF_ERROR(CheckDecodeOutputs(request.outputs(), timestamps.size(0), runtime->body_model().num_vertices(),
                                         limits_, "outputs"));
   std::unique_ptr<WorkLimiter::Permit> permit;
-  MP_RETURN_IF_ERROR(limiter_->Acquire(context, &permit));
+  MP_RETURN_IF_ERROR(
+      limiter_->Acquire(context, DecodeWorkSize(timestamps.size(0), request.outputs().vertices()), &permit));
   return DecodeInto(*runtime, latents, timestamps, request.fps(), request.outputs(), response->mutable_decoded());
 }
 
@@ -124,15 +128,19 @@ absl::Status MotionPriorService::DoSample(grpc::ServerContext* context, const v1
     options.duration += given_motion->duration();
     MP_RETURN_IF_ERROR(CheckDuration(options.duration, limits_, "continue_from + duration_s"));
   }
+  // A continuation fits latents by Adam steps: large whatever it decodes.
+  WorkSize size = given_motion.has_value() ? WorkSize::kLarge : WorkSize::kSmall;
   if (request.decode_fps() > 0) {
     // Sizes checked before any work (every sample spans the same duration).
     MP_ASSIGN_OR_RETURN(const at::Tensor timestamps,
                         UniformTimestamps(0.0, options.duration, request.decode_fps(), limits_, "decode_fps"));
-    MP_RETURN_IF_ERROR(CheckDecodeOutputs(request.decode_outputs(), timestamps.size(0) * options.count,
-                                          runtime->body_model().num_vertices(), limits_, "decode_outputs"));
+    const int64_t frames = timestamps.size(0) * options.count;
+    MP_RETURN_IF_ERROR(CheckDecodeOutputs(request.decode_outputs(), frames, runtime->body_model().num_vertices(),
+                                          limits_, "decode_outputs"));
+    if (DecodeWorkSize(frames, request.decode_outputs().vertices()) == WorkSize::kLarge) size = WorkSize::kLarge;
   }
   std::unique_ptr<WorkLimiter::Permit> permit;
-  MP_RETURN_IF_ERROR(limiter_->Acquire(context, &permit));
+  MP_RETURN_IF_ERROR(limiter_->Acquire(context, size, &permit));
   if (given_motion.has_value()) continuation.fit_milliseconds = WithinDeadline(context, 0.0);
   model::SampleReport report;
   MP_ASSIGN_OR_RETURN(std::vector<model::Latents> samples,

@@ -8,12 +8,15 @@
 
 #include <chrono>
 #include <filesystem>
+#include <memory>
 #include <thread>
+#include <vector>
 
 #include "absl/strings/str_cat.h"
 #include "core/completion/completion.h"
 #include "core/util/status_macros.h"
 #include "server/completion_runner.h"
+#include "server/unparsable_request_interceptor.h"
 
 namespace motionprior::server {
 namespace {
@@ -27,6 +30,7 @@ JobManagerOptions JobOptions(const CompletionConfig& c) {
   options.queue_capacity = c.queue_capacity;
   options.retention_s = c.retention_s;
   options.max_attempts = c.max_attempts;
+  options.store_retry_s = c.store_retry_s;
   return options;
 }
 
@@ -73,7 +77,7 @@ void LoadSequencePrior(const std::string& path, model::MotionPriorRuntime* runti
 
 MotionPriorServer::MotionPriorServer(const ServerConfig& config)
     : config_(config),
-      limiter_(config.ResolvedWorkers(Cores()), config.ResolvedTorchThreads(Cores())),
+      limiter_(config.ResolvedWorkers(Cores()), config.ResolvedTorchThreads(Cores()), config.large_workers),
       service_(config.limits, &limiter_) {}
 
 MotionPriorServer::~MotionPriorServer() { Shutdown(0); }
@@ -95,6 +99,9 @@ absl::StatusOr<std::unique_ptr<MotionPriorServer>> MotionPriorServer::Start(cons
   const int max_bytes = static_cast<int>(config.limits.max_message_bytes);
   builder.SetMaxReceiveMessageSize(max_bytes);
   builder.SetMaxSendMessageSize(max_bytes);
+  std::vector<std::unique_ptr<grpc::experimental::ServerInterceptorFactoryInterface>> interceptors;
+  interceptors.push_back(std::make_unique<UnparsableRequestInterceptorFactory>());
+  builder.experimental().SetInterceptorCreators(std::move(interceptors));
   // Keepalive: ping idle connections every keepalive_time_ms (milliseconds),
   // drop them when a ping is not answered within keepalive_timeout_ms.
   builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_TIME_MS, config.keepalive_time_ms);
@@ -108,10 +115,10 @@ absl::StatusOr<std::unique_ptr<MotionPriorServer>> MotionPriorServer::Start(cons
   health->SetServingStatus(kServiceName, false);
   health->SetServingStatus(kCompletionServiceName, false);
   const CompletionConfig& c = config.completion;
-  spdlog::info("listening on port {} ({} workers x {} torch threads; completion: {} workers x {} torch threads at "
-               "nice {}, queue {}); health NOT_SERVING until the model is loaded",
-               server->port_, server->limiter_.workers(), server->limiter_.torch_threads(), c.workers,
-               c.torch_threads, c.nice, c.queue_capacity);
+  spdlog::info("listening on port {} ({} workers x {} torch threads, {} of them for large calls; completion: {} "
+               "workers x {} torch threads at nice {}, queue {}); health NOT_SERVING until the model is loaded",
+               server->port_, server->limiter_.workers(), server->limiter_.torch_threads(),
+               server->limiter_.large_workers(), c.workers, c.torch_threads, c.nice, c.queue_capacity);
   return server;
 }
 

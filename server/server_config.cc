@@ -65,6 +65,13 @@ absl::Status ServiceLimits::Validate() const {
     return absl::InvalidArgumentError(
         absl::StrCat("limits.max_message_bytes: must be in [1024, 2^31 - 1], got ", max_message_bytes));
   }
+  // The advertised limit must work (100,000 once stopped at 66,841 frames).
+  if (max_timestamps > max_message_bytes / kPoseAndJointsBytesPerFrame) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "limits.max_timestamps: ", max_timestamps, " decoded frames with joints take up to ",
+        max_timestamps * kPoseAndJointsBytesPerFrame, " bytes, over limits.max_message_bytes = ", max_message_bytes,
+        " (at most ", max_message_bytes / kPoseAndJointsBytesPerFrame, " frames fit)"));
+  }
   return absl::OkStatus();
 }
 
@@ -75,6 +82,7 @@ absl::Status CompletionConfig::Validate() const {
   MP_RETURN_IF_ERROR(Positive(queue_capacity, "completion.queue_capacity"));
   MP_RETURN_IF_ERROR(Positive(retention_s, "completion.retention_s"));
   MP_RETURN_IF_ERROR(Positive(max_attempts, "completion.max_attempts"));
+  MP_RETURN_IF_ERROR(Positive(store_retry_s, "completion.store_retry_s"));
   MP_RETURN_IF_ERROR(Positive(default_iterations, "completion.default_iterations"));
   MP_RETURN_IF_ERROR(Positive(max_frames, "completion.max_frames"));
   MP_RETURN_IF_ERROR(Positive(max_points_per_frame, "completion.max_points_per_frame"));
@@ -95,6 +103,10 @@ absl::Status ServerConfig::Validate() const {
   if (workers < 0) return absl::InvalidArgumentError(absl::StrCat("workers: must be >= 0, got ", workers));
   if (torch_threads < 0) {
     return absl::InvalidArgumentError(absl::StrCat("torch_threads: must be >= 0, got ", torch_threads));
+  }
+  if (large_workers < 0 || (workers > 0 && large_workers > workers)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("large_workers: must be in [0, workers = ", workers, "], got ", large_workers));
   }
   if (!(shutdown_grace_s >= 0)) return absl::InvalidArgumentError("shutdown_grace_s: must be >= 0");
   MP_RETURN_IF_ERROR(Positive(keepalive_time_ms, "keepalive_time_ms"));
@@ -119,7 +131,7 @@ absl::Status ApplyServerConfigJson(const std::string& json_text, const std::stri
   if (!root.is_object()) return absl::InvalidArgumentError(absl::StrCat(source, ": expected a JSON object"));
   MP_RETURN_IF_ERROR(RejectUnknown(root,
                                    {"address", "checkpoint", "body_model", "sequence_prior", "workers", "torch_threads",
-                                    "shutdown_grace_s", "keepalive_time_ms", "keepalive_timeout_ms", "log_level",
+                                    "large_workers", "shutdown_grace_s", "keepalive_time_ms", "keepalive_timeout_ms", "log_level",
                                     "limits", "completion"},
                                    source));
   MP_RETURN_IF_ERROR(Read(root, "address", source, &config->address));
@@ -128,6 +140,7 @@ absl::Status ApplyServerConfigJson(const std::string& json_text, const std::stri
   MP_RETURN_IF_ERROR(Read(root, "sequence_prior", source, &config->sequence_prior));
   MP_RETURN_IF_ERROR(Read(root, "workers", source, &config->workers));
   MP_RETURN_IF_ERROR(Read(root, "torch_threads", source, &config->torch_threads));
+  MP_RETURN_IF_ERROR(Read(root, "large_workers", source, &config->large_workers));
   MP_RETURN_IF_ERROR(Read(root, "shutdown_grace_s", source, &config->shutdown_grace_s));
   MP_RETURN_IF_ERROR(Read(root, "keepalive_time_ms", source, &config->keepalive_time_ms));
   MP_RETURN_IF_ERROR(Read(root, "keepalive_timeout_ms", source, &config->keepalive_timeout_ms));
@@ -156,7 +169,7 @@ absl::Status ApplyServerConfigJson(const std::string& json_text, const std::stri
     if (!it->is_object()) return absl::InvalidArgumentError(absl::StrCat(where, ": expected an object"));
     MP_RETURN_IF_ERROR(RejectUnknown(*it,
                                      {"init_encoder", "store", "workers", "torch_threads", "nice", "queue_capacity",
-                                      "retention_s", "max_attempts", "default_iterations", "max_frames",
+                                      "retention_s", "max_attempts", "store_retry_s", "default_iterations", "max_frames",
                                       "max_points_per_frame", "max_total_points", "max_duration_s",
                                       "max_iterations"},
                                      where));
@@ -169,6 +182,7 @@ absl::Status ApplyServerConfigJson(const std::string& json_text, const std::stri
     MP_RETURN_IF_ERROR(Read(*it, "queue_capacity", where, &c.queue_capacity));
     MP_RETURN_IF_ERROR(Read(*it, "retention_s", where, &c.retention_s));
     MP_RETURN_IF_ERROR(Read(*it, "max_attempts", where, &c.max_attempts));
+    MP_RETURN_IF_ERROR(Read(*it, "store_retry_s", where, &c.store_retry_s));
     MP_RETURN_IF_ERROR(Read(*it, "default_iterations", where, &c.default_iterations));
     MP_RETURN_IF_ERROR(Read(*it, "max_frames", where, &c.max_frames));
     MP_RETURN_IF_ERROR(Read(*it, "max_points_per_frame", where, &c.max_points_per_frame));

@@ -21,11 +21,20 @@ namespace motionprior::server {
 
 // Request limits (reported by GetModelInfo). Exceeding one is
 // RESOURCE_EXHAUSTED naming the field.
+
+// Most bytes one decoded frame takes in a response with poses and joint
+// positions: rotations (at most 9 numbers x 20 joints), translation and 22
+// joints as float32, the timestamp as a double (convert.cc checks the same).
+inline constexpr int64_t kPoseAndJointsBytesPerFrame = 4 * (9 * 20 + 3) + 8 + 4 * 3 * 22;
+
 struct ServiceLimits {
   // Frames in one Encode request (the encoder is quadratic in T).
   int64_t max_frames = 10000;
-  // Timestamps in one Decode request, and frames per decoded Sample.
-  int64_t max_timestamps = 100000;
+  // Timestamps in one Decode request, and frames per decoded Sample. Every
+  // Decode within it fits a response of max_message_bytes with poses and
+  // joints in any rotation format (Validate checks it); BVH text and mesh
+  // vertices are bounded by the message size (RESOURCE_EXHAUSTED naming it).
+  int64_t max_timestamps = 60000;
   // Frames x V vertex positions in one response (12 bytes each).
   int64_t max_vertices = 4000000;
   // Bytes in one request or response message (gRPC's own limit is set to it).
@@ -75,6 +84,9 @@ struct CompletionConfig {
   // Runs a job may start: one interrupted by a crash re-runs after the
   // restart until it has started this many times, then ends FAILED.
   int max_attempts = 2;
+  // Seconds a run's result is retried while the store refuses it (a full
+  // disk) before the job ends FAILED without it.
+  double store_retry_s = 600.0;
   // Iterations of a job whose options do not say.
   int64_t default_iterations = 100;
   // Per-job limits (RESOURCE_EXHAUSTED naming the field beyond them).
@@ -102,6 +114,10 @@ struct ServerConfig {
   // libtorch intra-op threads per request; workers x torch_threads should not
   // exceed the cores. 0: cores / workers (at least 1).
   int torch_threads = 0;
+  // Of the workers, how many large calls (refining Encodes, continuations,
+  // decodes of over 1,000 frames or with vertices) may hold at once, so that
+  // small ones always find a slot (work_limiter.h). 0: workers - 1, at least 1.
+  int large_workers = 0;
   // Seconds running requests get to finish on SIGTERM / SIGINT.
   double shutdown_grace_s = 5.0;
   // HTTP/2 keepalive ping period and timeout, milliseconds.

@@ -2,23 +2,45 @@
 
 #include <ATen/Parallel.h>
 
+#include <algorithm>
 #include <chrono>
 
 namespace motionprior::server {
+namespace {
 
-WorkLimiter::WorkLimiter(int workers, int torch_threads)
-    : workers_(workers < 1 ? 1 : workers), torch_threads_(torch_threads < 1 ? 1 : torch_threads) {}
-
-WorkLimiter::Permit::~Permit() {
-  if (owner_ != nullptr) owner_->Release();
+int LargeWorkers(int workers, int requested) {
+  if (requested > 0) return std::min(requested, workers);
+  return std::max(1, workers - 1);
 }
 
-void WorkLimiter::Release() {
+}  // namespace
+
+WorkLimiter::WorkLimiter(int workers, int torch_threads, int large_workers)
+    : workers_(std::max(1, workers)),
+      large_workers_(LargeWorkers(workers_, large_workers)),
+      torch_threads_(std::max(1, torch_threads)) {}
+
+WorkLimiter::Permit::~Permit() {
+  if (owner_ != nullptr) owner_->Release(size_);
+}
+
+void WorkLimiter::Release(WorkSize size) {
   {
     std::lock_guard<std::mutex> lock(mutex_);
     --in_use_;
+    if (size == WorkSize::kLarge) --large_in_use_;
   }
-  available_.notify_one();
+  available_.notify_all();  // Waiters differ in what they may take.
+}
+
+bool WorkLimiter::CanStart(WorkSize size) const {
+  if (in_use_ >= workers_) return false;
+  if (size == WorkSize::kSmall) return true;
+  return large_in_use_ < large_workers_ && small_waiting_ == 0;
+}
+
+WorkSize DecodeWorkSize(int64_t frames, bool vertices) {
+  return vertices || frames > kSmallDecodeFrames ? WorkSize::kLarge : WorkSize::kSmall;
 }
 
 absl::Status CheckCallAlive(grpc::ServerContext* context) {
@@ -31,19 +53,29 @@ absl::Status CheckCallAlive(grpc::ServerContext* context) {
   return absl::OkStatus();
 }
 
-absl::Status WorkLimiter::Acquire(grpc::ServerContext* context, std::unique_ptr<Permit>* permit) {
+absl::Status WorkLimiter::Acquire(grpc::ServerContext* context, WorkSize size, std::unique_ptr<Permit>* permit) {
   if (absl::Status alive = CheckCallAlive(context); !alive.ok()) return alive;
   {
     std::unique_lock<std::mutex> lock(mutex_);
+    const bool small = size == WorkSize::kSmall;
+    if (small) ++small_waiting_;
     // Wake up now and then to notice a cancelled call (IsCancelled has no wait handle).
-    while (in_use_ >= workers_) {
+    while (!CanStart(size)) {
       available_.wait_for(lock, std::chrono::milliseconds(20));
-      if (in_use_ < workers_) break;
-      if (absl::Status alive = CheckCallAlive(context); !alive.ok()) return alive;
+      if (CanStart(size)) break;
+      if (absl::Status alive = CheckCallAlive(context); !alive.ok()) {
+        if (small) {
+          --small_waiting_;
+          available_.notify_all();  // A large call may go now.
+        }
+        return alive;
+      }
     }
+    if (small) --small_waiting_;
     ++in_use_;
+    if (!small) ++large_in_use_;
   }
-  *permit = std::make_unique<Permit>(this);
+  *permit = std::make_unique<Permit>(this, size);
   // gRPC threads come and go; each sets its own OpenMP team size once.
   thread_local int configured_threads = 0;
   if (configured_threads != torch_threads_) {

@@ -44,6 +44,9 @@ int main(int argc, char** argv) {
   app.add_option("--split", split_name, "train, validation or test")->capture_default_str();
   app.add_option("--durations", options.durations, "window durations in seconds, e.g. 3,4,5")->delimiter(',');
   app.add_option("--fps", options.fps, "frame rate of the evaluated windows")->capture_default_str();
+  app.add_option("--encoder-frames", options.max_encoder_frames,
+                 "the encoder sees at most this many evenly spaced frames of a window (0: all)")
+      ->capture_default_str();
   app.add_option("--windows-per-clip", options.windows_per_clip, "windows per clip and duration")
       ->capture_default_str();
   app.add_option("--csv", csv_path, "write label,seconds,windows,mpjpe_mm rows here");

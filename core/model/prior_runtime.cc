@@ -63,19 +63,6 @@ absl::Status CheckOutputFinite(const at::Tensor& t, const char* call, const char
                                           " for this input (outside what the model handles; please report it)"));
 }
 
-// `motion` cut to kRefineFrames evenly spaced frames (first and last kept, so
-// the clip's time span, and so tau, is unchanged): what an optimization
-// through the decoder fits, at a cost bounded whatever the input's length.
-motion::BodyMotion FramesToFit(const motion::BodyMotion& motion) {
-  if (motion.num_frames() <= kRefineFrames) return motion;
-  motion::BodyMotion subset = motion;
-  const at::Tensor index = at::linspace(0, motion.num_frames() - 1, kRefineFrames).round().to(at::kLong);
-  subset.rotations = motion.rotations.index_select(0, index);
-  subset.translation = motion.translation.index_select(0, index);
-  subset.timestamps = motion.timestamps.index_select(0, index);
-  return subset;
-}
-
 }  // namespace
 
 struct MotionPriorRuntime::State {
@@ -145,7 +132,9 @@ absl::StatusOr<Latents> MotionPriorRuntime::Encode(const motion::BodyMotion& mot
     r.stop_reason = "no budget";
     return latents;
   }
-  const motion::BodyMotion subset = FramesToFit(motion);
+  // What an optimization through the decoder fits, at a cost bounded
+  // whatever the input's length.
+  const motion::BodyMotion subset = motion::EvenlySpacedFrames(motion, kRefineFrames);
   MP_ASSIGN_OR_RETURN(MotionBatch batch, MakeMotionBatch({&subset}, metadata().options.num_betas));
   MotionPriorImpl& prior = *state_->checkpoint.model;
   RefinementSummary summary;
@@ -173,7 +162,16 @@ absl::StatusOr<Latents> MotionPriorRuntime::Encode(const motion::BodyMotion& mot
 
 absl::StatusOr<std::vector<Latents>> MotionPriorRuntime::EncodeBatch(
     const std::vector<const motion::BodyMotion*>& motions) const {
-  MP_ASSIGN_OR_RETURN(MotionBatch batch, MakeMotionBatch(motions, metadata().options.num_betas));
+  std::vector<motion::BodyMotion> seen;  // What the encoder sees of each (kEncoderFrames).
+  seen.reserve(motions.size());
+  std::vector<const motion::BodyMotion*> pointers;
+  for (const motion::BodyMotion* m : motions) {
+    if (m == nullptr) return absl::InvalidArgumentError("Encode: a null motion");
+    MP_RETURN_IF_ERROR(motion::ValidateBodyMotion(*m));  // Whole, before a subset is cut.
+    seen.push_back(motion::EvenlySpacedFrames(*m, kEncoderFrames));
+  }
+  for (const motion::BodyMotion& m : seen) pointers.push_back(&m);
+  MP_ASSIGN_OR_RETURN(MotionBatch batch, MakeMotionBatch(pointers, metadata().options.num_betas));
   return CatchTorchErrors("Encode", [&]() -> absl::StatusOr<std::vector<Latents>> {
     torch::NoGradGuard no_grad;
     const EncoderOutput encoded = state_->checkpoint.model->Encode(batch);
@@ -386,7 +384,7 @@ absl::StatusOr<std::vector<Latents>> MotionPriorRuntime::Continue(const motion::
   if (!has_sequence_prior()) {
     return absl::FailedPreconditionError("continuing a motion needs the learned sequence prior; none is loaded");
   }
-  const motion::BodyMotion subset = FramesToFit(motion);
+  const motion::BodyMotion subset = motion::EvenlySpacedFrames(motion, kRefineFrames);
   MP_ASSIGN_OR_RETURN(MotionBatch batch, MakeMotionBatch({&subset}, metadata().options.num_betas));
   MotionPriorImpl& prior = *state_->checkpoint.model;
   at::Tensor given;

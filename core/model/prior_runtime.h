@@ -72,6 +72,16 @@ struct DecodedMotion {
 // Frames of a motion a refining Encode fits (evenly spaced, ends kept).
 inline constexpr int64_t kRefineFrames = 256;
 
+// Frames of a motion the encoder sees: at most this many, evenly spaced, the
+// first and last kept (motion::EvenlySpacedFrames), so that Encode's time and
+// memory stop growing with the input (attention over 10,000 frames took 3.6 GB
+// and 14 s; issue 18). The encoder was trained on 100-frame windows, and
+// fewer frames lose nothing: mp-prior-2.2 on held-out windows at 120 fps
+// (docs/api.md, "Long motions") reconstructs 2 / 4 / 8 s from 128 frames at
+// 80.5 / 120.0 / 121.8 mm, from all 241 / 481 / 961 frames at 83.5 / 124.3 /
+// 122.1 mm (64 frames: 81.4 / 121.4 / 122.6; 32: 89.0 / 131.0 / 128.7).
+inline constexpr int64_t kEncoderFrames = 128;
+
 // The step size and loss weights are RefinementOptions' defaults (measured
 // there); only the budget is the caller's.
 struct EncodeOptions {
@@ -85,7 +95,7 @@ struct EncodeReport {
   int64_t refine_iterations = 0;
   std::string stop_reason;  // "no budget", "iterations", "time"
   double loss_before = 0.0, loss_after = 0.0;
-  double mpjpe_before_mm = 0.0, mpjpe_after_mm = 0.0;  // 22 body joints over the input frames
+  double mpjpe_before_mm = 0.0, mpjpe_after_mm = 0.0;  // 22 body joints over the fitted frames
   double milliseconds = 0.0;                           // refinement wall time
 };
 

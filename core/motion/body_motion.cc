@@ -2,6 +2,8 @@
 
 #include <ATen/ATen.h>
 
+#include <algorithm>
+
 #include "absl/strings/str_cat.h"
 #include "core/body/smpl_skeleton.h"
 #include "core/geometry/rotations.h"
@@ -25,6 +27,18 @@ absl::Status CheckFinite(const at::Tensor& t, absl::string_view field) {
 }
 
 }  // namespace
+
+BodyMotion EvenlySpacedFrames(const BodyMotion& motion, int64_t max_frames) {
+  if (motion.num_frames() <= std::max<int64_t>(max_frames, 2)) return motion;
+  BodyMotion subset = motion;
+  const at::Tensor index = at::linspace(0, motion.num_frames() - 1, std::max<int64_t>(max_frames, 2))
+                               .round()
+                               .to(at::kLong);
+  subset.rotations = motion.rotations.index_select(0, index);
+  subset.translation = motion.translation.index_select(0, index);
+  subset.timestamps = motion.timestamps.index_select(0, index);
+  return subset;
+}
 
 double BodyMotion::duration() const {
   if (num_frames() < 2) return 0.0;

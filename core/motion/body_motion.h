@@ -37,6 +37,12 @@ struct BodyMotion {
 // error names the field and the first offending frame.
 absl::Status ValidateBodyMotion(const BodyMotion& motion);
 
+// At most `max_frames` frames of `motion`, evenly spaced by index, the first
+// and last kept (so its time span, and the normalized time tau, are the
+// same); `motion` itself when it has no more. What the network sees of a long
+// motion: its cost is then bounded whatever the input's length.
+BodyMotion EvenlySpacedFrames(const BodyMotion& motion, int64_t max_frames);
+
 // [..., 20, 6] modelled-joint 6D rotations -> [..., 24, 3, 3] local rotations
 // of the full SMPL tree (feet and hands at rest), ready for BodyModel::Forward.
 at::Tensor ModelledToSmplRotations(const at::Tensor& rotations_6d);

@@ -21,6 +21,9 @@ absl::Status EvaluationOptions::Validate() const {
     if (!(d > 0)) return absl::InvalidArgumentError(absl::StrCat("evaluation: duration ", d, " must be positive"));
   }
   if (!(fps > 0)) return absl::InvalidArgumentError("evaluation: fps must be positive");
+  if (max_encoder_frames < 0 || max_encoder_frames == 1) {
+    return absl::InvalidArgumentError("evaluation: max_encoder_frames must be 0 (all) or >= 2");
+  }
   if (windows_per_clip < 1 || batch_size < 1) {
     return absl::InvalidArgumentError("evaluation: windows_per_clip and batch_size must be >= 1");
   }
@@ -44,13 +47,22 @@ std::string EvaluationSummary::Csv() const {
 }
 
 absl::StatusOr<MpjpeSums> BatchMpjpe(model::MotionPriorImpl& prior, const body::BodyModel& body,
-                                     const std::vector<motion::BodyMotion>& windows) {
+                                     const std::vector<motion::BodyMotion>& windows, int64_t max_encoder_frames) {
   std::vector<const motion::BodyMotion*> pointers;
   for (const auto& w : windows) pointers.push_back(&w);
   MP_ASSIGN_OR_RETURN(model::MotionBatch batch, model::MakeMotionBatch(pointers, prior.options.num_betas));
+  std::vector<motion::BodyMotion> seen;  // What the encoder sees, when bounded.
+  std::vector<const motion::BodyMotion*> seen_pointers;
+  if (max_encoder_frames > 0) {
+    for (const auto& w : windows) seen.push_back(motion::EvenlySpacedFrames(w, max_encoder_frames));
+    for (const auto& w : seen) seen_pointers.push_back(&w);
+  }
+  MP_ASSIGN_OR_RETURN(const model::MotionBatch encoder_batch,
+                      max_encoder_frames > 0 ? model::MakeMotionBatch(seen_pointers, prior.options.num_betas)
+                                             : absl::StatusOr<model::MotionBatch>(batch));
   return CatchTorchErrors("BatchMpjpe", [&]() -> absl::StatusOr<MpjpeSums> {
     torch::NoGradGuard no_grad;
-    const model::EncoderOutput encoded = prior.Encode(batch);
+    const model::EncoderOutput encoded = prior.Encode(encoder_batch);
     const model::DecoderOutput decoded = prior.Decode(encoded.mu, batch.betas, batch.duration, batch.tau);
     const torch::Tensor truth = model::BodyJoints(body, batch.betas, batch.rotations, batch.translation);
     const torch::Tensor predicted = model::BodyJoints(body, batch.betas, decoded.rotations, decoded.translation);
@@ -69,12 +81,13 @@ absl::StatusOr<MpjpeSums> BatchMpjpe(model::MotionPriorImpl& prior, const body::
 }
 
 absl::StatusOr<MpjpeSums> WindowsMpjpe(model::MotionPriorImpl& prior, const body::BodyModel& body,
-                                       const std::vector<motion::BodyMotion>& windows, int64_t batch_size) {
+                                       const std::vector<motion::BodyMotion>& windows, int64_t batch_size,
+                                       int64_t max_encoder_frames) {
   MpjpeSums sums;
   for (size_t begin = 0; begin < windows.size(); begin += static_cast<size_t>(batch_size)) {
     const size_t end = std::min(windows.size(), begin + static_cast<size_t>(batch_size));
     std::vector<motion::BodyMotion> chunk(windows.begin() + begin, windows.begin() + end);
-    MP_ASSIGN_OR_RETURN(MpjpeSums part, BatchMpjpe(prior, body, chunk));
+    MP_ASSIGN_OR_RETURN(MpjpeSums part, BatchMpjpe(prior, body, chunk, max_encoder_frames));
     sums.mpjpe_mm += part.mpjpe_mm;
     sums.root_relative_mpjpe_mm += part.root_relative_mpjpe_mm;
     sums.windows += part.windows;
@@ -108,7 +121,8 @@ absl::StatusOr<EvaluationSummary> EvaluateReconstruction(model::MotionPriorImpl&
     }
     DurationResult result;
     result.seconds = seconds;
-    MP_ASSIGN_OR_RETURN(const MpjpeSums sums, WindowsMpjpe(prior, body, windows, options.batch_size));
+    MP_ASSIGN_OR_RETURN(const MpjpeSums sums,
+                        WindowsMpjpe(prior, body, windows, options.batch_size, options.max_encoder_frames));
     result.windows = sums.windows;
     result.mpjpe_mm = sums.windows > 0 ? sums.mpjpe_mm / sums.windows : std::nan("");
     result.root_relative_mpjpe_mm = sums.windows > 0 ? sums.root_relative_mpjpe_mm / sums.windows : std::nan("");

@@ -28,6 +28,10 @@ struct EvaluationOptions {
   int64_t windows_per_clip = 4;
   // Windows per forward pass.
   int64_t batch_size = 32;
+  // The encoder sees at most this many evenly spaced frames of a window
+  // (motion::EvenlySpacedFrames); the error is still over every frame. 0: all
+  // frames. Measures the runtime's model::kEncoderFrames rule.
+  int64_t max_encoder_frames = 0;
 
   absl::Status Validate() const;
 };
@@ -63,14 +67,16 @@ struct MpjpeSums {
   int64_t windows = 0;
 };
 
-// MPJPE (mm) of one batch of windows: encode with z = mu, decode at the
-// input timestamps.
+// MPJPE (mm) of one batch of windows: encode with z = mu (from at most
+// `max_encoder_frames` evenly spaced frames of each; 0: all), decode at every
+// input timestamp.
 absl::StatusOr<MpjpeSums> BatchMpjpe(model::MotionPriorImpl& prior, const body::BodyModel& body,
-                                     const std::vector<motion::BodyMotion>& windows);
+                                     const std::vector<motion::BodyMotion>& windows, int64_t max_encoder_frames = 0);
 
 // BatchMpjpe over any number of windows, `batch_size` per forward pass.
 absl::StatusOr<MpjpeSums> WindowsMpjpe(model::MotionPriorImpl& prior, const body::BodyModel& body,
-                                       const std::vector<motion::BodyMotion>& windows, int64_t batch_size);
+                                       const std::vector<motion::BodyMotion>& windows, int64_t batch_size,
+                                       int64_t max_encoder_frames = 0);
 
 }  // namespace motionprior::train
 

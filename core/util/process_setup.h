@@ -16,10 +16,15 @@
 //   entries, and matrix products over such data run ~6x slower (training step
 //   849 -> 508 ms). Values below 1.2e-38 change nothing the model computes.
 //   Set before any worker thread starts, so every thread inherits it.
-// - glibc malloc keeps freed memory instead of returning it to the OS, and
-//   serves large tensors from the heap rather than fresh mmaps: page faults on
-//   freshly mapped 100 MB tensors cost as much as the arithmetic
-//   (TOOLCHAIN.md: roughly halves a training step).
+// - Memory (MemoryUse). Offline programs: glibc malloc keeps freed memory
+//   instead of returning it to the OS, and serves large tensors from the heap
+//   rather than fresh mmaps: page faults on freshly mapped 100 MB tensors cost
+//   as much as the arithmetic (TOOLCHAIN.md: roughly halves a training step).
+//   A long-running server must give memory back after a burst of large
+//   requests instead (with the offline settings its RSS stayed at 2.2 GB for
+//   good; issue 18): large blocks are fresh mmaps unmapped when freed, the
+//   heap is trimmed, and the number of malloc arenas (each keeps its own free
+//   memory, and gRPC runs many threads) is bounded.
 // - libtorch's intra-op thread count.
 #ifndef MOTIONPRIOR_CORE_UTIL_PROCESS_SETUP_H_
 #define MOTIONPRIOR_CORE_UTIL_PROCESS_SETUP_H_
@@ -31,8 +36,14 @@ enum class WorkerWait {
   kActive,   // Offline programs that own the cores (training, evaluation, benchmarks).
 };
 
+enum class MemoryUse {
+  kKeep,    // Offline programs: freed memory stays for the next step.
+  kReturn,  // Servers: freed memory goes back to the OS.
+};
+
 // `threads` <= 0 keeps libtorch's default. May not return (re-exec).
-void ConfigureProcess(int argc, char** argv, int threads, WorkerWait wait = WorkerWait::kPassive);
+void ConfigureProcess(int argc, char** argv, int threads, WorkerWait wait = WorkerWait::kPassive,
+                      MemoryUse memory = MemoryUse::kKeep);
 
 }  // namespace motionprior
 

@@ -43,6 +43,17 @@ motionprior_add_test(job_store_test
   SOURCES job_store_test.cc
   LIBS motionprior_jobs SQLite::SQLite3)
 
+# Admission of tensor work by its size.
+motionprior_add_test(work_limiter_test
+  SOURCES work_limiter_test.cc
+  LIBS motionprior_server_lib)
+
+# The job life cycle when the store's disk fills (an in-process SQLite VFS
+# that refuses writes).
+motionprior_add_test(job_manager_test
+  SOURCES job_manager_test.cc full_disk_vfs.cc
+  LIBS motionprior_jobs SQLite::SQLite3)
+
 # Completion jobs end to end (submit/watch/result, cancel, deadlines, lists,
 # queue limit, bad input, uploads, restarts, retention) on a real server.
 motionprior_add_test(completion_jobs_test

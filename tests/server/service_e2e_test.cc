@@ -80,7 +80,7 @@ class ServiceTest : public ::testing::Test {
     config.body_model = files_.body_model;
     config.log_level = "warn";
     config.limits.max_frames = 2000;
-    config.limits.max_timestamps = 5000;
+    config.limits.max_timestamps = 4000;  // As many as 4 MiB holds with joints.
     config.limits.max_vertices = 50000;
     config.limits.max_message_bytes = 4 << 20;
     config.limits.max_sample_count = 8;
@@ -143,6 +143,48 @@ TEST_F(ServiceTest, HealthIsServingAndModelInfoDescribesTheCheckpoint) {
   EXPECT_EQ(info->limits.max_frames, 2000);
   EXPECT_EQ(info->limits.max_message_bytes, 4 << 20);
   EXPECT_EQ(info->training_step, 5);
+}
+
+// A unary call with raw request bytes; the status it got.
+grpc::Status RawUnaryCall(int port, const std::string& method, const std::string& bytes) {
+  auto channel = grpc::CreateChannel("127.0.0.1:" + std::to_string(port), grpc::InsecureChannelCredentials());
+  grpc::GenericStub stub(channel);
+  grpc::ClientContext context;
+  context.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(10));
+  grpc::CompletionQueue cq;
+  grpc::Slice slice(bytes);
+  grpc::ByteBuffer request(&slice, 1);
+  auto call = stub.PrepareUnaryCall(&context, method, request, &cq);
+  call->StartCall();
+  grpc::ByteBuffer response;
+  grpc::Status status;
+  call->Finish(&response, &status, reinterpret_cast<void*>(1));
+  void* tag = nullptr;
+  bool ok = false;
+  EXPECT_TRUE(cq.Next(&tag, &ok));
+  cq.Shutdown();
+  while (cq.Next(&tag, &ok)) {
+  }
+  return status;
+}
+
+// Bytes gRPC cannot parse as the request are the caller's mistake, said so
+// (gRPC's own answer is INTERNAL with no message).
+TEST_F(ServiceTest, UnparsableRequestsAreInvalidArgumentSayingWhy) {
+  // GetJobRequest {job_id (field 1) = "\xff\xfe"}: a proto3 string with invalid UTF-8.
+  const grpc::Status bad_utf8 =
+      RawUnaryCall(server_->port(), "/motionprior.v1.MotionCompletion/GetJob", std::string("\x0a\x02\xff\xfe", 4));
+  EXPECT_EQ(bad_utf8.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << bad_utf8.error_message();
+  EXPECT_NE(bad_utf8.error_message().find("invalid UTF-8"), std::string::npos) << bad_utf8.error_message();
+  // Not a protobuf message at all (a truncated length-delimited field).
+  const grpc::Status garbage = RawUnaryCall(server_->port(), "/motionprior.v1.MotionPrior/Encode", "\x0a\x7f\x01");
+  EXPECT_EQ(garbage.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << garbage.error_message();
+  EXPECT_NE(garbage.error_message().find("motionprior.v1.MotionPrior/Encode"), std::string::npos)
+      << garbage.error_message();
+  // A parsable request still gets the handler's answer.
+  const grpc::Status empty = RawUnaryCall(server_->port(), "/motionprior.v1.MotionPrior/Encode", "");
+  EXPECT_EQ(empty.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(empty.error_message().find("motion: missing"), std::string::npos) << empty.error_message();
 }
 
 // Server reflection lists the service: a raw ServerReflectionInfo call with a
@@ -217,6 +259,37 @@ TEST_F(ServiceTest, EncodeDecodeRoundTripMatchesCore) {
   EXPECT_LT(MaxAbsDiff(ToTensor(decoded->joints_m), core_decoded->joints), 1e-5);
   EXPECT_EQ(decoded->motion.timestamps_s.size(), 60u);
   EXPECT_TRUE(decoded->vertices_m.values.empty());
+}
+
+TEST_F(ServiceTest, ALongMotionIsEncodedFromEvenlySpacedFramesLikeCore) {
+  auto client = NewClient();
+  // As many frames as the server takes: the encoder sees kEncoderFrames of them.
+  const motion::BodyMotion m = testing::MakeTestMotion(limits_.max_frames, 100.0, 21);
+  absl::StatusOr<cl::Latents> latents = client->Encode(ToSequence(m));
+  ASSERT_TRUE(latents.ok()) << latents.status();
+  absl::StatusOr<model::Latents> expected =
+      reference_->Encode(motion::EvenlySpacedFrames(m, model::kEncoderFrames));
+  ASSERT_TRUE(expected.ok()) << expected.status();
+  EXPECT_LT(MaxAbsDiff(ToTensor(latents->mu), expected->mu), 1e-5);
+  EXPECT_NEAR(latents->duration_s, m.duration(), 1e-4) << "the ends are kept";
+  EXPECT_NEAR(latents->start_time_s, m.timestamps[0].item<double>(), 1e-9);
+}
+
+TEST_F(ServiceTest, DecodeAtTheAdvertisedTimestampLimitFitsTheMessageLimit) {
+  auto client = NewClient();
+  auto info = client->GetModelInfo();
+  ASSERT_TRUE(info.ok()) << info.status();
+  absl::StatusOr<cl::Latents> latents = client->Encode(ToSequence(testing::MakeTestMotion(60, 30.0, 22)));
+  ASSERT_TRUE(latents.ok()) << latents.status();
+  const int64_t n = info->limits.max_timestamps;
+  std::vector<double> timestamps(n);
+  for (int64_t i = 0; i < n; ++i) timestamps[i] = latents->start_time_s + latents->duration_s * i / (n - 1.0);
+  // The largest poses-and-joints answer: 9 numbers per rotation.
+  absl::StatusOr<cl::DecodedMotion> decoded =
+      client->Decode(*latents, timestamps, {.rotation_format = cl::RotationFormat::kMatrix, .joints = true});
+  ASSERT_TRUE(decoded.ok()) << decoded.status();
+  EXPECT_EQ(static_cast<int64_t>(decoded->motion.timestamps_s.size()), n);
+  EXPECT_EQ(static_cast<int64_t>(decoded->joints_m.values.size()), n * 22 * 3);
 }
 
 TEST_F(ServiceTest, EncodeWithRefinementMatchesCoreAndReportsItsGain) {
@@ -926,6 +999,26 @@ TEST(ServerConfigTest, JsonOverlaysDefaultsAndRejectsUnknownKeys) {
   EXPECT_NE(std::string(bad.message()).find("workers"), std::string::npos) << bad;
   config.limits.max_frames = 0;
   EXPECT_NE(std::string(config.Validate().message()).find("limits.max_frames"), std::string::npos);
+}
+
+TEST(ServerConfigTest, AdvertisedTimestampLimitMustFitTheMessageLimit) {
+  server::ServerConfig config;
+  EXPECT_TRUE(config.Validate().ok()) << config.Validate();
+  config.limits.max_timestamps = 100000;  // Needs ~100 MB with joints: more than 64 MiB.
+  const absl::Status status = config.Validate();
+  EXPECT_EQ(status.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(std::string(status.message()).find("limits.max_timestamps"), std::string::npos) << status;
+  config.limits.max_message_bytes = 128 << 20;
+  EXPECT_TRUE(config.Validate().ok()) << config.Validate();
+}
+
+TEST(ServerConfigTest, LargeWorkersMustBeWithinTheWorkers) {
+  server::ServerConfig config;
+  config.workers = 2;
+  config.large_workers = 3;
+  EXPECT_NE(std::string(config.Validate().message()).find("large_workers"), std::string::npos);
+  config.large_workers = 2;
+  EXPECT_TRUE(config.Validate().ok()) << config.Validate();
 }
 
 }  // namespace
