@@ -47,7 +47,7 @@ struct ServiceLimits {
   int64_t max_refine_iterations = 1000;
   double max_refine_milliseconds = 10000.0;
   // Refinement steps of an Encode request that names none. 25 steps halve
-  // the shipped prior's held-out MPJPE (94 -> 46 mm; 10 steps: 59 mm;
+  // the shipped prior's held-out MPJPE (88 -> 42 mm; 10 steps: 55 mm;
   // models/prior.md, diagnostic) for ~0.3 s of an idle core per 100-frame
   // motion, against ~6 ms for the encoder alone (docs/api.md); 0 gives the
   // encoder's latents.
