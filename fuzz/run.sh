@@ -9,6 +9,7 @@
 #   fuzz/run.sh                         # every target, 600 s each
 #   fuzz/run.sh --seconds 10 npy_fuzzer point_cloud_fuzzer
 #   fuzz/run.sh --quick                 # the torch-free targets, 10 s each (CI)
+#   fuzz/run.sh --no-build ...          # run what build/fuzz already holds
 #
 # Needs clang and libclang-rt-14-dev (deploy/setup.sh installs them).
 set -euo pipefail
@@ -16,6 +17,7 @@ cd "$(dirname "$0")/.."
 
 seconds=600
 seed_flag=()
+build=1
 targets=()
 torch_free=(npy_fuzzer point_cloud_fuzzer motion_file_fuzzer server_config_fuzzer)
 all=("${torch_free[@]}" bvh_fuzzer asf_amc_fuzzer request_fuzzer)
@@ -23,7 +25,8 @@ while [ $# -gt 0 ]; do
   case "$1" in
     --seconds) seconds="$2"; shift 2 ;;
     --quick) seconds=10; seed_flag=(-seed=1); targets=("${torch_free[@]}"); shift ;;  # reproducible
-    -h|--help) sed -n '2,13p' "$0"; exit 0 ;;
+    --no-build) build=0; shift ;;
+    -h|--help) sed -n '2,14p' "$0"; exit 0 ;;
     -*) echo "fuzz/run.sh: unknown option $1" >&2; exit 2 ;;
     *) targets+=("$1"); shift ;;
   esac
@@ -33,7 +36,7 @@ for t in "${targets[@]}"; do
   [[ " ${all[*]} " == *" $t "* ]] || { echo "fuzz/run.sh: no target $t (one of: ${all[*]})" >&2; exit 2; }
 done
 
-deploy/build.sh fuzz "${targets[@]}"
+[ $build -eq 0 ] || deploy/build.sh fuzz "${targets[@]}"
 
 out=out/fuzz
 shared=../shared/data/mocap

@@ -3,8 +3,11 @@
 #include <cmath>
 
 #include <algorithm>
+#include <cstdint>
 #include <fstream>
+#include <limits>
 #include <sstream>
+#include <type_traits>
 
 #include <nlohmann/json.hpp>
 
@@ -23,6 +26,24 @@ template <typename T>
 absl::Status Read(const nlohmann::json& object, const char* key, const std::string& where, T* out) {
   auto it = object.find(key);
   if (it == object.end()) return absl::OkStatus();
+  if constexpr (std::is_integral_v<T> && !std::is_same_v<T, bool>) {
+    // nlohmann converts any number to an integer type, and one out of its
+    // range is undefined behaviour (fuzz/server_config_fuzzer found 4.4e129
+    // for max_timestamps): whole numbers within T's range only.
+    if (it->is_number()) {
+      const double value = it->get<double>();
+      const bool whole = it->is_number_integer() || (std::isfinite(value) && std::floor(value) == value);
+      const bool fits = it->is_number_unsigned()
+                            ? it->get<uint64_t>() <= static_cast<uint64_t>(std::numeric_limits<T>::max())
+                            : value >= static_cast<double>(std::numeric_limits<T>::min()) &&
+                                  value <= static_cast<double>(std::numeric_limits<T>::max());
+      if (!whole || !fits) {
+        return absl::InvalidArgumentError(absl::StrCat(where, ": key \"", key, "\": must be a whole number in [",
+                                                       std::numeric_limits<T>::min(), ", ",
+                                                       std::numeric_limits<T>::max(), "], got ", it->dump()));
+      }
+    }
+  }
   try {
     *out = it->get<T>();
   } catch (const nlohmann::json::exception& e) {
@@ -69,7 +90,8 @@ absl::Status ServiceLimits::Validate() const {
   if (max_timestamps > max_message_bytes / kPoseAndJointsBytesPerFrame) {
     return absl::InvalidArgumentError(absl::StrCat(
         "limits.max_timestamps: ", max_timestamps, " decoded frames with joints take up to ",
-        max_timestamps * kPoseAndJointsBytesPerFrame, " bytes, over limits.max_message_bytes = ", max_message_bytes,
+        static_cast<double>(max_timestamps) * kPoseAndJointsBytesPerFrame,  // double: no overflow
+        " bytes, over limits.max_message_bytes = ", max_message_bytes,
         " (at most ", max_message_bytes / kPoseAndJointsBytesPerFrame, " frames fit)"));
   }
   return absl::OkStatus();

@@ -1001,6 +1001,23 @@ TEST(ServerConfigTest, JsonOverlaysDefaultsAndRejectsUnknownKeys) {
   EXPECT_NE(std::string(config.Validate().message()).find("limits.max_frames"), std::string::npos);
 }
 
+// Found by fuzz/server_config_fuzzer: a number out of an integer field's range
+// was converted with undefined behaviour.
+TEST(ServerConfigTest, IntegerKeysTakeWholeNumbersInRangeOnly) {
+  server::ServerConfig config;
+  const absl::Status huge =
+      server::ApplyServerConfigJson(R"({"limits": {"max_timestamps": 4.4e129}})", "test", &config);
+  EXPECT_EQ(huge.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(std::string(huge.message()).find("max_timestamps"), std::string::npos) << huge;
+  const absl::Status wide = server::ApplyServerConfigJson(R"({"workers": 3000000000})", "test", &config);
+  EXPECT_NE(std::string(wide.message()).find("workers"), std::string::npos) << wide;
+  const absl::Status fraction = server::ApplyServerConfigJson(R"({"workers": 1.5})", "test", &config);
+  EXPECT_NE(std::string(fraction.message()).find("whole number"), std::string::npos) << fraction;
+  ASSERT_TRUE(server::ApplyServerConfigJson(R"({"workers": 3.0, "limits": {"max_frames": 7}})", "test", &config).ok());
+  EXPECT_EQ(config.workers, 3);
+  EXPECT_EQ(config.limits.max_frames, 7);
+}
+
 TEST(ServerConfigTest, AdvertisedTimestampLimitMustFitTheMessageLimit) {
   server::ServerConfig config;
   EXPECT_TRUE(config.Validate().ok()) << config.Validate();
@@ -1010,6 +1027,9 @@ TEST(ServerConfigTest, AdvertisedTimestampLimitMustFitTheMessageLimit) {
   EXPECT_NE(std::string(status.message()).find("limits.max_timestamps"), std::string::npos) << status;
   config.limits.max_message_bytes = 128 << 20;
   EXPECT_TRUE(config.Validate().ok()) << config.Validate();
+  // Found by fuzz/server_config_fuzzer: the message's byte count overflowed.
+  config.limits.max_timestamps = int64_t{444444439999999900};
+  EXPECT_NE(std::string(config.Validate().message()).find("limits.max_timestamps"), std::string::npos);
 }
 
 TEST(ServerConfigTest, LargeWorkersMustBeWithinTheWorkers) {

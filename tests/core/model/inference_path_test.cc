@@ -124,17 +124,29 @@ TEST(SparseDecodeTest, EvaluatesOnlyThePrimitivesAroundEachTimestamp) {
   EXPECT_LE(pairs, m * n / 2);  // ...and a few neighbours, not all m (measured: ~3 of 8).
 }
 
-// Thousands of timestamps go through the MLP in several passes.
+// Thousands of timestamps go through the MLP in several passes. Judged like
+// IsAsAccurateAsTheFloat32Forward, against the float64 forward: on these wild
+// z the float32 paths differ from each other by up to 8e-5 with mp-prior-2.3
+// (summation order; 2.2 stayed under 1e-5), so a fixed bound between the two
+// measured the weights, not the sparse path.
 TEST(SparseDecodeTest, LongDecodesMatchTheTrainingForwardToo) {
   torch::NoGradGuard no_grad;
   MotionPrior prior = ShippedPrior();
+  MotionPrior exact = ShippedPrior();
+  exact->to(torch::kDouble);
   torch::manual_seed(9);
   const Case c = RandomCase(prior->options, 4000);
   const SparseDecoderOutput sparse = prior->DecodeSparse(c.z, c.betas, c.duration, c.tau, kNegligibleBlendWeight);
   EXPECT_GT(sparse.evaluated_pairs, 8192);
   const DecoderOutput full = Forward(prior, c);
-  EXPECT_LT(MaxAbsDiff(sparse.rotations, full.rotations[0]), 1e-5);
-  EXPECT_LT(MaxAbsDiff(sparse.translation, full.translation[0]), 1e-5);
+  const DecoderOutput reference = Forward(exact, c, torch::kDouble);
+  const double forward_rotation = MaxAbsDiff(full.rotations[0], reference.rotations[0]);
+  const double forward_translation = MaxAbsDiff(full.translation[0], reference.translation[0]);
+  EXPECT_LT(MaxAbsDiff(sparse.rotations, reference.rotations[0]), 1.5 * forward_rotation + 1e-6)
+      << "forward() is off by " << forward_rotation;
+  EXPECT_LT(MaxAbsDiff(sparse.translation, reference.translation[0]), 1.5 * forward_translation + 1e-6)
+      << "forward() is off by " << forward_translation;
+  EXPECT_LT(MaxAbsDiff(sparse.rotations, full.rotations[0]), 2e-4);  // and both near each other
 }
 
 TEST(JointRigTest, MatchesBodyJoints) {
