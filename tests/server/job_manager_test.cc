@@ -108,6 +108,16 @@ class JobManagerFullDiskTest : public ::testing::Test {
     return job.ok() ? *job : v1::Job();
   }
 
+  // A job whose run ends while every write is refused.
+  v1::Job RunEndingOnAFullDisk() {
+    const v1::Job job = Submit();
+    StartGatedRuns();
+    AwaitState(job.job_id(), v1::JOB_STATE_RUNNING);
+    disk_->Fill(true);
+    Release();
+    return job;
+  }
+
   v1::Job AwaitState(const std::string& job_id, v1::JobState state) {
     absl::StatusOr<v1::Job> job;
     for (int i = 0; i < 2000; ++i) {
@@ -216,11 +226,7 @@ TEST_F(JobManagerFullDiskTest, AJobWhoseStartIsRefusedStaysQueuedAndStartsOnceTh
 }
 
 TEST_F(JobManagerFullDiskTest, ARunEndingOnAFullDiskStaysRunningUntilItsResultIsStored) {
-  const v1::Job job = Submit();
-  StartGatedRuns();
-  AwaitState(job.job_id(), v1::JOB_STATE_RUNNING);
-  disk_->Fill(true);
-  Release();
+  const v1::Job job = RunEndingOnAFullDisk();
   // The end cannot be stored: it is still RUNNING for GetJob, WaitJob and the counts.
   std::this_thread::sleep_for(milliseconds(200));
   auto storing = manager_->Get(job.job_id());
@@ -265,11 +271,7 @@ TEST_F(JobManagerFullDiskTest, AResultRefusedPastStoreRetryEndsTheJobFailedSayin
 }
 
 TEST_F(JobManagerFullDiskTest, AShutdownWhileTheEndIsRefusedLeavesTheJobToRunAgain) {
-  const v1::Job job = Submit();
-  StartGatedRuns();
-  AwaitState(job.job_id(), v1::JOB_STATE_RUNNING);
-  disk_->Fill(true);
-  Release();
+  const v1::Job job = RunEndingOnAFullDisk();
   std::this_thread::sleep_for(milliseconds(100));
   manager_->Stop(In(0.2));  // Gives up the write at the deadline.
   disk_->Fill(false);
