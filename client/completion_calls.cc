@@ -33,7 +33,7 @@ v1::CompleteRequest RequestHeader(const CompleteRequest& in) {
 }
 
 // The messages of an UploadPointClouds stream: the first carries the
-// request, every one a chunk of frames.
+// request, every one a chunk of frames, the final one `last`.
 class ChunkBuffer {
  public:
   ChunkBuffer(v1::CompleteRequest header, const UploadOptions& upload) : upload_(upload) {
@@ -44,11 +44,15 @@ class ChunkBuffer {
     bytes_ += FrameBytes(frame);
   }
   bool full() const { return message_.frames_size() >= upload_.chunk_frames || bytes_ >= upload_.chunk_bytes; }
-  // Something to send: frames, or the request that has not gone yet.
-  bool pending() const { return message_.frames_size() > 0 || message_.has_request(); }
   // False when the stream is broken (the server ended it: Finish says why).
-  bool Send(grpc::ClientWriter<v1::UploadPointCloudsRequest>* writer) {
-    const bool ok = writer->Write(message_);
+  // The final message (`last`; possibly without frames) also closes our side.
+  bool Send(grpc::ClientWriter<v1::UploadPointCloudsRequest>* writer, bool last = false) {
+    grpc::WriteOptions options;
+    if (last) {
+      message_.set_last(true);
+      options.set_last_message();
+    }
+    const bool ok = writer->Write(message_, options);
     message_.Clear();
     bytes_ = 0;
     return ok;
@@ -122,8 +126,7 @@ absl::StatusOr<Job> MotionPriorClient::Complete(const CompleteRequest& in, const
         chunk.Add(in.frames[f]);
         if (chunk.full()) ok = chunk.Send(writer.get());
       }
-      if (ok && chunk.pending()) ok = chunk.Send(writer.get());
-      if (ok) writer->WritesDone();
+      if (ok) chunk.Send(writer.get(), /*last=*/true);
       return writer->Finish();
     });
   }
@@ -172,10 +175,7 @@ absl::StatusOr<Job> FrameUploader::Finish() {
   if (state_->finished) {
     return state_->broken.ok() ? absl::FailedPreconditionError("the upload is finished") : state_->broken;
   }
-  if (state_->chunk->pending()) {
-    if (absl::Status s = SendChunk(); !s.ok()) return s;
-  }
-  state_->writer->WritesDone();
+  state_->chunk->Send(state_->writer.get(), /*last=*/true);
   state_->finished = true;
   if (absl::Status s = FromGrpc(state_->writer->Finish()); !s.ok()) return s;
   return FromProto(state_->response);

@@ -38,3 +38,14 @@ add_library(motionprior_proto STATIC ${MP_SRCS} ${HEALTH_SRCS})
 # Generated code: included as SYSTEM, no project warnings.
 target_include_directories(motionprior_proto SYSTEM PUBLIC ${MOTIONPRIOR_PROTO_OUT})
 target_link_libraries(motionprior_proto PUBLIC gRPC::grpc++ protobuf::libprotobuf)
+
+# Server reflection's messages and service bases (server/reflection_service.h),
+# for the server only. Not gRPC::grpc++_reflection: its plugin answers from
+# every descriptor in the binary, and its generated v1alpha messages would
+# clash with these.
+motionprior_generate_proto(${MOTIONPRIOR_GRPC_PROTO_DIR} grpc/reflection/v1/reflection.proto REFLECTION_V1_SRCS)
+motionprior_generate_proto(${MOTIONPRIOR_GRPC_PROTO_DIR} grpc/reflection/v1alpha/reflection.proto
+                           REFLECTION_V1ALPHA_SRCS)
+add_library(motionprior_reflection_proto STATIC ${REFLECTION_V1_SRCS} ${REFLECTION_V1ALPHA_SRCS})
+target_include_directories(motionprior_reflection_proto SYSTEM PUBLIC ${MOTIONPRIOR_PROTO_OUT})
+target_link_libraries(motionprior_reflection_proto PUBLIC gRPC::grpc++ protobuf::libprotobuf)

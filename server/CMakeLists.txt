@@ -11,12 +11,12 @@ target_link_libraries(motionprior_jobs
 
 add_library(motionprior_server_lib STATIC grpc_status.cc server_config.cc convert.cc work_limiter.cc request_log.cc
             motion_prior_service.cc completion_runner.cc completion_service.cc unparsable_request_interceptor.cc
-            server.cc)
+            reflection_service.cc server.cc)
 motionprior_target_defaults(motionprior_server_lib)
 target_link_libraries(motionprior_server_lib
   PUBLIC motionprior_proto motionprior_model motionprior_completion motionprior_jobs gRPC::grpc++ absl::status
          absl::statusor absl::strings
-  PRIVATE gRPC::grpc++_reflection spdlog::spdlog nlohmann_json::nlohmann_json)
+  PRIVATE motionprior_reflection_proto spdlog::spdlog nlohmann_json::nlohmann_json)
 
 add_executable(motionprior-server main.cc)
 motionprior_target_defaults(motionprior-server)

@@ -94,7 +94,12 @@ absl::Status CompletionService::DoUpload(grpc::ServerContext* context,
     }
     return absl::OkStatus();
   };
+  bool last = false;
   while (reader->Read(&message)) {
+    if (last) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("last: message ", messages, " follows the one marked last; no job was created"));
+    }
     if (messages == 0) {
       if (!message.has_request()) {
         return absl::InvalidArgumentError(
@@ -109,10 +114,18 @@ absl::Status CompletionService::DoUpload(grpc::ServerContext* context,
           absl::StrCat("request: set again in message ", messages, "; only the first message carries it"));
     }
     MP_RETURN_IF_ERROR(take_frames(message.mutable_frames()));
+    last = message.last();
     ++messages;
   }
   if (context->IsCancelled()) return absl::CancelledError("the client cancelled the upload; no job was created");
   if (messages == 0) return absl::InvalidArgumentError("request: the stream closed without any message");
+  if (!last) {
+    // Read() also ends at a message that does not parse: the rest is lost.
+    return absl::InvalidArgumentError(absl::StrCat(
+        "last: the stream closed after ", messages, " messages (", request.frames_size(),
+        " frames) without one marked last: a message could not be parsed, or the client stopped early; no job was "
+        "created"));
+  }
   MP_ASSIGN_OR_RETURN(JobInputSummary summary, checker.Finish("frames"));
   MP_RETURN_IF_ERROR(ResolveCompletionOptions(config_, request.mutable_options(), "request.options"));
   summary.max_iterations = request.options().max_iterations();

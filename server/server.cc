@@ -1,6 +1,5 @@
 #include "server/server.h"
 
-#include <grpcpp/ext/proto_server_reflection_plugin.h>
 #include <grpcpp/health_check_service_interface.h>
 #include <grpcpp/server_builder.h>
 #include <signal.h>
@@ -16,6 +15,7 @@
 #include "core/completion/completion.h"
 #include "core/util/status_macros.h"
 #include "server/completion_runner.h"
+#include "server/reflection_service.h"
 #include "server/unparsable_request_interceptor.h"
 
 namespace motionprior::server {
@@ -90,12 +90,14 @@ absl::StatusOr<std::unique_ptr<MotionPriorServer>> MotionPriorServer::Start(cons
   MP_ASSIGN_OR_RETURN(server->jobs_, JobManager::Open(server->job_store_.get(), JobOptions(config.completion)));
   server->completion_service_ = std::make_unique<CompletionService>(config.completion, config.limits,
                                                                     server->jobs_.get(), &server->limiter_);
+  MP_ASSIGN_OR_RETURN(server->reflection_,
+                      ReflectionService::Create({kServiceName, kCompletionServiceName, "grpc.health.v1.Health"}));
   grpc::EnableDefaultHealthCheckService(true);
-  grpc::reflection::InitProtoReflectionServerBuilderPlugin();
   grpc::ServerBuilder builder;
   builder.AddListeningPort(config.address, grpc::InsecureServerCredentials(), &server->port_);
   builder.RegisterService(&server->service_);
   builder.RegisterService(server->completion_service_.get());
+  server->reflection_->RegisterOn(&builder);
   const int max_bytes = static_cast<int>(config.limits.max_message_bytes);
   builder.SetMaxReceiveMessageSize(max_bytes);
   builder.SetMaxSendMessageSize(max_bytes);

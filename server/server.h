@@ -28,6 +28,7 @@
 #include "server/job_manager.h"
 #include "server/job_store.h"
 #include "server/motion_prior_service.h"
+#include "server/reflection_service.h"
 #include "server/server_config.h"
 #include "server/work_limiter.h"
 
@@ -58,6 +59,7 @@ class MotionPriorServer {
   std::unique_ptr<JobStore> job_store_;
   std::unique_ptr<JobManager> jobs_;
   std::unique_ptr<CompletionService> completion_service_;
+  std::unique_ptr<ReflectionService> reflection_;
   std::unique_ptr<grpc::Server> server_;
   int port_ = 0;
   std::mutex shutdown_mutex_;

@@ -25,6 +25,11 @@ add_executable(motionprior-train train.cc)
 motionprior_target_defaults(motionprior-train)
 target_link_libraries(motionprior-train PRIVATE motionprior_train CLI11::CLI11)
 
+# A checkpoint without its optimizer state, for shipping (models/prior.ckpt).
+add_executable(motionprior-export-weights export_weights.cc)
+motionprior_target_defaults(motionprior-export-weights)
+target_link_libraries(motionprior-export-weights PRIVATE motionprior_model CLI11::CLI11)
+
 add_executable(motionprior-evaluate evaluate.cc)
 motionprior_target_defaults(motionprior-evaluate)
 target_link_libraries(motionprior-evaluate PRIVATE motionprior_train motionprior_render CLI11::CLI11)

@@ -1,8 +1,8 @@
 # The service end to end: a real server on an ephemeral loopback port, the
 # client library, a tiny trained checkpoint (tiny_prior.cc).
 motionprior_add_test(service_e2e_test
-  SOURCES service_e2e_test.cc tiny_prior.cc
-  LIBS motionprior_server_lib motionprior_client)
+  SOURCES service_e2e_test.cc raw_call.cc tiny_prior.cc
+  LIBS motionprior_server_lib motionprior_client motionprior_reflection_proto)
 
 # A test checkpoint of any architecture, for bench/service_load and manual checks.
 add_executable(make_test_prior make_test_prior.cc tiny_prior.cc)
@@ -57,7 +57,7 @@ motionprior_add_test(job_manager_test
 # Completion jobs end to end (submit/watch/result, cancel, deadlines, lists,
 # queue limit, bad input, uploads, restarts, retention) on a real server.
 motionprior_add_test(completion_jobs_test
-  SOURCES completion_jobs_test.cc job_test_support.cc tiny_prior.cc
+  SOURCES completion_jobs_test.cc job_test_support.cc raw_call.cc tiny_prior.cc
   LIBS motionprior_server_lib motionprior_client motionprior_geometry)
 
 # kill -9 of a real motionprior-server process with running and queued jobs.
@@ -73,3 +73,15 @@ motionprior_add_test(jobs_cli_test
   LIBS motionprior_server_lib motionprior_point_cloud_files motionprior_geometry nlohmann_json::nlohmann_json)
 target_compile_definitions(jobs_cli_test PRIVATE MOTIONPRIOR_CLI_BINARY="$<TARGET_FILE:motionprior>")
 add_dependencies(jobs_cli_test motionprior)
+
+# The bad-input corpus (bad_inputs/): wire requests and CLI files, each with
+# its expected code or exit status, against a real server and the real programs.
+motionprior_add_test(bad_input_corpus_test
+  SOURCES bad_input_corpus_test.cc raw_call.cc server_process.cc tiny_prior.cc
+  LIBS motionprior_server_lib)
+target_compile_definitions(bad_input_corpus_test PRIVATE
+  MOTIONPRIOR_BAD_INPUTS_DIR="${CMAKE_CURRENT_SOURCE_DIR}/bad_inputs"
+  MOTIONPRIOR_MODELS_DIR="${PROJECT_SOURCE_DIR}/models"
+  MOTIONPRIOR_CLI_BINARY="$<TARGET_FILE:motionprior>"
+  MOTIONPRIOR_ENCODE_FILE_BINARY="$<TARGET_FILE:motionprior-encode-file>")
+add_dependencies(bad_input_corpus_test motionprior motionprior-encode-file)

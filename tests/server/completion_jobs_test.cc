@@ -13,6 +13,7 @@
 #include "core/model/prior_runtime.h"
 #include "server/server.h"
 #include "tests/server/job_test_support.h"
+#include "tests/server/raw_call.h"
 #include "tests/server/tiny_prior.h"
 #include "tests/support/test_support.h"
 
@@ -530,6 +531,57 @@ TEST_F(CompletionJobsTest, FramesStreamInChunksAndRequestIdsDeduplicate) {
   absl::StatusOr<cl::JobList> all = client_->ListJobs();
   ASSERT_TRUE(all.ok());
   EXPECT_EQ(all->jobs.size(), 2u);
+}
+
+// gRPC ends a client stream at a message it cannot parse as if the client had
+// closed it: only the `last` mark tells a whole upload from a truncated one.
+TEST_F(CompletionJobsTest, AnUploadWithoutItsLastMessageCreatesNoJob) {
+  server::CompletionConfig config;
+  config.store = test_dir_.File("jobs.sqlite");
+  StartServer(config);
+  const cl::CompleteRequest clouds = Request({.frames = 6, .fps = 10, .points_per_frame = 50}, 5);
+  auto message = [&clouds](int first, int count, bool with_request, bool last) {
+    v1::UploadPointCloudsRequest m;
+    if (with_request) m.mutable_request()->mutable_options()->set_max_iterations(5);
+    for (int f = first; f < first + count; ++f) {
+      v1::PointCloudFrame* frame = m.add_frames();
+      frame->set_timestamp_s(clouds.frames[f].timestamp_s);
+      frame->mutable_points_m()->add_shape(static_cast<int64_t>(clouds.frames[f].points_m.size() / 3));
+      frame->mutable_points_m()->add_shape(3);
+      for (float v : clouds.frames[f].points_m) frame->mutable_points_m()->add_values(v);
+    }
+    m.set_last(last);
+    return m.SerializeAsString();
+  };
+  const std::string method = "/motionprior.v1.MotionCompletion/UploadPointClouds";
+  const std::string unparsable = "\x12\x7f\x01";  // frames: 127 bytes announced, 1 there.
+  const int port = server_->port();
+
+  const grpc::Status unmarked = testing::RawCall(port, method, {message(0, 3, true, false), message(3, 3, false, false)});
+  EXPECT_EQ(unmarked.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(unmarked.error_message().find("after 2 messages (6 frames) without one marked last"), std::string::npos)
+      << unmarked.error_message();
+  const grpc::Status truncated =
+      testing::RawCall(port, method, {message(0, 3, true, false), unparsable, message(3, 3, false, true)});
+  EXPECT_EQ(truncated.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << truncated.error_message();
+  EXPECT_NE(truncated.error_message().find("could not be parsed"), std::string::npos) << truncated.error_message();
+  const grpc::Status after_last = testing::RawCall(port, method, {message(0, 3, true, true), message(3, 3, false, true)});
+  EXPECT_EQ(after_last.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(after_last.error_message().find("message 1 follows the one marked last"), std::string::npos)
+      << after_last.error_message();
+  absl::StatusOr<cl::JobList> none = client_->ListJobs();
+  ASSERT_TRUE(none.ok()) << none.status();
+  EXPECT_TRUE(none->jobs.empty());
+
+  // Marked, the same stream is a job of all six frames.
+  std::vector<std::string> responses;
+  const grpc::Status whole =
+      testing::RawCall(port, method, {message(0, 3, true, false), message(3, 3, false, true)}, &responses);
+  ASSERT_TRUE(whole.ok()) << whole.error_message();
+  ASSERT_EQ(responses.size(), 1u);
+  v1::Job job;
+  ASSERT_TRUE(job.ParseFromString(responses[0]));
+  EXPECT_EQ(job.num_frames(), 6);
 }
 
 TEST_F(CompletionJobsTest, ShutdownKeepsJobsAndARestartRunsThem) {

@@ -1,8 +1,9 @@
 // End-to-end tests of motionprior-server's service: a real gRPC server on an
 // ephemeral loopback port, the real client library, a real (tiny, trained)
 // checkpoint. Answers are compared with core's MotionPriorRuntime.
+#include <google/protobuf/descriptor.h>
+#include <google/protobuf/descriptor.pb.h>
 #include <grpcpp/create_channel.h>
-#include <grpcpp/generic/generic_stub.h>
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
@@ -14,7 +15,10 @@
 #include "core/geometry/rotations.h"
 #include "core/model/prior_runtime.h"
 #include "core/util/status_macros.h"
+#include "grpc/reflection/v1/reflection.grpc.pb.h"
+#include "grpc/reflection/v1alpha/reflection.grpc.pb.h"
 #include "server/server.h"
+#include "tests/server/raw_call.h"
 #include "tests/server/tiny_prior.h"
 #include "tests/support/test_support.h"
 
@@ -145,27 +149,8 @@ TEST_F(ServiceTest, HealthIsServingAndModelInfoDescribesTheCheckpoint) {
   EXPECT_EQ(info->training_step, 5);
 }
 
-// A unary call with raw request bytes; the status it got.
 grpc::Status RawUnaryCall(int port, const std::string& method, const std::string& bytes) {
-  auto channel = grpc::CreateChannel("127.0.0.1:" + std::to_string(port), grpc::InsecureChannelCredentials());
-  grpc::GenericStub stub(channel);
-  grpc::ClientContext context;
-  context.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(10));
-  grpc::CompletionQueue cq;
-  grpc::Slice slice(bytes);
-  grpc::ByteBuffer request(&slice, 1);
-  auto call = stub.PrepareUnaryCall(&context, method, request, &cq);
-  call->StartCall();
-  grpc::ByteBuffer response;
-  grpc::Status status;
-  call->Finish(&response, &status, reinterpret_cast<void*>(1));
-  void* tag = nullptr;
-  bool ok = false;
-  EXPECT_TRUE(cq.Next(&tag, &ok));
-  cq.Shutdown();
-  while (cq.Next(&tag, &ok)) {
-  }
-  return status;
+  return testing::RawCall(port, method, {bytes});
 }
 
 // Bytes gRPC cannot parse as the request are the caller's mistake, said so
@@ -187,48 +172,74 @@ TEST_F(ServiceTest, UnparsableRequestsAreInvalidArgumentSayingWhy) {
   EXPECT_NE(empty.error_message().find("motion: missing"), std::string::npos) << empty.error_message();
 }
 
-// Server reflection lists the service: a raw ServerReflectionInfo call with a
-// hand-encoded ServerReflectionRequest {list_services: ""} (field 7).
-TEST_F(ServiceTest, ReflectionListsTheService) {
-  auto channel = grpc::CreateChannel("127.0.0.1:" + std::to_string(server_->port()), grpc::InsecureChannelCredentials());
-  grpc::GenericStub stub(channel);
+// Reflection (v1 and v1alpha alike) lists this server's services and shows
+// their files and imports, the health service's included, but none of the
+// other descriptors linked into the binary (libtorch's caffe2 protos).
+template <typename Reflection, typename Request, typename Response>
+void ExpectReflectionShowsItsOwnFilesOnly(int port) {
+  auto channel = grpc::CreateChannel("127.0.0.1:" + std::to_string(port), grpc::InsecureChannelCredentials());
+  auto stub = Reflection::NewStub(channel);
   grpc::ClientContext context;
   context.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(10));
-  grpc::CompletionQueue cq;
-  auto call = stub.PrepareCall(&context, "/grpc.reflection.v1alpha.ServerReflection/ServerReflectionInfo", &cq);
-  auto wait = [&cq](intptr_t expected) {
-    void* tag = nullptr;
-    bool ok = false;
-    EXPECT_TRUE(cq.Next(&tag, &ok));
-    EXPECT_EQ(reinterpret_cast<intptr_t>(tag), expected);
-    return ok;
+  auto stream = stub->ServerReflectionInfo(&context);
+  auto ask = [&stream](const Request& request) {
+    Response response;
+    EXPECT_TRUE(stream->Write(request));
+    EXPECT_TRUE(stream->Read(&response));
+    return response;
   };
-  call->StartCall(reinterpret_cast<void*>(1));
-  ASSERT_TRUE(wait(1));
-  grpc::Slice request(std::string("\x3a\x00", 2));
-  grpc::ByteBuffer request_buffer(&request, 1);
-  call->Write(request_buffer, reinterpret_cast<void*>(2));
-  ASSERT_TRUE(wait(2));
-  call->WritesDone(reinterpret_cast<void*>(3));
-  ASSERT_TRUE(wait(3));
-  grpc::ByteBuffer response;
-  call->Read(&response, reinterpret_cast<void*>(4));
-  ASSERT_TRUE(wait(4));
-  std::vector<grpc::Slice> slices;
-  ASSERT_TRUE(response.Dump(&slices).ok());
-  std::string bytes;
-  for (const grpc::Slice& slice : slices) bytes.append(reinterpret_cast<const char*>(slice.begin()), slice.size());
-  EXPECT_NE(bytes.find(server::kServiceName), std::string::npos);
-  EXPECT_NE(bytes.find("grpc.health.v1.Health"), std::string::npos);
-  grpc::Status status;
-  call->Finish(&status, reinterpret_cast<void*>(5));
-  wait(5);
+  auto file_names = [](const Response& response) {
+    std::vector<std::string> names;
+    for (const std::string& bytes : response.file_descriptor_response().file_descriptor_proto()) {
+      google::protobuf::FileDescriptorProto file;
+      EXPECT_TRUE(file.ParseFromString(bytes));
+      names.push_back(file.name());
+    }
+    return names;
+  };
+
+  Request list;
+  list.set_list_services("");
+  const Response listed = ask(list);
+  std::vector<std::string> services;
+  for (const auto& service : listed.list_services_response().service()) services.push_back(service.name());
+  EXPECT_EQ(services, (std::vector<std::string>{"grpc.health.v1.Health", "grpc.reflection.v1.ServerReflection",
+                                                "grpc.reflection.v1alpha.ServerReflection",
+                                                "motionprior.v1.MotionCompletion", "motionprior.v1.MotionPrior"}));
+
+  Request health;
+  health.set_file_containing_symbol("grpc.health.v1.Health.Check");
+  EXPECT_EQ(file_names(ask(health)), std::vector<std::string>{"grpc/health/v1/health.proto"});
+
+  Request ours;
+  ours.set_file_containing_symbol("motionprior.v1.EncodeRequest");
+  const std::vector<std::string> files = file_names(ask(ours));
+  ASSERT_FALSE(files.empty());
+  EXPECT_EQ(files[0], "motionprior/v1/motion_prior.proto");
+
+  // In the binary (libtorch registers it), yet not shown.
+  const std::string caffe2 = "caffe2/proto/caffe2.proto";
+  EXPECT_NE(google::protobuf::DescriptorPool::generated_pool()->FindFileByName(caffe2), nullptr);
+  Request foreign;
+  foreign.set_file_by_filename(caffe2);
+  Response refused = ask(foreign);
+  EXPECT_EQ(refused.error_response().error_code(), grpc::StatusCode::NOT_FOUND);
+  EXPECT_NE(refused.error_response().error_message().find(caffe2), std::string::npos);
+  foreign.set_file_containing_symbol("caffe2.NetDef");
+  EXPECT_EQ(ask(foreign).error_response().error_code(), grpc::StatusCode::NOT_FOUND);
+
+  stream->WritesDone();
+  const grpc::Status status = stream->Finish();
   EXPECT_TRUE(status.ok()) << status.error_message();
-  cq.Shutdown();
-  void* tag;
-  bool ok;
-  while (cq.Next(&tag, &ok)) {
-  }
+}
+
+TEST_F(ServiceTest, ReflectionShowsItsOwnServicesAndFilesOnly) {
+  ExpectReflectionShowsItsOwnFilesOnly<grpc::reflection::v1::ServerReflection,
+                                       grpc::reflection::v1::ServerReflectionRequest,
+                                       grpc::reflection::v1::ServerReflectionResponse>(server_->port());
+  ExpectReflectionShowsItsOwnFilesOnly<grpc::reflection::v1alpha::ServerReflection,
+                                       grpc::reflection::v1alpha::ServerReflectionRequest,
+                                       grpc::reflection::v1alpha::ServerReflectionResponse>(server_->port());
 }
 
 TEST_F(ServiceTest, EncodeDecodeRoundTripMatchesCore) {

@@ -308,6 +308,52 @@ TEST(CheckpointTest, SaveLoadGivesIdenticalOutputs) {
   EXPECT_FALSE(LoadCheckpoint(dir.File("junk.ckpt")).ok());
 }
 
+// motionprior-export-weights (tools/export_weights.cc): a trainer's last.ckpt
+// without Adam's state, the same weights and metadata.
+TEST(CheckpointTest, ExportWeightsDropsTheOptimizerStateOnly) {
+  testing::TempDir dir;
+  torch::manual_seed(9);
+  MotionPrior prior(TinyOptions());
+  torch::optim::Adam adam(prior->parameters(), torch::optim::AdamOptions(1e-3));
+  const MotionBatch batch = Batch({testing::SyntheticMotion(50, 30.0, 9)});
+  prior->Encode(batch).mu.square().sum().backward();
+  adam.step();
+  prior->eval();
+  CheckpointMetadata metadata;
+  metadata.model_version = "test-2";
+  metadata.options = TinyOptions();
+  metadata.body_model_fingerprint = "abc";
+  metadata.step = 34;
+  metadata.validation_mpjpe_mm = 81.5;
+  const std::string last = dir.File("last.ckpt"), out = dir.File("out.ckpt");
+  ASSERT_TRUE(SaveCheckpoint(last, prior, metadata, &adam).ok());
+
+  const std::string tool = MOTIONPRIOR_EXPORT_WEIGHTS_BINARY;
+  ASSERT_EQ(testing::RunShell(tool + " " + last + " " + out + " > " + dir.File("log") + " 2>&1"), 0)
+      << testing::ReadAll(dir.File("log"));
+  EXPECT_NE(testing::ReadAll(dir.File("log")).find("test-2, step 34, validation 81.5 mm"), std::string::npos)
+      << testing::ReadAll(dir.File("log"));
+  auto exported = LoadCheckpoint(out, "abc");
+  ASSERT_TRUE(exported.ok()) << exported.status();
+  EXPECT_EQ(exported->metadata.model_version, "test-2");
+  EXPECT_EQ(exported->metadata.step, 34);
+  EXPECT_DOUBLE_EQ(exported->metadata.validation_mpjpe_mm, 81.5);
+  torch::optim::Adam fresh(exported->model->parameters(), torch::optim::AdamOptions(1e-3));
+  EXPECT_EQ(LoadOptimizerState(out, &fresh).code(), absl::StatusCode::kNotFound);
+  EXPECT_TRUE(LoadOptimizerState(last, &fresh).ok());
+  std::ifstream a(last, std::ios::ate | std::ios::binary), b(out, std::ios::ate | std::ios::binary);
+  EXPECT_LT(b.tellg(), a.tellg());
+  torch::NoGradGuard no_grad;
+  EXPECT_TRUE(torch::equal(prior->Encode(batch).mu, exported->model->Encode(batch).mu));
+
+  // A new version string; the input refused as its own output; a bad input.
+  ASSERT_EQ(testing::RunShell(tool + " " + last + " " + out + " --model-version test-3 > /dev/null 2>&1"), 0);
+  EXPECT_EQ(LoadCheckpoint(out)->metadata.model_version, "test-3");
+  EXPECT_EQ(testing::RunShell(tool + " " + last + " " + last + " > /dev/null 2>&1"), 2);
+  std::ofstream(dir.File("junk.ckpt")) << "not a checkpoint";
+  EXPECT_EQ(testing::RunShell(tool + " " + dir.File("junk.ckpt") + " " + out + " > /dev/null 2>&1"), 2);
+}
+
 TEST(RuntimeTest, EncodeDecodeValidatesAndSamplesDeterministically) {
   testing::TempDir dir;
   auto body = body::BodyModel::Create(testing::MakeBoxBodyModelData(), "box");

@@ -1,0 +1,54 @@
+// motionprior-export-weights: a checkpoint without its optimizer state.
+//
+//   motionprior-export-weights runs/v9/last.ckpt models/prior.ckpt
+//
+// A trainer's last.ckpt carries Adam's moments (twice the weights again) so
+// that a run can resume; a shipped prior needs only the weights, the
+// architecture and the metadata. Everything but the optimizer state is kept
+// (model version, step, validation figure, body-model fingerprint) unless an
+// option replaces it; the output is loaded back and checked before the tool
+// says it is done.
+#include <CLI/CLI.hpp>
+#include <cstdio>
+#include <filesystem>
+#include <string>
+
+#include "core/model/checkpoint.h"
+
+int main(int argc, char** argv) {
+  namespace model = motionprior::model;
+  CLI::App app{"Writes a checkpoint's weights, architecture and metadata without its optimizer state."};
+  std::string input, output, version, notes;
+  app.add_option("input", input, "checkpoint to read (e.g. runs/v9/last.ckpt)")->required()->check(CLI::ExistingFile);
+  app.add_option("output", output, "checkpoint to write (e.g. models/prior.ckpt)")->required();
+  app.add_option("--model-version", version, "replace the model version string");
+  app.add_option("--notes", notes, "replace the notes");
+  CLI11_PARSE(app, argc, argv);
+  if (std::filesystem::exists(output) && std::filesystem::equivalent(input, output)) {
+    std::fprintf(stderr, "motionprior-export-weights: input and output are the same file\n");
+    return 2;
+  }
+
+  absl::StatusOr<model::LoadedCheckpoint> loaded = model::LoadCheckpoint(input);
+  if (!loaded.ok()) {
+    std::fprintf(stderr, "motionprior-export-weights: %s\n", std::string(loaded.status().message()).c_str());
+    return 2;
+  }
+  model::CheckpointMetadata metadata = loaded->metadata;
+  if (!version.empty()) metadata.model_version = version;
+  if (!notes.empty()) metadata.notes = notes;
+  if (absl::Status saved = model::SaveCheckpoint(output, loaded->model, metadata); !saved.ok()) {
+    std::fprintf(stderr, "motionprior-export-weights: %s\n", std::string(saved.message()).c_str());
+    return 1;
+  }
+  absl::StatusOr<model::LoadedCheckpoint> check = model::LoadCheckpoint(output, metadata.body_model_fingerprint);
+  if (!check.ok()) {
+    std::fprintf(stderr, "motionprior-export-weights: the written file does not load: %s\n",
+                 std::string(check.status().message()).c_str());
+    return 1;
+  }
+  std::printf("%s: %s, step %lld, validation %.1f mm; %.1f MB -> %.1f MB\n", output.c_str(),
+              metadata.model_version.c_str(), static_cast<long long>(metadata.step), metadata.validation_mpjpe_mm,
+              std::filesystem::file_size(input) / 1e6, std::filesystem::file_size(output) / 1e6);
+  return 0;
+}
