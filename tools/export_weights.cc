@@ -19,10 +19,14 @@ int main(int argc, char** argv) {
   namespace model = motionprior::model;
   CLI::App app{"Writes a checkpoint's weights, architecture and metadata without its optimizer state."};
   std::string input, output, version, notes;
+  double validation_mm = -1;
   app.add_option("input", input, "checkpoint to read (e.g. runs/v9/last.ckpt)")->required()->check(CLI::ExistingFile);
   app.add_option("output", output, "checkpoint to write (e.g. models/prior.ckpt)")->required();
   app.add_option("--model-version", version, "replace the model version string");
   app.add_option("--notes", notes, "replace the notes");
+  app.add_option("--validation-mpjpe-mm", validation_mm,
+                 "replace the validation MPJPE (a trainer's last.ckpt has none unless its last step was evaluated)")
+      ->check(CLI::Range(0.0, 1e4));
   CLI11_PARSE(app, argc, argv);
   if (std::filesystem::exists(output) && std::filesystem::equivalent(input, output)) {
     std::fprintf(stderr, "motionprior-export-weights: input and output are the same file\n");
@@ -37,6 +41,7 @@ int main(int argc, char** argv) {
   model::CheckpointMetadata metadata = loaded->metadata;
   if (!version.empty()) metadata.model_version = version;
   if (!notes.empty()) metadata.notes = notes;
+  if (validation_mm >= 0) metadata.validation_mpjpe_mm = validation_mm;
   if (absl::Status saved = model::SaveCheckpoint(output, loaded->model, metadata); !saved.ok()) {
     std::fprintf(stderr, "motionprior-export-weights: %s\n", std::string(saved.message()).c_str());
     return 1;

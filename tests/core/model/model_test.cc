@@ -346,9 +346,12 @@ TEST(CheckpointTest, ExportWeightsDropsTheOptimizerStateOnly) {
   torch::NoGradGuard no_grad;
   EXPECT_TRUE(torch::equal(prior->Encode(batch).mu, exported->model->Encode(batch).mu));
 
-  // A new version string; the input refused as its own output; a bad input.
-  ASSERT_EQ(testing::RunShell(tool + " " + last + " " + out + " --model-version test-3 > /dev/null 2>&1"), 0);
+  // A new version and validation figure; the input refused as its own output; a bad input.
+  ASSERT_EQ(testing::RunShell(tool + " " + last + " " + out +
+                              " --model-version test-3 --validation-mpjpe-mm 79.25 > /dev/null 2>&1"),
+            0);
   EXPECT_EQ(LoadCheckpoint(out)->metadata.model_version, "test-3");
+  EXPECT_DOUBLE_EQ(LoadCheckpoint(out)->metadata.validation_mpjpe_mm, 79.25);
   EXPECT_EQ(testing::RunShell(tool + " " + last + " " + last + " > /dev/null 2>&1"), 2);
   std::ofstream(dir.File("junk.ckpt")) << "not a checkpoint";
   EXPECT_EQ(testing::RunShell(tool + " " + dir.File("junk.ckpt") + " " + out + " > /dev/null 2>&1"), 2);
