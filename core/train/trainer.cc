@@ -47,6 +47,17 @@ absl::Status FitTranslationRange(model::MotionPriorImpl& prior, WindowSampler& s
   return absl::OkStatus();
 }
 
+// Dropout is a training setting, not part of the architecture: a run resumed
+// with another --dropout sets it on every dropout of the loaded network (the
+// transformer's residual and feed-forward dropouts and its attention dropout).
+void SetDropout(model::MotionPriorImpl& prior, double p) {
+  for (const std::shared_ptr<torch::nn::Module>& module : prior.modules()) {
+    if (auto* dropout = module->as<torch::nn::Dropout>()) dropout->options.p(p);
+    if (auto* attention = module->as<torch::nn::MultiheadAttention>()) attention->options.dropout(p);
+  }
+  prior.options.dropout = p;
+}
+
 struct Metrics {
   double total = 0, rotation = 0, translation = 0, segment = 0, kl = 0, joints = 0;
   int64_t count = 0;
@@ -167,11 +178,18 @@ absl::StatusOr<TrainSummary> Train(const TrainOptions& options, const model::Mot
     double best = std::numeric_limits<double>::infinity();
     if (options.resume && std::filesystem::exists(last_path)) {
       MP_ASSIGN_OR_RETURN(model::LoadedCheckpoint loaded, model::LoadCheckpoint(last_path, body.fingerprint()));
-      if (loaded.metadata.options.ToJson() != model_options.ToJson()) {
+      model::MotionPriorOptions architecture = loaded.metadata.options;
+      architecture.dropout = model_options.dropout;
+      if (architecture.ToJson() != model_options.ToJson()) {
         return absl::FailedPreconditionError(
             absl::StrCat(last_path, ": was trained with other model options; use another output folder"));
       }
       prior = loaded.model;
+      if (loaded.metadata.options.dropout != model_options.dropout) {
+        fprintf(stderr, "dropout %.3g -> %.3g from this step on\n", loaded.metadata.options.dropout,
+                model_options.dropout);
+        SetDropout(*prior, model_options.dropout);
+      }
       prior->train();
       optimizer_holder = std::make_unique<torch::optim::Adam>(prior->parameters(),
                                                               torch::optim::AdamOptions(options.learning_rate));

@@ -141,6 +141,42 @@ TEST(TrainTest, AResumedRunTakesTheStepsAnUninterruptedRunTakes) {
   EXPECT_GT(moved, 1e-4) << "training changed nothing, so the comparison says nothing";
 }
 
+// Dropout is a training setting: a run may go on with another one (and it
+// takes effect: the steps differ from going on with the old one); any other
+// change of architecture is still refused.
+TEST(TrainTest, AResumedRunMayChangeItsDropoutButNotItsArchitecture) {
+  const motion::Corpus corpus = TinyCorpus();
+  const body::BodyModel body = Box();
+  const model::MotionPriorOptions model_options = testing::TinyModelOptions();
+  testing::TempDir same_dir, changed_dir, other_dir;
+  for (const testing::TempDir* dir : {&same_dir, &changed_dir, &other_dir}) {
+    TrainOptions first = TinyTraining(dir->path());
+    first.steps = 3;
+    ASSERT_TRUE(Train(first, model_options, corpus, body).ok());
+  }
+  ASSERT_TRUE(Train(TinyTraining(same_dir.path()), model_options, corpus, body).ok());
+  model::MotionPriorOptions more_dropout = model_options;
+  more_dropout.dropout = 0.5;
+  auto changed = Train(TinyTraining(changed_dir.path()), more_dropout, corpus, body);
+  ASSERT_TRUE(changed.ok()) << changed.status();
+  EXPECT_EQ(changed->first_step, 3);
+
+  auto same = model::LoadCheckpoint(same_dir.File("last.ckpt"));
+  auto with_more = model::LoadCheckpoint(changed_dir.File("last.ckpt"));
+  ASSERT_TRUE(same.ok() && with_more.ok());
+  EXPECT_DOUBLE_EQ(with_more->metadata.options.dropout, 0.5);
+  double differs = 0;
+  const auto pa = same->model->named_parameters(), pb = with_more->model->named_parameters();
+  for (const auto& item : pa) differs = std::max(differs, (item.value() - pb[item.key()]).abs().max().item<double>());
+  EXPECT_GT(differs, 1e-6) << "the new dropout did not change the steps";
+
+  model::MotionPriorOptions wider = model_options;
+  wider.model_dim *= 2;
+  auto refused = Train(TinyTraining(other_dir.path()), wider, corpus, body);
+  EXPECT_EQ(refused.status().code(), absl::StatusCode::kFailedPrecondition);
+  EXPECT_NE(refused.status().message().find("other model options"), std::string::npos) << refused.status();
+}
+
 TEST(TrainTest, BadOptionsAreRefusedNamingTheField) {
   const motion::Corpus corpus = TinyCorpus();
   const body::BodyModel body = Box();
