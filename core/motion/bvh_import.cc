@@ -87,7 +87,8 @@ class BvhParser {
     if (!ParseFiniteDouble(tokens_[1], &count) || count < 0 || count != std::floor(count)) {
       return Error(absl::StrCat("CHANNELS count '", tokens_[1], "' is not a non-negative integer"));
     }
-    if (static_cast<size_t>(count) != tokens_.size() - 2) {
+    // Compared as doubles: a count beyond size_t's range must not be converted (bvh_fuzzer, UBSan).
+    if (count != static_cast<double>(tokens_.size() - 2)) {
       return Error(absl::StrCat("CHANNELS says ", count, " channels but names ", tokens_.size() - 2));
     }
     for (size_t i = 2; i < tokens_.size(); ++i) {

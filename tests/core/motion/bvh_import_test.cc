@@ -118,6 +118,11 @@ TEST(BvhImportTest, MalformedInputNamesFileAndLine) {
   ExpectError(absl::StrReplaceAll(kBvh, {{"CHANNELS 3 Zrotation Yrotation Xrotation", "CHANNELS 4 Zrotation Yrotation"
                                                                                        " Xrotation"}}),
               "bad.bvh:9: CHANNELS says 4 channels but names 3");
+  // A count beyond any integer type (bvh_fuzzer: UBSan, a double converted out of size_t's range).
+  ExpectError(absl::StrReplaceAll(kBvh, {{"CHANNELS 3 Zrotation Yrotation Xrotation",
+                                          "CHANNELS 6333333333333333333333333333333333333333333333333333333310 "
+                                          "Zrotation Yrotation Xrotation"}}),
+              "bad.bvh:9: CHANNELS says 6.33333e+57 channels but names 3");
   // A missing brace runs into MOTION.
   ExpectError(absl::StrReplaceAll(kBvh, {{"\t\t\t}\n\t\t}\n", "\t\t\t}\n"}}), "unexpected 'MOTION'");
   ExpectError("", "unexpected end of file");
