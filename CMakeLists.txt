@@ -13,6 +13,16 @@ endif()
 option(MOTIONPRIOR_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(MOTIONPRIOR_BUILD_BENCH "Build the benchmark programs" ON)
 option(MOTIONPRIOR_FUZZ "Build the libFuzzer targets in fuzz/ (clang; the fuzz preset)" OFF)
+# The GPU training build (tools/gpu/train_on_gpu.sh): core and the offline
+# training and evaluation tools against any libtorch (a CUDA one from a
+# PyTorch installation), without gRPC, protobuf, spdlog, the server, the
+# client, tests or benchmarks, and without pkg-config.
+option(MOTIONPRIOR_TRAINING_ONLY "Build core and the training tools only" OFF)
+if(MOTIONPRIOR_TRAINING_ONLY)
+  set(MOTIONPRIOR_BUILD_TESTS OFF)
+  set(MOTIONPRIOR_BUILD_BENCH OFF)
+  set(MOTIONPRIOR_FUZZ OFF)
+endif()
 
 # Project code is warning-clean under -Wall -Wextra; third-party headers are
 # included as SYSTEM so their warnings do not drown ours.
@@ -21,16 +31,26 @@ set(MOTIONPRIOR_WARNINGS -Wall -Wextra)
 find_package(Torch REQUIRED)
 find_package(absl CONFIG REQUIRED)
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
-find_package(spdlog CONFIG REQUIRED)
 find_package(CLI11 CONFIG REQUIRED)
 find_package(nlohmann_json CONFIG REQUIRED)
-find_package(Protobuf REQUIRED)
-find_package(gRPC CONFIG REQUIRED)
 find_package(ZLIB REQUIRED)
 find_package(nanoflann REQUIRED)
-# libzip's CMake config is broken on bookworm (it expects zipcmp): pkg-config.
-find_package(PkgConfig REQUIRED)
-pkg_check_modules(LIBZIP REQUIRED IMPORTED_TARGET libzip)
+if(NOT MOTIONPRIOR_TRAINING_ONLY)
+  find_package(spdlog CONFIG REQUIRED)
+  find_package(Protobuf REQUIRED)
+  find_package(gRPC CONFIG REQUIRED)
+  # libzip's CMake config is broken on bookworm (it expects zipcmp): pkg-config.
+  find_package(PkgConfig REQUIRED)
+  pkg_check_modules(LIBZIP REQUIRED IMPORTED_TARGET libzip)
+else()
+  # Extracted packages carry .pc files with the wrong prefix, and a GPU image
+  # may have no pkg-config: look for the header and library directly.
+  find_path(LIBZIP_INCLUDE_DIR zip.h REQUIRED)
+  find_library(LIBZIP_LIBRARY zip REQUIRED)
+  add_library(PkgConfig::LIBZIP UNKNOWN IMPORTED)
+  set_target_properties(PkgConfig::LIBZIP PROPERTIES IMPORTED_LOCATION "${LIBZIP_LIBRARY}"
+                        INTERFACE_INCLUDE_DIRECTORIES "${LIBZIP_INCLUDE_DIR}")
+endif()
 
 # Torch's exported flags carry -D_GLIBCXX_USE_CXX11_ABI; keep them, and mark its
 # include folders SYSTEM.
@@ -46,9 +66,11 @@ endfunction()
 
 add_subdirectory(core)
 add_subdirectory(tools)
-add_subdirectory(proto)
-add_subdirectory(server)
-add_subdirectory(client)
+if(NOT MOTIONPRIOR_TRAINING_ONLY)
+  add_subdirectory(proto)
+  add_subdirectory(server)
+  add_subdirectory(client)
+endif()
 
 if(MOTIONPRIOR_BUILD_TESTS)
   find_package(GTest CONFIG REQUIRED)

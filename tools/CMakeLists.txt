@@ -1,7 +1,10 @@
-# Offline programs: each parses flags, calls core, prints.
+# Offline programs: each parses flags, calls core, prints. MOTIONPRIOR_TRAINING_ONLY leaves out those that
+# need spdlog or the client layer.
+if(NOT MOTIONPRIOR_TRAINING_ONLY)
 add_executable(motionprior-body body_tool.cc)
 motionprior_target_defaults(motionprior-body)
 target_link_libraries(motionprior-body PRIVATE motionprior_body CLI11::CLI11 nlohmann_json::nlohmann_json spdlog::spdlog)
+endif()
 
 
 add_executable(motionprior-build-body-model build_body_model.cc)
@@ -34,10 +37,12 @@ add_executable(motionprior-evaluate evaluate.cc)
 motionprior_target_defaults(motionprior-evaluate)
 target_link_libraries(motionprior-evaluate PRIVATE motionprior_train motionprior_render CLI11::CLI11)
 
+if(NOT MOTIONPRIOR_TRAINING_ONLY)
 # Capture file / corpus clip -> latents through a running server (issue 6; links core for the importers).
 add_executable(motionprior-encode-file encode_file.cc)
 motionprior_target_defaults(motionprior-encode-file)
 target_link_libraries(motionprior-encode-file PRIVATE motionprior_motion motionprior_cli_files CLI11::CLI11)
+endif()
 
 add_executable(motionprior-corpus-stats corpus_stats.cc)
 motionprior_target_defaults(motionprior-corpus-stats)
@@ -52,14 +57,18 @@ add_executable(motionprior-evaluate-completion evaluate_completion.cc)
 motionprior_target_defaults(motionprior-evaluate-completion)
 target_link_libraries(motionprior-evaluate-completion PRIVATE motionprior_completion CLI11::CLI11)
 
+if(NOT MOTIONPRIOR_TRAINING_ONLY)
 # Completion on the user's own point clouds (issue 7); reads them with the CLI's torch-free reader.
 add_executable(motionprior-sample-clouds sample_clouds.cc)
 motionprior_target_defaults(motionprior-sample-clouds)
 target_link_libraries(motionprior-sample-clouds PRIVATE motionprior_completion motionprior_point_cloud_files CLI11::CLI11)
+endif()
 
+if(NOT MOTIONPRIOR_TRAINING_ONLY)
 add_executable(motionprior-complete complete.cc)
 motionprior_target_defaults(motionprior-complete)
 target_link_libraries(motionprior-complete PRIVATE motionprior_completion motionprior_point_cloud_files CLI11::CLI11)
+endif()
 
 add_executable(motionprior-train-sequence-prior train_sequence_prior.cc)
 motionprior_target_defaults(motionprior-train-sequence-prior)

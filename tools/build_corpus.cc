@@ -16,11 +16,13 @@
 #include <filesystem>
 #include <fstream>
 
+#include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
 #include "absl/strings/str_split.h"
 #include "core/body/body_model.h"
 #include "core/motion/corpus.h"
 #include "core/motion/corpus_builder.h"
+#include "core/motion/resample.h"
 
 namespace mm = motionprior::motion;
 
@@ -39,6 +41,39 @@ void ProgressBar(int64_t done, int64_t total, const std::string& current) {
 
 std::vector<std::string> SplitList(const std::string& s) {
   return absl::StrSplit(s, ',', absl::SkipWhitespace());
+}
+
+// --compact: the same clips and splits in a smaller file.
+int CompactCorpus(const std::string& from, const std::string& to, double fps) {
+  if (to.empty()) {
+    std::fprintf(stderr, "--compact needs --out\n");
+    return 2;
+  }
+  auto corpus = mm::LoadCorpus(from);
+  if (!corpus.ok()) {
+    std::fprintf(stderr, "%s\n", std::string(corpus.status().message()).c_str());
+    return 1;
+  }
+  if (fps > 0 && fps != corpus->fps) {
+    for (mm::BodyMotion& clip : corpus->clips) {
+      auto resampled = mm::ResampleToFps(clip, fps);
+      if (!resampled.ok()) {
+        std::fprintf(stderr, "%s: %s\n", clip.name.c_str(), std::string(resampled.status().message()).c_str());
+        return 1;
+      }
+      clip = *std::move(resampled);
+    }
+    corpus->fps = fps;
+  }
+  if (absl::Status written = mm::WriteCorpus(*corpus, to, {.quantize_rotations = true}); !written.ok()) {
+    std::fprintf(stderr, "%s\n", std::string(written.message()).c_str());
+    return 1;
+  }
+  std::error_code error;
+  std::printf("%s: %zu clips at %s, %.1f MB\n", to.c_str(), corpus->clips.size(),
+              corpus->fps > 0 ? absl::StrCat(corpus->fps, " fps").c_str() : "their rates",
+              static_cast<double>(std::filesystem::file_size(to, error)) / 1e6);
+  return 0;
 }
 
 }  // namespace
@@ -70,7 +105,12 @@ int main(int argc, char** argv) {
   app.add_flag("--no_fit_betas", no_fit_betas, "keep beta = 0 instead of fitting bone lengths");
   app.add_option("--quality_csv", quality_csv, "write every clip's retargeting error (degrees) to this CSV");
   app.add_option("--inspect", inspect, "load this corpus file, print its splits and the load time, and exit");
+  std::string compact;
+  app.add_option("--compact", compact,
+                 "rewrite this corpus file to --out with int16 rotations, resampled when --fps differs from its rate (the corpus "
+                 "the GPU training script carries), and exit");
   CLI11_PARSE(app, argc, argv);
+  if (!compact.empty()) return CompactCorpus(compact, out_path, options.fps);
   if (!inspect.empty()) {
     const auto start = std::chrono::steady_clock::now();
     auto corpus = mm::LoadCorpus(inspect);

@@ -15,6 +15,7 @@
 
 #include "core/body/body_model.h"
 #include "core/motion/corpus.h"
+#include "core/model/device.h"
 #include "core/train/trainer.h"
 #include "core/util/process_setup.h"
 
@@ -73,7 +74,10 @@ int main(int argc, char** argv) {
   app.add_option("--seed", options.seed, "random seed")->capture_default_str();
   app.add_option("--max-minutes", max_minutes, "stop (and save) after this many minutes; 0 = no limit")
       ->capture_default_str();
-  app.add_option("--threads", threads, "libtorch threads")->capture_default_str();
+  app.add_option("--threads", threads, "libtorch threads (window sampling runs on them too)")->capture_default_str();
+  app.add_option("--device", options.device,
+                 "cpu, cuda, cuda:N or auto (a CUDA-enabled libtorch build: tools/gpu/train_on_gpu.sh)")
+      ->capture_default_str();
   app.add_flag("--no-resume", [&](int64_t) { options.resume = false; }, "start over even if last.ckpt exists");
   app.add_option("--model-version", options.model_version, "version string stored in checkpoints")
       ->capture_default_str();
@@ -99,6 +103,13 @@ int main(int argc, char** argv) {
   }
   options.dataset_weights = *parsed_weights;
   motionprior::ConfigureProcess(argc, argv, threads, motionprior::WorkerWait::kActive);
+  // Before minutes of corpus loading: a device this build or machine lacks is refused at once.
+  if (auto device = motionprior::model::ParseDevice(options.device); !device.ok()) {
+    fprintf(stderr, "motionprior-train: --device: %s\n", std::string(device.status().message()).c_str());
+    return 2;
+  } else {
+    fprintf(stderr, "training on %s\n", device->str().c_str());
+  }
   options.max_seconds = max_minutes * 60.0;
   std::signal(SIGINT, OnSignal);
   std::signal(SIGTERM, OnSignal);

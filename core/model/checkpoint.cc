@@ -62,7 +62,7 @@ absl::StatusOr<LoadedCheckpoint> LoadCheckpoint(const std::string& path,
   if (!std::filesystem::exists(path)) return absl::NotFoundError(absl::StrCat(path, ": no such checkpoint"));
   torch::serialize::InputArchive archive;
   try {
-    archive.load_from(path);
+    archive.load_from(path, torch::kCPU);
   } catch (...) {
     return absl::DataLossError(absl::StrCat(path, ": not a readable checkpoint (corrupt or truncated)"));
   }
@@ -112,8 +112,13 @@ absl::StatusOr<LoadedCheckpoint> LoadCheckpoint(const std::string& path,
 
 absl::Status LoadOptimizerState(const std::string& path, torch::optim::Optimizer* optimizer) {
   return CatchTorchErrors(path, [&]() -> absl::Status {
+    // The moments go where the parameters are (a GPU run resumes on the GPU).
+    c10::Device device(c10::kCPU);
+    if (!optimizer->param_groups().empty() && !optimizer->param_groups()[0].params().empty()) {
+      device = optimizer->param_groups()[0].params()[0].device();
+    }
     torch::serialize::InputArchive archive;
-    archive.load_from(path);
+    archive.load_from(path, device);
     torch::serialize::InputArchive state;
     if (!archive.try_read("optimizer", state)) {
       return absl::NotFoundError(absl::StrCat(path, ": checkpoint has no optimizer state"));

@@ -2,6 +2,7 @@
 
 #include <torch/torch.h>
 
+#include "core/body/lbs.h"
 #include "core/body/smpl_skeleton.h"
 #include "core/model/motion_prior.h"
 #include "core/motion/body_motion.h"
@@ -18,13 +19,29 @@ torch::Tensor MaskedMean(const torch::Tensor& per_frame, const torch::Tensor& va
 
 at::Tensor BodyJoints(const body::BodyModel& body, const at::Tensor& betas, const at::Tensor& rotations,
                       const at::Tensor& translation) {
-  const at::Tensor full = motion::ModelledToSmplRotations(rotations);  // [B, n, 24, 3, 3]
+  // Only the joints are needed, and the model's rest joints are linear in
+  // beta (J(beta) = R (T + S beta) = R T + (R S) beta): posing the 22 body
+  // joints from that joint-space basis is BodyModel::Forward's joint output
+  // to round-off without shaping a mesh, and runs on whatever device the
+  // rotations are on (the body model's arrays stay on the CPU in float64).
+  constexpr int64_t kJoints = body::kSmplNumBodyJoints;
+  const body::BodyModelData& d = body.data();
+  const at::ScalarType dtype = rotations.scalar_type();
+  const at::TensorOptions options = rotations.options();
+  const at::Tensor regressor = d.j_regressor.narrow(0, 0, kJoints);  // [22, V]
   const int64_t s = std::min<int64_t>(betas.size(-1), body.num_betas());
-  at::Tensor joints =
-      body.Forward(betas.narrow(-1, 0, s), full.narrow(2, 0, std::min<int64_t>(full.size(2), body.num_joints())),
-                   translation, {.compute_vertices = false})
-          .joints;
-  return joints.narrow(2, 0, body::kSmplNumBodyJoints);
+  at::Tensor rest = at::matmul(regressor, d.v_template).to(options).expand({betas.size(0), kJoints, 3});
+  if (s > 0) {
+    const at::Tensor dirs =
+        at::matmul(regressor, d.shapedirs.narrow(2, 0, s).reshape({body.num_vertices(), 3 * s})).to(options);
+    rest = rest + at::matmul(betas.narrow(-1, 0, s).to(dtype), dirs.view({kJoints * 3, s}).t()).view({-1, kJoints, 3});
+  }
+  body::SkinningInputs inputs;
+  inputs.rest_joints = rest;
+  inputs.local_rotations = motion::ModelledToSmplRotations(rotations).narrow(2, 0, kJoints);  // [B, n, 22, 3, 3]
+  inputs.translation = translation.to(dtype);
+  const std::vector<int64_t> parents(d.parents.begin(), d.parents.begin() + kJoints);
+  return body::LinearBlendSkinning(inputs, parents, /*compute_vertices=*/false).joints;
 }
 
 LossTerms ComputeLosses(const MotionPriorImpl& model, const MotionBatch& target, const EncoderOutput& encoded,

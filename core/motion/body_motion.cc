@@ -89,13 +89,13 @@ at::Tensor ModelledToSmplRotations(const at::Tensor& rotations_6d) {
   std::vector<int64_t> shape(rotations_6d.sizes().begin(), rotations_6d.sizes().end() - 2);
   shape.insert(shape.end(), {body::kSmplNumJoints, 3, 3});
   at::Tensor full = at::eye(3, matrices.options()).expand(shape).clone();
-  return full.index_copy(-3, ModelledIndex(), matrices);
+  return full.index_copy(-3, ModelledIndex().to(matrices.device()), matrices);
 }
 
 at::Tensor SmplToModelledRotations(const at::Tensor& rotations) {
   TORCH_CHECK_VALUE(rotations.dim() >= 3 && rotations.size(-3) >= body::kSmplNumBodyJoints,
                     "SMPL rotations must be [..., J >= 22, 3, 3], got ", rotations.sizes());
-  return geometry::MatrixToSixD(rotations.index_select(-3, ModelledIndex()));
+  return geometry::MatrixToSixD(rotations.index_select(-3, ModelledIndex().to(rotations.device())));
 }
 
 }  // namespace motionprior::motion

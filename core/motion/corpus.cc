@@ -12,6 +12,30 @@
 #include "core/util/torch_boundary.h"
 
 namespace motionprior::motion {
+namespace {
+
+// int16 rotations (CorpusWriteOptions::quantize_rotations): q = round(value x
+// 32767), stored as the difference from the previous frame's q (the first
+// frame's from 0) in 16-bit wrap-around arithmetic. Smooth motion changes
+// little between frames, so the differences deflate to ~half of what q would.
+constexpr double kRotationQuantum = 32767.0;
+
+// x mod 2^16 in [-32768, 32767], as int16.
+at::Tensor WrapToInt16(const at::Tensor& x) {
+  return (at::remainder(x + 32768, 65536) - 32768).to(at::kShort);
+}
+
+at::Tensor QuantizeRotations(const at::Tensor& rotations) {  // [N, 20, 6] float
+  const at::Tensor q = (rotations.clamp(-1.0, 1.0) * kRotationQuantum).round().to(at::kLong);
+  const at::Tensor previous = at::cat({at::zeros_like(q.narrow(0, 0, 1)), q.narrow(0, 0, q.size(0) - 1)});
+  return WrapToInt16(q - previous);
+}
+
+at::Tensor DequantizeRotations(const at::Tensor& differences) {  // [N, 20, 6] int16
+  return WrapToInt16(differences.to(at::kLong).cumsum(0)).to(at::kFloat) / kRotationQuantum;
+}
+
+}  // namespace
 
 const char* SplitName(Split split) {
   switch (split) {
@@ -69,7 +93,7 @@ int64_t Corpus::Frames(Split split) const {
   return frames;
 }
 
-absl::Status WriteCorpus(const Corpus& corpus, const std::string& path) {
+absl::Status WriteCorpus(const Corpus& corpus, const std::string& path, const CorpusWriteOptions& options) {
   if (corpus.clips.size() != corpus.info.size()) {
     return absl::InvalidArgumentError("WriteCorpus: clips and info differ in length");
   }
@@ -113,7 +137,8 @@ absl::Status WriteCorpus(const Corpus& corpus, const std::string& path) {
     const int64_t version = kCorpusVersion;
     arrays["version"] = io::NpyArray::FromInt64({1}, &version);
     arrays["meta"] = io::NpyArray::FromString(meta.dump(-1, ' ', true, nlohmann::json::error_handler_t::replace));
-    arrays["rotations"] = io::TensorToNpy(at::cat(rotations));
+    const at::Tensor all_rotations = at::cat(rotations);
+    arrays["rotations"] = io::TensorToNpy(options.quantize_rotations ? QuantizeRotations(all_rotations) : all_rotations);
     arrays["translation"] = io::TensorToNpy(at::cat(translation));
     arrays["timestamps"] = io::TensorToNpy(at::cat(timestamps));
     arrays["betas"] = io::TensorToNpy(at::stack(betas));
@@ -163,7 +188,7 @@ absl::StatusOr<Corpus> LoadCorpus(const std::string& path) {
     corpus.body_model = meta.value("body_model", "");
     corpus.body_model_fingerprint = meta.value("body_model_fingerprint", "");
     corpus.fps = meta.value("fps", 0.0);
-    rotations = rotations.to(at::kFloat);
+    rotations = rotations.scalar_type() == at::kShort ? DequantizeRotations(rotations) : rotations.to(at::kFloat);
     translation = translation.to(at::kFloat);
     timestamps = timestamps.to(at::kFloat);
     betas = betas.to(at::kFloat);

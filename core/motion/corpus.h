@@ -58,7 +58,16 @@ struct Corpus {
   int64_t Frames(Split split) const;
 };
 
-absl::Status WriteCorpus(const Corpus& corpus, const std::string& path);
+struct CorpusWriteOptions {
+  // Store the rotations (6D: every component in [-1, 1]) as int16, value x
+  // 32767: at most 1.5e-5 of round-off per component (far below a
+  // thousandth of a degree) in half the space of float32. LoadCorpus reads
+  // either. For a corpus that must travel within a size limit (the GPU
+  // training script's working tree: docs/training.md).
+  bool quantize_rotations = false;
+};
+
+absl::Status WriteCorpus(const Corpus& corpus, const std::string& path, const CorpusWriteOptions& options = {});
 absl::StatusOr<Corpus> LoadCorpus(const std::string& path);
 
 }  // namespace motionprior::motion

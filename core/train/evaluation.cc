@@ -7,6 +7,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "core/model/device.h"
 #include "core/model/losses.h"
 #include "core/model/motion_batch.h"
 #include "core/train/window_sampler.h"
@@ -57,11 +58,16 @@ absl::StatusOr<MpjpeSums> BatchMpjpe(model::MotionPriorImpl& prior, const body::
     for (const auto& w : windows) seen.push_back(motion::EvenlySpacedFrames(w, max_encoder_frames));
     for (const auto& w : seen) seen_pointers.push_back(&w);
   }
-  MP_ASSIGN_OR_RETURN(const model::MotionBatch encoder_batch,
+  MP_ASSIGN_OR_RETURN(model::MotionBatch encoder_batch,
                       max_encoder_frames > 0 ? model::MakeMotionBatch(seen_pointers, prior.options.num_betas)
                                              : absl::StatusOr<model::MotionBatch>(batch));
   return CatchTorchErrors("BatchMpjpe", [&]() -> absl::StatusOr<MpjpeSums> {
     torch::NoGradGuard no_grad;
+    const c10::Device device = prior.translation_low.device();  // A GPU during a GPU run's validation.
+    if (!device.is_cpu()) {
+      batch = model::MotionBatchOn(batch, device);
+      encoder_batch = model::MotionBatchOn(encoder_batch, device);
+    }
     const model::EncoderOutput encoded = prior.Encode(encoder_batch);
     const model::DecoderOutput decoded = prior.Decode(encoded.mu, batch.betas, batch.duration, batch.tau);
     const torch::Tensor truth = model::BodyJoints(body, batch.betas, batch.rotations, batch.translation);

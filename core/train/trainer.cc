@@ -13,6 +13,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "core/model/checkpoint.h"
+#include "core/model/device.h"
 #include "core/model/motion_batch.h"
 #include "core/model/motion_prior.h"
 #include "core/train/diagnostics.h"
@@ -133,9 +134,9 @@ double ScheduledLearningRate(const TrainOptions& options, int64_t step) {
 
 std::string TrainSummary::BriefReport() const {
   return absl::StrFormat(
-      "trained steps %d..%d in %s (%.0f ms/step); final loss %.4f; best validation MPJPE %.1f mm at step %d (%s); "
+      "trained steps %d..%d on %s in %s (%.0f ms/step); final loss %.4f; best validation MPJPE %.1f mm at step %d (%s); "
       "stopped: %s",
-      first_step, steps_done, FormatDuration(seconds), step_ms, final_loss, best_validation_mpjpe_mm, best_step,
+      first_step, steps_done, device, FormatDuration(seconds), step_ms, final_loss, best_validation_mpjpe_mm, best_step,
       best_checkpoint, stop_reason);
 }
 
@@ -162,6 +163,7 @@ absl::StatusOr<TrainSummary> Train(const TrainOptions& options, const model::Mot
   const std::string best_path = options.output_dir + "/best.ckpt";
   const std::string csv_path = options.output_dir + "/metrics.csv";
 
+  MP_ASSIGN_OR_RETURN(const c10::Device device, model::ParseDevice(options.device));
   return CatchTorchErrors("Train", [&]() -> absl::StatusOr<TrainSummary> {
     torch::manual_seed(options.seed);
     WindowSampler sampler(&train_clips, &body, options.windows, options.seed, clip_weights);
@@ -175,6 +177,7 @@ absl::StatusOr<TrainSummary> Train(const TrainOptions& options, const model::Mot
     std::unique_ptr<torch::optim::Adam> optimizer_holder;
 
     TrainSummary summary;
+    summary.device = device.str();
     double best = std::numeric_limits<double>::infinity();
     if (options.resume && std::filesystem::exists(last_path)) {
       MP_ASSIGN_OR_RETURN(model::LoadedCheckpoint loaded, model::LoadCheckpoint(last_path, body.fingerprint()));
@@ -191,6 +194,7 @@ absl::StatusOr<TrainSummary> Train(const TrainOptions& options, const model::Mot
         SetDropout(*prior, model_options.dropout);
       }
       prior->train();
+      prior->to(device);  // Before the optimizer: its state is loaded onto the parameters' device.
       optimizer_holder = std::make_unique<torch::optim::Adam>(prior->parameters(),
                                                               torch::optim::AdamOptions(options.learning_rate));
       MP_RETURN_IF_ERROR(model::LoadOptimizerState(last_path, optimizer_holder.get()));
@@ -207,6 +211,7 @@ absl::StatusOr<TrainSummary> Train(const TrainOptions& options, const model::Mot
               LearningRate(*optimizer_holder));
     } else {
       MP_RETURN_IF_ERROR(FitTranslationRange(*prior, sampler, 512));
+      prior->to(device);
       optimizer_holder = std::make_unique<torch::optim::Adam>(prior->parameters(),
                                                               torch::optim::AdamOptions(options.learning_rate));
       std::ofstream(csv_path) << "step,seconds,lr,loss,rotation,translation,segment,kl,joints,val_mpjpe_mm\n";
@@ -249,17 +254,13 @@ absl::StatusOr<TrainSummary> Train(const TrainOptions& options, const model::Mot
       // function of (seed, step): a run resumed from last.ckpt takes exactly
       // the steps an uninterrupted run would have taken.
       const uint64_t step_seed = StepSeed(options.seed, step);
-      sampler.rng().seed(step_seed);
       torch::manual_seed(step_seed);
-      std::vector<motion::BodyMotion> windows;
-      windows.reserve(options.batch_size);
-      for (int64_t i = 0; i < options.batch_size; ++i) {
-        MP_ASSIGN_OR_RETURN(motion::BodyMotion w, sampler.Sample());
-        windows.push_back(std::move(w));
-      }
+      MP_ASSIGN_OR_RETURN(const std::vector<motion::BodyMotion> windows,
+                          sampler.SampleBatch(step_seed, options.batch_size));
       std::vector<const motion::BodyMotion*> pointers;
       for (const auto& w : windows) pointers.push_back(&w);
       MP_ASSIGN_OR_RETURN(model::MotionBatch batch, model::MakeMotionBatch(pointers, model_options.num_betas));
+      if (!device.is_cpu()) batch = model::MotionBatchOn(batch, device);
 
       if (options.schedule == LearningRateSchedule::kCosine || step <= options.warmup_steps) {
         SetLearningRate(optimizer, ScheduledLearningRate(options, step));

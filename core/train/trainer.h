@@ -94,11 +94,17 @@ struct TrainOptions {
   std::function<bool()> should_stop;
   // Progress line on stderr.
   bool show_progress = true;
+  // Where the network trains: "cpu", "cuda", "cuda:N" or "auto"
+  // (model::ParseDevice). Windows are drawn and batched on the CPU either way;
+  // checkpoints hold CPU tensors, so a GPU run resumes a CPU run's checkpoint
+  // and the other way round.
+  std::string device = "cpu";
 
   absl::Status Validate() const;
 };
 
 struct TrainSummary {
+  std::string device;        // Where it trained ("cpu", "cuda:0").
   int64_t first_step = 0;
   int64_t steps_done = 0;    // Total steps in the checkpoint.
   double seconds = 0.0;      // Wall time of this run.

@@ -1,6 +1,7 @@
 #include "core/train/window_sampler.h"
 
 #include <ATen/ATen.h>
+#include <ATen/Parallel.h>
 
 #include <algorithm>
 #include <cmath>
@@ -8,6 +9,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "core/motion/augment.h"
+#include "core/train/training_loop.h"
 #include "core/util/status_macros.h"
 
 namespace motionprior::train {
@@ -70,16 +72,38 @@ WindowSampler::WindowSampler(const std::vector<motion::BodyMotion>* clips, const
   clip_choice_ = std::discrete_distribution<size_t>(durations.begin(), durations.end());
 }
 
-absl::StatusOr<motion::BodyMotion> WindowSampler::Sample() {
-  const size_t c = clip_choice_(rng_);
+absl::StatusOr<motion::BodyMotion> WindowSampler::Sample() { return SampleWith(rng_); }
+
+absl::StatusOr<std::vector<motion::BodyMotion>> WindowSampler::SampleBatch(uint64_t seed, int64_t count) const {
+  std::vector<absl::StatusOr<motion::BodyMotion>> drawn(static_cast<size_t>(count),
+                                                        absl::UnknownError("window not drawn"));
+  at::parallel_for(0, count, 1, [&](int64_t begin, int64_t end) {
+    for (int64_t i = begin; i < end; ++i) {
+      std::mt19937_64 rng(StepSeed(seed, i));
+      drawn[static_cast<size_t>(i)] = SampleWith(rng);
+    }
+  });
+  std::vector<motion::BodyMotion> windows;
+  windows.reserve(drawn.size());
+  for (auto& w : drawn) {
+    if (!w.ok()) return w.status();
+    windows.push_back(*std::move(w));
+  }
+  return windows;
+}
+
+absl::StatusOr<motion::BodyMotion> WindowSampler::SampleWith(std::mt19937_64& rng) const {
+  // A copy: discrete_distribution's call operator is not const.
+  std::discrete_distribution<size_t> clip_choice(clip_choice_.param());
+  const size_t c = clip_choice(rng);
   const motion::BodyMotion& clip = (*clips_)[c];
   std::uniform_real_distribution<double> unit(0.0, 1.0);
-  const double speed = std::exp((2 * unit(rng_) - 1) * std::log(options_.max_speed_factor));
-  const double seconds = options_.min_seconds + unit(rng_) * (options_.max_seconds - options_.min_seconds);
+  const double speed = std::exp((2 * unit(rng) - 1) * std::log(options_.max_speed_factor));
+  const double seconds = options_.min_seconds + unit(rng) * (options_.max_seconds - options_.min_seconds);
   // The window covers seconds * speed of the source; played `speed` times faster.
   const double source_seconds = std::min(seconds * speed, clip.duration());
-  const double start = unit(rng_) * (clip.duration() - source_seconds);
-  motion::BodyMotion window = CutWindow(clip, start, source_seconds, options_.frames, /*random=*/true, &rng_);
+  const double start = unit(rng) * (clip.duration() - source_seconds);
+  motion::BodyMotion window = CutWindow(clip, start, source_seconds, options_.frames, /*random=*/true, &rng);
   if (window.num_frames() < 2) {
     return absl::FailedPreconditionError(absl::StrCat(clip.name, ": window has fewer than 2 frames"));
   }
@@ -87,16 +111,16 @@ absl::StatusOr<motion::BodyMotion> WindowSampler::Sample() {
     MP_ASSIGN_OR_RETURN(window, motion::ScaleSpeed(window, speed));
   }
   if (options_.random_rotation) {
-    MP_ASSIGN_OR_RETURN(window, motion::RotateAboutVertical(window, 2 * M_PI * unit(rng_), pelvis_rest_[c]));
+    MP_ASSIGN_OR_RETURN(window, motion::RotateAboutVertical(window, 2 * M_PI * unit(rng), pelvis_rest_[c]));
   }
-  if (options_.random_mirror && unit(rng_) < 0.5) {
+  if (options_.random_mirror && unit(rng) < 0.5) {
     MP_ASSIGN_OR_RETURN(window, motion::MirrorLeftRight(window, pelvis_rest_[c]));
   }
   if (options_.betas_noise > 0.0) {
     std::normal_distribution<float> noise(0.0f, static_cast<float>(options_.betas_noise));
     at::Tensor betas = window.betas.to(at::kFloat).clone();
     float* b = betas.data_ptr<float>();
-    for (int64_t i = 0; i < betas.numel(); ++i) b[i] += noise(rng_);
+    for (int64_t i = 0; i < betas.numel(); ++i) b[i] += noise(rng);
     window.betas = betas;
   }
   return window;

@@ -51,8 +51,15 @@ class WindowSampler {
                 uint64_t seed, const std::vector<double>& clip_weights = {});
 
   // One augmented window of a clip chosen with probability proportional to
-  // its duration times its weight.
+  // its duration times its weight, drawn with the sampler's own generator.
   absl::StatusOr<motion::BodyMotion> Sample();
+  // The same, drawn with `rng`; safe to call from several threads at once.
+  absl::StatusOr<motion::BodyMotion> SampleWith(std::mt19937_64& rng) const;
+  // `count` windows, window i drawn with a generator seeded from (seed, i),
+  // in parallel on libtorch's intra-op threads: the result depends on `seed`
+  // alone, not on the thread count. A large GPU batch is otherwise bound by
+  // this CPU work (~3 ms a window).
+  absl::StatusOr<std::vector<motion::BodyMotion>> SampleBatch(uint64_t seed, int64_t count) const;
 
   std::mt19937_64& rng() { return rng_; }
 

@@ -3,11 +3,15 @@
 
 #include <fstream>
 
+#include "core/body/smpl_skeleton.h"
+#include "core/geometry/rotations.h"
 #include "core/model/checkpoint.h"
+#include "core/model/device.h"
 #include "core/model/losses.h"
 #include "core/model/motion_batch.h"
 #include "core/model/motion_prior.h"
 #include "core/model/prior_runtime.h"
+#include "core/motion/body_motion.h"
 #include "tests/core/model/synthetic_motion.h"
 #include "tests/core/model/tiny_options.h"
 #include "tests/support/test_support.h"
@@ -265,6 +269,51 @@ TEST(MotionPriorTest, TinyModelOverfitsAHandfulOfClips) {
   const torch::Tensor turned_truth = BodyJoints(*body, torch::zeros({1, 4}), turned.rotations.unsqueeze(0),
                                                 turned.translation.unsqueeze(0))[0];
   EXPECT_LT((decoded->joints - turned_truth).norm(2, -1).mean().item<double>() * 1000, 50.0);
+}
+
+// The joint term poses the joints from the body model's joint-space shape
+// basis (any device); it must be BodyModel::Forward's joints to round-off.
+TEST(MotionPriorTest, BodyJointsAreTheBodyModelsJoints) {
+  auto body = body::BodyModel::Create(testing::MakeBoxBodyModelData(), "box");
+  ASSERT_TRUE(body.ok()) << body.status();
+  torch::manual_seed(3);
+  const int64_t s = body->num_betas();
+  const torch::Tensor betas = torch::randn({2, s}, torch::kDouble);
+  const torch::Tensor six_d = geometry::MatrixToSixD(
+      geometry::AxisAngleToMatrix(0.6 * torch::randn({2, 5, body::kNumModelledJoints, 3}, torch::kDouble)));
+  const torch::Tensor translation = torch::randn({2, 5, 3}, torch::kDouble);
+  const torch::Tensor ours = BodyJoints(*body, betas, six_d, translation);
+  const torch::Tensor reference =
+      body->Forward(betas, motion::ModelledToSmplRotations(six_d), translation, {.compute_vertices = false})
+          .joints.narrow(2, 0, body::kSmplNumBodyJoints);
+  ASSERT_EQ(ours.sizes(), reference.sizes());
+  EXPECT_LT((ours - reference).abs().max().item<double>(), 1e-9);
+  const torch::Tensor single = BodyJoints(*body, betas.to(torch::kFloat), six_d.to(torch::kFloat),
+                                          translation.to(torch::kFloat));
+  EXPECT_EQ(single.scalar_type(), torch::kFloat);
+  EXPECT_LT((single.to(torch::kDouble) - reference).abs().max().item<double>(), 1e-5);
+}
+
+TEST(DeviceTest, ParsesCpuAndRefusesWhatThisBuildCannotUse) {
+  auto cpu = ParseDevice("cpu");
+  ASSERT_TRUE(cpu.ok()) << cpu.status();
+  EXPECT_TRUE(cpu->is_cpu());
+  auto automatic = ParseDevice("auto");
+  ASSERT_TRUE(automatic.ok()) << automatic.status();
+  EXPECT_EQ(automatic->is_cuda(), torch::cuda::is_available());
+  const absl::Status bad = ParseDevice("gpu0").status();
+  EXPECT_EQ(bad.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(bad.message().find("gpu0"), std::string::npos) << bad;
+  EXPECT_EQ(ParseDevice("mps").status().code(), absl::StatusCode::kInvalidArgument);
+  if (!torch::cuda::is_available()) {
+    const absl::Status cuda = ParseDevice("cuda:0").status();
+    EXPECT_EQ(cuda.code(), absl::StatusCode::kFailedPrecondition);
+    EXPECT_NE(cuda.message().find("CUDA"), std::string::npos) << cuda;
+  }
+  const MotionBatch batch = Batch({testing::SyntheticMotion(12, 30.0, 1)});
+  const MotionBatch moved = MotionBatchOn(batch, *cpu);
+  EXPECT_TRUE(torch::equal(moved.rotations, batch.rotations));
+  EXPECT_TRUE(torch::equal(moved.padding, batch.padding));
 }
 
 TEST(CheckpointTest, SaveLoadGivesIdenticalOutputs) {

@@ -56,6 +56,42 @@ TEST(CorpusTest, WriteLoadRoundTrip) {
   EXPECT_FALSE(LoadCorpus(dir.File("missing.npz")).ok());
 }
 
+// The compact file (int16 frame-to-frame differences of the 6D rotations)
+// gives the rotations back to the quantum, wrap-around included: a component
+// jumping from -1 to +1 between frames differs by 65534 quanta.
+TEST(CorpusTest, QuantizedRotationsRoundTripWithinTheQuantum) {
+  testing::TempDir dir;
+  Corpus corpus;
+  corpus.body_model = "box";
+  corpus.fps = 30;
+  for (int i = 0; i < 2; ++i) {
+    corpus.clips.push_back(RandomMotion(40 + i, 30.0, 4, i));
+    ClipInfo info;
+    info.name = "clip" + std::to_string(i);
+    info.split = i == 1 ? Split::kValidation : Split::kTrain;
+    corpus.info.push_back(info);
+  }
+  at::Tensor jumpy = corpus.clips[0].rotations.clone();
+  jumpy[3][0][0] = -1.0f;
+  jumpy[4][0][0] = 1.0f;
+  jumpy[5][0][0] = -1.0f;
+  corpus.clips[0].rotations = jumpy;
+  ASSERT_TRUE(WriteCorpus(corpus, dir.File("plain.npz")).ok());
+  ASSERT_TRUE(WriteCorpus(corpus, dir.File("compact.npz"), {.quantize_rotations = true}).ok());
+  auto loaded = LoadCorpus(dir.File("compact.npz"));
+  ASSERT_TRUE(loaded.ok()) << loaded.status();
+  ASSERT_EQ(loaded->clips.size(), 2u);
+  for (int i = 0; i < 2; ++i) {
+    const double error = (loaded->clips[i].rotations - corpus.clips[i].rotations).abs().max().item<double>();
+    EXPECT_LE(error, 0.5 / 32767 + 1e-7) << "clip " << i;
+    EXPECT_TRUE(at::equal(loaded->clips[i].translation, corpus.clips[i].translation));
+    EXPECT_EQ(loaded->info[i].split, corpus.info[i].split);
+  }
+  EXPECT_FLOAT_EQ(loaded->clips[0].rotations[4][0][0].item<float>(), 1.0f);
+  EXPECT_FLOAT_EQ(loaded->clips[0].rotations[5][0][0].item<float>(), -1.0f);
+  EXPECT_LT(std::filesystem::file_size(dir.File("compact.npz")), std::filesystem::file_size(dir.File("plain.npz")));
+}
+
 TEST(ManifestTest, ParsesQuotedFields) {
   auto rows = ParseManifest(
       "path,rig,subject,description,fps,same_take_as\r\n"

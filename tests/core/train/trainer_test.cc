@@ -101,6 +101,33 @@ TEST(DatasetWeightsTest, ParseAndApplyPerClip) {
   EXPECT_EQ(seen.size(), 2u);
 }
 
+// A step's windows depend on its seed alone: drawn on one thread or several
+// (a GPU run samples on all cores), they are the same windows.
+TEST(WindowSamplerTest, ABatchIsTheSameOnAnyNumberOfThreads) {
+  const motion::Corpus corpus = TinyCorpus();
+  const body::BodyModel body = Box();
+  const std::vector<motion::BodyMotion> clips = corpus.Clips(motion::Split::kTrain);
+  WindowOptions options = TinyTraining("unused").windows;
+  const WindowSampler sampler(&clips, &body, options, /*seed=*/5);
+  const int threads = at::get_num_threads();
+  at::set_num_threads(1);
+  auto serial = sampler.SampleBatch(/*seed=*/77, 6);
+  at::set_num_threads(2);
+  auto parallel = sampler.SampleBatch(77, 6);
+  auto other = sampler.SampleBatch(78, 6);
+  at::set_num_threads(threads);
+  ASSERT_TRUE(serial.ok() && parallel.ok() && other.ok());
+  ASSERT_EQ(serial->size(), 6u);
+  bool differs = false;
+  for (size_t i = 0; i < serial->size(); ++i) {
+    EXPECT_TRUE(torch::equal((*serial)[i].rotations, (*parallel)[i].rotations)) << "window " << i;
+    EXPECT_TRUE(torch::equal((*serial)[i].timestamps, (*parallel)[i].timestamps)) << "window " << i;
+    EXPECT_TRUE(torch::equal((*serial)[i].betas, (*parallel)[i].betas)) << "window " << i;
+    differs = differs || !torch::equal((*serial)[i].timestamps, (*other)[i].timestamps);
+  }
+  EXPECT_TRUE(differs) << "another seed drew the same windows";
+}
+
 TEST(TrainTest, AResumedRunTakesTheStepsAnUninterruptedRunTakes) {
   const motion::Corpus corpus = TinyCorpus();
   const body::BodyModel body = Box();
