@@ -1,8 +1,11 @@
 cmake_minimum_required(VERSION 3.25)
 project(motionprior VERSION 0.1.0 LANGUAGES CXX)
 
-# libtorch 1.13's headers are C++17.
-set(CMAKE_CXX_STANDARD 17)
+# libtorch 1.13's headers are C++17 (a newer libtorch for the GPU build may ask
+# for more: -DCMAKE_CXX_STANDARD=20).
+if(NOT DEFINED CMAKE_CXX_STANDARD)
+  set(CMAKE_CXX_STANDARD 17)
+endif()
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)

@@ -65,6 +65,9 @@ int main(int argc, char** argv) {
   app.add_option("--speed-factor", options.windows.max_speed_factor,
                  "speed augmentation: play each window at a factor in [1/s, s] (1: off); validation is never augmented")
       ->capture_default_str();
+  app.add_option("--encoder-rotation-noise", options.encoder_rotation_noise,
+                 "std of Gaussian noise on the rotations (6D) the encoder sees, not on the targets (0: off)")
+      ->capture_default_str();
   app.add_option("--betas-noise", options.windows.betas_noise,
                  "std of Gaussian noise added to each window's betas (augmentation)")
       ->capture_default_str();

@@ -97,6 +97,10 @@ absl::Status TrainOptions::Validate() const {
   if (!(joints_3d_start >= 0 && joints_3d_start <= 1)) {
     return absl::InvalidArgumentError("joints_3d_start must be in [0, 1]");
   }
+  if (!(encoder_rotation_noise >= 0 && encoder_rotation_noise <= 1)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("encoder_rotation_noise must be in [0, 1], got ", encoder_rotation_noise));
+  }
   if (output_dir.empty()) return absl::InvalidArgumentError("output_dir is required");
   return windows.Validate();
 }
@@ -133,11 +137,14 @@ double ScheduledLearningRate(const TrainOptions& options, int64_t step) {
 }
 
 std::string TrainSummary::BriefReport() const {
-  return absl::StrFormat(
-      "trained steps %d..%d on %s in %s (%.0f ms/step); final loss %.4f; best validation MPJPE %.1f mm at step %d (%s); "
-      "stopped: %s",
-      first_step, steps_done, device, FormatDuration(seconds), step_ms, final_loss, best_validation_mpjpe_mm, best_step,
-      best_checkpoint, stop_reason);
+  const std::string best =
+      std::isnan(best_validation_mpjpe_mm)
+          ? std::string("no validation yet")
+          : absl::StrFormat("best validation MPJPE %.1f mm at step %d (%s)", best_validation_mpjpe_mm, best_step,
+                            best_checkpoint);
+  return absl::StrFormat("trained steps %d..%d on %s in %s (%.0f ms/step); final loss %.4f; %s; stopped: %s",
+                         first_step, steps_done, device, FormatDuration(seconds), step_ms, final_loss, best,
+                         stop_reason);
 }
 
 absl::StatusOr<TrainSummary> Train(const TrainOptions& options, const model::MotionPriorOptions& model_options,
@@ -268,7 +275,12 @@ absl::StatusOr<TrainSummary> Train(const TrainOptions& options, const model::Mot
       model::LossWeights weights = options.loss;
       const bool use_joints = step >= static_cast<int64_t>(options.joints_3d_start * options.steps);
       weights.joints_3d = use_joints ? options.joints_3d_weight : 0.0;
-      const model::EncoderOutput encoded = prior->Encode(batch);
+      model::MotionBatch encoder_input = batch;
+      if (options.encoder_rotation_noise > 0) {
+        encoder_input.rotations =
+            batch.rotations + torch::randn_like(batch.rotations) * options.encoder_rotation_noise;
+      }
+      const model::EncoderOutput encoded = prior->Encode(encoder_input);
       const torch::Tensor z = encoded.mu + torch::randn_like(encoded.mu) * encoded.log_sigma.exp();
       const model::DecoderOutput decoded =
           prior->Decode(z, batch.betas, batch.duration, batch.tau, options.negligible_blend_weight);

@@ -66,6 +66,10 @@ struct TrainOptions {
   // lambda_3D after `joints_3d_start` x steps (paper: 1 after half).
   double joints_3d_weight = 1.0;
   double joints_3d_start = 0.5;
+  // Gaussian noise (standard deviation, 6D units: 0.02 is about 1 degree) on
+  // the rotations the encoder sees, not on the targets: the encoder learns to
+  // read through noise like that of markerless or completed capture (0 = off).
+  double encoder_rotation_noise = 0.0;
   // Other loss weights (lambda_KL, lambda_reg, segment); joints_3d there is ignored.
   model::LossWeights loss;
   WindowOptions windows;

@@ -16,6 +16,8 @@
 #          train.log and build.log. Checkpoints hold CPU tensors: the CPU build
 #          resumes and evaluates them as they are.
 # --build-only   configure and build, then stop (to time the build apart).
+# MP_CXX_STANDARD=20 builds as C++20 (should the PyTorch there require it);
+# MP_BUILD_JOBS and MP_TRAIN_THREADS default to every core.
 # MP_TRAIN_DEVICE=cpu runs the same script on a CPU machine (to check it there;
 # with Debian's python3-torch also TORCH_CMAKE_PREFIX=/usr/lib/x86_64-linux-gnu/cmake).
 # TRAINER FLAGS replace the default recipe below (the shipped architecture and
@@ -41,7 +43,7 @@ done
 mkdir -p "$out"
 recipe=(--batch 256 --lr 2e-3 --warmup 100 --min-lr 1e-5 --schedule cosine --joints-3d-weight 10
         --joints-3d-start 0.05 --betas-noise 0.3 --dataset-weight ReActIdle=0.25 --width 128 --layers 3 --ff 512
-        --decoder-width 256 --model-version mp-prior-2.5-gpu --steps 80000)
+        --decoder-width 256 --model-version mp-prior-2.6-gpu --steps 80000)
 [[ $# -gt 0 ]] && recipe=("$@")
 
 phase_start=$(date +%s)
@@ -78,7 +80,8 @@ for c in /usr/local/cuda "$(dirname "$(dirname "$(command -v nvcc 2> /dev/null |
 done
 cmake -S . -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=Release -DMOTIONPRIOR_TRAINING_ONLY=ON \
   -DCMAKE_PREFIX_PATH="$prefix/usr;$torch_prefix" ${cuda_root:+-DCUDAToolkit_ROOT=$cuda_root} \
-  ${cuda_root:+-DCMAKE_CUDA_COMPILER=$cuda_root/bin/nvcc} > "$out/build.log" 2>&1 \
+  ${cuda_root:+-DCMAKE_CUDA_COMPILER=$cuda_root/bin/nvcc} ${MP_CXX_STANDARD:+-DCMAKE_CXX_STANDARD=$MP_CXX_STANDARD} \
+  > "$out/build.log" 2>&1 \
   || { tail -40 "$out/build.log"; echo "configure failed: $out/build.log" >&2; exit 4; }
 
 phase "build"
