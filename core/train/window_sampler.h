@@ -61,7 +61,6 @@ class WindowSampler {
   // this CPU work (~3 ms a window).
   absl::StatusOr<std::vector<motion::BodyMotion>> SampleBatch(uint64_t seed, int64_t count) const;
 
-  std::mt19937_64& rng() { return rng_; }
 
  private:
   const std::vector<motion::BodyMotion>* clips_;
