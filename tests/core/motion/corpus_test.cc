@@ -17,21 +17,28 @@
 namespace motionprior::motion {
 namespace {
 
-TEST(CorpusTest, WriteLoadRoundTrip) {
-  testing::TempDir dir;
+// `clips` random clips "clip0", "clip1", ... of first_frames, first_frames + 1,
+// ... frames at 30 fps; the last one in the validation split.
+Corpus SmallCorpus(int clips, int64_t first_frames) {
   Corpus corpus;
   corpus.body_model = "box";
   corpus.fps = 30;
-  for (int i = 0; i < 3; ++i) {
-    corpus.clips.push_back(RandomMotion(10 + i, 30.0, 4, i));
+  for (int i = 0; i < clips; ++i) {
+    corpus.clips.push_back(RandomMotion(first_frames + i, 30.0, 4, i));
     ClipInfo info;
     info.name = "clip" + std::to_string(i);
     info.subject = std::to_string(i);
     info.rig = "r";
     info.description = "caf\xc3\xa9";
-    info.split = i == 2 ? Split::kValidation : Split::kTrain;
+    info.split = i == clips - 1 ? Split::kValidation : Split::kTrain;
     corpus.info.push_back(info);
   }
+  return corpus;
+}
+
+TEST(CorpusTest, WriteLoadRoundTrip) {
+  testing::TempDir dir;
+  const Corpus corpus = SmallCorpus(3, 10);
   ASSERT_TRUE(WriteCorpus(corpus, dir.File("c.npz")).ok());
   auto loaded = LoadCorpus(dir.File("c.npz"));
   ASSERT_TRUE(loaded.ok()) << loaded.status();
@@ -61,16 +68,7 @@ TEST(CorpusTest, WriteLoadRoundTrip) {
 // jumping from -1 to +1 between frames differs by 65534 quanta.
 TEST(CorpusTest, QuantizedRotationsRoundTripWithinTheQuantum) {
   testing::TempDir dir;
-  Corpus corpus;
-  corpus.body_model = "box";
-  corpus.fps = 30;
-  for (int i = 0; i < 2; ++i) {
-    corpus.clips.push_back(RandomMotion(40 + i, 30.0, 4, i));
-    ClipInfo info;
-    info.name = "clip" + std::to_string(i);
-    info.split = i == 1 ? Split::kValidation : Split::kTrain;
-    corpus.info.push_back(info);
-  }
+  Corpus corpus = SmallCorpus(2, 40);
   at::Tensor jumpy = corpus.clips[0].rotations.clone();
   jumpy[3][0][0] = -1.0f;
   jumpy[4][0][0] = 1.0f;
