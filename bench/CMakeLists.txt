@@ -17,19 +17,19 @@ target_link_libraries(model_bench PRIVATE motionprior_model benchmark::benchmark
 # Service latency / throughput through the client library (issue 6); needs a running server.
 add_executable(service_load service_load.cc)
 motionprior_target_defaults(service_load)
-target_link_libraries(service_load PRIVATE motionprior_client CLI11::CLI11 absl::strings)
+target_link_libraries(service_load PRIVATE motionprior_program motionprior_client CLI11::CLI11 absl::strings)
 
 # Chamfer distance for completion (issue 7): forward and forward+backward, 40 frames.
 add_executable(chamfer_bench chamfer_bench.cc)
 motionprior_target_defaults(chamfer_bench)
-target_link_libraries(chamfer_bench PRIVATE motionprior_body motionprior_geometry CLI11::CLI11)
+target_link_libraries(chamfer_bench PRIVATE motionprior_program motionprior_body motionprior_geometry CLI11::CLI11)
 
 # Decode latency with completion jobs running vs idle (issue 8); needs a running server.
 add_executable(jobs_load jobs_load.cc)
 motionprior_target_defaults(jobs_load)
-target_link_libraries(jobs_load PRIVATE motionprior_client CLI11::CLI11 absl::strings)
+target_link_libraries(jobs_load PRIVATE motionprior_program motionprior_client CLI11::CLI11 absl::strings)
 
 # Completion wall time on a 4 s clip and the per-iteration cost split (issue 7).
 add_executable(completion_bench completion_bench.cc)
 motionprior_target_defaults(completion_bench)
-target_link_libraries(completion_bench PRIVATE motionprior_completion CLI11::CLI11)
+target_link_libraries(completion_bench PRIVATE motionprior_program motionprior_completion_offline CLI11::CLI11)

@@ -28,6 +28,7 @@
 #include "core/geometry/chamfer.h"
 #include "core/geometry/surface_sampling.h"
 #include "core/util/process_setup.h"
+#include "tools/support/program.h"
 
 namespace {
 
@@ -64,6 +65,8 @@ Timing Median(int reps, Fn&& fn) {
 
 }  // namespace
 
+namespace program = motionprior::program;
+
 int main(int argc, char** argv) {
   CLI::App app{"Chamfer distance speed: 40 frames against the body mesh"};
   std::string model_path = "models/open_body.npz";
@@ -72,7 +75,7 @@ int main(int argc, char** argv) {
   app.add_option("--threads", threads, "libtorch threads (0: libtorch's default)");
   app.add_option("--reps", reps, "calls per row (median printed)")->check(CLI::PositiveNumber);
   app.add_option("--brute-frames", brute_frames, "frames timed with the brute-force reference (0: skip)");
-  CLI11_PARSE(app, argc, argv);
+  if (std::optional<int> exit = program::ParseCommandLine(app, argc, argv)) return *exit;
   motionprior::ConfigureProcess(argc, argv, threads);
 
   auto model = motionprior::body::BodyModel::Load(model_path);

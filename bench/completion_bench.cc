@@ -26,6 +26,7 @@
 #include "core/model/prior_runtime.h"
 #include "core/motion/corpus.h"
 #include "core/util/process_setup.h"
+#include "tools/support/program.h"
 
 namespace mc = motionprior::completion;
 
@@ -50,19 +51,10 @@ double TimeMedian(int repeats, const std::function<void()>& fn) {
   return Median(seconds);
 }
 
-std::string LoadAverage() {
-  std::ifstream in("/proc/loadavg");
-  std::string one, five, fifteen;
-  in >> one >> five >> fifteen;
-  return one + " " + five + " " + fifteen;
-}
-
-int Fail(const absl::Status& status) {
-  std::fprintf(stderr, "completion_bench: %s\n", status.ToString().c_str());
-  return 1;
-}
-
 }  // namespace
+
+namespace program = motionprior::program;
+constexpr char kProgram[] = "completion_bench";
 
 int main(int argc, char** argv) {
   CLI::App app{"Completion wall time and per-iteration cost split."};
@@ -89,35 +81,35 @@ int main(int argc, char** argv) {
   app.add_option("--starts", options.starts, "Complete: facings given a short fit first")->capture_default_str();
   app.add_flag("--skip-baseline", skip_baseline, "do not time the per-frame fit");
   app.add_flag("--per-frame-start", per_frame_start, "Complete: with per_frame_start (PerFrameStartOptions)");
-  CLI11_PARSE(app, argc, argv);
+  if (std::optional<int> exit = program::ParseCommandLine(app, argc, argv)) return *exit;
   if (per_frame_start) options.per_frame_start = mc::PerFrameStartOptions();
   motionprior::ConfigureProcess(argc, argv, threads);
 
   auto runtime = motionprior::model::MotionPriorRuntime::Load({.checkpoint = prior_path, .body_model = body_path});
-  if (!runtime.ok()) return Fail(runtime.status());
+  if (!runtime.ok()) return program::Fail(kProgram, runtime.status());
   auto completer = mc::MotionCompleter::Load(runtime->get(), init_path);
-  if (!completer.ok()) return Fail(completer.status());
+  if (!completer.ok()) return program::Fail(kProgram, completer.status());
   const motionprior::body::BodyModel& body = (*runtime)->body_model();
   auto corpus = motionprior::motion::LoadCorpus(corpus_path);
-  if (!corpus.ok()) return Fail(corpus.status());
+  if (!corpus.ok()) return program::Fail(kProgram, corpus.status());
   mc::CompletionEvaluationOptions window;
   window.num_clips = 1;
   auto clips = mc::SelectEvaluationClips(corpus->Clips(motionprior::motion::Split::kValidation), window);
-  if (!clips.ok()) return Fail(clips.status());
+  if (!clips.ok()) return program::Fail(kProgram, clips.status());
   auto clouds = mc::SampleObservations(body, clips->front(), {points, fps}, window.noise_std, 1);
-  if (!clouds.ok()) return Fail(clouds.status());
+  if (!clouds.ok()) return program::Fail(kProgram, clouds.status());
   const int64_t frames = static_cast<int64_t>(clouds->points.size());
   std::printf("window %s: %lld clouds x %lld points (%g fps, %g s); %d threads; init encoder %s; load %s\n",
               clips->front().name.c_str(), static_cast<long long>(frames), static_cast<long long>(points), fps,
               window.clip_seconds, threads, (*completer)->has_init_encoder() ? init_path.c_str() : "none",
-              LoadAverage().c_str());
+              program::LoadAverage().c_str());
 
   // End to end.
   mc::CompletionResult last;
   const double complete_s = TimeMedian(repeats, [&] {
     auto result = (*completer)->Complete(*clouds, options);
     if (!result.ok()) {
-      Fail(result.status());
+      program::Fail(kProgram, result.status());
       std::exit(1);
     }
     last = *result;
@@ -131,7 +123,7 @@ int main(int argc, char** argv) {
   motionprior::model::MotionPrior network = (*runtime)->checkpoint().model;
   const auto& prior = network->options;
   auto chamfer = motionprior::geometry::PointCloudChamfer::Create(clouds->points);
-  if (!chamfer.ok()) return Fail(chamfer.status());
+  if (!chamfer.ok()) return program::Fail(kProgram, chamfer.status());
   const double t0 = clouds->timestamps.front(), duration = clouds->timestamps.back() - t0;
   torch::Tensor tau = torch::empty({1, frames});
   for (int64_t f = 0; f < frames; ++f) tau[0][f] = (clouds->timestamps[f] - t0) / duration;
@@ -155,7 +147,7 @@ int main(int argc, char** argv) {
                    .vertices[0];
   };
   auto chosen = mc::ChamferVertexSubset(body, options.chamfer_vertices);  // the vertices Complete's Chamfer sees
-  if (!chosen.ok()) return Fail(chosen.status());
+  if (!chosen.ok()) return program::Fail(kProgram, chosen.status());
   const torch::Tensor subset = *chosen;
   auto distance = [&] {
     const torch::Tensor seen = subset.defined() ? vertices.index_select(1, subset) : vertices;
@@ -184,13 +176,13 @@ int main(int argc, char** argv) {
     const double fit_s = TimeMedian(std::max(1, repeats / 2), [&] {
       auto result = mc::FitPerFrame(body, *clouds, fit);
       if (!result.ok()) {
-        Fail(result.status());
+        program::Fail(kProgram, result.status());
         std::exit(1);
       }
       summary = result->summary;
     });
     std::printf("baseline (a) per-frame fit: %.2f s wall | %s\n", fit_s, summary.BriefReport().c_str());
   }
-  std::printf("load average at the end: %s\n", LoadAverage().c_str());
+  std::printf("load average at the end: %s\n", program::LoadAverage().c_str());
   return 0;
 }

@@ -26,6 +26,7 @@
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_split.h"
 #include "client/motionprior_client.h"
+#include "tools/support/program.h"
 
 namespace {
 
@@ -77,19 +78,10 @@ Latency DecodeLatency(const cl::ClientOptions& options, int clients, int calls, 
   return out;
 }
 
-std::string LoadAverage() {
-  std::ifstream in("/proc/loadavg");
-  std::string a, b, c;
-  in >> a >> b >> c;
-  return a + " " + b + " " + c;
-}
-
-int Fail(const char* what, const absl::Status& s) {
-  std::fprintf(stderr, "jobs_load: %s: %s\n", what, std::string(s.message()).c_str());
-  return 1;
-}
-
 }  // namespace
+
+namespace program = motionprior::program;
+constexpr char kProgram[] = "jobs_load";
 
 int main(int argc, char** argv) {
   CLI::App app("jobs_load: Decode latency with completion jobs running vs idle");
@@ -102,7 +94,7 @@ int main(int argc, char** argv) {
   app.add_option("--calls", calls, "Decode calls per client per row");
   app.add_option("--jobs", jobs, "completion jobs submitted for the busy rows (one runs, the others wait)");
   app.add_option("--points", points, "points per frame of the completion input");
-  CLI11_PARSE(app, argc, argv);
+  if (std::optional<int> exit = program::ParseCommandLine(app, argc, argv)) return *exit;
   std::vector<int> client_counts;
   for (absl::string_view s : absl::StrSplit(clients_text, ',')) {
     int n = 0;
@@ -114,15 +106,15 @@ int main(int argc, char** argv) {
   }
 
   auto client = cl::MotionPriorClient::Connect(options);
-  if (!client.ok()) return Fail("connect", client.status());
+  if (!client.ok()) return program::Fail(absl::StrCat(kProgram, ": connect"), client.status());
   absl::StatusOr<cl::ModelInfo> model = (*client)->GetModelInfo({.timeout_s = 60});
-  if (!model.ok()) return Fail("GetModelInfo", model.status());
+  if (!model.ok()) return program::Fail(absl::StrCat(kProgram, ": GetModelInfo"), model.status());
   absl::StatusOr<cl::CompletionInfo> completion = (*client)->GetCompletionInfo();
-  if (!completion.ok()) return Fail("GetCompletionInfo", completion.status());
+  if (!completion.ok()) return program::Fail(absl::StrCat(kProgram, ": GetCompletionInfo"), completion.status());
 
   // Decode's input: 1 s of sampled latents, 31 timestamps.
   absl::StatusOr<cl::SampleResult> one_second = (*client)->Sample({.count = 1, .duration_s = 1.0, .seed = 1});
-  if (!one_second.ok()) return Fail("Sample", one_second.status());
+  if (!one_second.ok()) return program::Fail(absl::StrCat(kProgram, ": Sample"), one_second.status());
   const cl::Latents latents = one_second->latents.at(0);
   std::vector<double> timestamps;
   for (int k = 0; k <= 30; ++k) timestamps.push_back(k / 30.0);
@@ -130,7 +122,7 @@ int main(int argc, char** argv) {
   // Completion's input: points on the mesh of a sampled 4 s motion at 10 fps.
   absl::StatusOr<cl::SampleResult> motion = (*client)->Sample(
       {.count = 1, .duration_s = 4.0, .seed = 2, .decode_fps = 10, .decode_outputs = {.vertices = true}});
-  if (!motion.ok()) return Fail("Sample (vertices)", motion.status());
+  if (!motion.ok()) return program::Fail(absl::StrCat(kProgram, ": Sample (vertices)"), motion.status());
   const cl::DecodedMotion& mesh = motion->decoded.at(0);
   const int64_t frames = mesh.vertices_m.shape.at(0), vertices = mesh.vertices_m.shape.at(1);
   std::mt19937 random(3);
@@ -150,10 +142,11 @@ int main(int argc, char** argv) {
     request.frames.push_back(std::move(frame));
   }
 
-  std::printf("jobs_load: %s, model %s, %u cores, completion %d worker(s) x %d torch thread(s), input %lld frames x "
-              "%d points, load average %s\n",
-              options.target.c_str(), model->model_version.c_str(), std::thread::hardware_concurrency(),
-              completion->workers, completion->torch_threads, (long long)frames, points, LoadAverage().c_str());
+  std::printf(
+      "jobs_load: %s, model %s, %u cores, completion %d worker(s) x %d torch thread(s), input %lld frames x "
+      "%d points, load average %s\n",
+      options.target.c_str(), model->model_version.c_str(), std::thread::hardware_concurrency(), completion->workers,
+      completion->torch_threads, (long long)frames, points, program::LoadAverage().c_str());
   std::printf("%-6s %8s %9s %9s %10s %8s\n", "phase", "clients", "p50 ms", "p99 ms", "calls/s", "errors");
   auto print = [](const char* phase, int clients, const Latency& l) {
     std::printf("%-6s %8d %9.3f %9.3f %10.1f %8d\n", phase, clients, l.p50_ms, l.p99_ms, l.calls_per_s, l.errors);
@@ -169,7 +162,7 @@ int main(int argc, char** argv) {
   std::vector<std::string> job_ids;
   for (int j = 0; j < jobs; ++j) {
     absl::StatusOr<cl::Job> job = (*client)->Complete(request);
-    if (!job.ok()) return Fail("Complete", job.status());
+    if (!job.ok()) return program::Fail(absl::StrCat(kProgram, ": Complete"), job.status());
     job_ids.push_back(job->job_id);
   }
   // The running job's iteration count, to show what Decode traffic leaves it.
@@ -197,10 +190,14 @@ int main(int argc, char** argv) {
     print("busy", clients, busy.back());
   }
   for (const std::string& id : job_ids) {
-    if (absl::Status s = (*client)->CancelJob(id).status(); !s.ok()) return Fail("CancelJob", s);
+    if (absl::Status s = (*client)->CancelJob(id).status(); !s.ok()) {
+      return program::Fail(absl::StrCat(kProgram, ": CancelJob"), s);
+    }
   }
   for (const std::string& id : job_ids) {
-    if (absl::Status s = (*client)->WaitJob(id, {.timeout_s = 30}).status(); !s.ok()) return Fail("WaitJob", s);
+    if (absl::Status s = (*client)->WaitJob(id, {.timeout_s = 30}).status(); !s.ok()) {
+      return program::Fail(absl::StrCat(kProgram, ": WaitJob"), s);
+    }
   }
 
   for (int clients : client_counts) {
@@ -217,6 +214,6 @@ int main(int argc, char** argv) {
     std::printf("  completion during the %d-client busy row: %.2f iterations/s\n", client_counts[i],
                 iterations_per_s[i]);
   }
-  std::printf("load average after: %s\n", LoadAverage().c_str());
+  std::printf("load average after: %s\n", program::LoadAverage().c_str());
   return 0;
 }

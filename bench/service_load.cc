@@ -8,18 +8,18 @@
 //   Encode of a 5,000-frame motion (the server's default refinement), and
 //   the Decode row's latency while two other clients send those Encodes
 //   (admission by size, server/work_limiter.h).
-// With --server_pid it also prints the server's resident memory (RSS) before,
+// With --server-pid it also prints the server's resident memory (RSS) before,
 // after each row and after 3 idle seconds at the end (it should come back
 // near where it started).
 //
 //   motionprior-server --checkpoint ... &      # or deploy/run.sh
 //   build/release/bench/service_load --target 127.0.0.1:50051 --seconds 5
 //   build/release/bench/service_load --rows decode --clients 8   # one row, e.g. while profiling
-//   build/release/bench/service_load --server_pid $(pgrep -n motionprior-ser)
+//   build/release/bench/service_load --server-pid $(pgrep -n motionprior-ser)
 //
 // Prints p50 / p99 latency (ms) and throughput (calls/s) per row, and the
 // machine's load average (other processes share the cores). CPU time per call
-// of this program, and of the server given --server_pid, shows what a call
+// of this program, and of the server given --server-pid, shows what a call
 // costs independently of how much of the cores others leave.
 #include <unistd.h>
 
@@ -39,6 +39,7 @@
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_split.h"
 #include "client/motionprior_client.h"
+#include "tools/support/program.h"
 
 namespace {
 
@@ -159,14 +160,9 @@ double ResidentMegabytes(int pid) {
   return -1;
 }
 
-std::string LoadAverage() {
-  std::ifstream in("/proc/loadavg");
-  std::string a, b, c;
-  in >> a >> b >> c;
-  return a + " " + b + " " + c;
-}
-
 }  // namespace
+
+namespace program = motionprior::program;
 
 int main(int argc, char** argv) {
   CLI::App app("service_load: Decode / Encode latency and throughput of a motionprior-server");
@@ -180,15 +176,15 @@ int main(int argc, char** argv) {
   int server_pid = 0;
   app.add_option("--target", options.target, "server host:port");
   app.add_option("--seconds", seconds, "measured seconds per row");
-  app.add_option("--warmup_s", warmup_s, "unmeasured seconds before each row");
+  app.add_option("--warmup-s", warmup_s, "unmeasured seconds before each row");
   app.add_option("--clients", clients_text, "comma-separated client counts");
   app.add_option("--rows", rows_text,
                  "comma-separated rows to measure: info (GetModelInfo), decode (joints), poses (Decode without "
                  "joints), encode, long (Encode of 5,000 frames), beside (decode while two clients send long "
                  "Encodes)");
-  app.add_option("--server_pid", server_pid,
+  app.add_option("--server-pid", server_pid,
                  "the server's process id, when it runs on this machine: also print its CPU time per call");
-  CLI11_PARSE(app, argc, argv);
+  if (std::optional<int> exit = program::ParseCommandLine(app, argc, argv)) return *exit;
   std::vector<int> client_counts;
   for (absl::string_view s : absl::StrSplit(clients_text, ',')) {
     int n = 0;
@@ -238,7 +234,7 @@ int main(int argc, char** argv) {
   std::printf("service_load: %s, model %s (m=%lld, D=%lld, body %lld vertices), %u cores, load average %s\n",
               options.target.c_str(), info->model_version.c_str(), (long long)info->num_primitives,
               (long long)info->latent_dim, (long long)info->body_model.num_vertices,
-              std::thread::hardware_concurrency(), LoadAverage().c_str());
+              std::thread::hardware_concurrency(), program::LoadAverage().c_str());
   std::printf("%-40s %8s %9s %9s %11s %8s %12s %12s\n", "call", "clients", "p50 ms", "p99 ms", "calls/s", "errors",
               "server CPU", "client CPU");
   auto cpu = [](double ms) {
@@ -306,6 +302,6 @@ int main(int argc, char** argv) {
   }
   std::this_thread::sleep_for(std::chrono::seconds(3));
   print_rss("after 3 idle seconds");
-  std::printf("load average after: %s\n", LoadAverage().c_str());
+  std::printf("load average after: %s\n", program::LoadAverage().c_str());
   return 0;
 }

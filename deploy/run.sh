@@ -21,7 +21,7 @@ if [[ " ${args[*]-} " != *" --checkpoint "* && " ${args[*]-} " != *" --config "*
     if [ ! -f "$f" ]; then
       echo "run: $f is missing. The server needs the trained prior (models/prior.ckpt, made by" >&2
       echo "     build/release/tools/motionprior-train) and its body model (models/open_body.npz);" >&2
-      echo "     or start it on other files: deploy/run.sh --checkpoint X.ckpt --body_model Y.npz" >&2
+      echo "     or start it on other files: deploy/run.sh --checkpoint X.ckpt --body-model Y.npz" >&2
       exit 1
     fi
   done

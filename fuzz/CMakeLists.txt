@@ -15,8 +15,8 @@ function(motionprior_add_fuzzer name)
 endfunction()
 
 # Torch-free: quick to build (CI runs these for a few seconds each).
-motionprior_add_fuzzer(npy_fuzzer SOURCES npy_fuzzer.cc LIBS motionprior_npz_lite)
-motionprior_add_fuzzer(point_cloud_fuzzer SOURCES point_cloud_fuzzer.cc LIBS motionprior_point_cloud_files)
+motionprior_add_fuzzer(npy_fuzzer SOURCES npy_fuzzer.cc LIBS motionprior_io)
+motionprior_add_fuzzer(point_cloud_fuzzer SOURCES point_cloud_fuzzer.cc LIBS motionprior_io)
 motionprior_add_fuzzer(motion_file_fuzzer SOURCES motion_file_fuzzer.cc LIBS motionprior_cli_files)
 motionprior_add_fuzzer(server_config_fuzzer
   SOURCES server_config_fuzzer.cc ${PROJECT_SOURCE_DIR}/server/server_config.cc

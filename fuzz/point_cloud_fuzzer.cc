@@ -1,9 +1,9 @@
-// One frame's point-cloud file (client/cli/point_cloud_files.h): the first
+// One frame's point-cloud file (core/io/point_cloud_files.h): the first
 // byte picks .ply or .xyz.
 #include <cstddef>
 #include <cstdint>
 
-#include "client/cli/point_cloud_files.h"
+#include "core/io/point_cloud_files.h"
 #include "fuzz/fuzz_input_file.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
@@ -11,9 +11,9 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const bool ply = data[0] & 1;
   const std::string path = motionprior::fuzz::WriteInputFile(data + 1, size - 1, ply ? ".ply" : ".xyz");
   if (ply) {
-    (void)motionprior::cli::ReadPlyPoints(path);
+    (void)motionprior::io::ReadPlyPoints(path);
   } else {
-    (void)motionprior::cli::ReadXyzPoints(path);
+    (void)motionprior::io::ReadXyzPoints(path);
   }
   return 0;
 }

@@ -5,11 +5,21 @@
 #include <cstddef>
 #include <cstdint>
 
+#include <google/protobuf/stubs/logging.h>
+
 #include "motionprior/v1/motion_prior.pb.h"
 #include "server/completion_input.h"
 #include "server/convert.h"
 
 namespace ms = motionprior::server;
+
+// Protobuf logs every string field with invalid UTF-8 it parses (an error it
+// then reports by failing the parse): silenced, or the log grows by tens of
+// megabytes in ten minutes and the fuzzer spends its time writing it.
+extern "C" int LLVMFuzzerInitialize(int*, char***) {
+  google::protobuf::SetLogHandler(nullptr);
+  return 0;
+}
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   if (size == 0) return 0;

@@ -4,6 +4,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
+#include "core/completion/heading_candidates.h"
 #include "core/util/status_macros.h"
 
 namespace motionprior::server {
@@ -95,8 +96,8 @@ absl::Status ResolveCompletionOptions(const CompletionConfig& config, v1::Comple
     return error("function_tolerance", "must be >= 0");
   }
   if (options->patience() < 0) return error("patience", "must be >= 1 (0: the default)");
-  if (options->starts() < 0 || options->starts() > kMaxStarts) {
-    return error("starts", absl::StrCat("must be in 1..", kMaxStarts, " (0: the default)"));
+  if (options->starts() < 0 || options->starts() > completion::kHeadingCandidates) {
+    return error("starts", absl::StrCat("must be in 1..", completion::kHeadingCandidates, " (0: the default)"));
   }
   if (options->has_chamfer_vertices() && options->chamfer_vertices() < 0) {
     return error("chamfer_vertices", "must be >= 0 (0: every vertex)");

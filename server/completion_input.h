@@ -40,9 +40,6 @@ class CompletionInputChecker {
   std::string last_field_;
 };
 
-// CompletionOptions.starts: the completer scores 8 initial facings, 45° apart
-// (core/completion/completion.cc); more starts than that are the same starts.
-inline constexpr int64_t kMaxStarts = 8;
 
 // Checks `options` (named `field`) and sets max_iterations to the server's
 // default when it is 0. Unset optional fields stay unset: the run function

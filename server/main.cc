@@ -4,7 +4,7 @@
 //
 //   motionprior-server                                   # models/prior.ckpt + models/open_body.npz on 127.0.0.1:50051
 //   motionprior-server --config server.json --address 0.0.0.0:50051
-//   motionprior-server --job_store /var/lib/motionprior/jobs.sqlite --completion_workers 1
+//   motionprior-server --job-store /var/lib/motionprior/jobs.sqlite --completion-workers 1
 //
 // Flags override the config file, which overrides the defaults.
 // Exit codes: 0 clean shutdown, 1 could not load or serve, 2 bad flags/config.
@@ -13,12 +13,15 @@
 
 #include <CLI/CLI.hpp>
 #include <memory>
-#include <iostream>
 #include <thread>
 
 #include "core/util/process_setup.h"
 #include "server/server.h"
 #include "server/server_config.h"
+#include "tools/support/program.h"
+
+namespace program = motionprior::program;
+constexpr char kProgram[] = "motionprior-server";
 
 int main(int argc, char** argv) {
   // Passive OpenMP waits and the malloc settings; torch threads are set per
@@ -31,37 +34,37 @@ int main(int argc, char** argv) {
   app.add_option("--config", config_path, "JSON config file (keys as the flags; limits in an object \"limits\")");
   auto* address = app.add_option("--address", flags.address, "host:port to listen on (port 0: any free port)");
   auto* checkpoint = app.add_option("--checkpoint", flags.checkpoint, "trained prior (.ckpt)");
-  auto* body = app.add_option("--body_model", flags.body_model, "body model .npz the prior was trained with");
-  auto* sequence = app.add_option("--sequence_prior", flags.sequence_prior,
+  auto* body = app.add_option("--body-model", flags.body_model, "body model .npz the prior was trained with");
+  auto* sequence = app.add_option("--sequence-prior", flags.sequence_prior,
                                   "learned sequence prior for Sample (.ckpt; \"\" = N(0, I) only)");
   auto* workers = app.add_option("--workers", flags.workers, "requests running tensor work at once (0: one per core)");
-  auto* threads = app.add_option("--torch_threads", flags.torch_threads, "libtorch threads per request (0: cores / workers)");
-  auto* large = app.add_option("--large_workers", flags.large_workers,
+  auto* threads =
+      app.add_option("--torch-threads", flags.torch_threads, "libtorch threads per request (0: cores / workers)");
+  auto* large = app.add_option("--large-workers", flags.large_workers,
                                "workers large calls may hold at once (0: workers - 1, at least 1)");
-  auto* grace = app.add_option("--shutdown_grace_s", flags.shutdown_grace_s, "seconds running calls get on SIGTERM");
-  auto* level = app.add_option("--log_level", flags.log_level, "trace, debug, info, warn, error, off");
-  auto* max_frames = app.add_option("--max_frames", flags.limits.max_frames, "frames per Encode request");
-  auto* max_ts = app.add_option("--max_timestamps", flags.limits.max_timestamps, "timestamps per Decode request");
-  auto* max_vertices = app.add_option("--max_vertices", flags.limits.max_vertices, "frames x vertices per response");
-  auto* max_bytes = app.add_option("--max_message_bytes", flags.limits.max_message_bytes, "bytes per message");
-  auto* refine = app.add_option("--encode_refine_iterations", flags.limits.default_refine_iterations,
+  auto* grace = app.add_option("--shutdown-grace-s", flags.shutdown_grace_s, "seconds running calls get on SIGTERM");
+  auto* level = app.add_option("--log-level", flags.log_level, "trace, debug, info, warn, error, off");
+  auto* max_frames = app.add_option("--max-frames", flags.limits.max_frames, "frames per Encode request");
+  auto* max_ts = app.add_option("--max-timestamps", flags.limits.max_timestamps, "timestamps per Decode request");
+  auto* max_vertices = app.add_option("--max-vertices", flags.limits.max_vertices, "frames x vertices per response");
+  auto* max_bytes = app.add_option("--max-message-bytes", flags.limits.max_message_bytes, "bytes per message");
+  auto* refine = app.add_option("--encode-refine-iterations", flags.limits.default_refine_iterations,
                                 "refinement steps of an Encode request that asks for none (semi-amortized encoding)");
   ms::CompletionConfig& c = flags.completion;
-  auto* store = app.add_option("--job_store", c.store,
+  auto* store = app.add_option("--job-store", c.store,
                                std::string("completion jobs' SQLite file (default ") + ms::kDefaultJobStore + ")");
-  auto* encoder = app.add_option("--init_encoder", c.init_encoder, "completion initialization encoder (.ckpt)");
-  auto* job_workers = app.add_option("--completion_workers", c.workers, "completion jobs run at once");
-  auto* job_threads = app.add_option("--completion_torch_threads", c.torch_threads, "libtorch threads per job");
-  auto* queue = app.add_option("--completion_queue", c.queue_capacity, "completion jobs that may wait");
-  auto* retention = app.add_option("--retention_s", c.retention_s, "seconds finished jobs are kept");
-  CLI11_PARSE(app, argc, argv);
+  auto* encoder = app.add_option("--init-encoder", c.init_encoder, "completion initialization encoder (.ckpt)");
+  auto* job_workers = app.add_option("--completion-workers", c.workers, "completion jobs run at once");
+  auto* job_threads = app.add_option("--completion-torch-threads", c.torch_threads, "libtorch threads per job");
+  auto* queue = app.add_option("--completion-queue", c.queue_capacity, "completion jobs that may wait");
+  auto* retention = app.add_option("--retention-s", c.retention_s, "seconds finished jobs are kept");
+  if (std::optional<int> exit = program::ParseCommandLine(app, argc, argv)) return *exit;
 
   ms::ServerConfig config;
   config.completion.store = ms::kDefaultJobStore;  // Durable unless the file or a flag says otherwise.
   if (!config_path.empty()) {
     if (absl::Status s = ms::LoadServerConfigFile(config_path, &config); !s.ok()) {
-      std::cerr << "motionprior-server: " << s.message() << "\n";
-      return 2;
+      return program::Fail(kProgram, s);
     }
   }
   // Only the flags given on the command line override the file.
@@ -85,10 +88,7 @@ int main(int argc, char** argv) {
   if (*job_threads) config.completion.torch_threads = c.torch_threads;
   if (*queue) config.completion.queue_capacity = c.queue_capacity;
   if (*retention) config.completion.retention_s = c.retention_s;
-  if (absl::Status s = config.Validate(); !s.ok()) {
-    std::cerr << "motionprior-server: " << s.message() << "\n";
-    return 2;
-  }
+  if (absl::Status s = config.Validate(); !s.ok()) return program::Fail(kProgram, s);
   // Logs go to stderr, as documented (spdlog's default logger writes to
   // stdout); stdout stays free for what a supervisor pipes elsewhere.
   spdlog::set_default_logger(
@@ -96,7 +96,7 @@ int main(int argc, char** argv) {
   spdlog::set_level(spdlog::level::from_str(config.log_level));
   if (absl::Status s = ms::RunServer(config); !s.ok()) {
     spdlog::error("{}", std::string(s.message()));
-    return 1;
+    return program::ExitCodeFor(s);
   }
   return 0;
 }

@@ -171,7 +171,7 @@ absl::Status RunServer(const ServerConfig& config) {
     if (!std::filesystem::exists(path)) {
       return absl::NotFoundError(absl::StrCat(path, ": not found. The server needs a trained checkpoint (--checkpoint,"
                                               " default models/prior.ckpt, made by motionprior-train) and its body "
-                                              "model (--body_model, default models/open_body.npz)"));
+                                              "model (--body-model, default models/open_body.npz)"));
     }
   }
   MP_ASSIGN_OR_RETURN(std::unique_ptr<MotionPriorServer> server, MotionPriorServer::Start(config));

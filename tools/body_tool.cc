@@ -9,9 +9,9 @@
 // ([J, 3] or [J*3]) or AMASS-style "poses" ([T, 3J]; pick --frame), and
 // optionally "betas" and "trans". Flags override the file's betas.
 #include <ATen/ATen.h>
-#include <CLI/CLI.hpp>
 #include <spdlog/spdlog.h>
 
+#include <CLI/CLI.hpp>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -27,6 +27,7 @@
 #include "core/io/npz.h"
 #include "core/util/status_macros.h"
 #include "core/util/torch_boundary.h"
+#include "tools/support/program.h"
 
 namespace {
 
@@ -172,10 +173,9 @@ int main(int argc, char** argv) {
   app.add_option("--betas", betas_text, "comma-separated shape coefficients, e.g. 1.5,-0.5");
   app.add_option("--frame", frame, "frame of an AMASS-style 'poses' array")->capture_default_str();
   app.add_option("--out", out_path, "output mesh (.obj or .ply)")->capture_default_str();
-  CLI11_PARSE(app, argc, argv);
+  if (std::optional<int> exit = motionprior::program::ParseCommandLine(app, argc, argv)) return *exit;
   if (const absl::Status status = Run(model_path, pose_path, betas_text, frame, out_path); !status.ok()) {
-    spdlog::error("{}", status.ToString());
-    return status.code() == absl::StatusCode::kNotFound ? 3 : 2;
+    return motionprior::program::Fail("motionprior-body", status);
   }
   return 0;
 }

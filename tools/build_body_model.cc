@@ -2,13 +2,16 @@
 // CC0 MakeHuman data and writes it in the SMPL .npz layout.
 //
 //   motionprior-build-body-model --data ../shared/data/body --out models/open_body.npz
-#include <cstdio>
-#include <string>
-
 #include <CLI/CLI.hpp>
+#include <cstdio>
+#include <optional>
+#include <string>
 
 #include "core/body/body_model.h"
 #include "core/body/makehuman/open_body_builder.h"
+#include "tools/support/program.h"
+
+constexpr char kProgram[] = "motionprior-build-body-model";
 
 int main(int argc, char** argv) {
   namespace mh = motionprior::body::makehuman;
@@ -25,24 +28,15 @@ int main(int argc, char** argv) {
   app.add_option("--regressor-neighbours", options.regressor.num_neighbours,
                  "candidate vertices per joint for the J_regressor fit")
       ->capture_default_str();
-  CLI11_PARSE(app, argc, argv);
+  if (std::optional<int> exit = motionprior::program::ParseCommandLine(app, argc, argv)) return *exit;
 
   absl::StatusOr<mh::OpenBodyBuild> build = mh::BuildOpenBodyModel(options);
-  if (!build.ok()) {
-    std::fprintf(stderr, "error: %s\n", std::string(build.status().message()).c_str());
-    return 1;
-  }
+  if (!build.ok()) return motionprior::program::Fail(kProgram, build.status());
   std::printf("%s\n", build->summary.BriefReport().c_str());
   absl::StatusOr<motionprior::body::BodyModel> model =
       motionprior::body::BodyModel::Create(std::move(build->data), "open_body");
-  if (!model.ok()) {
-    std::fprintf(stderr, "error: %s\n", std::string(model.status().message()).c_str());
-    return 1;
-  }
-  if (absl::Status s = model->Save(out); !s.ok()) {
-    std::fprintf(stderr, "error: %s\n", std::string(s.message()).c_str());
-    return 1;
-  }
+  if (!model.ok()) return motionprior::program::Fail(kProgram, model.status());
+  if (absl::Status s = model->Save(out); !s.ok()) return motionprior::program::Fail(kProgram, s);
   std::printf("wrote %s (fingerprint %s)\n", out.c_str(), model->fingerprint().c_str());
   return 0;
 }

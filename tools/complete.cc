@@ -1,6 +1,6 @@
 // motionprior-complete: motion completion on the user's own point clouds
 // (METHOD.md, "Completion"). Clouds in (an .npz, or a folder of .ply / .xyz
-// files with timestamps.txt; client/cli/point_cloud_files.h), a dense motion
+// files with timestamps.txt; core/io/point_cloud_files.h), a dense motion
 // out at --fps or at --timestamps: BVH in the body model's skeleton, a
 // BodyMotion .npz, and/or an OBJ mesh sequence. A progress bar and the
 // summary go to stderr.
@@ -10,6 +10,8 @@
 //   motionprior-complete clouds.npz --method per_frame --pose-prior-corpus build/corpus_v2.npz -o baseline.bvh
 //
 // Exit codes: 0 success, 2 bad input or failure, 3 file not found.
+#include <torch/torch.h>
+
 #include <CLI/CLI.hpp>
 #include <chrono>
 #include <cmath>
@@ -18,48 +20,36 @@
 #include <string>
 #include <vector>
 
-#include <torch/torch.h>
-#include <unistd.h>
-
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
-#include "client/cli/plain_files.h"
-#include "client/cli/point_cloud_files.h"
 #include "core/body/body_model.h"
 #include "core/completion/completion.h"
 #include "core/completion/per_frame_fit.h"
 #include "core/completion/pose_prior.h"
+#include "core/io/plain_files.h"
+#include "core/io/point_cloud_files.h"
 #include "core/model/prior_runtime.h"
 #include "core/motion/body_motion_io.h"
 #include "core/motion/bvh_export.h"
 #include "core/motion/corpus.h"
 #include "core/motion/mesh_export.h"
 #include "core/util/process_setup.h"
+#include "tools/support/program.h"
 
 namespace mc = motionprior::completion;
 namespace mm = motionprior::motion;
 
 namespace {
 
-int Fail(const absl::Status& status) {
-  std::fprintf(stderr, "motionprior-complete: %s\n", status.ToString().c_str());
-  return status.code() == absl::StatusCode::kNotFound ? 3 : 2;
+namespace program = motionprior::program;
+constexpr char kProgram[] = "motionprior-complete";
+
+// "[#####.....]  40% optimize 40/100 Chamfer 14.2 mm, 3.1 s left".
+std::string ProgressDetail(int64_t iteration, int64_t total, double chamfer_mm, double eta_seconds) {
+  return absl::StrFormat("%4d/%-4d Chamfer %7.2f mm, %5.1f s left", iteration, total, chamfer_mm, eta_seconds);
 }
 
-// One line, redrawn in place: [#####.....] 40/100 Chamfer 14.2 mm, 3.1 s left.
-void DrawProgress(const char* stage, int64_t iteration, int64_t total, double chamfer_mm, double eta_seconds,
-                  bool interactive) {
-  constexpr int kWidth = 30;
-  const int filled = total > 0 ? static_cast<int>(kWidth * iteration / total) : kWidth;
-  const std::string bar = std::string(filled, '#') + std::string(kWidth - filled, '.');
-  if (!interactive && iteration != total && iteration % 10 != 0) return;  // a log file gets every 10th line
-  std::fprintf(stderr, "%s%-8s [%s] %4lld/%-4lld Chamfer %7.2f mm, %5.1f s left%s", interactive ? "\r" : "", stage,
-               bar.c_str(), static_cast<long long>(iteration), static_cast<long long>(total), chamfer_mm, eta_seconds,
-               interactive ? "" : "\n");
-  std::fflush(stderr);
-}
-
-mc::PointCloudSequence ToSequence(const std::vector<motionprior::client::PointCloudFrame>& frames) {
+mc::PointCloudSequence ToSequence(const std::vector<motionprior::io::PointCloudFrame>& frames) {
   mc::PointCloudSequence clouds;
   for (const auto& frame : frames) {
     clouds.points.push_back(torch::tensor(frame.points_m).reshape({frame.num_points(), 3}));
@@ -100,7 +90,7 @@ int main(int argc, char** argv) {
   double fps = 30.0;
   int threads = 2, every_nth = 1;
   bool quiet = false, per_frame_start = false;
-  motionprior::cli::PointCloudReadOptions read;
+  motionprior::io::PointCloudReadOptions read;
   mc::CompletionOptions latent;
   mc::PerFrameFitOptions per_frame;
   app.add_option("input", input, "an .npz of clouds, or a folder of .ply / .xyz files (+ timestamps.txt)")
@@ -130,26 +120,30 @@ int main(int argc, char** argv) {
                  "per_frame: fit a Gaussian pose prior to this corpus's training split (e.g. build/corpus_v2.npz)");
   app.add_option("--threads", threads, "libtorch threads")->capture_default_str();
   app.add_flag("-q,--quiet", quiet, "no progress bar");
-  CLI11_PARSE(app, argc, argv);
+  if (std::optional<int> exit = motionprior::program::ParseCommandLine(app, argc, argv)) return *exit;
   motionprior::ConfigureProcess(argc, argv, threads);
-  if (outputs.empty() && obj_dir.empty()) return Fail(absl::InvalidArgumentError("give -o FILE and/or --obj-dir"));
+  if (outputs.empty() && obj_dir.empty()) {
+    return program::Fail(kProgram, absl::InvalidArgumentError("give -o FILE and/or --obj-dir"));
+  }
   for (const std::string& out : outputs) {
-    const std::string ext = motionprior::cli::Extension(out);
+    const std::string ext = motionprior::io::Extension(out);
     if (ext != "bvh" && ext != "npz") {
-      return Fail(absl::InvalidArgumentError(absl::StrCat("-o ", out, ": the extension must be .bvh or .npz")));
+      return program::Fail(
+          kProgram, absl::InvalidArgumentError(absl::StrCat("-o ", out, ": the extension must be .bvh or .npz")));
     }
   }
   if (method != "latent" && method != "per_frame") {
-    return Fail(absl::InvalidArgumentError("--method must be latent or per_frame"));
+    return program::Fail(kProgram, absl::InvalidArgumentError("--method must be latent or per_frame"));
   }
-  const bool interactive = isatty(fileno(stderr));
+  program::ProgressBar bar;
 
-  auto frames = motionprior::cli::ReadPointClouds(input, read);
-  if (!frames.ok()) return Fail(frames.status());
+  auto frames = motionprior::io::ReadPointClouds(input, read);
+  if (!frames.ok()) return program::Fail(kProgram, frames.status());
+  // ReadPointClouds checked the frames (points, finite numbers, increasing
+  // times); Complete and CompletePerFrame check them against their limits.
   const mc::PointCloudSequence clouds = ToSequence(*frames);
-  if (absl::Status s = mc::ValidatePointClouds(clouds); !s.ok()) return Fail(s);
   auto times = OutputTimestamps(clouds, timestamps, fps);
-  if (!times.ok()) return Fail(times.status());
+  if (!times.ok()) return program::Fail(kProgram, times.status());
   std::fprintf(stderr, "%zu clouds over %.2f s from %s -> %lld output frames\n", clouds.points.size(),
                clouds.timestamps.back() - clouds.timestamps.front(), input.c_str(),
                static_cast<long long>(times->size(0)));
@@ -159,64 +153,64 @@ int main(int argc, char** argv) {
   std::optional<motionprior::body::BodyModel> body;
   if (method == "latent") {
     auto loaded = motionprior::model::MotionPriorRuntime::Load({.checkpoint = prior_path, .body_model = body_path});
-    if (!loaded.ok()) return Fail(loaded.status());
+    if (!loaded.ok()) return program::Fail(kProgram, loaded.status());
     runtime = std::move(*loaded);
     auto completer = mc::MotionCompleter::Load(runtime.get(), init_path);
-    if (!completer.ok()) return Fail(completer.status());
+    if (!completer.ok()) return program::Fail(kProgram, completer.status());
     if (per_frame_start) latent.per_frame_start = mc::PerFrameStartOptions();
     if (!quiet) {
       latent.progress = [&](const mc::CompletionProgress& p) {
-        DrawProgress("optimize", p.iteration, p.max_iterations, p.chamfer_mm, p.eta_seconds, interactive);
+        bar.Update(p.max_iterations > 0 ? static_cast<double>(p.iteration) / p.max_iterations : 1.0, "optimize",
+                   ProgressDetail(p.iteration, p.max_iterations, p.chamfer_mm, p.eta_seconds));
       };
     }
     auto result = (*completer)->Complete(clouds, latent);
-    if (!quiet && interactive) std::fprintf(stderr, "\n");
-    if (!result.ok()) return Fail(result.status());
+    bar.Done();
+    if (!result.ok()) return program::Fail(kProgram, result.status());
     std::fprintf(stderr, "%s\n", result->summary.BriefReport().c_str());
     auto decoded = runtime->Decode(result->latents, *times);
-    if (!decoded.ok()) return Fail(decoded.status());
+    if (!decoded.ok()) return program::Fail(kProgram, decoded.status());
     motion = std::move(decoded->motion);
   } else {
     auto loaded = motionprior::body::BodyModel::Load(body_path);
-    if (!loaded.ok()) return Fail(loaded.status());
+    if (!loaded.ok()) return program::Fail(kProgram, loaded.status());
     body = std::move(*loaded);
     if (!pose_prior_corpus.empty()) {
       auto corpus = mm::LoadCorpus(pose_prior_corpus);
-      if (!corpus.ok()) return Fail(corpus.status());
+      if (!corpus.ok()) return program::Fail(kProgram, corpus.status());
       auto prior = mc::FitGaussianPosePrior(corpus->Clips(mm::Split::kTrain));
-      if (!prior.ok()) return Fail(prior.status());
+      if (!prior.ok()) return program::Fail(kProgram, prior.status());
       per_frame.pose_prior = std::move(*prior);
     }
     if (!quiet) {
       per_frame.progress = [&](const mc::PerFrameFitProgress& p) {
         const bool search = p.stage == mc::PerFrameFitProgress::Stage::kHeadingSearch;
-        DrawProgress(search ? "headings" : "fit", p.iteration, p.max_iterations, p.chamfer_mm, p.eta_seconds,
-                     interactive);
-        if (interactive && p.iteration == p.max_iterations) std::fprintf(stderr, "\n");
+        bar.Update(p.max_iterations > 0 ? static_cast<double>(p.iteration) / p.max_iterations : 1.0,
+                   search ? "headings" : "fit",
+                   ProgressDetail(p.iteration, p.max_iterations, p.chamfer_mm, p.eta_seconds));
+        if (p.iteration == p.max_iterations) bar.Done();
       };
     }
-    mc::PerFrameFitSummary summary;
-    auto completed = mc::CompletePerFrame(*body, clouds, *times, per_frame, &summary);
-    if (!completed.ok()) return Fail(completed.status());
-    std::fprintf(stderr, "%s\n", summary.BriefReport().c_str());
-    motion = std::move(*completed);
+    auto completed = mc::CompletePerFrame(*body, clouds, *times, per_frame);
+    if (!completed.ok()) return program::Fail(kProgram, completed.status());
+    std::fprintf(stderr, "%s\n", completed->summary.BriefReport().c_str());
+    motion = std::move(completed->motion);
   }
   const motionprior::body::BodyModel& model = runtime ? runtime->body_model() : *body;
   motion.fps = timestamps.empty() ? fps : 0.0;
   motion.name = input;
 
   for (const std::string& out : outputs) {
-    const absl::Status written = motionprior::cli::Extension(out) == "bvh"
-                                     ? mm::WriteBodyMotionBvh(out, motion, model)
-                                     : mm::WriteBodyMotionNpz(out, motion);
-    if (!written.ok()) return Fail(written);
+    const absl::Status written = motionprior::io::Extension(out) == "bvh" ? mm::WriteBodyMotionBvh(out, motion, model)
+                                                                          : mm::WriteBodyMotionNpz(out, motion);
+    if (!written.ok()) return program::Fail(kProgram, written);
     std::fprintf(stderr, "wrote %s\n", out.c_str());
   }
   if (!obj_dir.empty()) {
     mm::MeshSequenceOptions mesh;
     mesh.every_nth = every_nth;
     auto count = mm::WriteMeshSequence(obj_dir, motion, model, mesh);
-    if (!count.ok()) return Fail(count.status());
+    if (!count.ok()) return program::Fail(kProgram, count.status());
     std::fprintf(stderr, "wrote %lld meshes to %s\n", static_cast<long long>(*count), obj_dir.c_str());
   }
   return 0;

@@ -13,6 +13,7 @@
 #include "core/geometry/rotations.h"
 #include "core/motion/corpus.h"
 #include "core/util/process_setup.h"
+#include "tools/support/program.h"
 
 int main(int argc, char** argv) {
   CLI::App app{"Per-joint rotation statistics of a corpus (flips, speeds)."};
@@ -21,13 +22,10 @@ int main(int argc, char** argv) {
   app.add_option("--corpus", corpus_path, "corpus file")->capture_default_str();
   app.add_option("--jump-degrees", jump_degrees, "a frame step turning a joint more than this is a jump")
       ->capture_default_str();
-  CLI11_PARSE(app, argc, argv);
+  if (std::optional<int> exit = motionprior::program::ParseCommandLine(app, argc, argv)) return *exit;
   motionprior::ConfigureProcess(argc, argv, 2);
   auto corpus = motionprior::motion::LoadCorpus(corpus_path);
-  if (!corpus.ok()) {
-    fprintf(stderr, "%s\n", corpus.status().ToString().c_str());
-    return 3;
-  }
+  if (!corpus.ok()) return motionprior::program::Fail("motionprior-corpus-stats", corpus.status());
   const int64_t joints = motionprior::body::kNumModelledJoints;
   std::vector<double> sum(joints, 0), max(joints, 0);
   std::vector<int64_t> jumps(joints, 0), clips_with_jumps(joints, 0);

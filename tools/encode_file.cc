@@ -19,29 +19,15 @@
 #include "core/motion/body_motion_io.h"
 #include "core/motion/clip_importer.h"
 #include "core/motion/corpus.h"
+#include "tools/support/program.h"
 
 namespace {
 
 namespace cl = ::motionprior::client;
 namespace mm = ::motionprior::motion;
 
-int Fail(const absl::Status& s) {
-  std::fprintf(stderr, "motionprior-encode-file: %s\n", std::string(s.message()).c_str());
-  switch (s.code()) {
-    case absl::StatusCode::kInvalidArgument:
-    case absl::StatusCode::kFailedPrecondition:
-      return 2;
-    case absl::StatusCode::kNotFound:
-      return 3;
-    case absl::StatusCode::kUnavailable:
-    case absl::StatusCode::kDeadlineExceeded:
-      return 4;
-    case absl::StatusCode::kResourceExhausted:
-      return 5;
-    default:
-      return 1;
-  }
-}
+namespace program = motionprior::program;
+constexpr char kProgram[] = "motionprior-encode-file";
 
 cl::FloatArray ToArray(const at::Tensor& t) {
   const at::Tensor c = t.to(at::kFloat).contiguous();
@@ -96,41 +82,41 @@ int main(int argc, char** argv) {
   app.add_option("--format", format, "bvh, amc or amass (default: from the file name)");
   app.add_option("--fps", request.fps, "true frame rate, overriding the file's");
   app.add_option("--model", model_path, "body model to retarget onto (the server's)");
-  app.add_option("--joint_maps", joint_maps, "folder of <rig>.json joint maps");
+  app.add_option("--joint-maps", joint_maps, "folder of <rig>.json joint maps");
   app.add_option("--corpus", corpus, "corpus file (motionprior-build-corpus) instead of an input file");
   app.add_option("--clip", clip, "with --corpus: the clip's name, e.g. cmu_daz/60_01");
   app.add_option("-o,--output", output, "latents file (.npz or .json)")->required();
-  app.add_option("--motion_out", motion_out, "also write the imported motion (BodyMotion .npz)");
+  app.add_option("--motion-out", motion_out, "also write the imported motion (BodyMotion .npz)");
   app.add_option("--target", options.target, "server host:port");
-  app.add_option("--timeout_s", options.timeout_s, "deadline of the Encode call, seconds");
+  app.add_option("--timeout-s", options.timeout_s, "deadline of the Encode call, seconds");
   int64_t refine = -1;
   double refine_ms = 0;
   app.add_option("--refine", refine, "refinement steps through the decoder (default: the server's)");
-  app.add_option("--refine_ms", refine_ms, "refinement time budget, milliseconds (0: none)");
-  CLI11_PARSE(app, argc, argv);
+  app.add_option("--refine-ms", refine_ms, "refinement time budget, milliseconds (0: none)");
+  if (std::optional<int> exit = motionprior::program::ParseCommandLine(app, argc, argv)) return *exit;
   if (request.path.empty() == corpus.empty()) {
-    return Fail(absl::InvalidArgumentError("give an input file or --corpus with --clip"));
+    return program::Fail(kProgram, absl::InvalidArgumentError("give an input file or --corpus with --clip"));
   }
   absl::StatusOr<mm::BodyMotion> motion;
   if (!corpus.empty()) {
     motion = FromCorpus(corpus, clip);
   } else {
     absl::StatusOr<mm::MotionFormat> parsed = mm::ParseMotionFormat(format);
-    if (!parsed.ok()) return Fail(parsed.status());
+    if (!parsed.ok()) return program::Fail(kProgram, parsed.status());
     request.format = *parsed;
     motion = FromFile(request, model_path, joint_maps);
   }
-  if (!motion.ok()) return Fail(motion.status());
+  if (!motion.ok()) return program::Fail(kProgram, motion.status());
   if (!motion_out.empty()) {
-    if (absl::Status s = mm::WriteBodyMotionNpz(motion_out, *motion); !s.ok()) return Fail(s);
+    if (absl::Status s = mm::WriteBodyMotionNpz(motion_out, *motion); !s.ok()) return program::Fail(kProgram, s);
   }
   auto client = cl::MotionPriorClient::Connect(options);
-  if (!client.ok()) return Fail(client.status());
+  if (!client.ok()) return program::Fail(kProgram, client.status());
   absl::StatusOr<cl::Latents> latents = absl::UnknownError("not encoded");
   if (refine >= 0 || refine_ms > 0) {
     absl::StatusOr<cl::EncodeResult> result =
         (*client)->Encode(ToSequence(*motion), {refine >= 0 ? refine : 1000, refine_ms});
-    if (!result.ok()) return Fail(result.status());
+    if (!result.ok()) return program::Fail(kProgram, result.status());
     std::printf("refined %lld steps in %.0f ms (%s): reconstruction MPJPE %.1f -> %.1f mm\n",
                 (long long)result->report.refine_iterations, result->report.refine_milliseconds,
                 result->report.stop_reason.c_str(), result->report.mpjpe_before_mm, result->report.mpjpe_after_mm);
@@ -138,8 +124,8 @@ int main(int argc, char** argv) {
   } else {
     latents = (*client)->Encode(ToSequence(*motion));
   }
-  if (!latents.ok()) return Fail(latents.status());
-  if (absl::Status s = motionprior::cli::WriteLatentsFile(output, *latents); !s.ok()) return Fail(s);
+  if (!latents.ok()) return program::Fail(kProgram, latents.status());
+  if (absl::Status s = motionprior::cli::WriteLatentsFile(output, *latents); !s.ok()) return program::Fail(kProgram, s);
   std::printf("%s: %lld frames (%.2f s) -> %s\n", motion->name.c_str(), (long long)motion->num_frames(),
               motion->duration(), output.c_str());
   return 0;

@@ -20,13 +20,13 @@
 #include "core/train/evaluation.h"
 #include "core/train/trainer.h"
 #include "core/util/process_setup.h"
+#include "tools/support/corpus_inputs.h"
+#include "tools/support/program.h"
 
 namespace {
 
-int Fail(const absl::Status& status) {
-  fprintf(stderr, "motionprior-evaluate: %s\n", status.ToString().c_str());
-  return status.code() == absl::StatusCode::kNotFound ? 3 : 2;
-}
+namespace program = motionprior::program;
+constexpr char kProgram[] = "motionprior-evaluate";
 
 }  // namespace
 
@@ -74,37 +74,40 @@ int main(int argc, char** argv) {
                  "DATASET=W: weight of that dataset's clips when drawing the diagnostic's windows (as in training)");
   app.add_option("--refine-lr", diagnostic.refinement.learning_rate, "Adam step of the refinement")
       ->capture_default_str();
-  CLI11_PARSE(app, argc, argv);
+  if (std::optional<int> exit = motionprior::program::ParseCommandLine(app, argc, argv)) return *exit;
   motionprior::ConfigureProcess(argc, argv, threads, motionprior::WorkerWait::kActive);
   if (!labels.empty() && labels.size() != checkpoints.size()) {
-    return Fail(absl::InvalidArgumentError("give one --label per --checkpoint"));
+    return program::Fail(kProgram, absl::InvalidArgumentError("give one --label per --checkpoint"));
   }
 
-  auto body = motionprior::body::BodyModel::Load(body_path);
-  if (!body.ok()) return Fail(body.status());
-  auto corpus = motionprior::motion::LoadCorpus(corpus_path);
-  if (!corpus.ok()) return Fail(corpus.status());
-  auto split = motionprior::motion::ParseSplit(split_name);
-  if (!split.ok()) return Fail(split.status());
+  auto inputs = motionprior::tools::LoadEvaluationInputs(body_path, corpus_path, split_name);
+  if (!inputs.ok()) return program::Fail(kProgram, inputs.status());
+  const motionprior::body::BodyModel& body = inputs->body;
+  const motionprior::motion::Corpus& corpus = inputs->corpus;
+  const motionprior::motion::Split split = inputs->split;
   if (diagnose) {
     auto weights = motionprior::train::ParseDatasetWeights(dataset_weights);
-    if (!weights.ok()) return Fail(weights.status());
+    if (!weights.ok()) return program::Fail(kProgram, weights.status());
     std::string markdown = motionprior::train::DiagnosticSummary::MarkdownHeader();
     std::string csv = "label,split,stage,steps,joint,mpjpe_mm\n";
     for (size_t c = 0; c < checkpoints.size(); ++c) {
-      auto loaded = motionprior::model::LoadCheckpoint(checkpoints[c], body->fingerprint());
-      if (!loaded.ok()) return Fail(loaded.status());
+      auto loaded = motionprior::model::LoadCheckpoint(checkpoints[c], body.fingerprint());
+      if (!loaded.ok()) return program::Fail(kProgram, loaded.status());
       const std::string label = labels.empty() ? checkpoints[c] : labels[c];
       for (const std::string& name : diagnostic_splits) {
         auto diagnosed_split = motionprior::motion::ParseSplit(name);
-        if (!diagnosed_split.ok()) return Fail(diagnosed_split.status());
-        auto windows = motionprior::train::FixedWindows(
-            corpus->Clips(*diagnosed_split), *body, {}, diagnostic_windows, /*seed=*/777,
-            motionprior::train::ClipWeights(*corpus, *diagnosed_split, *weights));
-        if (!windows.ok()) return Fail(windows.status());
+        if (!diagnosed_split.ok()) return program::Fail(kProgram, diagnosed_split.status());
+        if (corpus.Clips(*diagnosed_split).empty()) {
+          return program::Fail(kProgram, absl::FailedPreconditionError(absl::StrCat(
+                                             corpus_path, " has no ", name, " clips: nothing to diagnose")));
+        }
+        auto windows =
+            motionprior::train::FixedWindows(corpus.Clips(*diagnosed_split), body, {}, diagnostic_windows, /*seed=*/777,
+                                             motionprior::train::ClipWeights(corpus, *diagnosed_split, *weights));
+        if (!windows.ok()) return program::Fail(kProgram, windows.status());
         fprintf(stderr, "%s: diagnosing %zu %s windows...\n", label.c_str(), windows->size(), name.c_str());
-        auto result = motionprior::train::DiagnoseReconstruction(*loaded->model, *body, *windows, diagnostic);
-        if (!result.ok()) return Fail(result.status());
+        auto result = motionprior::train::DiagnoseReconstruction(*loaded->model, body, *windows, diagnostic);
+        if (!result.ok()) return program::Fail(kProgram, result.status());
         const std::string rows = result->MarkdownRows(absl::StrCat(label, " ", name));
         fprintf(stderr, "%s", rows.c_str());
         markdown += rows;
@@ -118,8 +121,13 @@ int main(int argc, char** argv) {
     if (!markdown_path.empty()) std::ofstream(markdown_path) << markdown;
     return 0;
   }
-  const std::vector<motionprior::motion::BodyMotion> clips = corpus->Clips(*split);
-  fprintf(stderr, "%zu %s clips, %.1f min\n", clips.size(), split_name.c_str(), corpus->Minutes(*split));
+  const std::vector<motionprior::motion::BodyMotion> clips = corpus.Clips(split);
+  if (clips.empty()) {
+    // A table of NaNs would look like a result.
+    return program::Fail(kProgram, absl::FailedPreconditionError(absl::StrCat(
+                                       corpus_path, " has no ", split_name, " clips: nothing to evaluate")));
+  }
+  fprintf(stderr, "%zu %s clips, %.1f min\n", clips.size(), split_name.c_str(), corpus.Minutes(split));
 
   std::string csv = "label,seconds,windows,mpjpe_mm,root_relative_mpjpe_mm\n";
   std::string markdown = "| model | params | steps | MPJPE 3-5 s (mm) | root-relative 3-5 s (mm) |";
@@ -130,11 +138,11 @@ int main(int argc, char** argv) {
   std::vector<motionprior::render::PlotSeries> series;
   static const uint8_t kColors[][3] = {{31, 119, 180}, {214, 39, 40}, {44, 160, 44}, {255, 127, 14}, {148, 103, 189}};
   for (size_t c = 0; c < checkpoints.size(); ++c) {
-    auto loaded = motionprior::model::LoadCheckpoint(checkpoints[c], body->fingerprint());
-    if (!loaded.ok()) return Fail(loaded.status());
+    auto loaded = motionprior::model::LoadCheckpoint(checkpoints[c], body.fingerprint());
+    if (!loaded.ok()) return program::Fail(kProgram, loaded.status());
     const std::string label = labels.empty() ? checkpoints[c] : labels[c];
-    auto summary = motionprior::train::EvaluateReconstruction(*loaded->model, *body, clips, options);
-    if (!summary.ok()) return Fail(summary.status());
+    auto summary = motionprior::train::EvaluateReconstruction(*loaded->model, body, clips, options);
+    if (!summary.ok()) return program::Fail(kProgram, summary.status());
     fprintf(stderr, "%s: %s\n", label.c_str(), summary->BriefReport().c_str());
     int64_t params = 0;
     for (const auto& p : loaded->model->parameters()) params += p.numel();
@@ -162,8 +170,8 @@ int main(int argc, char** argv) {
     plot.x_label = "clip duration (s)";
     plot.y_label = "MPJPE (mm)";
     auto image = motionprior::render::LinePlot(series, plot);
-    if (!image.ok()) return Fail(image.status());
-    if (auto s = motionprior::render::WritePng(png_path, *image); !s.ok()) return Fail(s);
+    if (!image.ok()) return program::Fail(kProgram, image.status());
+    if (auto s = motionprior::render::WritePng(png_path, *image); !s.ok()) return program::Fail(kProgram, s);
   }
   return 0;
 }

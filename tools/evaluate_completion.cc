@@ -15,6 +15,7 @@
 #include <memory>
 #include <utility>
 
+#include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_join.h"
@@ -28,23 +29,16 @@
 #include "core/motion/corpus.h"
 #include "core/render/png.h"
 #include "core/util/process_setup.h"
+#include "tools/support/corpus_inputs.h"
+#include "tools/support/program.h"
 
 namespace mc = motionprior::completion;
 namespace mm = motionprior::model;
 
 namespace {
 
-int Fail(const absl::Status& status) {
-  std::fprintf(stderr, "motionprior-evaluate-completion: %s\n", status.ToString().c_str());
-  return status.code() == absl::StatusCode::kNotFound ? 3 : 2;
-}
-
-std::string LoadAverage() {
-  std::ifstream in("/proc/loadavg");
-  std::string one, five, fifteen;
-  in >> one >> five >> fifteen;
-  return in ? absl::StrCat(one, " ", five, " ", fifteen) : "unknown";
-}
+namespace program = motionprior::program;
+constexpr char kProgram[] = "motionprior-evaluate-completion";
 
 // A prior with its completer, kept alive for the methods that point to them.
 struct LoadedPrior {
@@ -149,26 +143,37 @@ int main(int argc, char** argv) {
   app.add_option("--picture-points", picture_points, "the picture's cell: points per frame")->capture_default_str();
   app.add_option("--picture-fps", picture_fps, "the picture's cell: input fps")->capture_default_str();
   app.add_option("--threads", threads, "libtorch threads")->capture_default_str();
-  CLI11_PARSE(app, argc, argv);
+  if (std::optional<int> exit = motionprior::program::ParseCommandLine(app, argc, argv)) return *exit;
   motionprior::ConfigureProcess(argc, argv, threads, motionprior::WorkerWait::kActive);
   if (!png_path.empty()) options.keep_cell = mc::ObservationCell{picture_points, picture_fps};
-  if (absl::Status s = options.Validate(); !s.ok()) return Fail(s);
-  if (absl::Status s = per_frame.Validate(); !s.ok()) return Fail(s);
-  const std::string load_before = LoadAverage();
+  if (absl::Status s = options.Validate(); !s.ok()) return program::Fail(kProgram, s);
+  if (absl::Status s = per_frame.Validate(); !s.ok()) return program::Fail(kProgram, s);
+  const std::string load_before = program::LoadAverage();
 
-  auto body = motionprior::body::BodyModel::Load(body_path);
-  if (!body.ok()) return Fail(body.status());
-  auto corpus = motionprior::motion::LoadCorpus(corpus_path);
-  if (!corpus.ok()) return Fail(corpus.status());
-  auto split = motionprior::motion::ParseSplit(split_name);
-  if (!split.ok()) return Fail(split.status());
-  auto clips = mc::SelectEvaluationClips(corpus->Clips(*split), options);
-  if (!clips.ok()) return Fail(clips.status());
+  auto inputs = motionprior::tools::LoadEvaluationInputs(body_path, corpus_path, split_name);
+  if (!inputs.ok()) return program::Fail(kProgram, inputs.status());
+  const motionprior::body::BodyModel& body = inputs->body;
+  const motionprior::motion::Corpus& corpus = inputs->corpus;
+  const motionprior::motion::Split split = inputs->split;
+  auto clips = mc::SelectEvaluationClips(corpus.Clips(split), options);
+  if (!clips.ok()) return program::Fail(kProgram, clips.status());
 
-  // Baseline (a)'s stand-in for VPoser: a Gaussian over the training split's poses.
-  auto pose_prior = mc::FitGaussianPosePrior(corpus->Clips(motionprior::motion::Split::kTrain));
-  if (!pose_prior.ok()) return Fail(pose_prior.status());
-  per_frame.pose_prior = *pose_prior;
+  // Baseline (a)'s stand-in for VPoser: a Gaussian over the training split's
+  // poses, fitted only when a method fits poses per frame.
+  const bool fits_per_frame = per_frame_start_iterations > 0 ||
+                              absl::StrContains(absl::StrCat(",", methods_text, ","), ",per_frame,") ||
+                              absl::StrContains(methods_text, "ours_from_per_frame");
+  if (fits_per_frame) {
+    auto pose_prior = mc::FitGaussianPosePrior(corpus.Clips(motionprior::motion::Split::kTrain));
+    if (!pose_prior.ok()) {
+      return program::Fail(kProgram, absl::Status(pose_prior.status().code(),
+                                                  absl::StrCat("the per-frame fit (per_frame, ours_from_per_frame, "
+                                                               "--per-frame-start) needs a pose prior fitted "
+                                                               "to the corpus's training split: ",
+                                                               pose_prior.status().message())));
+    }
+    per_frame.pose_prior = *pose_prior;
+  }
   if (per_frame_start_iterations > 0) {
     mc::PerFrameFitOptions start = mc::PerFrameStartOptions();
     start.iterations = per_frame_start_iterations;
@@ -187,7 +192,7 @@ int main(int argc, char** argv) {
   for (absl::string_view name : absl::StrSplit(methods_text, ',', absl::SkipEmpty())) {
     if (name == "per_frame") {
       per_frame_label = "(a) per-frame fit + SLERP";
-      methods.push_back(mc::PerFrameFitMethod(per_frame_label, &*body, per_frame));
+      methods.push_back(mc::PerFrameFitMethod(per_frame_label, &body, per_frame));
       continue;
     }
     const std::string* path = nullptr;
@@ -199,11 +204,13 @@ int main(int argc, char** argv) {
     const bool with_our_prior =
         name == "reconstruction_bound" || name == "ours_from_truth" || name == "ours_from_per_frame";
     if (with_our_prior) path = &prior_path, init = &init_path;
-    if (path == nullptr) return Fail(absl::InvalidArgumentError(absl::StrCat("--methods: unknown method '", name, "'")));
+    if (path == nullptr)
+      return program::Fail(kProgram,
+                           absl::InvalidArgumentError(absl::StrCat("--methods: unknown method '", name, "'")));
     auto [entry, inserted] = priors.try_emplace({*path, *init});
     if (inserted) {
       absl::StatusOr<LoadedPrior> prior = LoadPrior(*path, body_path, *init);
-      if (!prior.ok()) return Fail(prior.status());
+      if (!prior.ok()) return program::Fail(kProgram, prior.status());
       entry->second = std::move(*prior);
     }
     const LoadedPrior& loaded = entry->second;
@@ -211,9 +218,8 @@ int main(int argc, char** argv) {
     if (name == "reconstruction_bound") {
       methods.push_back(mc::PriorReconstructionBound("bound: our prior's Encode(truth) -> Decode", runtime));
     } else if (name == "ours_from_per_frame") {
-      methods.push_back(mc::LatentOptimizationFromPerFrameFitMethod("ours started at Encode(per-frame fit)", &*body,
-                                                                    per_frame, loaded.completer.get(), runtime,
-                                                                    latent));
+      methods.push_back(mc::LatentOptimizationFromPerFrameFitMethod(
+          "ours started at Encode(per-frame fit)", &body, per_frame, loaded.completer.get(), runtime, latent));
     } else if (name == "ours_from_truth") {
       methods.push_back(mc::LatentOptimizationFromTruthBound("bound: ours started at Encode(truth)",
                                                              loaded.completer.get(), runtime, latent));
@@ -222,11 +228,11 @@ int main(int argc, char** argv) {
           mc::LatentOptimizationMethod(PriorLabel(label, loaded, *init), loaded.completer.get(), runtime, latent));
     }
   }
-  if (methods.empty()) return Fail(absl::InvalidArgumentError("--methods: none given"));
+  if (methods.empty()) return program::Fail(kProgram, absl::InvalidArgumentError("--methods: none given"));
 
   const size_t cells = options.Cells().size();
   std::fprintf(stderr, "%zu windows of %g s from %s (%zu clips), %zu cells x %zu methods = %zu runs; load %s\n",
-               clips->size(), options.clip_seconds, split_name.c_str(), corpus->Clips(*split).size(), cells,
+               clips->size(), options.clip_seconds, split_name.c_str(), corpus.Clips(split).size(), cells,
                methods.size(), clips->size() * cells * methods.size(), load_before.c_str());
   const auto start = std::chrono::steady_clock::now();
   options.progress = [&](const mc::ObservationRun& run) {
@@ -236,8 +242,8 @@ int main(int argc, char** argv) {
                   run.runs_done, run.runs_total, run.clip, run.cell.Label(), run.method, run.chamfer_mm, run.seconds,
                   elapsed, eta);
   };
-  absl::StatusOr<mc::CompletionEvaluationSummary> summary = mc::EvaluateCompletion(*body, *clips, methods, options);
-  if (!summary.ok()) return Fail(summary.status());
+  absl::StatusOr<mc::CompletionEvaluationSummary> summary = mc::EvaluateCompletion(body, *clips, methods, options);
+  if (!summary.ok()) return program::Fail(kProgram, summary.status());
 
   std::string markdown = absl::StrFormat(
       "Completion on the %s split: %d windows of %g s (seed %d), points with %g mm Gaussian noise, reconstruction "
@@ -246,17 +252,19 @@ int main(int argc, char** argv) {
       "in all.\n\nWindows: %s\n\n",
       split_name, clips->size(), options.clip_seconds, options.seed, options.noise_std * 1000, options.output_fps,
       latent.max_iterations, per_frame.iterations, per_frame.heading_candidates, per_frame.pose_prior_weight,
-      per_frame.pose_prior.frames, threads, load_before, LoadAverage(), summary->seconds,
+      per_frame.pose_prior.frames, threads, load_before, program::LoadAverage(), summary->seconds,
       absl::StrJoin(summary->clip_names, ", "));
   markdown += summary->MarkdownTables(per_frame_label);
   std::printf("%s", markdown.c_str());
   if (!markdown_path.empty()) std::ofstream(markdown_path) << markdown;
   if (!csv_path.empty()) std::ofstream(csv_path) << summary->Csv();
   if (!png_path.empty()) {
-    if (!summary->kept) return Fail(absl::InvalidArgumentError("--png: the picture's cell is not among the columns"));
-    absl::StatusOr<motionprior::render::Image> image = mc::RenderCompletionFigure(*body, *summary->kept, {});
-    if (!image.ok()) return Fail(image.status());
-    if (absl::Status s = motionprior::render::WritePng(png_path, *image); !s.ok()) return Fail(s);
+    if (!summary->kept) {
+      return program::Fail(kProgram, absl::InvalidArgumentError("--png: the picture's cell is not among the columns"));
+    }
+    absl::StatusOr<motionprior::render::Image> image = mc::RenderCompletionFigure(body, *summary->kept, {});
+    if (!image.ok()) return program::Fail(kProgram, image.status());
+    if (absl::Status s = motionprior::render::WritePng(png_path, *image); !s.ok()) return program::Fail(kProgram, s);
     std::fprintf(stderr, "wrote %s (rows: cloud, truth, %s)\n", png_path.c_str(),
                  absl::StrJoin(summary->kept->methods, ", ").c_str());
   }

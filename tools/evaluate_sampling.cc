@@ -25,6 +25,7 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -44,6 +45,7 @@
 #include "core/train/realism.h"
 #include "core/util/process_setup.h"
 #include "core/util/status_macros.h"
+#include "tools/support/program.h"
 
 namespace {
 
@@ -377,17 +379,14 @@ std::string GoalsTable(const std::vector<mt::RealismSummary>& rows) {
   return out;
 }
 
-int Fail(const absl::Status& status) {
-  std::fprintf(stderr, "motionprior-evaluate-sampling: %s\n", status.ToString().c_str());
-  return status.code() == absl::StatusCode::kNotFound ? 3 : 2;
-}
+namespace program = motionprior::program;
+constexpr char kProgram[] = "motionprior-evaluate-sampling";
 
 void AddFlags(CLI::App& app, Flags& f) {
   app.add_option("--checkpoint", f.checkpoint, "motion prior checkpoint")->capture_default_str();
-  app.add_option("--body-model,--body_model", f.body_model, "body model the prior was trained with")
-      ->capture_default_str();
+  app.add_option("--body-model", f.body_model, "body model the prior was trained with")->capture_default_str();
   app.add_option("--corpus", f.corpus, "corpus (motionprior-build-corpus)")->capture_default_str();
-  app.add_option("--sequence-prior,--sequence_prior", f.sequence_prior,
+  app.add_option("--sequence-prior", f.sequence_prior,
                  "learned sequence prior checkpoint (missing: the learned rows are skipped)")
       ->capture_default_str();
   app.add_option("--count", f.count, "motions per set")->capture_default_str();
@@ -422,10 +421,11 @@ int main(int argc, char** argv) {
   CLI::App app{"Measures how real sampled motions look against real validation windows (issue 14)."};
   Flags f;
   AddFlags(app, f);
-  CLI11_PARSE(app, argc, argv);
+  if (std::optional<int> exit = motionprior::program::ParseCommandLine(app, argc, argv)) return *exit;
   motionprior::ConfigureProcess(argc, argv, f.threads, motionprior::WorkerWait::kActive);
-  if (f.count < 2 || f.reference_windows < 2)
-    return Fail(absl::InvalidArgumentError("--count and --reference-windows must be >= 2"));
+  if (f.count < 2 || f.reference_windows < 2) {
+    return program::Fail(kProgram, absl::InvalidArgumentError("--count and --reference-windows must be >= 2"));
+  }
   const auto start = std::chrono::steady_clock::now();
   const bool learned_boundaries = f.boundaries == "learned";
   std::vector<std::string> notes;
@@ -446,32 +446,33 @@ int main(int argc, char** argv) {
     runtime_options.sequence_prior.clear();
     runtime = mmodel::MotionPriorRuntime::Load(runtime_options);
   }
-  if (!runtime.ok()) return Fail(runtime.status());
+  if (!runtime.ok()) return program::Fail(kProgram, runtime.status());
   const mmodel::MotionPriorRuntime& rt = **runtime;
   for (const std::string& n : notes) Progress("note: " + n);
 
   auto corpus = mm::LoadCorpus(f.corpus);
-  if (!corpus.ok()) return Fail(corpus.status());
+  if (!corpus.ok()) return program::Fail(kProgram, corpus.status());
   if (!corpus->body_model_fingerprint.empty() && corpus->body_model_fingerprint != rt.body_model().fingerprint()) {
-    return Fail(absl::FailedPreconditionError(
-        absl::StrCat(f.corpus, " was retargeted to ", corpus->body_model, ", not to ", f.body_model)));
+    return program::Fail(
+        kProgram, absl::FailedPreconditionError(
+                      absl::StrCat(f.corpus, " was retargeted to ", corpus->body_model, ", not to ", f.body_model)));
   }
   Progress(absl::StrFormat("cutting %d + %d validation and %d training windows of %g s...", f.count,
                            f.reference_windows, f.reference_windows, f.duration));
   const auto validation = corpus->Clips(mm::Split::kValidation);
   auto real_windows = RegularWindows(validation, rt.body_model(), f.count, f.seed + 1, f.duration, f.fps);
-  if (!real_windows.ok()) return Fail(real_windows.status());
+  if (!real_windows.ok()) return program::Fail(kProgram, real_windows.status());
   auto b_windows = RegularWindows(validation, rt.body_model(), f.reference_windows, f.seed, f.duration, f.fps);
-  if (!b_windows.ok()) return Fail(b_windows.status());
+  if (!b_windows.ok()) return program::Fail(kProgram, b_windows.status());
   auto a_windows =
       RegularWindows(corpus->Clips(mm::Split::kTrain), rt.body_model(), f.reference_windows, f.seed, f.duration, f.fps);
-  if (!a_windows.ok()) return Fail(a_windows.status());
+  if (!a_windows.ok()) return program::Fail(kProgram, a_windows.status());
 
   Progress("encoding the windows...");
   auto real_latents = EncodeAll(rt, *real_windows);
-  if (!real_latents.ok()) return Fail(real_latents.status());
+  if (!real_latents.ok()) return program::Fail(kProgram, real_latents.status());
   auto b_latents = EncodeAll(rt, *b_windows);
-  if (!b_latents.ok()) return Fail(b_latents.status());
+  if (!b_latents.ok()) return program::Fail(kProgram, b_latents.status());
   const EvaluatedSet reference_b = RealSet(rt, "validation reference", *b_windows, *b_latents, learned_boundaries);
   const std::vector<at::Tensor> reference_a = WindowJoints(rt, *a_windows);
 
@@ -479,17 +480,17 @@ int main(int argc, char** argv) {
   options.fps = f.fps;
   options.mu_frechet.components = f.mu_components;
   auto floor = mt::EstimateFloorHeight(reference_b.metrics.joints, options);
-  if (!floor.ok()) return Fail(floor.status());
+  if (!floor.ok()) return program::Fail(kProgram, floor.status());
   options.floor_height = *floor;
   auto reference = mt::PrepareRealismReference(reference_b.metrics.joints, reference_b.metrics.mu, reference_a,
                                                reference_b.metrics.joints, options);
-  if (!reference.ok()) return Fail(reference.status());
+  if (!reference.ok()) return program::Fail(kProgram, reference.status());
 
   std::vector<EvaluatedSet> sets;
   sets.push_back(RealSet(rt, "real", *real_windows, *real_latents, learned_boundaries));
   Progress("decoding the reconstructions...");
   auto reconstruction = DecodedSet(rt, "reconstruction", *real_latents, f.fps, learned_boundaries);
-  if (!reconstruction.ok()) return Fail(reconstruction.status());
+  if (!reconstruction.ok()) return program::Fail(kProgram, reconstruction.status());
   sets.push_back(*std::move(reconstruction));
   for (mmodel::SamplePrior prior : {mmodel::SamplePrior::kGaussian, mmodel::SamplePrior::kLearned}) {
     if (prior == mmodel::SamplePrior::kLearned && !rt.has_sequence_prior()) continue;
@@ -504,7 +505,7 @@ int main(int argc, char** argv) {
         continue;
       }
       auto set = DecodedSet(rt, label, *latents, f.fps, learned_boundaries);
-      if (!set.ok()) return Fail(set.status());
+      if (!set.ok()) return program::Fail(kProgram, set.status());
       sets.push_back(*std::move(set));
     }
   }
@@ -512,7 +513,7 @@ int main(int argc, char** argv) {
   std::vector<mt::RealismSummary> rows;
   for (const EvaluatedSet& set : sets) {
     auto summary = mt::EvaluateRealism(set.metrics, *reference, options);
-    if (!summary.ok()) return Fail(summary.status());
+    if (!summary.ok()) return program::Fail(kProgram, summary.status());
     Progress(summary->BriefReport());
     rows.push_back(*std::move(summary));
   }
@@ -546,8 +547,12 @@ int main(int argc, char** argv) {
   const std::string strips = (std::filesystem::path(f.images) / "sampling_film_strips.png").string();
   const std::string plots = (std::filesystem::path(f.images) / "sampling_trajectories.png").string();
   const std::vector<size_t> shown = MostActive(sets.front(), 2);
-  if (absl::Status s = WriteFilmStrips(strips, sets, shown, rt.body_model(), f.strip_frames); !s.ok()) return Fail(s);
-  if (absl::Status s = WriteTrajectoryPlots(plots, sets, shown.front(), f.fps); !s.ok()) return Fail(s);
+  if (absl::Status s = WriteFilmStrips(strips, sets, shown, rt.body_model(), f.strip_frames); !s.ok()) {
+    return program::Fail(kProgram, s);
+  }
+  if (absl::Status s = WriteTrajectoryPlots(plots, sets, shown.front(), f.fps); !s.ok()) {
+    return program::Fail(kProgram, s);
+  }
   std::vector<std::string> order;
   for (const auto& s : sets) order.push_back(s.metrics.label);
   absl::StrAppend(&markdown, "\nPictures: ", strips, " (motions ", absl::StrJoin(shown, " and "),

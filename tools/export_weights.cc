@@ -11,46 +11,46 @@
 #include <CLI/CLI.hpp>
 #include <cstdio>
 #include <filesystem>
+#include <optional>
 #include <string>
 
+#include "absl/strings/str_cat.h"
 #include "core/model/checkpoint.h"
+#include "tools/support/program.h"
+
+namespace program = motionprior::program;
+constexpr char kProgram[] = "motionprior-export-weights";
 
 int main(int argc, char** argv) {
   namespace model = motionprior::model;
   CLI::App app{"Writes a checkpoint's weights, architecture and metadata without its optimizer state."};
   std::string input, output, version, notes;
   double validation_mm = -1;
-  app.add_option("input", input, "checkpoint to read (e.g. runs/v9/last.ckpt)")->required()->check(CLI::ExistingFile);
+  app.add_option("input", input, "checkpoint to read (e.g. runs/v9/last.ckpt)")->required();
   app.add_option("output", output, "checkpoint to write (e.g. models/prior.ckpt)")->required();
   app.add_option("--model-version", version, "replace the model version string");
   app.add_option("--notes", notes, "replace the notes");
   app.add_option("--validation-mpjpe-mm", validation_mm,
                  "replace the validation MPJPE (a trainer's last.ckpt has none unless its last step was evaluated)")
       ->check(CLI::Range(0.0, 1e4));
-  CLI11_PARSE(app, argc, argv);
+  if (std::optional<int> exit = program::ParseCommandLine(app, argc, argv)) return *exit;
   if (std::filesystem::exists(output) && std::filesystem::equivalent(input, output)) {
-    std::fprintf(stderr, "motionprior-export-weights: input and output are the same file\n");
-    return 2;
+    return program::Fail(kProgram, absl::InvalidArgumentError("input and output are the same file"));
   }
 
   absl::StatusOr<model::LoadedCheckpoint> loaded = model::LoadCheckpoint(input);
-  if (!loaded.ok()) {
-    std::fprintf(stderr, "motionprior-export-weights: %s\n", std::string(loaded.status().message()).c_str());
-    return 2;
-  }
+  if (!loaded.ok()) return program::Fail(kProgram, loaded.status());
   model::CheckpointMetadata metadata = loaded->metadata;
   if (!version.empty()) metadata.model_version = version;
   if (!notes.empty()) metadata.notes = notes;
   if (validation_mm >= 0) metadata.validation_mpjpe_mm = validation_mm;
   if (absl::Status saved = model::SaveCheckpoint(output, loaded->model, metadata); !saved.ok()) {
-    std::fprintf(stderr, "motionprior-export-weights: %s\n", std::string(saved.message()).c_str());
-    return 1;
+    return program::Fail(kProgram, saved);
   }
   absl::StatusOr<model::LoadedCheckpoint> check = model::LoadCheckpoint(output, metadata.body_model_fingerprint);
   if (!check.ok()) {
-    std::fprintf(stderr, "motionprior-export-weights: the written file does not load: %s\n",
-                 std::string(check.status().message()).c_str());
-    return 1;
+    return program::Fail(
+        kProgram, absl::InternalError(absl::StrCat("the written file does not load: ", check.status().message())));
   }
   std::printf("%s: %s, step %lld, validation %.1f mm; %.1f MB -> %.1f MB\n", output.c_str(),
               metadata.model_version.c_str(), static_cast<long long>(metadata.step), metadata.validation_mpjpe_mm,

@@ -2,7 +2,7 @@
 // skeleton / OBJ frames, with the retargeting quality report.
 //
 //   motionprior-import ../shared/data/mocap/cmu_mb/02_01.bvh.gz --rig cmu_mb
-//       --npz out/02_01.npz --bvh out/02_01_smpl.bvh --obj_dir out/02_01_obj --every_nth 10
+//       --npz out/02_01.npz --bvh out/02_01_smpl.bvh --obj-dir out/02_01_obj --every-nth 10
 #include <CLI/CLI.hpp>
 #include <cstdio>
 
@@ -14,6 +14,7 @@
 #include "core/motion/resample.h"
 #include "core/render/png.h"
 #include "core/render/rasterizer.h"
+#include "tools/support/program.h"
 
 namespace mm = motionprior::motion;
 
@@ -56,10 +57,8 @@ absl::Status WriteFilmStrip(const std::string& path, const mm::BodyMotion& motio
   return render::WritePng(path, strip);
 }
 
-int Fail(const absl::Status& status) {
-  std::fprintf(stderr, "motionprior-import: %s\n", std::string(status.message()).c_str());
-  return 1;
-}
+namespace program = motionprior::program;
+constexpr char kProgram[] = "motionprior-import";
 
 }  // namespace
 
@@ -79,32 +78,32 @@ int main(int argc, char** argv) {
   app.add_option("--fps", request.fps, "true frame rate, overriding the file's header");
   app.add_option("--trim", retarget.trim_start_frames, "frames to drop at the start (-1: the joint map's value)");
   app.add_option("--model", model_path, "body model .npz");
-  app.add_option("--joint_maps", joint_maps, "folder of <rig>.json joint maps");
-  app.add_option("--resample_fps", resample_fps, "resample the result to this rate (0: keep)");
+  app.add_option("--joint-maps", joint_maps, "folder of <rig>.json joint maps");
+  app.add_option("--resample-fps", resample_fps, "resample the result to this rate (0: keep)");
   app.add_option("--npz", npz_out, "write the BodyMotion here (.npz)");
   app.add_option("--bvh", bvh_out, "write the motion as BVH in the body skeleton");
-  app.add_option("--bvh_scale", bvh_scale, "BVH length unit per metre (100: centimetres)");
-  app.add_option("--obj_dir", obj_dir, "write a mesh (OBJ) per frame into this folder");
-  app.add_option("--every_nth", every_nth, "with --obj_dir: every n-th frame");
+  app.add_option("--bvh-scale", bvh_scale, "BVH length unit per metre (100: centimetres)");
+  app.add_option("--obj-dir", obj_dir, "write a mesh (OBJ) per frame into this folder");
+  app.add_option("--every-nth", every_nth, "with --obj-dir: every n-th frame");
   app.add_option("--png", png_out, "render a strip of 6 frames (front and side) to this PNG");
-  app.add_flag("--no_fit_betas", no_fit_betas, "keep beta = 0");
-  app.add_flag("--per_bone", per_bone, "print the error of every bone");
-  CLI11_PARSE(app, argc, argv);
+  app.add_flag("--no-fit-betas", no_fit_betas, "keep beta = 0");
+  app.add_flag("--per-bone", per_bone, "print the error of every bone");
+  if (std::optional<int> exit = motionprior::program::ParseCommandLine(app, argc, argv)) return *exit;
   retarget.fit_betas = !no_fit_betas;
   auto parsed_format = mm::ParseMotionFormat(format);
-  if (!parsed_format.ok()) return Fail(parsed_format.status());
+  if (!parsed_format.ok()) return program::Fail(kProgram, parsed_format.status());
   request.format = *parsed_format;
 
   auto model = motionprior::body::BodyModel::Load(model_path);
-  if (!model.ok()) return Fail(model.status());
+  if (!model.ok()) return program::Fail(kProgram, model.status());
   auto target = mm::RetargetTarget::FromBodyModel(*model);
-  if (!target.ok()) return Fail(target.status());
+  if (!target.ok()) return program::Fail(kProgram, target.status());
   auto maps = mm::JointMapLibrary::Load(joint_maps);
-  if (!maps.ok()) return Fail(maps.status());
+  if (!maps.ok()) return program::Fail(kProgram, maps.status());
   mm::ClipImporter importer(&*maps, &*target, retarget);
   mm::RetargetSummary summary;
   auto motion = importer.Import(request, &summary);
-  if (!motion.ok()) return Fail(motion.status());
+  if (!motion.ok()) return program::Fail(kProgram, motion.status());
   std::printf("%s\n", summary.BriefReport().c_str());
   if (per_bone) {
     for (const mm::BoneError& b : summary.bones) {
@@ -114,28 +113,30 @@ int main(int argc, char** argv) {
   }
   if (resample_fps > 0) {
     auto resampled = mm::ResampleToFps(*motion, resample_fps);
-    if (!resampled.ok()) return Fail(resampled.status());
+    if (!resampled.ok()) return program::Fail(kProgram, resampled.status());
     motion = std::move(resampled);
   }
   if (!npz_out.empty()) {
-    if (absl::Status s = mm::WriteBodyMotionNpz(npz_out, *motion); !s.ok()) return Fail(s);
+    if (absl::Status s = mm::WriteBodyMotionNpz(npz_out, *motion); !s.ok()) return program::Fail(kProgram, s);
     std::printf("wrote %s (%lld frames)\n", npz_out.c_str(), static_cast<long long>(motion->num_frames()));
   }
   if (!bvh_out.empty()) {
     mm::BvhExportOptions options;
     options.unit_scale = bvh_scale;
-    if (absl::Status s = mm::WriteBodyMotionBvh(bvh_out, *motion, *model, options); !s.ok()) return Fail(s);
+    if (absl::Status s = mm::WriteBodyMotionBvh(bvh_out, *motion, *model, options); !s.ok()) {
+      return program::Fail(kProgram, s);
+    }
     std::printf("wrote %s\n", bvh_out.c_str());
   }
   if (!obj_dir.empty()) {
     mm::MeshSequenceOptions options;
     options.every_nth = every_nth;
     auto written = mm::WriteMeshSequence(obj_dir, *motion, *model, options);
-    if (!written.ok()) return Fail(written.status());
+    if (!written.ok()) return program::Fail(kProgram, written.status());
     std::printf("wrote %lld meshes to %s\n", static_cast<long long>(*written), obj_dir.c_str());
   }
   if (!png_out.empty()) {
-    if (absl::Status s = WriteFilmStrip(png_out, *motion, *model, 6); !s.ok()) return Fail(s);
+    if (absl::Status s = WriteFilmStrip(png_out, *motion, *model, 6); !s.ok()) return program::Fail(kProgram, s);
     std::printf("wrote %s\n", png_out.c_str());
   }
   return 0;

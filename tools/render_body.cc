@@ -5,12 +5,12 @@
 //   motionprior-render-body --model models/open_body.npz --view front --out body.png
 //   motionprior-render-body --betas=-2 --betas=0 --betas=2 --out betas.png
 //   motionprior-render-body --pose large --mark-flipped --out pose.png
+#include <CLI/CLI.hpp>
 #include <algorithm>
 #include <cstdio>
+#include <optional>
 #include <string>
 #include <vector>
-
-#include <CLI/CLI.hpp>
 
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_split.h"
@@ -18,13 +18,12 @@
 #include "core/body/makehuman/pose_check.h"
 #include "core/render/png.h"
 #include "core/render/rasterizer.h"
+#include "tools/support/program.h"
 
 namespace {
 
-int Fail(const absl::Status& status) {
-  std::fprintf(stderr, "error: %s\n", std::string(status.message()).c_str());
-  return 1;
-}
+namespace program = motionprior::program;
+constexpr char kProgram[] = "motionprior-render-body";
 
 }  // namespace
 
@@ -47,15 +46,17 @@ int main(int argc, char** argv) {
   app.add_flag("--mark-flipped", mark_flipped, "colour flipped triangles red and print how many");
   app.add_option("--joint-radius", joint_radius, "metres: flips closer than this to a bent joint count as at the joint")
       ->capture_default_str();
-  CLI11_PARSE(app, argc, argv);
+  if (std::optional<int> exit = motionprior::program::ParseCommandLine(app, argc, argv)) return *exit;
   if (view != "front" && view != "side" && view != "back" && view != "below") {
-    return Fail(absl::InvalidArgumentError("--view must be front, side, back or below"));
+    return program::Fail(kProgram, absl::InvalidArgumentError("--view must be front, side, back or below"));
   }
-  if (pose != "tpose" && pose != "large") return Fail(absl::InvalidArgumentError("--pose must be tpose or large"));
+  if (pose != "tpose" && pose != "large") {
+    return program::Fail(kProgram, absl::InvalidArgumentError("--pose must be tpose or large"));
+  }
   if (betas_list.empty()) betas_list.push_back("");
 
   absl::StatusOr<motionprior::body::BodyModel> model = motionprior::body::BodyModel::Load(model_path);
-  if (!model.ok()) return Fail(model.status());
+  if (!model.ok()) return program::Fail(kProgram, model.status());
   render::Camera camera = view == "front" ? render::FrontCamera() : render::SideCamera();
   if (view == "back") camera = render::Camera{{-1, 0, 0}, {0, 1, 0}, {0, 0, 1}};
   if (view == "below") camera = render::Camera{{1, 0, 0}, {0, 0, 1}, {0, 1, 0}};
@@ -71,15 +72,17 @@ int main(int argc, char** argv) {
     std::vector<double> betas;
     for (absl::string_view part : absl::StrSplit(text, ',', absl::SkipEmpty())) {
       double b = 0;
-      if (!absl::SimpleAtod(part, &b)) return Fail(absl::InvalidArgumentError("--betas: not a number list: " + text));
+      if (!absl::SimpleAtod(part, &b)) {
+        return program::Fail(kProgram, absl::InvalidArgumentError("--betas: not a number list: " + text));
+      }
       betas.push_back(b);
     }
     absl::StatusOr<mh::PosedVertices> posed = mh::PoseModel(*model, betas, rotations);
-    if (!posed.ok()) return Fail(posed.status());
+    if (!posed.ok()) return program::Fail(kProgram, posed.status());
     std::vector<char> flipped(posed->faces.size() / 3, 0);
     if (mark_flipped) {
       absl::StatusOr<mh::FlipReport> report = mh::CountFlippedTriangles(*model, betas, rotations, joint_radius);
-      if (!report.ok()) return Fail(report.status());
+      if (!report.ok()) return program::Fail(kProgram, report.status());
       std::printf("betas [%s]: %s\n", text.c_str(), report->BriefReport().c_str());
       flipped = report->face_flipped;
     }
@@ -101,8 +104,8 @@ int main(int argc, char** argv) {
   }
   options.width *= static_cast<int>(betas_list.size());
   absl::StatusOr<render::Image> image = render::RenderMesh(vertices, faces, camera, options, colours);
-  if (!image.ok()) return Fail(image.status());
-  if (absl::Status s = render::WritePng(out, *image); !s.ok()) return Fail(s);
+  if (!image.ok()) return program::Fail(kProgram, image.status());
+  if (absl::Status s = render::WritePng(out, *image); !s.ok()) return program::Fail(kProgram, s);
   std::printf("wrote %s (%dx%d)\n", out.c_str(), image->width, image->height);
   return 0;
 }

@@ -10,30 +10,30 @@
 //   motionprior-sample-clouds --corpus build/corpus_v2.npz --clip hdm05/amc/HDM_mm_01-01_01_120 -o clouds.npz
 //
 // Exit codes: 0 success, 2 bad input, 3 file or clip not found.
+#include <torch/torch.h>
+
 #include <CLI/CLI.hpp>
 #include <cstdio>
+#include <optional>
 #include <string>
 #include <vector>
 
-#include <torch/torch.h>
-
 #include "absl/strings/str_cat.h"
-#include "client/cli/point_cloud_files.h"
 #include "core/body/body_model.h"
 #include "core/completion/completion_evaluation.h"
+#include "core/io/point_cloud_files.h"
 #include "core/motion/body_motion_io.h"
 #include "core/motion/corpus.h"
 #include "core/motion/resample.h"
+#include "tools/support/program.h"
 
 namespace mc = motionprior::completion;
 namespace mm = motionprior::motion;
 
 namespace {
 
-int Fail(const absl::Status& status) {
-  std::fprintf(stderr, "motionprior-sample-clouds: %s\n", status.ToString().c_str());
-  return status.code() == absl::StatusCode::kNotFound ? 3 : 2;
-}
+namespace program = motionprior::program;
+constexpr char kProgram[] = "motionprior-sample-clouds";
 
 absl::StatusOr<mm::BodyMotion> LoadMotion(const std::string& path, const std::string& corpus_path,
                                           const std::string& clip) {
@@ -85,27 +85,29 @@ int main(int argc, char** argv) {
   app.add_option("--duration", duration, "seconds of motion (0: to the end)")->capture_default_str();
   app.add_option("--seed", seed, "point sampling seed")->capture_default_str();
   app.add_option("-o,--output", output, "clouds .npz (points [F, P, 3], timestamps [F])")->required();
-  CLI11_PARSE(app, argc, argv);
-  if (!(cell.input_fps > 0)) return Fail(absl::InvalidArgumentError("--fps: must be positive"));
-  if (cell.points_per_frame < 1) return Fail(absl::InvalidArgumentError("--points: must be >= 1"));
-  if (!(noise >= 0)) return Fail(absl::InvalidArgumentError("--noise: must be >= 0"));
-  if (!(start >= 0) || !(duration >= 0)) return Fail(absl::InvalidArgumentError("--start, --duration: must be >= 0"));
+  if (std::optional<int> exit = motionprior::program::ParseCommandLine(app, argc, argv)) return *exit;
+  if (!(cell.input_fps > 0)) return program::Fail(kProgram, absl::InvalidArgumentError("--fps: must be positive"));
+  if (cell.points_per_frame < 1) return program::Fail(kProgram, absl::InvalidArgumentError("--points: must be >= 1"));
+  if (!(noise >= 0)) return program::Fail(kProgram, absl::InvalidArgumentError("--noise: must be >= 0"));
+  if (!(start >= 0) || !(duration >= 0)) {
+    return program::Fail(kProgram, absl::InvalidArgumentError("--start, --duration: must be >= 0"));
+  }
 
   absl::StatusOr<mm::BodyMotion> motion = LoadMotion(input, corpus, clip);
-  if (!motion.ok()) return Fail(motion.status());
+  if (!motion.ok()) return program::Fail(kProgram, motion.status());
   absl::StatusOr<motionprior::body::BodyModel> body = motionprior::body::BodyModel::Load(model_path);
-  if (!body.ok()) return Fail(body.status());
+  if (!body.ok()) return program::Fail(kProgram, body.status());
   absl::StatusOr<mm::BodyMotion> window = Window(*motion, start, duration);
-  if (!window.ok()) return Fail(window.status());
+  if (!window.ok()) return program::Fail(kProgram, window.status());
   absl::StatusOr<mc::PointCloudSequence> clouds = mc::SampleObservations(*body, *window, cell, noise, seed);
-  if (!clouds.ok()) return Fail(clouds.status());
+  if (!clouds.ok()) return program::Fail(kProgram, clouds.status());
 
-  std::vector<motionprior::client::PointCloudFrame> frames;
+  std::vector<motionprior::io::PointCloudFrame> frames;
   for (size_t f = 0; f < clouds->points.size(); ++f) {
     const at::Tensor p = clouds->points[f].to(at::kFloat).contiguous();
     frames.push_back({clouds->timestamps[f], std::vector<float>(p.data_ptr<float>(), p.data_ptr<float>() + p.numel())});
   }
-  if (absl::Status s = motionprior::cli::WritePointCloudsNpz(output, frames); !s.ok()) return Fail(s);
+  if (absl::Status s = motionprior::io::WritePointCloudsNpz(output, frames); !s.ok()) return program::Fail(kProgram, s);
   std::printf("%s: %zu clouds of %lld points (%.2f s at %g fps, noise %g m) -> %s\n", motion->name.c_str(),
               frames.size(), static_cast<long long>(cell.points_per_frame), window->duration(), cell.input_fps, noise,
               output.c_str());

@@ -10,19 +10,25 @@
 #include <atomic>
 #include <csignal>
 #include <map>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "core/body/body_model.h"
-#include "core/motion/corpus.h"
 #include "core/model/device.h"
+#include "core/motion/corpus.h"
 #include "core/train/trainer.h"
 #include "core/util/process_setup.h"
+#include "tools/support/corpus_inputs.h"
+#include "tools/support/program.h"
 
 namespace {
 std::atomic<bool> g_stop{false};
 void OnSignal(int) { g_stop = true; }
 }  // namespace
+
+namespace program = motionprior::program;
+constexpr char kProgram[] = "motionprior-train";
 
 int main(int argc, char** argv) {
   CLI::App app{"Trains the sequence-of-latent-primitives motion prior."};
@@ -98,51 +104,32 @@ int main(int argc, char** argv) {
                "ablation: query tokens without their segment centre (checkpoints before issue 13)");
   app.add_option("--time-cycles", model.time_max_cycles, "highest frequency of the frames' time encoding, cycles "
                  "per clip")->capture_default_str();
-  CLI11_PARSE(app, argc, argv);
+  if (std::optional<int> exit = program::ParseCommandLine(app, argc, argv)) return *exit;
   auto parsed_weights = motionprior::train::ParseDatasetWeights(dataset_weights);
-  if (!parsed_weights.ok()) {
-    fprintf(stderr, "motionprior-train: --dataset-weight: %s\n", std::string(parsed_weights.status().message()).c_str());
-    return 2;
-  }
+  if (!parsed_weights.ok()) return program::Fail(kProgram, parsed_weights.status());
   options.dataset_weights = *parsed_weights;
   motionprior::ConfigureProcess(argc, argv, threads, motionprior::WorkerWait::kActive);
   // Before minutes of corpus loading: a device this build or machine lacks is refused at once.
-  if (auto device = motionprior::model::ParseDevice(options.device); !device.ok()) {
-    fprintf(stderr, "motionprior-train: --device: %s\n", std::string(device.status().message()).c_str());
-    return 2;
-  } else {
-    fprintf(stderr, "training on %s\n", device->str().c_str());
-  }
+  auto device = motionprior::model::ParseDevice(options.device);
+  if (!device.ok()) return program::Fail(kProgram, device.status());
+  fprintf(stderr, "training on %s\n", device->str().c_str());
   options.max_seconds = max_minutes * 60.0;
   std::signal(SIGINT, OnSignal);
   std::signal(SIGTERM, OnSignal);
   options.should_stop = [] { return g_stop.load(); };
 
-  auto body = motionprior::body::BodyModel::Load(body_path);
-  if (!body.ok()) {
-    fprintf(stderr, "motionprior-train: %s\n", body.status().ToString().c_str());
-    return 3;
-  }
-  auto corpus = motionprior::motion::LoadCorpus(corpus_path);
-  if (!corpus.ok()) {
-    fprintf(stderr, "motionprior-train: %s\n", corpus.status().ToString().c_str());
-    return 3;
-  }
-  if (!corpus->body_model_fingerprint.empty() && corpus->body_model_fingerprint != body->fingerprint()) {
-    fprintf(stderr, "motionprior-train: %s was retargeted to body model %s, not %s\n", corpus_path.c_str(),
-            corpus->body_model.c_str(), body_path.c_str());
-    return 2;
-  }
-  options.notes = "corpus " + corpus_path + "; train " + std::to_string(corpus->Minutes(motionprior::motion::Split::kTrain)) +
-                  " min; validation " + std::to_string(corpus->Minutes(motionprior::motion::Split::kValidation)) + " min";
+  auto inputs = motionprior::tools::LoadBodyAndCorpus(body_path, corpus_path);
+  if (!inputs.ok()) return program::Fail(kProgram, inputs.status());
+  const motionprior::body::BodyModel& body = inputs->body;
+  const motionprior::motion::Corpus& corpus = inputs->corpus;
+  options.notes = "corpus " + corpus_path + "; train " +
+                  std::to_string(corpus.Minutes(motionprior::motion::Split::kTrain)) + " min; validation " +
+                  std::to_string(corpus.Minutes(motionprior::motion::Split::kValidation)) + " min";
   fprintf(stderr, "corpus: %.1f min train, %.1f min validation; model %s\n",
-          corpus->Minutes(motionprior::motion::Split::kTrain), corpus->Minutes(motionprior::motion::Split::kValidation),
+          corpus.Minutes(motionprior::motion::Split::kTrain), corpus.Minutes(motionprior::motion::Split::kValidation),
           model.ToJson().c_str());
-  auto summary = motionprior::train::Train(options, model, *corpus, *body);
-  if (!summary.ok()) {
-    fprintf(stderr, "motionprior-train: %s\n", summary.status().ToString().c_str());
-    return 1;
-  }
+  auto summary = motionprior::train::Train(options, model, corpus, body);
+  if (!summary.ok()) return program::Fail(kProgram, summary.status());
   fprintf(stderr, "%s\n", summary->BriefReport().c_str());
   return 0;
 }

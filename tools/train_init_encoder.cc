@@ -14,11 +14,16 @@
 #include "core/completion/init_encoder_trainer.h"
 #include "core/motion/corpus.h"
 #include "core/util/process_setup.h"
+#include "tools/support/corpus_inputs.h"
+#include "tools/support/program.h"
 
 namespace {
 std::atomic<bool> g_stop{false};
 void OnSignal(int) { g_stop = true; }
 }  // namespace
+
+namespace program = motionprior::program;
+constexpr char kProgram[] = "motionprior-train-init-encoder";
 
 int main(int argc, char** argv) {
   CLI::App app{"Trains the completion's initialization encoder for a trained motion prior."};
@@ -53,26 +58,20 @@ int main(int argc, char** argv) {
   app.add_option("--point-width", encoder.point_width, "PointNet hidden width")->capture_default_str();
   app.add_option("--points-per-frame", encoder.points_per_frame, "points per frame the PointNet sees")
       ->capture_default_str();
-  CLI11_PARSE(app, argc, argv);
+  if (std::optional<int> exit = program::ParseCommandLine(app, argc, argv)) return *exit;
   motionprior::ConfigureProcess(argc, argv, threads, motionprior::WorkerWait::kActive);
   std::signal(SIGINT, OnSignal);
   std::signal(SIGTERM, OnSignal);
   options.should_stop = [] { return g_stop.load(); };
 
   auto prior = motionprior::model::MotionPriorRuntime::Load({.checkpoint = prior_path, .body_model = body_path});
-  if (!prior.ok()) {
-    fprintf(stderr, "motionprior-train-init-encoder: %s\n", prior.status().ToString().c_str());
-    return 3;
-  }
+  if (!prior.ok()) return program::Fail(kProgram, prior.status());
   auto corpus = motionprior::motion::LoadCorpus(corpus_path);
-  if (!corpus.ok()) {
-    fprintf(stderr, "motionprior-train-init-encoder: %s\n", corpus.status().ToString().c_str());
-    return 3;
-  }
-  if (!corpus->body_model_fingerprint.empty() && corpus->body_model_fingerprint != (*prior)->body_model().fingerprint()) {
-    fprintf(stderr, "motionprior-train-init-encoder: %s was retargeted to %s, not the prior's body model\n",
-            corpus_path.c_str(), corpus->body_model.c_str());
-    return 2;
+  if (!corpus.ok()) return program::Fail(kProgram, corpus.status());
+  if (absl::Status s =
+          motionprior::tools::CheckCorpusBodyModel(*corpus, corpus_path, (*prior)->body_model(), body_path);
+      !s.ok()) {
+    return program::Fail(kProgram, s);
   }
   fprintf(stderr, "prior %s (step %ld); corpus %.1f min train, %.1f min validation\n",
           (*prior)->metadata().model_version.c_str(), static_cast<long>((*prior)->metadata().step),
@@ -80,10 +79,7 @@ int main(int argc, char** argv) {
   auto summary = motionprior::completion::TrainInitEncoder(
       **prior, corpus->Clips(motionprior::motion::Split::kTrain),
       corpus->Clips(motionprior::motion::Split::kValidation), encoder, options);
-  if (!summary.ok()) {
-    fprintf(stderr, "motionprior-train-init-encoder: %s\n", summary.status().ToString().c_str());
-    return 1;
-  }
+  if (!summary.ok()) return program::Fail(kProgram, summary.status());
   fprintf(stderr, "steps %ld-%ld in %.0f s; best validation MPJPE of the initialization %.1f mm\n",
           static_cast<long>(summary->first_step), static_cast<long>(summary->last_step), summary->seconds,
           summary->best_validation_mpjpe_mm);

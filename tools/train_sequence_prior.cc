@@ -9,6 +9,7 @@
 #include <CLI/CLI.hpp>
 #include <atomic>
 #include <csignal>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -19,15 +20,15 @@
 #include "core/train/sequence_prior_trainer.h"
 #include "core/train/trainer.h"
 #include "core/util/process_setup.h"
+#include "tools/support/corpus_inputs.h"
+#include "tools/support/program.h"
 
 namespace {
 std::atomic<bool> g_stop{false};
 void OnSignal(int) { g_stop = true; }
 
-int Fail(const char* what, const absl::Status& status) {
-  fprintf(stderr, "motionprior-train-sequence-prior: %s: %s\n", what, status.ToString().c_str());
-  return status.code() == absl::StatusCode::kInvalidArgument ? 2 : 1;
-}
+namespace program = motionprior::program;
+constexpr char kProgram[] = "motionprior-train-sequence-prior";
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -71,9 +72,9 @@ int main(int argc, char** argv) {
   app.add_option("--ff", model.feedforward_dim, "feed-forward size")->capture_default_str();
   app.add_option("--dropout", model.dropout, "transformer dropout")->capture_default_str();
   app.add_option("--components", model.num_components, "mixture components per primitive")->capture_default_str();
-  CLI11_PARSE(app, argc, argv);
+  if (std::optional<int> exit = program::ParseCommandLine(app, argc, argv)) return *exit;
   auto weights = motionprior::train::ParseDatasetWeights(dataset_weights);
-  if (!weights.ok()) return Fail("--dataset-weight", weights.status());
+  if (!weights.ok()) return program::Fail(kProgram, weights.status());
   options.dataset_weights = *weights;
   options.max_seconds = max_minutes * 60.0;
   motionprior::ConfigureProcess(argc, argv, threads, motionprior::WorkerWait::kActive);
@@ -81,24 +82,19 @@ int main(int argc, char** argv) {
   std::signal(SIGTERM, OnSignal);
   options.should_stop = [] { return g_stop.load(); };
 
-  auto body = motionprior::body::BodyModel::Load(body_path);
-  if (!body.ok()) return Fail(body_path.c_str(), body.status());
-  auto prior = motionprior::model::LoadCheckpoint(prior_path, body->fingerprint());
-  if (!prior.ok()) return Fail(prior_path.c_str(), prior.status());
-  auto corpus = motionprior::motion::LoadCorpus(corpus_path);
-  if (!corpus.ok()) return Fail(corpus_path.c_str(), corpus.status());
-  if (!corpus->body_model_fingerprint.empty() && corpus->body_model_fingerprint != body->fingerprint()) {
-    fprintf(stderr, "motionprior-train-sequence-prior: %s was retargeted to body model %s, not %s\n",
-            corpus_path.c_str(), corpus->body_model.c_str(), body_path.c_str());
-    return 2;
-  }
+  auto inputs = motionprior::tools::LoadBodyAndCorpus(body_path, corpus_path);
+  if (!inputs.ok()) return program::Fail(kProgram, inputs.status());
+  const motionprior::body::BodyModel& body = inputs->body;
+  const motionprior::motion::Corpus& corpus = inputs->corpus;
+  auto prior = motionprior::model::LoadCheckpoint(prior_path, body.fingerprint());
+  if (!prior.ok()) return program::Fail(kProgram, prior.status());
   options.notes = "corpus " + corpus_path + "; prior " + prior_path;
   fprintf(stderr, "motion prior %s (step %ld); %ld training and %ld validation windows of %.1f-%.1f s\n",
           prior->metadata.model_version.c_str(), static_cast<long>(prior->metadata.step),
           static_cast<long>(options.train_windows), static_cast<long>(options.validation_windows),
           options.windows.min_seconds, options.windows.max_seconds);
-  auto summary = motionprior::train::TrainSequencePrior(options, model, *prior, *corpus, *body);
-  if (!summary.ok()) return Fail("training", summary.status());
+  auto summary = motionprior::train::TrainSequencePrior(options, model, *prior, corpus, body);
+  if (!summary.ok()) return program::Fail(kProgram, summary.status());
   fprintf(stderr, "%s\n", summary->BriefReport().c_str());
   return 0;
 }

@@ -1,9 +1,5 @@
 #include "client/cli/job_output.h"
 
-#include <unistd.h>
-
-#include <algorithm>
-#include <cmath>
 #include <ctime>
 
 #include "absl/strings/str_cat.h"
@@ -135,37 +131,17 @@ std::string JobDetails(const Job& job) {
   return text;
 }
 
-ProgressBar::ProgressBar(std::FILE* out) : out_(out), terminal_(isatty(fileno(out)) != 0) {}
-
-void ProgressBar::Update(const Job& job) {
+void DrawJobProgress(const Job& job, program::ProgressBar* bar) {
   const client::JobProgress& p = job.progress;
-  const double fraction = std::clamp(job.state == JobState::kSucceeded ? 1.0 : p.fraction, 0.0, 1.0);
-  const int decile = static_cast<int>(std::floor(fraction * 10));
-  if (!terminal_ && job.state == last_state_ && decile == last_decile_) return;
-  last_state_ = job.state;
-  last_decile_ = decile;
-  constexpr int kWidth = 30;
-  const int filled = static_cast<int>(std::round(fraction * kWidth));
-  std::string line = absl::StrFormat("[%s%s] %3.0f%% %-9s", std::string(filled, '#'), std::string(kWidth - filled, '.'),
-                                     fraction * 100, client::JobStateName(job.state));
+  const double fraction = job.state == JobState::kSucceeded ? 1.0 : p.fraction;
+  std::string detail;
   if (job.state == JobState::kRunning && p.iteration > 0) {
-    absl::StrAppendFormat(&line, " it %d/%d  loss %.5f  Chamfer %.1f mm  ETA %.0f s", p.iteration, p.max_iterations,
-                          p.loss, p.chamfer_mm, p.eta_s);
-  } else if (!p.stage.empty()) {
-    absl::StrAppend(&line, " ", p.stage);
-  }
-  if (terminal_) {
-    std::fprintf(out_, "\r%-100s", line.c_str());
+    detail = absl::StrFormat("it %d/%d  loss %.5f  Chamfer %.1f mm  ETA %.0f s", p.iteration, p.max_iterations, p.loss,
+                             p.chamfer_mm, p.eta_s);
   } else {
-    std::fprintf(out_, "%s\n", line.c_str());
+    detail = p.stage;
   }
-  std::fflush(out_);
-  drawn_ = true;
-}
-
-void ProgressBar::Done() {
-  if (terminal_ && drawn_) std::fprintf(out_, "\n");
-  drawn_ = false;
+  bar->Update(fraction, client::JobStateName(job.state), detail);
 }
 
 }  // namespace motionprior::cli

@@ -6,12 +6,12 @@
 #ifndef MOTIONPRIOR_CLIENT_CLI_JOB_OUTPUT_H_
 #define MOTIONPRIOR_CLIENT_CLI_JOB_OUTPUT_H_
 
-#include <cstdio>
 #include <string>
 
 #include <nlohmann/json.hpp>
 
 #include "client/jobs.h"
+#include "tools/support/program.h"
 
 namespace motionprior::cli {
 
@@ -23,22 +23,10 @@ std::string JobLine(const client::Job& job);
 // Several lines: times, input, progress, summary, error.
 std::string JobDetails(const client::Job& job);
 
-// Redraws one line on a terminal ("\r"), or prints a line per state change
-// and per 10 % elsewhere (logs, pipes).
-class ProgressBar {
- public:
-  explicit ProgressBar(std::FILE* out);
-  void Update(const client::Job& job);
-  // Ends the line.
-  void Done();
-
- private:
-  std::FILE* out_;
-  bool terminal_;
-  client::JobState last_state_ = client::JobState::kUnspecified;
-  int last_decile_ = -1;
-  bool drawn_ = false;
-};
+// One WatchJob update on the progress line: the job's fraction, its state as
+// the label (a change of state is a new line in a log), and iteration, loss,
+// Chamfer and time left while it runs.
+void DrawJobProgress(const client::Job& job, program::ProgressBar* bar);
 
 }  // namespace motionprior::cli
 

@@ -6,7 +6,7 @@
 //   motionprior encode 02_07.bvh.gz --rig cmu_iclone_cc -o l.npz   # via motionprior-encode-file
 //   motionprior decode walk_latents.npz --fps 30 -o walk.bvh
 //   motionprior decode walk_latents.npz --timestamps 0,0.1,0.37 --joints -o poses.csv
-//   motionprior sample --count 2 --duration_s 4 --seed 7 -o sample.bvh
+//   motionprior sample --count 2 --duration-s 4 --seed 7 -o sample.bvh
 //   motionprior complete clouds.npz --fps 30 --wait -o walk.bvh   # submit, progress bar, result
 //   motionprior complete scans/ --input-fps 10                    # folder of .ply/.xyz: prints the job id
 //   motionprior jobs list --state running,queued
@@ -15,9 +15,9 @@
 //   motionprior jobs info                                         # limits, queue, init encoder
 //
 // Common flags: --target host:port (default $MOTIONPRIOR_TARGET or
-// 127.0.0.1:50051), --timeout_s, --json (print the result as JSON on stdout).
+// 127.0.0.1:50051), --timeout-s, --json (print the result as JSON on stdout).
 // File formats: client/cli/motion_files.h and (completion input)
-// client/cli/point_cloud_files.h. BVH / AMC / AMASS input and corpus
+// core/io/point_cloud_files.h. BVH / AMC / AMASS input and corpus
 // clips are handed to motionprior-encode-file (a tool that links core's
 // importers), found beside this program or on PATH.
 //
@@ -29,55 +29,37 @@
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
-#include <optional>
 #include <cstdio>
-#include <filesystem>
 #include <cstdlib>
 #include <exception>
+#include <filesystem>
 #include <iostream>
-#include <new>
 #include <map>
+#include <new>
+#include <optional>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_split.h"
 #include "client/cli/job_output.h"
 #include "client/cli/motion_files.h"
-#include "client/cli/point_cloud_files.h"
 #include "client/motionprior_client.h"
+#include "core/io/npz.h"
+#include "core/io/plain_files.h"
+#include "core/io/point_cloud_files.h"
+#include "tools/support/program.h"
 
 namespace {
 
 namespace cl = ::motionprior::client;
 namespace cli = ::motionprior::cli;
+namespace io = ::motionprior::io;
+namespace program = ::motionprior::program;
 
-constexpr int kExitOk = 0, kExitError = 1, kExitInvalid = 2, kExitNotFound = 3, kExitUnavailable = 4,
-              kExitLimit = 5, kExitNotServing = 6, kExitJobFailed = 7, kExitJobCancelled = 8;
+using program::kExitError, program::kExitInvalid, program::kExitJobCancelled, program::kExitJobFailed,
+    program::kExitNotServing, program::kExitOk, program::kExitUnavailable;
+constexpr char kProgram[] = "motionprior";
 
-int ExitCode(const absl::Status& s) {
-  switch (s.code()) {
-    case absl::StatusCode::kOk:
-      return kExitOk;
-    case absl::StatusCode::kInvalidArgument:
-    case absl::StatusCode::kFailedPrecondition:
-    case absl::StatusCode::kOutOfRange:
-      return kExitInvalid;
-    case absl::StatusCode::kNotFound:
-      return kExitNotFound;
-    case absl::StatusCode::kUnavailable:
-    case absl::StatusCode::kDeadlineExceeded:
-      return kExitUnavailable;
-    case absl::StatusCode::kResourceExhausted:
-      return kExitLimit;
-    default:
-      return kExitError;
-  }
-}
-
-int Fail(const absl::Status& s) {
-  std::fprintf(stderr, "motionprior: %s: %s\n", absl::StatusCodeToString(s.code()).c_str(),
-               std::string(s.message()).c_str());
-  return ExitCode(s);
-}
+int Fail(const absl::Status& s) { return program::Fail(kProgram, s); }
 
 struct Common {
   std::string target;
@@ -153,12 +135,14 @@ struct EncodeArgs {
 // which this light program does not link: they go to motionprior-encode-file,
 // looked up beside this program (build tree: ../tools/), then on $PATH.
 bool NeedsImporter(const EncodeArgs& a) {
-  const std::string ext = cli::Extension(a.input);
+  const std::string ext = io::Extension(a.input);
   if (!a.corpus.empty() || ext == "bvh" || ext == "amc" || ext == "gz") return true;
   if (ext != "npz") return false;
-  absl::StatusOr<cl::PoseSequence> probe = cli::ReadMotionFile(a.input);
-  return !probe.ok() && absl::IsNotFound(probe.status()) &&
-         probe.status().message().find("rotations") != absl::string_view::npos;  // AMASS: "poses", no "rotations".
+  // Decided by content: an AMASS file holds "poses" (axis-angle), a BodyMotion
+  // / pose-sequence file "rotations". An unreadable file stays here, where
+  // ReadMotionFile reports what is wrong with it.
+  absl::StatusOr<io::NpzArchive> archive = io::ReadNpz(a.input);
+  return archive.ok() && archive->Find("rotations") == nullptr && archive->Find("poses") != nullptr;
 }
 
 int DelegateToImporter(const Common& common, const EncodeArgs& a) {
@@ -168,13 +152,13 @@ int DelegateToImporter(const Common& common, const EncodeArgs& a) {
   for (const std::filesystem::path& candidate : {self.parent_path() / tool, self.parent_path() / ".." / "tools" / tool}) {
     if (!error && std::filesystem::exists(candidate)) tool = candidate.string();
   }
-  std::vector<std::string> args = {tool, "--target", common.target, "--timeout_s", std::to_string(common.timeout_s)};
+  std::vector<std::string> args = {tool, "--target", common.target, "--timeout-s", std::to_string(common.timeout_s)};
   if (!a.input.empty()) args.push_back(a.input);
   if (!a.output.empty()) args.insert(args.end(), {"-o", a.output});
   if (!a.rig.empty()) args.insert(args.end(), {"--rig", a.rig});
   if (a.fps > 0) args.insert(args.end(), {"--fps", std::to_string(a.fps)});
   if (a.refine >= 0) args.insert(args.end(), {"--refine", std::to_string(a.refine)});
-  if (a.refine_ms > 0) args.insert(args.end(), {"--refine_ms", std::to_string(a.refine_ms)});
+  if (a.refine_ms > 0) args.insert(args.end(), {"--refine-ms", std::to_string(a.refine_ms)});
   if (!a.corpus.empty()) args.insert(args.end(), {"--corpus", a.corpus, "--clip", a.clip});
   std::vector<char*> argv;
   for (std::string& s : args) argv.push_back(s.data());
@@ -232,7 +216,7 @@ cl::DecodeOutputs OutputsFor(const std::string& output, bool joints, bool vertic
   o.rotation_format = format;
   o.joints = joints;
   o.vertices = vertices;
-  o.bvh = cli::Extension(output) == "bvh";
+  o.bvh = io::Extension(output) == "bvh";
   return o;
 }
 
@@ -255,17 +239,17 @@ struct DecodeArgs {
   bool joints = false, vertices = false;
 };
 
-// The timestamps of --timestamps / --timestamps_file (empty with --fps).
+// The timestamps of --timestamps / --timestamps-file (empty with --fps).
 // `required`: exactly one of the three must be given, else at most one.
 absl::StatusOr<std::vector<double>> TimestampsFromFlags(double fps, const std::string& timestamps,
                                                         const std::string& timestamps_file, bool required) {
   const int sources = (fps > 0) + !timestamps.empty() + !timestamps_file.empty();
   if (sources > 1 || (required && sources == 0)) {
-    return absl::InvalidArgumentError("give exactly one of --fps, --timestamps, --timestamps_file");
+    return absl::InvalidArgumentError("give exactly one of --fps, --timestamps, --timestamps-file");
   }
   if (timestamps.empty() && timestamps_file.empty()) return std::vector<double>();
   absl::StatusOr<std::string> text =
-      timestamps_file.empty() ? absl::StatusOr<std::string>(timestamps) : cli::ReadTextFile(timestamps_file);
+      timestamps_file.empty() ? absl::StatusOr<std::string>(timestamps) : io::ReadTextFile(timestamps_file);
   if (!text.ok()) return text.status();
   return cli::ParseTimestamps(*text, timestamps_file.empty() ? "--timestamps" : timestamps_file);
 }
@@ -300,8 +284,8 @@ void AddResultFlags(CLI::App* command, ResultArgs* a) {
   command->add_option("--latents", a->latents_output, "also write the latents (.npz or .json)");
   command->add_option("--fps", a->fps, "decode at this rate over the input's time span (default 30 with -o)");
   command->add_option("--timestamps", a->timestamps, "decode at these seconds instead, e.g. 0,0.1,0.37");
-  command->add_option("--timestamps_file", a->timestamps_file, "file of seconds (one per line or commas)");
-  command->add_option("--rotation_format", a->rotation_format, "6d, axis_angle or matrix");
+  command->add_option("--timestamps-file", a->timestamps_file, "file of seconds (one per line or commas)");
+  command->add_option("--rotation-format", a->rotation_format, "6d, axis_angle or matrix");
   command->add_flag("--joints", a->joints, "also the 22 joint positions");
   command->add_flag("--vertices", a->vertices, "also the mesh vertices (.npz / .json)");
 }
@@ -354,18 +338,18 @@ int WriteJobResult(const Common& common, const cl::MotionPriorClient& client, co
 // Follows a job with WatchJob until it is final, drawing the progress bar.
 absl::StatusOr<cl::Job> WatchWithProgress(const cl::MotionPriorClient& client, const std::string& job_id,
                                           double timeout_s) {
-  cli::ProgressBar bar(stderr);
+  program::ProgressBar bar(stderr);
   absl::StatusOr<cl::Job> job = client.WatchJob(
       job_id,
       [&bar](const cl::Job& update) {
-        bar.Update(update);
+        cli::DrawJobProgress(update, &bar);
         return true;
       },
       0.0, {.timeout_s = timeout_s});
   bar.Done();
   if (absl::IsDeadlineExceeded(job.status())) {
     return absl::DeadlineExceededError(absl::StrCat("job ", job_id, " is still running after ", timeout_s,
-                                                    " s (--wait_timeout_s); follow it with `motionprior jobs wait ",
+                                                    " s (--wait-timeout-s); follow it with `motionprior jobs wait ",
                                                     job_id, "`"));
   }
   return job;
@@ -384,8 +368,7 @@ struct CompleteArgs {
 };
 
 int RunComplete(const Common& common, CompleteArgs a) {
-  absl::StatusOr<std::vector<cl::PointCloudFrame>> frames =
-      cli::ReadPointClouds(a.input, {.input_fps = a.input_fps});
+  absl::StatusOr<std::vector<cl::PointCloudFrame>> frames = io::ReadPointClouds(a.input, {.input_fps = a.input_fps});
   if (!frames.ok()) return Fail(frames.status());
   if (!a.wait && (!a.result.output.empty() || !a.result.latents_output.empty())) {
     return Fail(absl::InvalidArgumentError(
@@ -457,7 +440,7 @@ int RunJobsList(const Common& common, const cl::MotionPriorClient& client, const
     }
     if (page->next_page_token.empty()) break;
     if (!a.all) {
-      if (!common.json) std::printf("(more: --page_token %s, or --all)\n", page->next_page_token.c_str());
+      if (!common.json) std::printf("(more: --page-token %s, or --all)\n", page->next_page_token.c_str());
       break;
     }
     request.page_token = page->next_page_token;
@@ -542,7 +525,7 @@ std::string NumberedPath(const std::string& path, int index, int count) {
 }
 
 int RunSample(const Common& common, const SampleArgs& a) {
-  const std::string ext = cli::Extension(a.output);
+  const std::string ext = io::Extension(a.output);
   const bool latents_only = ext == "npz" && a.fps <= 0;
   cl::SampleRequest request;
   request.count = a.count;
@@ -558,8 +541,8 @@ int RunSample(const Common& common, const SampleArgs& a) {
     if (!given.ok()) return Fail(given.status());
     const int64_t m = given->z.shape.empty() ? 0 : given->z.shape[0];
     if (a.given_primitives < 1 || a.given_primitives >= m) {
-      return Fail(absl::InvalidArgumentError(absl::StrCat("--given_primitives: must be in [1, ", m - 1, "] for ",
-                                                          a.given, " (", m, " primitives)")));
+      return Fail(absl::InvalidArgumentError(
+          absl::StrCat("--given-primitives: must be in [1, ", m - 1, "] for ", a.given, " (", m, " primitives)")));
     }
     const int64_t d = given->z.shape[1];
     cl::FloatArray z;
@@ -612,7 +595,7 @@ int main(int argc, char** argv) {
   const char* env_target = std::getenv("MOTIONPRIOR_TARGET");
   common.target = env_target != nullptr ? env_target : "127.0.0.1:50051";
   app.add_option("--target", common.target, "server host:port (default $MOTIONPRIOR_TARGET or 127.0.0.1:50051)");
-  app.add_option("--timeout_s", common.timeout_s, "deadline of each call, seconds (retries included)");
+  app.add_option("--timeout-s", common.timeout_s, "deadline of each call, seconds (retries included)");
   app.add_flag("--json", common.json, "print the result as JSON on stdout");
 
   CLI::App* info = app.add_subcommand("info", "model version, m, D, joints, body model, limits");
@@ -630,21 +613,21 @@ int main(int argc, char** argv) {
   encode->add_option("--clip", encode_args.clip, "with --corpus: the clip's name, e.g. cmu_daz/60_01");
   encode->add_option("--refine", encode_args.refine,
                      "refine the encoder's latents by this many steps through the decoder (default: the server's)");
-  encode->add_option("--refine_ms", encode_args.refine_ms, "refinement time budget, milliseconds (0: none)");
+  encode->add_option("--refine-ms", encode_args.refine_ms, "refinement time budget, milliseconds (0: none)");
   DecodeArgs decode_args;
   CLI::App* decode = app.add_subcommand("decode", "latents + timestamps or --fps -> .bvh, .csv, .npz or .json");
   decode->add_option("latents", decode_args.latents, "latents file (.npz or .json)")->required();
   decode->add_option("-o,--output", decode_args.output, "output (.bvh, .csv, .npz, .json)");
   decode->add_option("--fps", decode_args.fps, "decode at this rate over the whole clip");
   decode->add_option("--timestamps", decode_args.timestamps, "comma-separated seconds, e.g. 0,0.1,0.37");
-  decode->add_option("--timestamps_file", decode_args.timestamps_file, "file of seconds (one per line or commas)");
-  decode->add_option("--rotation_format", decode_args.rotation_format, "6d, axis_angle or matrix");
+  decode->add_option("--timestamps-file", decode_args.timestamps_file, "file of seconds (one per line or commas)");
+  decode->add_option("--rotation-format", decode_args.rotation_format, "6d, axis_angle or matrix");
   decode->add_flag("--joints", decode_args.joints, "also the 22 joint positions");
   decode->add_flag("--vertices", decode_args.vertices, "also the mesh vertices (.npz / .json)");
   SampleArgs sample_args;
   CLI::App* sample = app.add_subcommand("sample", "draw motions from the prior -> .bvh (or latents .npz / .json)");
   sample->add_option("--count", sample_args.count, "motions");
-  sample->add_option("--duration_s", sample_args.duration_s, "seconds per motion");
+  sample->add_option("--duration-s", sample_args.duration_s, "seconds per motion");
   sample->add_option("--seed", sample_args.seed, "random seed (same seed, same motions)");
   sample->add_option("--temperature", sample_args.temperature, "scales the prior's standard deviation");
   sample->add_option("--fps", sample_args.fps, "decode rate (0 with .npz output: latents only)");
@@ -653,18 +636,18 @@ int main(int argc, char** argv) {
                      "default (the server's learned prior when it has one), learned, or gaussian (N(0, I))");
   sample->add_option("--betas", sample_args.betas, "body shape, comma-separated (default: the mean body)")
       ->delimiter(',');
-  sample->add_option("--given", sample_args.given, "latents file whose first --given_primitives are kept");
-  sample->add_option("--given_primitives", sample_args.given_primitives, "k: primitives of --given to keep");
+  sample->add_option("--given", sample_args.given, "latents file whose first --given-primitives are kept");
+  sample->add_option("--given-primitives", sample_args.given_primitives, "k: primitives of --given to keep");
   SampleArgs continue_args;
   CLI::App* continue_motion = app.add_subcommand(
-      "continue", "a motion file -> the same motion going on for --duration_s more (learned prior), .bvh / .npz");
+      "continue", "a motion file -> the same motion going on for --duration-s more (learned prior), .bvh / .npz");
   continue_motion->add_option("input", continue_args.continue_from, "motion file (.npz, .json, .csv)")->required();
-  continue_motion->add_option("--duration_s", continue_args.duration_s, "seconds after the given motion");
+  continue_motion->add_option("--duration-s", continue_args.duration_s, "seconds after the given motion");
   continue_motion->add_option("--count", continue_args.count, "continuations");
   continue_motion->add_option("--seed", continue_args.seed, "random seed (same seed, same continuations)");
   continue_motion->add_option("--temperature", continue_args.temperature, "scales the prior's standard deviations");
   continue_motion->add_option("--fps", continue_args.fps, "decode rate (0 with .npz output: latents only)");
-  continue_motion->add_option("--fit_iterations", continue_args.fit_iterations,
+  continue_motion->add_option("--fit-iterations", continue_args.fit_iterations,
                               "steps fitting the given motion's primitives (default: the server's, 100)");
   continue_motion->add_option("-o,--output", continue_args.output, "output; several get _0, _1, ... suffixes");
   continue_args.duration_s = 2.0;
@@ -673,25 +656,25 @@ int main(int argc, char** argv) {
   CLI::App* complete = app.add_subcommand(
       "complete", "point clouds (.npz, or a folder of .ply / .xyz) -> a completion job; --wait: progress and result");
   complete->add_option("input", complete_args.input, "point clouds: .npz or a folder of .ply / .xyz files")->required();
-  complete->add_option("--input-fps,--input_fps", complete_args.input_fps,
+  complete->add_option("--input-fps", complete_args.input_fps,
                        "frame rate of an input without timestamps (timestamps.txt / \"timestamps\")");
   complete->add_option("--name", complete_args.name, "job name (default: the input's file name)");
   complete->add_option("--iterations", complete_args.iterations, "optimizer iterations (0: the server's default)");
-  complete->add_option("--learning_rate", complete_args.learning_rate, "Adam learning rate (0: default)");
-  complete->add_option("--prior_weight", complete_args.prior_weight, "lambda_prior (default: the server's)");
+  complete->add_option("--learning-rate", complete_args.learning_rate, "Adam learning rate (0: default)");
+  complete->add_option("--prior-weight", complete_args.prior_weight, "lambda_prior (default: the server's)");
   complete->add_option("--tolerance", complete_args.tolerance,
                        "a plateau: the lowest loss gained less than this fraction in --patience iterations "
                        "(two plateaus lower the learning rate, the third stops)");
   complete->add_option("--patience", complete_args.patience, "iterations a plateau lasts (0: default)");
   complete->add_option("--starts", complete_args.starts,
                        "initial facings given a short fit before the main one, 1..8 (0: default)");
-  complete->add_option("--chamfer_vertices", complete_args.chamfer_vertices,
+  complete->add_option("--chamfer-vertices", complete_args.chamfer_vertices,
                        "mesh vertices the Chamfer sees, an even subset (0: all; default: the server's)");
-  complete->add_flag("--per_frame_start", complete_args.per_frame_start,
+  complete->add_flag("--per-frame-start", complete_args.per_frame_start,
                      "a rough per-frame fit of a few clouds joins the starts (about 2 s slower; helps on some motions, "
                      "hurts on others: docs/completion.md)");
   complete->add_flag("--wait", complete_args.wait, "follow the job (progress bar on stderr) and write its result");
-  complete->add_option("--wait_timeout_s", complete_args.wait_timeout_s, "how long --wait follows the job, seconds");
+  complete->add_option("--wait-timeout-s", complete_args.wait_timeout_s, "how long --wait follows the job, seconds");
   AddResultFlags(complete, &complete_args.result);
 
   JobsArgs jobs_args;
@@ -699,8 +682,8 @@ int main(int argc, char** argv) {
   jobs->require_subcommand(1);
   CLI::App* jobs_list = jobs->add_subcommand("list", "jobs, newest first");
   jobs_list->add_option("--state", jobs_args.states, "only these states, e.g. running,queued");
-  jobs_list->add_option("--page_size", jobs_args.page_size, "jobs per page (0: 50)");
-  jobs_list->add_option("--page_token", jobs_args.page_token, "continue after an earlier page");
+  jobs_list->add_option("--page-size", jobs_args.page_size, "jobs per page (0: 50)");
+  jobs_list->add_option("--page-token", jobs_args.page_token, "continue after an earlier page");
   jobs_list->add_flag("--all", jobs_args.all, "follow every page");
   for (const char* name : {"get", "wait", "cancel", "result"}) {
     static const std::map<std::string, std::string> help = {
@@ -711,7 +694,7 @@ int main(int argc, char** argv) {
     CLI::App* sub = jobs->add_subcommand(name, help.at(name));
     sub->add_option("job_id", jobs_args.job_id, "the job's id (job-...)")->required();
     if (std::string(name) == "wait" || std::string(name) == "cancel") {
-      sub->add_option("--wait_timeout_s", jobs_args.wait_timeout_s, "seconds to wait");
+      sub->add_option("--wait-timeout-s", jobs_args.wait_timeout_s, "seconds to wait");
     }
     if (std::string(name) == "wait") sub->add_flag("--progress", jobs_args.progress, "draw a progress bar (WatchJob)");
     if (std::string(name) == "cancel") sub->add_flag("--wait", jobs_args.wait, "until the job has ended");
@@ -719,12 +702,7 @@ int main(int argc, char** argv) {
   }
   jobs->add_subcommand("info", "completion limits, queue, workers, init encoder");
 
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    const int code = app.exit(e);
-    return code == 0 ? kExitOk : kExitInvalid;
-  }
+  if (std::optional<int> exit = program::ParseCommandLine(app, argc, argv)) return *exit;
   // The readers return statuses for what they know to check; anything that
   // still throws (an allocation a file's claims provoke, a library's own
   // exception) ends as a message and an exit status, never as an abort.

@@ -13,8 +13,9 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_split.h"
 #include "absl/strings/strip.h"
-#include "client/cli/npy_values.h"
+#include "core/io/npy_values.h"
 #include "core/io/npz.h"
+#include "core/io/plain_files.h"
 #include "core/util/status_macros.h"
 
 namespace motionprior::cli {
@@ -27,7 +28,7 @@ using nlohmann::json;
 constexpr int kJoints = 20;
 
 absl::StatusOr<FloatArray> NpyToFloatArray(const io::NpyArray& a, const std::string& what) {
-  MP_ASSIGN_OR_RETURN(std::vector<double> v, NpyToDoubles(a, what));
+  MP_ASSIGN_OR_RETURN(std::vector<double> v, io::NpyToDoubles(a, what));
   return FloatArray{a.shape, std::vector<float>(v.begin(), v.end())};
 }
 
@@ -69,18 +70,18 @@ absl::StatusOr<client::PoseSequence> ReadMotionNpz(const std::string& path) {
   MP_ASSIGN_OR_RETURN(const io::NpyArray* translation, archive.Get("translation"));
   MP_ASSIGN_OR_RETURN(s.translation_m, NpyToFloatArray(*translation, path + ":translation"));
   if (const io::NpyArray* fps = archive.Find("fps")) {
-    MP_ASSIGN_OR_RETURN(std::vector<double> f, NpyToDoubles(*fps, path + ":fps"));
+    MP_ASSIGN_OR_RETURN(std::vector<double> f, io::NpyToDoubles(*fps, path + ":fps"));
     if (!f.empty()) s.fps = f[0];
   }
   if (const io::NpyArray* t = archive.Find("timestamps")) {
-    MP_ASSIGN_OR_RETURN(s.timestamps_s, NpyToDoubles(*t, path + ":timestamps"));
+    MP_ASSIGN_OR_RETURN(s.timestamps_s, io::NpyToDoubles(*t, path + ":timestamps"));
   } else if (s.fps > 0) {
     s.timestamps_s = UniformTimes(s.rotations.shape[0], s.fps);
   } else {
     return absl::InvalidArgumentError(absl::StrCat(path, ": needs \"timestamps\" or \"fps\""));
   }
   if (const io::NpyArray* betas = archive.Find("betas")) {
-    MP_ASSIGN_OR_RETURN(std::vector<double> b, NpyToDoubles(*betas, path + ":betas"));
+    MP_ASSIGN_OR_RETURN(std::vector<double> b, io::NpyToDoubles(*betas, path + ":betas"));
     s.betas.assign(b.begin(), b.end());
   }
   if (const io::NpyArray* name = archive.Find("name")) s.name = name->StringAt(0);
@@ -149,7 +150,7 @@ absl::StatusOr<std::vector<float>> OptionalNumbers(const json& root, const char*
 }
 
 absl::StatusOr<json> ReadJson(const std::string& path) {
-  MP_ASSIGN_OR_RETURN(std::string text, ReadTextFile(path));
+  MP_ASSIGN_OR_RETURN(std::string text, io::ReadTextFile(path));
   try {
     return json::parse(text);
   } catch (const json::exception& e) {
@@ -189,7 +190,7 @@ absl::StatusOr<client::PoseSequence> ReadMotionJson(const std::string& path) {
 }
 
 absl::StatusOr<client::PoseSequence> ReadMotionCsv(const std::string& path) {
-  MP_ASSIGN_OR_RETURN(std::string text, ReadTextFile(path));
+  MP_ASSIGN_OR_RETURN(std::string text, io::ReadTextFile(path));
   client::PoseSequence s;
   s.name = path;
   int64_t columns = -1, line_number = 0;
@@ -256,7 +257,7 @@ absl::StatusOr<FloatArray> ArrayFromJson(const json& root, const char* key, cons
 
 absl::StatusOr<client::PoseSequence> ReadMotionFile(const std::string& path) {
   if (!std::filesystem::exists(path)) return absl::NotFoundError(absl::StrCat(path, ": no such file"));
-  const std::string ext = Extension(path);
+  const std::string ext = io::Extension(path);
   if (ext == "npz") return ReadMotionNpz(path);
   if (ext == "json") return ReadMotionJson(path);
   if (ext == "csv") return ReadMotionCsv(path);
@@ -274,8 +275,8 @@ json LatentsToJson(const client::Latents& l) {
 }
 
 absl::Status WriteLatentsFile(const std::string& path, const client::Latents& l) {
-  const std::string ext = Extension(path);
-  if (ext == "json") return WriteTextFile(path, LatentsToJson(l).dump(1) + "\n");
+  const std::string ext = io::Extension(path);
+  if (ext == "json") return io::WriteTextFile(path, LatentsToJson(l).dump(1) + "\n");
   if (ext != "npz") return absl::InvalidArgumentError(absl::StrCat(path, ": latents are written as .npz or .json"));
   std::map<std::string, io::NpyArray> arrays = {
       {"z", FloatArrayToNpy(l.z)},
@@ -293,7 +294,7 @@ absl::Status WriteLatentsFile(const std::string& path, const client::Latents& l)
 absl::StatusOr<client::Latents> ReadLatentsFile(const std::string& path) {
   if (!std::filesystem::exists(path)) return absl::NotFoundError(absl::StrCat(path, ": no such file"));
   client::Latents l;
-  const std::string ext = Extension(path);
+  const std::string ext = io::Extension(path);
   if (ext == "json") {
     MP_ASSIGN_OR_RETURN(json root, ReadJson(path));
     if (!root.is_object()) return absl::InvalidArgumentError(absl::StrCat(path, ": expected a JSON object"));
@@ -320,7 +321,7 @@ absl::StatusOr<client::Latents> ReadLatentsFile(const std::string& path) {
   };
   auto scalar = [&](const char* key, double* out) -> absl::Status {
     if (const io::NpyArray* a = archive.Find(key)) {
-      MP_ASSIGN_OR_RETURN(std::vector<double> v, NpyToDoubles(*a, absl::StrCat(path, ":", key)));
+      MP_ASSIGN_OR_RETURN(std::vector<double> v, io::NpyToDoubles(*a, absl::StrCat(path, ":", key)));
       if (!v.empty()) *out = v[0];
     }
     return absl::OkStatus();
@@ -346,12 +347,12 @@ json DecodedToJson(const client::DecodedMotion& d) {
 }
 
 absl::Status WriteDecodedFile(const std::string& path, const client::DecodedMotion& d) {
-  const std::string ext = Extension(path);
+  const std::string ext = io::Extension(path);
   if (ext == "bvh") {
     if (d.bvh.empty()) return absl::InternalError("the server returned no BVH text");
-    return WriteTextFile(path, d.bvh);
+    return io::WriteTextFile(path, d.bvh);
   }
-  if (ext == "json") return WriteTextFile(path, DecodedToJson(d).dump(1) + "\n");
+  if (ext == "json") return io::WriteTextFile(path, DecodedToJson(d).dump(1) + "\n");
   if (ext == "npz") {
     std::vector<float> t(d.motion.timestamps_s.begin(), d.motion.timestamps_s.end());
     std::map<std::string, io::NpyArray> arrays = {
@@ -383,7 +384,7 @@ absl::Status WriteDecodedFile(const std::string& path, const client::DecodedMoti
     for (int64_t k = 0; k < joints_width; ++k) absl::StrAppend(&text, ",", d.joints_m.values[f * joints_width + k]);
     text += "\n";
   }
-  return WriteTextFile(path, text);
+  return io::WriteTextFile(path, text);
 }
 
 absl::StatusOr<std::vector<double>> ParseTimestamps(const std::string& text, const std::string& source) {

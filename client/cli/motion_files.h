@@ -29,7 +29,6 @@
 #include <nlohmann/json.hpp>
 
 #include "absl/status/statusor.h"
-#include "client/cli/plain_files.h"
 #include "client/motionprior_client.h"
 
 namespace motionprior::cli {

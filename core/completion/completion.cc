@@ -28,10 +28,6 @@ double SecondsSince(Clock::time_point start) {
   return std::chrono::duration<double>(Clock::now() - start).count();
 }
 
-// Headings tried when choosing the starting heading: a wrong-facing start is
-// the main way a fit to clouds goes wrong (front and back look alike), and
-// evaluating a few candidates costs a handful of forward passes.
-constexpr int kHeadingCandidates = 8;
 // Starts whose headings are closer than this are one facing.
 constexpr double kDistinctFacing = M_PI / 3;
 
@@ -51,7 +47,322 @@ FitVariables StartAt(const model::Latents& latents) {
           torch::stack({latents.origin[0], latents.origin[2]}).to(torch::kFloat)};
 }
 
+FitVariables Snapshot(const FitVariables& x) {
+  return FitVariables{x.z.detach().clone(), x.betas.detach().clone(), x.heading.detach().clone(),
+                      x.origin.detach().clone()};
+}
+
+// What a fit is scored against: the observed frames it sees (their
+// normalized times and clouds) and the mesh vertices it compares.
+struct FitTarget {
+  const geometry::PointCloudChamfer* chamfer = nullptr;
+  torch::Tensor tau;            // [1, frames seen]
+  torch::Tensor vertex_subset;  // undefined: every vertex
+};
+
+// The full target (every frame, options.chamfer_vertices) and the coarse one
+// the start is chosen on: `start_frames` frames spread over the sequence and
+// `start_vertices` vertices (choosing a start needs the overall fit only).
+struct FitTargets {
+  FitTarget full;
+  FitTarget coarse;
+  PointCloudSequence coarse_clouds;                    // the frames `coarse` sees
+  std::optional<geometry::PointCloudChamfer> coarse_chamfer;  // when those are a subset
+};
+
+// One Adam run's outcome: the iterate with the lowest loss and how it ended.
+struct FitRun {
+  FitVariables best;
+  double best_loss = std::numeric_limits<double>::infinity();
+  double best_chamfer = 0.0;
+  int64_t best_iteration = 0;
+  int64_t iterations = 0;
+  bool converged = false;
+};
+
+// The fixed parts of one completion: the network, the body, the clouds'
+// timing and the options; it scores latents against a target and fits them.
+class CompletionFit {
+ public:
+  CompletionFit(model::MotionPrior network, const body::BodyModel& body, const PointCloudSequence& clouds,
+                const CompletionOptions& options, Clock::time_point start)
+      : network_(network),
+        body_(body),
+        options_(options),
+        start_(start),
+        t0_(clouds.timestamps.front()),
+        duration_(clouds.timestamps.back() - t0_),
+        duration_tensor_(torch::full({1}, duration_, torch::kFloat)),
+        shape_count_(std::min<int64_t>(network->options.num_betas, body.num_betas())) {
+    const int64_t frames = static_cast<int64_t>(clouds.points.size());
+    tau_ = torch::empty({1, frames}, torch::kFloat);
+    for (int64_t f = 0; f < frames; ++f) tau_[0][f] = static_cast<float>((clouds.timestamps[f] - t0_) / duration_);
+  }
+
+  double t0() const { return t0_; }
+  double duration() const { return duration_; }
+
+  absl::StatusOr<std::unique_ptr<FitTargets>> MakeTargets(const PointCloudSequence& clouds,
+                                                          const geometry::PointCloudChamfer& chamfer) {
+    auto targets = std::make_unique<FitTargets>();
+    targets->full = {&chamfer, tau_, {}};
+    MP_ASSIGN_OR_RETURN(targets->full.vertex_subset, ChamferVertexSubset(body_, options_.chamfer_vertices));
+    targets->coarse = targets->full;
+    targets->coarse_clouds = clouds;
+    const int64_t frames = static_cast<int64_t>(clouds.points.size());
+    if (options_.start_frames > 0 && options_.start_frames < frames) {
+      targets->coarse_clouds = {};
+      const torch::Tensor seen =
+          torch::linspace(0, frames - 1, options_.start_frames, torch::kDouble).round().to(torch::kLong);
+      for (int64_t k = 0; k < seen.size(0); ++k) {
+        targets->coarse_clouds.points.push_back(clouds.points[seen[k].item<int64_t>()]);
+        targets->coarse_clouds.timestamps.push_back(clouds.timestamps[seen[k].item<int64_t>()]);
+      }
+      MP_ASSIGN_OR_RETURN(geometry::PointCloudChamfer created,
+                          geometry::PointCloudChamfer::Create(targets->coarse_clouds.points));
+      targets->coarse_chamfer.emplace(std::move(created));
+      targets->coarse.chamfer = &*targets->coarse_chamfer;
+      targets->coarse.tau = tau_.index_select(1, seen);
+    }
+    MP_ASSIGN_OR_RETURN(targets->coarse.vertex_subset, ChamferVertexSubset(body_, options_.start_vertices));
+    return targets;
+  }
+
+  // Decoded, posed and skinned motion at the target's timestamps -> Chamfer
+  // (mm) per frame.
+  torch::Tensor ChamferMm(const FitVariables& v, const FitTarget& target) {
+    const model::DecoderOutput decoded =
+        network_->Decode(v.z.unsqueeze(0), v.betas.unsqueeze(0), duration_tensor_, target.tau);
+    auto [rotations, translation] =
+        model::RotateRootAboutVertical(decoded.rotations[0], decoded.translation[0], v.heading);
+    const torch::Tensor origin = torch::stack({v.origin[0], torch::zeros({}), v.origin[1]});
+    const torch::Tensor smpl = motion::ModelledToSmplRotations(rotations.unsqueeze(0));
+    const torch::Tensor vertices =
+        body_.Forward(v.betas.narrow(0, 0, shape_count_).unsqueeze(0),
+                      smpl.narrow(2, 0, std::min<int64_t>(smpl.size(2), body_.num_joints())),
+                      (translation + origin).unsqueeze(0))
+            .vertices[0];
+    const torch::Tensor& subset = target.vertex_subset;
+    return 1000.0 * target.chamfer->Distance(subset.defined() ? vertices.index_select(1, subset) : vertices);
+  }
+
+  // One Adam run from `from`, keeping the iterate with the lowest loss. The
+  // loss is evaluated at the iterate before each step, so iterate k (0 = the
+  // start) is the one whose loss is reported at iteration k + 1; the last
+  // step's iterate is evaluated after the loop. `main`: the fit the caller
+  // sees (progress, plateau schedule); otherwise a fixed number of steps.
+  absl::StatusOr<FitRun> RunAdam(const FitVariables& from, const torch::Tensor& z_anchor, int64_t max_iterations,
+                                 bool main, const FitTarget& target) {
+    FitVariables v{from.z.clone().requires_grad_(true), from.betas.clone().requires_grad_(options_.optimize_betas),
+                   from.heading.clone().requires_grad_(true), from.origin.clone().requires_grad_(true)};
+    std::vector<torch::Tensor> parameters = {v.z, v.heading, v.origin};
+    if (options_.optimize_betas) parameters.push_back(v.betas);
+    torch::optim::Adam optimizer(parameters, torch::optim::AdamOptions(options_.learning_rate));
+    auto loss_of = [&](const FitVariables& x, torch::Tensor* chamfer_mean) {
+      *chamfer_mean = ChamferMm(x, target).mean();
+      return *chamfer_mean + options_.prior_weight * (x.z - z_anchor).square().sum();
+    };
+
+    FitRun run;
+    run.best = Snapshot(v);
+    PlateauSchedule schedule(options_);
+    const Clock::time_point loop_start = Clock::now();
+    for (int64_t it = 1; it <= max_iterations; ++it) {
+      if (options_.cancelled && options_.cancelled()) {
+        return absl::CancelledError(main ? absl::StrCat("completion cancelled at iteration ", it)
+                                         : std::string("completion cancelled while choosing its start"));
+      }
+      optimizer.zero_grad();
+      torch::Tensor chamfer_mean;
+      const torch::Tensor loss = loss_of(v, &chamfer_mean);
+      const double loss_value = loss.item<double>(), chamfer_value = chamfer_mean.item<double>();
+      if (loss_value < run.best_loss) {
+        run.best_loss = loss_value;
+        run.best_chamfer = chamfer_value;
+        run.best = Snapshot(v);
+        run.best_iteration = it - 1;
+      }
+      loss.backward();
+      optimizer.step();
+      run.iterations = it;
+      if (!main) continue;
+      if (options_.progress) {
+        CompletionProgress p;
+        p.iteration = it;
+        p.max_iterations = max_iterations;
+        p.loss = loss_value;
+        p.chamfer_mm = chamfer_value;
+        p.elapsed_seconds = SecondsSince(start_);
+        p.eta_seconds = SecondsSince(loop_start) / it * (max_iterations - it);
+        options_.progress(p);
+      }
+      switch (schedule.After(run.best_loss)) {
+        case PlateauSchedule::kGoOn:
+          break;
+        case PlateauSchedule::kDecay:
+          for (torch::optim::OptimizerParamGroup& group : optimizer.param_groups()) {
+            static_cast<torch::optim::AdamOptions&>(group.options()).lr(schedule.learning_rate());
+          }
+          break;
+        case PlateauSchedule::kConverged:
+          run.converged = true;
+          break;
+      }
+      if (run.converged) break;
+    }
+    torch::NoGradGuard no_grad;
+    torch::Tensor chamfer_mean;
+    const double last_loss = loss_of(v, &chamfer_mean).item<double>();
+    if (last_loss < run.best_loss) {
+      run.best_loss = last_loss;
+      run.best_chamfer = chamfer_mean.item<double>();
+      run.best = Snapshot(v);
+      run.best_iteration = run.iterations;
+    }
+    return run;
+  }
+
+ private:
+  // The main fit's learning-rate schedule (CompletionOptions: function_tolerance,
+  // patience, learning_rate_decay, learning_rate_decays).
+  class PlateauSchedule {
+   public:
+    enum Step { kGoOn, kDecay, kConverged };
+    explicit PlateauSchedule(const CompletionOptions& options)
+        : options_(options), learning_rate_(options.learning_rate) {}
+    double learning_rate() const { return learning_rate_; }
+
+    // After an iteration whose lowest loss so far is `best_loss`.
+    Step After(double best_loss) {
+      if (!std::isfinite(reference_) || best_loss < reference_ - options_.function_tolerance * std::abs(reference_)) {
+        reference_ = best_loss;
+        since_gain_ = 0;
+        return kGoOn;
+      }
+      if (++since_gain_ < options_.patience) return kGoOn;
+      if (decays_ == options_.learning_rate_decays) return kConverged;
+      ++decays_;
+      learning_rate_ *= options_.learning_rate_decay;
+      since_gain_ = 0;
+      reference_ = best_loss;
+      return kDecay;
+    }
+
+   private:
+    const CompletionOptions& options_;
+    double learning_rate_;
+    double reference_ = std::numeric_limits<double>::infinity();  // best loss at the last real gain
+    int64_t since_gain_ = 0;
+    int64_t decays_ = 0;
+  };
+
+  model::MotionPrior network_;
+  const body::BodyModel& body_;
+  const CompletionOptions& options_;
+  const Clock::time_point start_;
+  const double t0_, duration_;
+  const torch::Tensor duration_tensor_;
+  const int64_t shape_count_;
+  torch::Tensor tau_;  // [1, frames] the clouds' normalized times
+};
+
+// The starts among `candidates`: the `count` with the lowest Chamfer whose
+// facings are distinct (kDistinctFacing apart), best first.
+std::vector<int64_t> DistinctFacingStarts(const std::vector<FitVariables>& candidates,
+                                          const std::vector<double>& candidate_chamfer, int64_t count) {
+  std::vector<int64_t> order(candidates.size());
+  std::iota(order.begin(), order.end(), 0);
+  std::sort(order.begin(), order.end(),
+            [&](int64_t a, int64_t b) { return candidate_chamfer[a] < candidate_chamfer[b]; });
+  std::vector<int64_t> starts;
+  for (int64_t k : order) {
+    if (static_cast<int64_t>(starts.size()) == count) break;
+    const double heading = candidates[k].heading.item<double>();
+    bool distinct = true;
+    for (int64_t s : starts) {
+      const double apart = std::remainder(heading - candidates[s].heading.item<double>(), 2 * M_PI);
+      if (std::abs(apart) < kDistinctFacing) distinct = false;
+    }
+    if (distinct) starts.push_back(k);
+  }
+  return starts;
+}
+
+model::Latents LatentsOf(const FitVariables& v, double t0, double duration) {
+  model::Latents l;
+  l.z = v.z.contiguous();
+  l.mu = l.z;
+  // Completion finds a point estimate; it has no posterior spread to report.
+  l.sigma = torch::ones_like(l.z);
+  l.betas = v.betas.contiguous();
+  l.duration = duration;
+  l.start_time = t0;
+  l.origin = torch::stack({v.origin[0], torch::zeros({}), v.origin[1]}).contiguous();
+  l.heading = v.heading.item<double>();
+  return l;
+}
+
+// Candidate starts, one per facing kHeadingCandidates apart. With the
+// initialization encoder: its guess for each facing (it refines the facing it
+// is given, init_encoder.h). Without: the prior's mean motion at the first
+// cloud's centroid, turned to each facing. With options.initial: that alone.
+std::vector<FitVariables> CandidateStarts(const PointCloudSequence& clouds, const CompletionOptions& options,
+                                          LoadedInitEncoder* init, const model::MotionPriorOptions& prior) {
+  torch::NoGradGuard no_grad;
+  std::vector<FitVariables> candidates;
+  if (options.initial) {
+    candidates.push_back(StartAt(*options.initial));
+  } else if (init != nullptr) {
+    const InitEncoderInput input =
+        MakeInitEncoderInput(clouds.points, clouds.timestamps, init->metadata.options.points_per_frame, 0);
+    std::vector<InitEncoderInput> turned;
+    for (int k = 0; k < kHeadingCandidates; ++k) turned.push_back(WithFacing(input, 2 * M_PI * k / kHeadingCandidates));
+    const InitEncoderOutput out = init->encoder->forward(StackInitEncoderInputs(turned));
+    for (int k = 0; k < kHeadingCandidates; ++k) {
+      candidates.push_back({out.mu[k].clone(), out.betas[k].clone(), out.heading[k].clone(),
+                            torch::stack({out.origin[k][0], out.origin[k][2]})});
+    }
+  } else {
+    const torch::Tensor centroid = clouds.points[0].to(torch::kFloat).mean(0);
+    for (int k = 0; k < kHeadingCandidates; ++k) {
+      candidates.push_back({torch::zeros({prior.num_primitives, prior.latent_dim}), torch::zeros({prior.num_betas}),
+                            torch::full({}, 2 * M_PI * k / kHeadingCandidates, torch::kFloat),
+                            torch::stack({centroid[0], centroid[2]})});
+    }
+  }
+  return candidates;
+}
+
 }  // namespace
+
+absl::Status CompletionOptions::Validate() const {
+  if (max_iterations < 0) return absl::InvalidArgumentError("max_iterations: must be >= 0");
+  if (!(learning_rate > 0) || !std::isfinite(learning_rate)) {
+    return absl::InvalidArgumentError("learning_rate: must be positive");
+  }
+  if (!(prior_weight >= 0) || !std::isfinite(prior_weight)) {
+    return absl::InvalidArgumentError("prior_weight: must be >= 0");
+  }
+  if (patience < 1) return absl::InvalidArgumentError("patience: must be >= 1");
+  if (!(function_tolerance >= 0) || !std::isfinite(function_tolerance)) {
+    return absl::InvalidArgumentError("function_tolerance: must be >= 0");
+  }
+  if (!(learning_rate_decay > 0 && learning_rate_decay <= 1)) {
+    return absl::InvalidArgumentError("learning_rate_decay: must be in (0, 1]");
+  }
+  if (learning_rate_decays < 0) return absl::InvalidArgumentError("learning_rate_decays: must be >= 0");
+  if (chamfer_vertices < 0) return absl::InvalidArgumentError("chamfer_vertices: must be >= 0");
+  if (start_frames < 0) return absl::InvalidArgumentError("start_frames: must be >= 0");
+  if (start_vertices < 0) return absl::InvalidArgumentError("start_vertices: must be >= 0");
+  if (starts < 1) return absl::InvalidArgumentError("starts: must be >= 1");
+  if (start_iterations < 0) return absl::InvalidArgumentError("start_iterations: must be >= 0");
+  if (per_frame_start) {
+    if (absl::Status s = per_frame_start->Validate(); !s.ok()) {
+      return absl::Status(s.code(), absl::StrCat("per_frame_start: ", s.message()));
+    }
+  }
+  return absl::OkStatus();
+}
 
 absl::StatusOr<at::Tensor> ChamferVertexSubset(const body::BodyModel& body, int64_t count) {
   if (count <= 0 || count >= body.num_vertices()) return at::Tensor();
@@ -100,224 +411,29 @@ absl::StatusOr<CompletionResult> MotionCompleter::Complete(const PointCloudSeque
                                                            const CompletionOptions& options,
                                                            const CompletionLimits& limits) const {
   MP_RETURN_IF_ERROR(ValidatePointClouds(clouds, limits));
-  if (options.max_iterations < 0) return absl::InvalidArgumentError("max_iterations: must be >= 0");
-  if (!(options.learning_rate > 0) || !std::isfinite(options.learning_rate)) {
-    return absl::InvalidArgumentError("learning_rate: must be positive");
-  }
-  if (!(options.prior_weight >= 0) || !std::isfinite(options.prior_weight)) {
-    return absl::InvalidArgumentError("prior_weight: must be >= 0");
-  }
-  if (options.patience < 1) return absl::InvalidArgumentError("patience: must be >= 1");
-  if (!(options.function_tolerance >= 0) || !std::isfinite(options.function_tolerance)) {
-    return absl::InvalidArgumentError("function_tolerance: must be >= 0");
-  }
-  if (!(options.learning_rate_decay > 0 && options.learning_rate_decay <= 1)) {
-    return absl::InvalidArgumentError("learning_rate_decay: must be in (0, 1]");
-  }
-  if (options.learning_rate_decays < 0) return absl::InvalidArgumentError("learning_rate_decays: must be >= 0");
-  if (options.chamfer_vertices < 0) return absl::InvalidArgumentError("chamfer_vertices: must be >= 0");
-  if (options.start_frames < 0) return absl::InvalidArgumentError("start_frames: must be >= 0");
-  if (options.start_vertices < 0) return absl::InvalidArgumentError("start_vertices: must be >= 0");
-  if (options.starts < 1) return absl::InvalidArgumentError("starts: must be >= 1");
-  if (options.start_iterations < 0) return absl::InvalidArgumentError("start_iterations: must be >= 0");
+  MP_RETURN_IF_ERROR(options.Validate());
   if (options.initial) {
     if (absl::Status s = state_->runtime->ValidateLatents(*options.initial); !s.ok()) {
       return absl::Status(s.code(), absl::StrCat("initial.", s.message()));
-    }
-  }
-  if (options.per_frame_start) {
-    if (absl::Status s = options.per_frame_start->Validate(); !s.ok()) {
-      return absl::Status(s.code(), absl::StrCat("per_frame_start: ", s.message()));
     }
   }
   MP_ASSIGN_OR_RETURN(geometry::PointCloudChamfer chamfer, geometry::PointCloudChamfer::Create(clouds.points));
 
   return CatchTorchErrors("Complete", [&]() -> absl::StatusOr<CompletionResult> {
     const Clock::time_point start = Clock::now();
-    const model::MotionPriorOptions& prior = state_->network->options;
     const body::BodyModel& body = state_->runtime->body_model();
-    const int64_t frames = static_cast<int64_t>(clouds.points.size());
-    const double t0 = clouds.timestamps.front(), duration = clouds.timestamps.back() - t0;
-    torch::Tensor tau = torch::empty({1, frames}, torch::kFloat);
-    for (int64_t f = 0; f < frames; ++f) tau[0][f] = static_cast<float>((clouds.timestamps[f] - t0) / duration);
-    const torch::Tensor duration_tensor = torch::full({1}, duration, torch::kFloat);
-    const int64_t shape_count = std::min<int64_t>(prior.num_betas, body.num_betas());
+    CompletionFit fit(state_->network, body, clouds, options, start);
+    MP_ASSIGN_OR_RETURN(std::unique_ptr<FitTargets> targets, fit.MakeTargets(clouds, chamfer));
 
-    // What a fit is scored against: the observed frames it sees (their
-    // normalized times and clouds) and the mesh vertices it compares.
-    struct FitTarget {
-      const geometry::PointCloudChamfer* chamfer = nullptr;
-      torch::Tensor tau;            // [1, frames seen]
-      torch::Tensor vertex_subset;  // undefined: every vertex
-    };
-    FitTarget full{&chamfer, tau, {}};
-    MP_ASSIGN_OR_RETURN(full.vertex_subset, ChamferVertexSubset(body, options.chamfer_vertices));
-    // Choosing the start needs the motion's overall fit only: a few frames
-    // spread over the sequence and a coarse vertex subset.
-    FitTarget coarse = full;
-    std::optional<geometry::PointCloudChamfer> coarse_chamfer;
-    PointCloudSequence seen_clouds = clouds;  // the frames `coarse` sees
-    if (options.start_frames > 0 && options.start_frames < frames) {
-      seen_clouds = {};
-      const torch::Tensor seen =
-          torch::linspace(0, frames - 1, options.start_frames, torch::kDouble).round().to(torch::kLong);
-      for (int64_t k = 0; k < seen.size(0); ++k) {
-        seen_clouds.points.push_back(clouds.points[seen[k].item<int64_t>()]);
-        seen_clouds.timestamps.push_back(clouds.timestamps[seen[k].item<int64_t>()]);
-      }
-      MP_ASSIGN_OR_RETURN(geometry::PointCloudChamfer created,
-                          geometry::PointCloudChamfer::Create(seen_clouds.points));
-      coarse_chamfer.emplace(std::move(created));
-      coarse.chamfer = &*coarse_chamfer;
-      coarse.tau = tau.index_select(1, seen);
-    }
-    MP_ASSIGN_OR_RETURN(coarse.vertex_subset, ChamferVertexSubset(body, options.start_vertices));
-
-    // Decoded, posed and skinned motion at the target's timestamps -> Chamfer (mm) per frame.
-    auto chamfer_mm = [&](const FitVariables& v, const FitTarget& target) {
-      const model::DecoderOutput decoded =
-          state_->network->Decode(v.z.unsqueeze(0), v.betas.unsqueeze(0), duration_tensor, target.tau);
-      auto [rotations, translation] =
-          model::RotateRootAboutVertical(decoded.rotations[0], decoded.translation[0], v.heading);
-      const torch::Tensor origin = torch::stack({v.origin[0], torch::zeros({}), v.origin[1]});
-      const torch::Tensor smpl = motion::ModelledToSmplRotations(rotations.unsqueeze(0));
-      const torch::Tensor vertices =
-          body.Forward(v.betas.narrow(0, 0, shape_count).unsqueeze(0),
-                       smpl.narrow(2, 0, std::min<int64_t>(smpl.size(2), body.num_joints())),
-                       (translation + origin).unsqueeze(0))
-              .vertices[0];
-      const torch::Tensor& subset = target.vertex_subset;
-      return 1000.0 * target.chamfer->Distance(subset.defined() ? vertices.index_select(1, subset) : vertices);
-    };
-
-    // Candidate starts, one per facing kHeadingCandidates apart. With the
-    // encoder: its guess for each facing (it refines the facing it is given,
-    // init_encoder.h). Without: the prior's mean motion at the first cloud's
-    // centroid, turned to each facing.
-    std::vector<FitVariables> candidates;
+    LoadedInitEncoder* init = state_->init ? &*state_->init : nullptr;
+    std::vector<FitVariables> candidates = CandidateStarts(clouds, options, init, state_->network->options);
     std::vector<double> candidate_chamfer;
     {
       torch::NoGradGuard no_grad;
-      if (options.initial) {
-        candidates.push_back(StartAt(*options.initial));
-      } else if (state_->init) {
-        const InitEncoderInput input = MakeInitEncoderInput(clouds.points, clouds.timestamps,
-                                                            state_->init->metadata.options.points_per_frame, 0);
-        std::vector<InitEncoderInput> turned;
-        for (int k = 0; k < kHeadingCandidates; ++k) {
-          turned.push_back(WithFacing(input, 2 * M_PI * k / kHeadingCandidates));
-        }
-        const InitEncoderOutput out = state_->init->encoder->forward(StackInitEncoderInputs(turned));
-        for (int k = 0; k < kHeadingCandidates; ++k) {
-          candidates.push_back({out.mu[k].clone(), out.betas[k].clone(), out.heading[k].clone(),
-                                torch::stack({out.origin[k][0], out.origin[k][2]})});
-        }
-      } else {
-        const torch::Tensor centroid = clouds.points[0].to(torch::kFloat).mean(0);
-        for (int k = 0; k < kHeadingCandidates; ++k) {
-          candidates.push_back({torch::zeros({prior.num_primitives, prior.latent_dim}), torch::zeros({prior.num_betas}),
-                                torch::full({}, 2 * M_PI * k / kHeadingCandidates, torch::kFloat),
-                                torch::stack({centroid[0], centroid[2]})});
-        }
-      }
       for (const FitVariables& candidate : candidates) {
-        candidate_chamfer.push_back(chamfer_mm(candidate, coarse).mean().item<double>());
+        candidate_chamfer.push_back(fit.ChamferMm(candidate, targets->coarse).mean().item<double>());
       }
     }
-
-    // One Adam run from `from`, keeping the iterate with the lowest loss. The
-    // loss is evaluated at the iterate before each step, so iterate k (0 = the
-    // start) is the one whose loss is reported at iteration k + 1; the last
-    // step's iterate is evaluated after the loop. `main`: the fit the caller
-    // sees (progress, plateau schedule); otherwise a fixed number of steps.
-    struct FitRun {
-      FitVariables best;
-      double best_loss = std::numeric_limits<double>::infinity();
-      double best_chamfer = 0.0;
-      int64_t best_iteration = 0;
-      int64_t iterations = 0;
-      bool converged = false;
-    };
-    auto snapshot = [](const FitVariables& x) {
-      return FitVariables{x.z.detach().clone(), x.betas.detach().clone(), x.heading.detach().clone(),
-                          x.origin.detach().clone()};
-    };
-    auto run_adam = [&](const FitVariables& from, const torch::Tensor& z_anchor, int64_t max_iterations, bool main,
-                        const FitTarget& target) -> absl::StatusOr<FitRun> {
-      FitVariables v{from.z.clone().requires_grad_(true), from.betas.clone().requires_grad_(options.optimize_betas),
-                     from.heading.clone().requires_grad_(true), from.origin.clone().requires_grad_(true)};
-      std::vector<torch::Tensor> parameters = {v.z, v.heading, v.origin};
-      if (options.optimize_betas) parameters.push_back(v.betas);
-      double learning_rate = options.learning_rate;
-      torch::optim::Adam optimizer(parameters, torch::optim::AdamOptions(learning_rate));
-      auto loss_of = [&](const FitVariables& x, torch::Tensor* chamfer_mean) {
-        *chamfer_mean = chamfer_mm(x, target).mean();
-        return *chamfer_mean + options.prior_weight * (x.z - z_anchor).square().sum();
-      };
-
-      FitRun run;
-      run.best = snapshot(v);
-      double plateau_reference = std::numeric_limits<double>::infinity();  // best loss at the last real gain
-      int64_t since_gain = 0, decays = 0;
-      const Clock::time_point loop_start = Clock::now();
-      for (int64_t it = 1; it <= max_iterations; ++it) {
-        if (options.cancelled && options.cancelled()) {
-          return absl::CancelledError(main ? absl::StrCat("completion cancelled at iteration ", it)
-                                           : std::string("completion cancelled while choosing its start"));
-        }
-        optimizer.zero_grad();
-        torch::Tensor chamfer_mean;
-        const torch::Tensor loss = loss_of(v, &chamfer_mean);
-        const double loss_value = loss.item<double>(), chamfer_value = chamfer_mean.item<double>();
-        if (loss_value < run.best_loss) {
-          run.best_loss = loss_value;
-          run.best_chamfer = chamfer_value;
-          run.best = snapshot(v);
-          run.best_iteration = it - 1;
-        }
-        loss.backward();
-        optimizer.step();
-        run.iterations = it;
-        if (!main) continue;
-        if (options.progress) {
-          CompletionProgress p;
-          p.iteration = it;
-          p.max_iterations = max_iterations;
-          p.loss = loss_value;
-          p.chamfer_mm = chamfer_value;
-          p.elapsed_seconds = SecondsSince(start);
-          p.eta_seconds = SecondsSince(loop_start) / it * (max_iterations - it);
-          options.progress(p);
-        }
-        if (!std::isfinite(plateau_reference) ||
-            run.best_loss < plateau_reference - options.function_tolerance * std::abs(plateau_reference)) {
-          plateau_reference = run.best_loss;
-          since_gain = 0;
-        } else if (++since_gain >= options.patience) {
-          if (decays == options.learning_rate_decays) {
-            run.converged = true;
-            break;
-          }
-          ++decays;
-          learning_rate *= options.learning_rate_decay;
-          for (torch::optim::OptimizerParamGroup& group : optimizer.param_groups()) {
-            static_cast<torch::optim::AdamOptions&>(group.options()).lr(learning_rate);
-          }
-          since_gain = 0;
-          plateau_reference = run.best_loss;
-        }
-      }
-      torch::NoGradGuard no_grad;
-      torch::Tensor chamfer_mean;
-      const double last_loss = loss_of(v, &chamfer_mean).item<double>();
-      if (last_loss < run.best_loss) {
-        run.best_loss = last_loss;
-        run.best_chamfer = chamfer_mean.item<double>();
-        run.best = snapshot(v);
-        run.best_iteration = run.iterations;
-      }
-      return run;
-    };
 
     // The start: the candidate with the lowest Chamfer, or, with `starts` > 1,
     // the best after `start_iterations` steps from each of the `starts` best
@@ -325,27 +441,13 @@ absl::StatusOr<CompletionResult> MotionCompleter::Complete(const PointCloudSeque
     // equally well before any fitting (43 % of the output frames faced the
     // wrong way when the start was chosen by its Chamfer alone); a few steps
     // separate them.
-    std::vector<int64_t> order(candidates.size());
-    std::iota(order.begin(), order.end(), 0);
-    std::sort(order.begin(), order.end(),
-              [&](int64_t a, int64_t b) { return candidate_chamfer[a] < candidate_chamfer[b]; });
-    std::vector<int64_t> starts;
-    for (int64_t k : order) {
-      if (static_cast<int64_t>(starts.size()) == options.starts) break;
-      const double heading = candidates[k].heading.item<double>();
-      bool distinct = true;
-      for (int64_t s : starts) {
-        const double apart = std::remainder(heading - candidates[s].heading.item<double>(), 2 * M_PI);
-        if (std::abs(apart) < kDistinctFacing) distinct = false;
-      }
-      if (distinct) starts.push_back(k);
-    }
+    std::vector<int64_t> starts = DistinctFacingStarts(candidates, candidate_chamfer, options.starts);
     if (options.per_frame_start && !options.initial) {
       // The fitted poses' encoding: one more start, whatever its facing.
       PerFrameFitOptions fit_options = *options.per_frame_start;
       fit_options.cancelled = options.cancelled;
-      MP_ASSIGN_OR_RETURN(PerFrameFitResult fit, FitPerFrame(body, seen_clouds, fit_options, limits));
-      MP_ASSIGN_OR_RETURN(const model::Latents encoded, state_->runtime->Encode(fit.motion));
+      MP_ASSIGN_OR_RETURN(PerFrameFitResult fitted, FitPerFrame(body, targets->coarse_clouds, fit_options, limits));
+      MP_ASSIGN_OR_RETURN(const model::Latents encoded, state_->runtime->Encode(fitted.motion));
       candidates.push_back(StartAt(encoded));
       starts.push_back(static_cast<int64_t>(candidates.size()) - 1);
     }
@@ -355,7 +457,8 @@ absl::StatusOr<CompletionResult> MotionCompleter::Complete(const PointCloudSeque
       double best_start_loss = std::numeric_limits<double>::infinity();
       for (int64_t k : starts) {
         MP_ASSIGN_OR_RETURN(FitRun run,
-                            run_adam(candidates[k], candidates[k].z, options.start_iterations, false, coarse));
+                            fit.RunAdam(candidates[k], candidates[k].z, options.start_iterations, false,
+                                        targets->coarse));
         if (run.best_loss < best_start_loss) {
           best_start_loss = run.best_loss;
           chosen = k;
@@ -367,27 +470,17 @@ absl::StatusOr<CompletionResult> MotionCompleter::Complete(const PointCloudSeque
     result.summary.starts_tried = static_cast<int64_t>(starts.size());
     result.summary.init_seconds = SecondsSince(start);
 
-    const torch::Tensor z_init = candidates[chosen].z;
-    MP_ASSIGN_OR_RETURN(FitRun run, run_adam(from, z_init, options.max_iterations, true, full));
+    MP_ASSIGN_OR_RETURN(FitRun run,
+                        fit.RunAdam(from, candidates[chosen].z, options.max_iterations, true, targets->full));
     result.summary.iterations = run.iterations;
     result.summary.best_iteration = run.best_iteration;
     result.summary.termination = run.converged ? TerminationType::kConverged : TerminationType::kMaxIterations;
     {
       torch::NoGradGuard no_grad;
-      result.summary.initial_chamfer_mm = chamfer_mm(candidates[chosen], full).mean().item<double>();
+      result.summary.initial_chamfer_mm = fit.ChamferMm(candidates[chosen], targets->full).mean().item<double>();
     }
     result.summary.final_chamfer_mm = run.best_chamfer;
-    const FitVariables& final_values = run.best;
-    model::Latents& l = result.latents;
-    l.z = final_values.z.contiguous();
-    l.mu = l.z;
-    // Completion finds a point estimate; it has no posterior spread to report.
-    l.sigma = torch::ones_like(l.z);
-    l.betas = final_values.betas.contiguous();
-    l.duration = duration;
-    l.start_time = t0;
-    l.origin = torch::stack({final_values.origin[0], torch::zeros({}), final_values.origin[1]}).contiguous();
-    l.heading = final_values.heading.item<double>();
+    result.latents = LatentsOf(run.best, fit.t0(), fit.duration());
     result.summary.total_seconds = SecondsSince(start);
     return result;
   });

@@ -39,6 +39,7 @@
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
 #include "core/body/body_model.h"
+#include "core/completion/heading_candidates.h"
 #include "core/completion/per_frame_fit.h"
 #include "core/completion/point_cloud_sequence.h"
 #include "core/model/prior_runtime.h"
@@ -54,15 +55,13 @@ struct CompletionProgress {
   double eta_seconds = 0.0;    // at the current rate, to max_iterations
 };
 
+// The defaults below were chosen by measurement; the figures are in
+// docs/completion.md ("Why these defaults").
 struct CompletionOptions {
   int64_t max_iterations = 100;
-  // Adam, on z, beta, heading and origin. Measured on two 4 s validation
-  // windows (1,000 points at 10 fps, 100 iterations): 0.1 fits the clouds to
-  // 28.2 / 39.4 mm against 31.5 / 42.0 mm with 0.03.
+  // Adam, on z, beta, heading and origin.
   double learning_rate = 0.1;
-  // lambda_prior on |z - z_init|^2, the method's 0.01. Measured on six 4 s
-  // validation windows (100 and 1,000 points at 10 fps, shipped prior and
-  // encoder): 0.01 54.8 mm, 0.001 51.9, 1e-4 51.6, 0 51.5.
+  // lambda_prior on |z - z_init|^2 (the method's 0.01).
   double prior_weight = 0.01;
   // A plateau: `patience` iterations in which the lowest loss so far did not
   // drop by `function_tolerance` of itself. At a plateau the learning rate is
@@ -107,15 +106,15 @@ struct CompletionOptions {
   std::function<void(const CompletionProgress&)> progress;
   // Polled every iteration; returning true ends Complete with CANCELLED.
   std::function<bool()> cancelled;
+
+  // OK when every field is in range; otherwise INVALID_ARGUMENT naming the
+  // field (`initial` is checked against the prior by Complete).
+  absl::Status Validate() const;
 };
 
 // The per-frame fit for CompletionOptions::per_frame_start: a rough pose per
 // start frame is all a start needs (30 iterations after 15 heading-search
-// steps, no pose prior). Measured on six 4 s validation windows (100 / 1,000
-// points at 5 and 10 fps): with the first initialization encoder (step 1,107)
-// it took ours from 57.2 54.2 54.2 55.0 to 52.6 49.6 52.0 50.8 mm; with the
-// shipped one (step 4,500), 52.5 52.4 48.7 49.7 -> 53.7 49.0 49.8 50.1 mm:
-// from 15 mm better to 6 mm worse per window, no gain on average, about 2 s more.
+// steps, no pose prior; measured in docs/completion.md).
 PerFrameFitOptions PerFrameStartOptions();
 
 enum class TerminationType { kConverged, kMaxIterations };
@@ -154,8 +153,8 @@ class MotionCompleter {
 
   bool has_init_encoder() const;
 
-  // Validates `clouds` against `limits` first. Returns CANCELLED when
-  // options.cancelled() returned true.
+  // Validates `clouds` against `limits` and `options` first. Returns
+  // CANCELLED when options.cancelled() returned true.
   absl::StatusOr<CompletionResult> Complete(const PointCloudSequence& clouds, const CompletionOptions& options,
                                             const CompletionLimits& limits = {}) const;
 

@@ -75,10 +75,10 @@ CompletionMethod PerFrameFitMethod(std::string label, const body::BodyModel* bod
   method.label = std::move(label);
   method.complete = [body, options](const PointCloudSequence& clouds, const at::Tensor& timestamps,
                                     const motion::BodyMotion&) -> absl::StatusOr<MethodOutput> {
+    MP_ASSIGN_OR_RETURN(PerFrameFitResult completed, CompletePerFrame(*body, clouds, timestamps, options));
     MethodOutput out;
-    PerFrameFitSummary summary;
-    MP_ASSIGN_OR_RETURN(out.motion, CompletePerFrame(*body, clouds, timestamps, options, &summary));
-    out.report = summary.BriefReport();
+    out.motion = std::move(completed.motion);
+    out.report = completed.summary.BriefReport();
     return out;
   };
   return method;
@@ -226,7 +226,10 @@ absl::StatusOr<PointCloudSequence> SampleObservations(const body::BodyModel& bod
   }
   const double t0 = truth.timestamps[0].item<double>();
   const double duration = truth.duration();
-  const int64_t count = static_cast<int64_t>(std::floor(duration * cell.input_fps + 1e-6)) + 1;
+  // The timestamps are float32: a 4 s window starting at 13.37 s spans
+  // 3.999999 s, which must still give the observation at its end (a
+  // thousandth of a frame is far above float32's rounding).
+  const int64_t count = static_cast<int64_t>(std::floor(duration * cell.input_fps + 1e-3)) + 1;
   std::vector<double> times(count);
   for (int64_t k = 0; k < count; ++k) times[k] = t0 + k / cell.input_fps;
   MP_ASSIGN_OR_RETURN(motion::BodyMotion observed, motion::ResampleAt(truth, torch::tensor(times, torch::kDouble)));
@@ -340,16 +343,19 @@ std::string CompletionEvaluationSummary::MarkdownTables(const std::string& refer
     for (size_t i = 0; i < cells.size(); ++i) absl::StrAppend(&out, "---:|");
     return out + "\n";
   };
-  auto table = [&](const std::string& title, const char* format, auto value) {
+  // Every table prints one decimal (a constant format: absl checks it at compile time).
+  auto table = [&](const std::string& title, auto value) {
     std::string out = header(title);
     for (const std::string& method : methods) {
       absl::StrAppend(&out, "| ", method, " |");
-      for (const ObservationCell& cell : cells) absl::StrAppend(&out, " ", absl::StrFormat(format, value(method, cell)), " |");
+      for (const ObservationCell& cell : cells) {
+        absl::StrAppend(&out, " ", absl::StrFormat("%.1f", value(method, cell)), " |");
+      }
       absl::StrAppend(&out, "\n");
     }
     return out;
   };
-  std::string out = table("Chamfer (mm)", "%.1f", [&](const std::string& m, const ObservationCell& c) {
+  std::string out = table("Chamfer (mm)", [&](const std::string& m, const ObservationCell& c) {
     return MeanChamferMm(m, c);
   });
   if (!reference.empty() && std::find(methods.begin(), methods.end(), reference) != methods.end()) {
@@ -362,10 +368,10 @@ std::string CompletionEvaluationSummary::MarkdownTables(const std::string& refer
       absl::StrAppend(&out, "\n");
     }
   }
-  absl::StrAppend(&out, "\n", table("wall time per clip (s)", "%.1f", [&](const std::string& m, const ObservationCell& c) {
+  absl::StrAppend(&out, "\n", table("wall time per clip (s)", [&](const std::string& m, const ObservationCell& c) {
     return MeanSeconds(m, c);
   }));
-  absl::StrAppend(&out, "\n", table("wrong-facing frames (%)", "%.1f", [&](const std::string& m, const ObservationCell& c) {
+  absl::StrAppend(&out, "\n", table("wrong-facing frames (%)", [&](const std::string& m, const ObservationCell& c) {
     return 100.0 * MeanWrongFacing(m, c);
   }));
   return out;

@@ -187,7 +187,110 @@ absl::StatusOr<Validation> Validate(InitEncoder& encoder, const model::MotionPri
   return v;
 }
 
+// The encoder and its metadata as a run starts: fine-tuned from last.ckpt
+// (made for this prior or an earlier snapshot of it; the architecture must
+// match), with the best so far from a best.ckpt made for this very prior; or
+// new, with a new metrics.csv.
+struct InitEncoderRun {
+  InitEncoder encoder{nullptr};
+  InitEncoderMetadata metadata;
+  int64_t first_step = 0;
+  double best_mpjpe_mm = std::numeric_limits<double>::infinity();
+};
+
+absl::StatusOr<InitEncoderRun> StartOrResume(const model::MotionPriorRuntime& prior, size_t train_clip_count,
+                                             const InitEncoderOptions& encoder_options,
+                                             const InitEncoderTrainOptions& options, const std::string& last_path,
+                                             const std::string& best_path, const std::string& csv_path) {
+  const model::CheckpointMetadata& prior_meta = prior.metadata();
+  InitEncoderRun run;
+  run.metadata.options = encoder_options;
+  run.metadata.prior_model_version = prior_meta.model_version;
+  run.metadata.prior_step = prior_meta.step;
+  run.metadata.body_model_fingerprint = prior_meta.body_model_fingerprint;
+  run.metadata.notes = absl::StrCat("point clouds from ", train_clip_count, " training clips; ", options.min_fps, "-",
+                                    options.max_fps, " fps; ", options.min_points, "-", options.max_points, " points");
+  run.encoder = InitEncoder(encoder_options);
+  if (!options.resume || !std::filesystem::exists(last_path)) {
+    std::ofstream(csv_path) << "step,seconds,loss,latent,betas,heading,origin,val_latent_mse,val_mpjpe_mm,"
+                               "val_heading_deg,val_origin_cm\n";
+    return run;
+  }
+  MP_ASSIGN_OR_RETURN(LoadedInitEncoder loaded, LoadInitEncoder(last_path));
+  if (loaded.metadata.options.ToJson() != encoder_options.ToJson()) {
+    return absl::FailedPreconditionError(absl::StrCat(last_path, ": has another architecture; use a new --out"));
+  }
+  {
+    torch::NoGradGuard no_grad;
+    auto from = loaded.encoder->parameters();
+    auto to = run.encoder->parameters();
+    for (size_t i = 0; i < to.size(); ++i) to[i].copy_(from[i]);
+  }
+  run.first_step = loaded.metadata.step;
+  run.metadata.training_seconds = loaded.metadata.training_seconds;
+  if (std::filesystem::exists(best_path)) {
+    auto b = LoadInitEncoder(best_path, &prior_meta);
+    if (b.ok()) run.best_mpjpe_mm = b->metadata.validation_mpjpe_mm;
+  }
+  fprintf(stderr, "resuming %s at step %ld\n", last_path.c_str(), static_cast<long>(run.first_step));
+  return run;
+}
+
+// `count` examples from `maker`.
+absl::StatusOr<std::vector<Example>> MakeExamples(ExampleMaker& maker, std::mt19937_64& rng, int64_t count,
+                                                  bool mirror_allowed) {
+  std::vector<Example> examples;
+  for (int64_t i = 0; i < count; ++i) {
+    MP_ASSIGN_OR_RETURN(Example e, maker.Make(rng, mirror_allowed));
+    examples.push_back(std::move(e));
+  }
+  return examples;
+}
+
+// One Adam step on a batch: the prior's encodings of the windows are the
+// targets of the encoder's guesses from their clouds.
+absl::StatusOr<LossParts> OptimizeStep(InitEncoder& encoder, torch::optim::Adam& optimizer,
+                                       const model::MotionPriorRuntime& prior, const std::vector<Example>& batch,
+                                       const InitEncoderTrainOptions& options) {
+  MP_ASSIGN_OR_RETURN(Targets targets, EncodeTargets(prior, batch));
+  std::vector<InitEncoderInput> inputs;
+  for (const Example& e : batch) inputs.push_back(e.input);
+  optimizer.zero_grad();
+  const InitEncoderInput stacked = StackInitEncoderInputs(inputs);
+  LossParts loss = Loss(encoder->forward(stacked), stacked.facing, targets, options);
+  loss.total.backward();
+  torch::nn::utils::clip_grad_norm_(encoder->parameters(), 1.0);
+  optimizer.step();
+  return loss;
+}
+
+void PrintProgress(int64_t step, const InitEncoderTrainOptions& options, int64_t first_step, double elapsed,
+                   const LossParts& last, double best_mpjpe_mm) {
+  const double done = step - first_step;
+  const double rate = done * options.batch_size / std::max(elapsed, 1e-9);
+  const double eta = (options.steps - step) * options.batch_size / std::max(rate, 1e-9);
+  fprintf(stderr,
+          "\rstep %ld/%ld loss %.4f (latent %.4f betas %.3f heading %.3f origin %.4f) %.1f win/s ETA %dm%02ds"
+          " best %.1f mm   ",
+          static_cast<long>(step), static_cast<long>(options.steps), last.total.item<double>(),
+          last.latent.item<double>(), last.betas.item<double>(), last.heading.item<double>(),
+          last.origin.item<double>(), rate, static_cast<int>(eta) / 60, static_cast<int>(eta) % 60,
+          std::isfinite(best_mpjpe_mm) ? best_mpjpe_mm : 0.0);
+}
+
 }  // namespace
+
+absl::Status InitEncoderTrainOptions::Validate() const {
+  if (steps < 1) return absl::InvalidArgumentError("steps: must be >= 1");
+  if (batch_size < 1) return absl::InvalidArgumentError("batch_size: must be >= 1");
+  if (!(min_fps > 0 && max_fps >= min_fps)) {
+    return absl::InvalidArgumentError("min_fps, max_fps: must satisfy 0 < min <= max");
+  }
+  if (!(min_points >= 1 && max_points >= min_points)) {
+    return absl::InvalidArgumentError("min_points, max_points: must satisfy 1 <= min <= max");
+  }
+  return absl::OkStatus();
+}
 
 absl::StatusOr<InitEncoderTrainSummary> TrainInitEncoder(const model::MotionPriorRuntime& prior,
                                                          const std::vector<motion::BodyMotion>& train_clips,
@@ -196,13 +299,7 @@ absl::StatusOr<InitEncoderTrainSummary> TrainInitEncoder(const model::MotionPrio
                                                          const InitEncoderTrainOptions& options) {
   if (train_clips.empty()) return absl::InvalidArgumentError("no training clips");
   if (validation_clips.empty()) return absl::InvalidArgumentError("no validation clips");
-  if (options.steps < 1 || options.batch_size < 1) return absl::InvalidArgumentError("steps and batch must be >= 1");
-  if (!(options.min_fps > 0 && options.max_fps >= options.min_fps)) {
-    return absl::InvalidArgumentError("fps range must satisfy 0 < min <= max");
-  }
-  if (!(options.min_points >= 1 && options.max_points >= options.min_points)) {
-    return absl::InvalidArgumentError("point range must satisfy 1 <= min <= max");
-  }
+  MP_RETURN_IF_ERROR(options.Validate());
   InitEncoderOptions encoder_options = encoder_options_in;
   const model::CheckpointMetadata& prior_meta = prior.metadata();
   encoder_options.num_primitives = prior_meta.options.num_primitives;
@@ -217,39 +314,12 @@ absl::StatusOr<InitEncoderTrainSummary> TrainInitEncoder(const model::MotionPrio
     torch::manual_seed(options.seed);
     const std::string last_path = options.output_dir + "/last.ckpt", best_path = options.output_dir + "/best.ckpt";
     const std::string csv_path = options.output_dir + "/metrics.csv";
-    InitEncoderMetadata metadata;
-    metadata.options = encoder_options;
-    metadata.prior_model_version = prior_meta.model_version;
-    metadata.prior_step = prior_meta.step;
-    metadata.body_model_fingerprint = prior_meta.body_model_fingerprint;
-    metadata.notes = absl::StrCat("point clouds from ", train_clips.size(), " training clips; ", options.min_fps, "-",
-                                  options.max_fps, " fps; ", options.min_points, "-", options.max_points, " points");
-    InitEncoder encoder(encoder_options);
+    MP_ASSIGN_OR_RETURN(InitEncoderRun run, StartOrResume(prior, train_clips.size(), encoder_options, options,
+                                                          last_path, best_path, csv_path));
+    InitEncoder& encoder = run.encoder;
+    InitEncoderMetadata& metadata = run.metadata;
     InitEncoderTrainSummary summary;
-    double best = std::numeric_limits<double>::infinity();
-    if (options.resume && std::filesystem::exists(last_path)) {
-      // A last.ckpt trained for an earlier snapshot of the same prior is a fine
-      // starting point (fine-tuning); the architecture must match.
-      MP_ASSIGN_OR_RETURN(LoadedInitEncoder loaded, LoadInitEncoder(last_path));
-      if (loaded.metadata.options.ToJson() != encoder_options.ToJson()) {
-        return absl::FailedPreconditionError(absl::StrCat(last_path, ": has another architecture; use a new --out"));
-      }
-      torch::NoGradGuard no_grad;
-      auto from = loaded.encoder->parameters();
-      auto to = encoder->parameters();
-      for (size_t i = 0; i < to.size(); ++i) to[i].copy_(from[i]);
-      summary.first_step = loaded.metadata.step;
-      metadata.training_seconds = loaded.metadata.training_seconds;
-      if (std::filesystem::exists(best_path)) {
-        // Only a best.ckpt made for this very prior is something to beat.
-        auto b = LoadInitEncoder(best_path, &prior_meta);
-        if (b.ok()) best = b->metadata.validation_mpjpe_mm;
-      }
-      fprintf(stderr, "resuming %s at step %ld\n", last_path.c_str(), static_cast<long>(summary.first_step));
-    } else {
-      std::ofstream(csv_path) << "step,seconds,loss,latent,betas,heading,origin,val_latent_mse,val_mpjpe_mm,"
-                                 "val_heading_deg,val_origin_cm\n";
-    }
+    summary.first_step = run.first_step;
     encoder->train();
     torch::optim::Adam optimizer(encoder->parameters(), torch::optim::AdamOptions(options.learning_rate));
 
@@ -257,11 +327,8 @@ absl::StatusOr<InitEncoderTrainSummary> TrainInitEncoder(const model::MotionPrio
     ExampleMaker validation_maker(&validation_clips, &prior.body_model(), options, encoder_options.points_per_frame);
     std::mt19937_64 rng(options.seed + 1000003ull * static_cast<uint64_t>(summary.first_step));
     std::mt19937_64 validation_rng(12345);
-    std::vector<Example> validation;
-    for (int64_t i = 0; i < options.validation_windows; ++i) {
-      MP_ASSIGN_OR_RETURN(Example e, validation_maker.Make(validation_rng, /*mirror_allowed=*/false));
-      validation.push_back(std::move(e));
-    }
+    MP_ASSIGN_OR_RETURN(const std::vector<Example> validation,
+                        MakeExamples(validation_maker, validation_rng, options.validation_windows, false));
 
     const Clock::time_point start = Clock::now();
     const double seconds_before = metadata.training_seconds;
@@ -269,20 +336,8 @@ absl::StatusOr<InitEncoderTrainSummary> TrainInitEncoder(const model::MotionPrio
     std::ofstream csv(csv_path, std::ios::app);
     LossParts last;
     for (int64_t step = summary.first_step + 1; step <= options.steps; ++step) {
-      std::vector<Example> batch;
-      for (int64_t i = 0; i < options.batch_size; ++i) {
-        MP_ASSIGN_OR_RETURN(Example e, train_maker.Make(rng, /*mirror_allowed=*/true));
-        batch.push_back(std::move(e));
-      }
-      MP_ASSIGN_OR_RETURN(Targets targets, EncodeTargets(prior, batch));
-      std::vector<InitEncoderInput> inputs;
-      for (const Example& e : batch) inputs.push_back(e.input);
-      optimizer.zero_grad();
-      const InitEncoderInput stacked = StackInitEncoderInputs(inputs);
-      last = Loss(encoder->forward(stacked), stacked.facing, targets, options);
-      last.total.backward();
-      torch::nn::utils::clip_grad_norm_(encoder->parameters(), 1.0);
-      optimizer.step();
+      MP_ASSIGN_OR_RETURN(const std::vector<Example> batch, MakeExamples(train_maker, rng, options.batch_size, true));
+      MP_ASSIGN_OR_RETURN(last, OptimizeStep(encoder, optimizer, prior, batch, options));
       summary.last_step = step;
 
       const bool stop_for_time = (options.max_minutes > 0 && elapsed() > 60.0 * options.max_minutes) ||
@@ -301,21 +356,13 @@ absl::StatusOr<InitEncoderTrainSummary> TrainInitEncoder(const model::MotionPrio
         metadata.validation_mpjpe_mm = v.mpjpe_mm;
         metadata.step = step;
         metadata.training_seconds = seconds_before + elapsed();
-        if (v.mpjpe_mm < best) {
-          best = v.mpjpe_mm;
+        if (v.mpjpe_mm < run.best_mpjpe_mm) {
+          run.best_mpjpe_mm = v.mpjpe_mm;
           MP_RETURN_IF_ERROR(SaveInitEncoder(best_path, encoder, metadata));
         }
       }
       if (step % options.log_every == 0 || evaluate) {
-        const double done = step - summary.first_step;
-        const double rate = done * options.batch_size / std::max(elapsed(), 1e-9);
-        const double eta = (options.steps - step) * options.batch_size / std::max(rate, 1e-9);
-        fprintf(stderr, "\rstep %ld/%ld loss %.4f (latent %.4f betas %.3f heading %.3f origin %.4f) %.1f win/s ETA %dm%02ds"
-                        " best %.1f mm   ",
-                static_cast<long>(step), static_cast<long>(options.steps), last.total.item<double>(),
-                last.latent.item<double>(), last.betas.item<double>(), last.heading.item<double>(),
-                last.origin.item<double>(), rate, static_cast<int>(eta) / 60, static_cast<int>(eta) % 60,
-                std::isfinite(best) ? best : 0.0);
+        PrintProgress(step, options, summary.first_step, elapsed(), last, run.best_mpjpe_mm);
         csv << absl::StrFormat("%d,%.1f,%.5f,%.5f,%.5f,%.5f,%.5f,%s\n", step, seconds_before + elapsed(),
                                last.total.item<double>(), last.latent.item<double>(), last.betas.item<double>(),
                                last.heading.item<double>(), last.origin.item<double>(), validation_columns);
@@ -333,7 +380,7 @@ absl::StatusOr<InitEncoderTrainSummary> TrainInitEncoder(const model::MotionPrio
     }
     fprintf(stderr, "\n");
     summary.seconds = elapsed();
-    summary.best_validation_mpjpe_mm = std::isfinite(best) ? best : 0.0;
+    summary.best_validation_mpjpe_mm = std::isfinite(run.best_mpjpe_mm) ? run.best_mpjpe_mm : 0.0;
     return summary;
   });
 }

@@ -50,6 +50,9 @@ struct InitEncoderTrainOptions {
   bool resume = true;
   // Polled every step; true stops after the step with a checkpoint (signals).
   std::function<bool()> should_stop;
+
+  // OK when every field is in range; otherwise INVALID_ARGUMENT naming it.
+  absl::Status Validate() const;
 };
 
 struct InitEncoderTrainSummary {

@@ -326,12 +326,12 @@ absl::StatusOr<PerFrameFitResult> FitPerFrame(const body::BodyModel& body, const
   });
 }
 
-absl::StatusOr<motion::BodyMotion> CompletePerFrame(const body::BodyModel& body, const PointCloudSequence& clouds,
-                                                    const at::Tensor& timestamps, const PerFrameFitOptions& options,
-                                                    PerFrameFitSummary* summary, const CompletionLimits& limits) {
+absl::StatusOr<PerFrameFitResult> CompletePerFrame(const body::BodyModel& body, const PointCloudSequence& clouds,
+                                                   const at::Tensor& timestamps, const PerFrameFitOptions& options,
+                                                   const CompletionLimits& limits) {
   MP_ASSIGN_OR_RETURN(PerFrameFitResult fit, FitPerFrame(body, clouds, options, limits));
-  if (summary != nullptr) *summary = fit.summary;
-  return motion::ResampleAt(fit.motion, timestamps);
+  MP_ASSIGN_OR_RETURN(fit.motion, motion::ResampleAt(fit.motion, timestamps));
+  return fit;
 }
 
 }  // namespace motionprior::completion

@@ -145,11 +145,11 @@ absl::StatusOr<PerFrameFitResult> FitPerFrame(const body::BodyModel& body, const
 
 // Baseline (a) end to end: FitPerFrame, then SLERP / linear interpolation to
 // `timestamps` ([T] seconds, increasing; outside the observed span the first
-// or last fitted pose is held).
-absl::StatusOr<motion::BodyMotion> CompletePerFrame(const body::BodyModel& body, const PointCloudSequence& clouds,
-                                                    const at::Tensor& timestamps, const PerFrameFitOptions& options,
-                                                    PerFrameFitSummary* summary = nullptr,
-                                                    const CompletionLimits& limits = {});
+// or last fitted pose is held). The result's motion is at `timestamps`; its
+// summary is the fit's.
+absl::StatusOr<PerFrameFitResult> CompletePerFrame(const body::BodyModel& body, const PointCloudSequence& clouds,
+                                                   const at::Tensor& timestamps, const PerFrameFitOptions& options,
+                                                   const CompletionLimits& limits = {});
 
 }  // namespace motionprior::completion
 

@@ -61,6 +61,67 @@ void Orthonormalize6D(float* six_d) {
   for (int c = 0; c < 3; ++c) a2[c] /= n2;
 }
 
+// The pairs worth evaluating, frame by frame: each frame's blend weights
+// (Gaussian masks of `centre`, `half` over the m primitives, normalized),
+// without those below `negligible_weight`, renormalized; every frame keeps at
+// least its largest weight (>= 1 / m).
+std::vector<Pair> KeptPairs(const float* t, int64_t n, int64_t m, const float* start, const float* centre,
+                            const float* half, double negligible_weight) {
+  std::vector<Pair> pairs;
+  pairs.reserve(static_cast<size_t>(n) * 4);
+  std::vector<float> log_g(m), weight(m);
+  for (int64_t f = 0; f < n; ++f) {
+    float largest = -INFINITY;
+    for (int64_t i = 0; i < m; ++i) {
+      const float u = (t[f] - centre[i]) / half[i];
+      log_g[i] = -(u * u);
+      largest = std::max(largest, log_g[i]);
+    }
+    float total = 0.0f;
+    for (int64_t i = 0; i < m; ++i) total += weight[i] = std::exp(log_g[i] - largest);
+    float kept = 0.0f;
+    const size_t first = pairs.size();
+    for (int64_t i = 0; i < m; ++i) {
+      weight[i] /= total;
+      if (weight[i] < negligible_weight) continue;
+      const float local = std::clamp((t[f] - start[i]) / (2 * half[i]), -1.0f, 2.0f);
+      pairs.push_back({i, f, weight[i], local});
+      kept += weight[i];
+    }
+    for (size_t p = first; p < pairs.size(); ++p) pairs[p].weight /= kept;
+  }
+  return pairs;
+}
+
+// rho_i per primitive: its rotation about Y (cos, sin) and its translation,
+// and the displacement normalization the decoder's outputs are scaled by.
+struct RigidMaps {
+  std::vector<float> cos_angle, sin_angle, offset;  // [m], [m], [m * 3]
+  const float* mid;                                 // [3] translation centre
+  const float* scale;                               // [3] translation scale
+};
+
+// Adds one pair's pose, rho_i applied, weighted by its blend weight, to its
+// frame's rotations [20 * 6] and translation [3] (not yet orthonormalized).
+void BlendPair(const Pair& pair, const float* row, const RigidMaps& rigid, float* frame_rotations,
+               float* frame_translation) {
+  constexpr float kIdentity[6] = {1, 0, 0, 0, 1, 0};
+  const float c = rigid.cos_angle[pair.primitive], s = rigid.sin_angle[pair.primitive];
+  float root[6];
+  for (int k = 0; k < 6; ++k) root[k] = row[k] + kIdentity[k];
+  float turned_root[6];
+  TurnAboutVertical(c, s, root, turned_root);
+  TurnAboutVertical(c, s, root + 3, turned_root + 3);
+  for (int k = 0; k < 6; ++k) frame_rotations[k] += pair.weight * turned_root[k];
+  for (int64_t k = 6; k < kJoints * 6; ++k) frame_rotations[k] += pair.weight * (row[k] + kIdentity[k % 6]);
+  float raw_translation[3], turned_translation[3];
+  for (int a = 0; a < 3; ++a) raw_translation[a] = rigid.mid[a] + rigid.scale[a] * row[kJoints * 6 + a];
+  TurnAboutVertical(c, s, raw_translation, turned_translation);
+  for (int a = 0; a < 3; ++a) {
+    frame_translation[a] += pair.weight * (turned_translation[a] + rigid.offset[pair.primitive * 3 + a]);
+  }
+}
+
 }  // namespace
 
 SparseDecoderOutput MotionDecoderImpl::DecodeSparse(const torch::Tensor& z, const torch::Tensor& betas,
@@ -92,53 +153,26 @@ SparseDecoderOutput MotionDecoderImpl::DecodeSparse(const torch::Tensor& z, cons
   const float* centre = centres_t.data_ptr<float>();
   const float* half = half_t.data_ptr<float>();
 
-  // The pairs worth evaluating, frame by frame; every frame keeps at least
-  // its largest weight (>= 1 / m).
   const torch::Tensor tau_c = tau.to(torch::kFloat).contiguous();
   const float* t = tau_c.data_ptr<float>();
-  std::vector<Pair> pairs;
-  pairs.reserve(static_cast<size_t>(n) * 4);
-  std::vector<float> log_g(m), weight(m);
-  for (int64_t f = 0; f < n; ++f) {
-    float largest = -INFINITY;
-    for (int64_t i = 0; i < m; ++i) {
-      const float u = (t[f] - centre[i]) / half[i];
-      log_g[i] = -(u * u);
-      largest = std::max(largest, log_g[i]);
-    }
-    float total = 0.0f;
-    for (int64_t i = 0; i < m; ++i) total += weight[i] = std::exp(log_g[i] - largest);
-    float kept = 0.0f;
-    const size_t first = pairs.size();
-    for (int64_t i = 0; i < m; ++i) {
-      weight[i] /= total;
-      if (weight[i] < negligible_weight) continue;
-      const float local = std::clamp((t[f] - start[i]) / (2 * half[i]), -1.0f, 2.0f);
-      pairs.push_back({i, f, weight[i], local});
-      kept += weight[i];
-    }
-    for (size_t p = first; p < pairs.size(); ++p) pairs[p].weight /= kept;
-  }
+  const std::vector<Pair> pairs = KeptPairs(t, n, m, start, centre, half, negligible_weight);
   const int64_t num_pairs = static_cast<int64_t>(pairs.size());
 
-  // rho_i's rotation about Y and translation per primitive.
   const torch::Tensor centre_c = translation_centre.to(torch::kFloat).contiguous();
   const torch::Tensor scale_c = translation_scale.to(torch::kFloat).contiguous();
-  const float* mid = centre_c.data_ptr<float>();
-  const float* scale = scale_c.data_ptr<float>();
+  RigidMaps maps{std::vector<float>(m), std::vector<float>(m), std::vector<float>(m * 3), centre_c.data_ptr<float>(),
+                 scale_c.data_ptr<float>()};
   const float* rho = rigid.data_ptr<float>();
-  std::vector<float> cos_angle(m), sin_angle(m), offset(m * 3);
   for (int64_t i = 0; i < m; ++i) {
-    cos_angle[i] = std::cos(rho[i * 4]);
-    sin_angle[i] = std::sin(rho[i * 4]);
-    for (int c = 0; c < 3; ++c) offset[i * 3 + c] = scale[c] * rho[i * 4 + 1 + c];
+    maps.cos_angle[i] = std::cos(rho[i * 4]);
+    maps.sin_angle[i] = std::sin(rho[i * 4]);
+    for (int c = 0; c < 3; ++c) maps.offset[i * 3 + c] = maps.scale[c] * rho[i * 4 + 1 + c];
   }
   SparseDecoderOutput result;
   result.rotations = torch::zeros({n, kJoints, 6}, torch::kFloat);
   result.translation = torch::zeros({n, 3}, torch::kFloat);
   float* rotations = result.rotations.data_ptr<float>();
   float* translation = result.translation.data_ptr<float>();
-  constexpr float kIdentity[6] = {1, 0, 0, 0, 1, 0};
 
   // The motion MLP on the kept pairs, kPairsPerPass at a time (a long decode
   // keeps [pairs, width] activations of a few MB, not of hundreds), and the
@@ -167,22 +201,8 @@ SparseDecoderOutput MotionDecoderImpl::DecodeSparse(const torch::Tensor& z, cons
     const float* out_data = out.data_ptr<float>();
     for (int64_t p = 0; p < count; ++p) {
       const Pair& pair = pairs[begin + p];
-      const float* row = out_data + p * (kJoints * 6 + 3);
-      const float c = cos_angle[pair.primitive], s = sin_angle[pair.primitive];
-      float* frame_rotations = rotations + pair.frame * kJoints * 6;
-      float root[6];
-      for (int k = 0; k < 6; ++k) root[k] = row[k] + kIdentity[k];
-      float turned_root[6];
-      TurnAboutVertical(c, s, root, turned_root);
-      TurnAboutVertical(c, s, root + 3, turned_root + 3);
-      for (int k = 0; k < 6; ++k) frame_rotations[k] += pair.weight * turned_root[k];
-      for (int64_t k = 6; k < kJoints * 6; ++k) frame_rotations[k] += pair.weight * (row[k] + kIdentity[k % 6]);
-      float raw_translation[3], turned_translation[3];
-      for (int a = 0; a < 3; ++a) raw_translation[a] = mid[a] + scale[a] * row[kJoints * 6 + a];
-      TurnAboutVertical(c, s, raw_translation, turned_translation);
-      for (int a = 0; a < 3; ++a) {
-        translation[pair.frame * 3 + a] += pair.weight * (turned_translation[a] + offset[pair.primitive * 3 + a]);
-      }
+      BlendPair(pair, out_data + p * (kJoints * 6 + 3), maps, rotations + pair.frame * kJoints * 6,
+                translation + pair.frame * 3);
     }
   }
   for (int64_t k = 0; k < n * kJoints; ++k) Orthonormalize6D(rotations + k * 6);

@@ -320,7 +320,7 @@ absl::StatusOr<std::vector<Latents>> MotionPriorRuntime::Sample(const SampleOpti
   if (prior == SamplePrior::kDefault) prior = has_sequence_prior() ? SamplePrior::kLearned : SamplePrior::kGaussian;
   if (prior == SamplePrior::kLearned && !has_sequence_prior()) {
     return absl::FailedPreconditionError(
-        "prior: the learned sequence prior was asked for, but none is loaded (server: --sequence_prior)");
+        "prior: the learned sequence prior was asked for, but none is loaded (server: --sequence-prior)");
   }
   return CatchTorchErrors("Sample", [&]() -> absl::StatusOr<std::vector<Latents>> {
     torch::NoGradGuard no_grad;

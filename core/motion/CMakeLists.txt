@@ -19,7 +19,8 @@ add_library(motionprior_motion STATIC
   body_motion_io.cc)
 motionprior_target_defaults(motionprior_motion)
 target_link_libraries(motionprior_motion
-  PUBLIC motionprior_body motionprior_geometry motionprior_io Eigen3::Eigen absl::status absl::statusor absl::strings
+  PUBLIC motionprior_body motionprior_geometry motionprior_io_tensor Eigen3::Eigen absl::status absl::statusor
+       absl::strings
          absl::str_format
   PRIVATE nlohmann_json::nlohmann_json ZLIB::ZLIB)
 # The joint maps shipped in the source tree are the default folder of every

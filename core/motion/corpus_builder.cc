@@ -6,6 +6,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "absl/strings/str_join.h"
 #include "core/motion/manifest.h"
 #include "core/motion/resample.h"
 #include "core/util/status_macros.h"
@@ -47,6 +48,113 @@ std::string ClipName(const std::string& path) {
 }
 
 double ClipMinutes(const BodyMotion& m) { return (m.duration() + (m.fps > 0 ? 1.0 / m.fps : 0.0)) / 60.0; }
+
+// The manifest's rows plus one per AMASS file (at most max_clips), and the
+// folder relative paths are under.
+struct CorpusRows {
+  std::vector<ManifestRow> rows;
+  std::string data_dir;
+};
+
+absl::StatusOr<CorpusRows> CollectRows(const CorpusBuildOptions& options) {
+  CorpusRows out;
+  out.data_dir = options.data_dir;
+  if (!options.manifest_path.empty()) {
+    MP_ASSIGN_OR_RETURN(out.rows, ReadManifest(options.manifest_path));
+    if (out.data_dir.empty()) out.data_dir = std::filesystem::path(options.manifest_path).parent_path().string();
+  }
+  for (const std::string& file : options.amass_files) {
+    ManifestRow row;
+    row.path = std::filesystem::absolute(file).string();
+    row.format = "amass";
+    row.dataset = "AMASS";
+    row.rig = "amass";
+    row.subject = std::filesystem::path(file).parent_path().filename().string();
+    row.take = std::filesystem::path(file).stem().string();
+    out.rows.push_back(std::move(row));
+  }
+  if (options.max_clips > 0 && static_cast<int64_t>(out.rows.size()) > options.max_clips) {
+    out.rows.resize(options.max_clips);
+  }
+  return out;
+}
+
+// Subject-disjoint splits: subjects linked by the manifest (same_take_as) or
+// the options are one group, and a group is in validation or test when any of
+// its subjects is named there.
+class SplitAssigner {
+ public:
+  // INVALID_ARGUMENT when a validation or test subject is none of the rows'
+  // (a typo would otherwise put every clip in training).
+  static absl::StatusOr<SplitAssigner> Create(const std::vector<ManifestRow>& rows,
+                                              const CorpusBuildOptions& options) {
+    std::set<std::string> keys;
+    for (const ManifestRow& row : rows) keys.insert(row.SubjectKey());
+    for (const auto* list : {&options.validation_subjects, &options.test_subjects}) {
+      for (const std::string& subject : *list) {
+        if (keys.count(subject)) continue;
+        std::vector<std::string> examples(keys.begin(), keys.end());
+        if (examples.size() > 5) examples.resize(5);
+        return absl::InvalidArgumentError(absl::StrCat(
+            list == &options.validation_subjects ? "validation_subjects" : "test_subjects", ": '", subject,
+            "' is not a subject of the ", rows.size(), " clips (subjects are DATASET:SUBJECT, e.g. ",
+            absl::StrJoin(examples, ", "), ")"));
+      }
+    }
+    return SplitAssigner(rows, options);
+  }
+
+  Split SplitOf(const ManifestRow& row) {
+    const std::string group = groups_.Find(row.SubjectKey());
+    return validation_.count(group) ? Split::kValidation : test_.count(group) ? Split::kTest : Split::kTrain;
+  }
+
+ private:
+  SplitAssigner(const std::vector<ManifestRow>& rows, const CorpusBuildOptions& options) {
+    std::map<std::string, std::string> key_of_path;
+    for (const ManifestRow& row : rows) {
+      groups_.Find(row.SubjectKey());
+      key_of_path[row.path] = row.SubjectKey();
+    }
+    for (const ManifestRow& row : rows) {
+      if (row.same_take_as.empty()) continue;
+      // same_take_as may name the file without its .gz.
+      for (const std::string& candidate : {row.same_take_as, row.same_take_as + ".gz"}) {
+        auto it = key_of_path.find(candidate);
+        if (it != key_of_path.end()) groups_.Join(row.SubjectKey(), it->second);
+      }
+    }
+    for (const auto& [a, b] : options.linked_subjects) groups_.Join(a, b);
+    for (const std::string& s : options.validation_subjects) validation_.insert(groups_.Find(s));
+    for (const std::string& s : options.test_subjects) test_.insert(groups_.Find(s));
+  }
+
+  Groups groups_;
+  std::set<std::string> validation_, test_;
+};
+
+// Adds one imported clip to the build's tables (minutes by split and rig,
+// retargeting quality by rig and per clip).
+void RecordClip(const ManifestRow& row, Split split, const BodyMotion& motion, const RetargetSummary& retargeted,
+                CorpusBuildSummary* sum) {
+  sum->source_frames += retargeted.frames;
+  const double minutes = ClipMinutes(motion);
+  for (auto* table_key : {&sum->by_split[SplitName(split)], &sum->by_rig[row.rig],
+                          &sum->by_split_rig[absl::StrCat(SplitName(split), "/", row.rig)]}) {
+    table_key->first += 1;
+    table_key->second += minutes;
+  }
+  if (!retargeted.bones.empty()) {
+    auto& bones = sum->quality[row.rig];
+    for (const BoneError& b : retargeted.bones) {
+      auto [it, inserted] = bones.try_emplace(b.name, b);
+      if (!inserted) it->second.Merge(b);
+    }
+    sum->quality_clips[row.rig] += 1;
+  }
+  sum->clip_quality.push_back({row.path, row.rig, retargeted.frames, retargeted.MeanDegrees(),
+                               retargeted.MaxDegrees(), retargeted.translation_scale, retargeted.bone_length_rms});
+}
 
 }  // namespace
 
@@ -108,7 +216,23 @@ std::string CorpusBuildSummary::BriefReport() const {
   absl::StrAppend(&out, "retargeting (bone direction error, degrees; structural = rigid pelvis/chest offsets):\n",
                   QualityReport());
   absl::StrAppendFormat(&out, "skipped: %d\n", skipped.size());
-  for (const SkippedClip& s : skipped) absl::StrAppend(&out, "  ", s.path, ": ", s.reason, "\n");
+  // One line per distinct reason (one missing joint map skips every file of
+  // its rig for the same reason), with the first file and how many more.
+  std::vector<std::string> reasons;
+  std::map<std::string, std::pair<std::string, int64_t>> first_and_count;
+  for (const SkippedClip& s : skipped) {
+    auto [it, inserted] = first_and_count.try_emplace(s.reason, s.path, 0);
+    if (inserted) reasons.push_back(s.reason);
+    ++it->second.second;
+  }
+  for (const std::string& reason : reasons) {
+    const auto& [first, count] = first_and_count[reason];
+    if (count == 1) {
+      absl::StrAppend(&out, "  ", first, ": ", reason, "\n");
+    } else {
+      absl::StrAppendFormat(&out, "  %s and %d more files: %s\n", first, count - 1, reason);
+    }
+  }
   return out;
 }
 
@@ -119,45 +243,10 @@ absl::StatusOr<Corpus> BuildCorpus(const CorpusBuildOptions& options, const body
   CorpusBuildSummary local_summary;
   CorpusBuildSummary& sum = summary != nullptr ? *summary : local_summary;
   sum = CorpusBuildSummary{};
-
-  std::vector<ManifestRow> rows;
-  std::string data_dir = options.data_dir;
-  if (!options.manifest_path.empty()) {
-    MP_ASSIGN_OR_RETURN(rows, ReadManifest(options.manifest_path));
-    if (data_dir.empty()) data_dir = std::filesystem::path(options.manifest_path).parent_path().string();
-  }
-  for (const std::string& file : options.amass_files) {
-    ManifestRow row;
-    row.path = std::filesystem::absolute(file).string();
-    row.format = "amass";
-    row.dataset = "AMASS";
-    row.rig = "amass";
-    row.subject = std::filesystem::path(file).parent_path().filename().string();
-    row.take = std::filesystem::path(file).stem().string();
-    rows.push_back(std::move(row));
-  }
-  if (options.max_clips > 0 && static_cast<int64_t>(rows.size()) > options.max_clips) rows.resize(options.max_clips);
+  MP_ASSIGN_OR_RETURN(const CorpusRows collected, CollectRows(options));
+  const std::vector<ManifestRow>& rows = collected.rows;
   sum.rows = static_cast<int64_t>(rows.size());
-
-  // Split groups.
-  Groups groups;
-  std::map<std::string, std::string> key_of_path;
-  for (const ManifestRow& row : rows) {
-    groups.Find(row.SubjectKey());
-    key_of_path[row.path] = row.SubjectKey();
-  }
-  for (const ManifestRow& row : rows) {
-    if (row.same_take_as.empty()) continue;
-    // same_take_as may name the file without its .gz.
-    for (const std::string& candidate : {row.same_take_as, row.same_take_as + ".gz"}) {
-      auto it = key_of_path.find(candidate);
-      if (it != key_of_path.end()) groups.Join(row.SubjectKey(), it->second);
-    }
-  }
-  for (const auto& [a, b] : options.linked_subjects) groups.Join(a, b);
-  std::set<std::string> validation_groups, test_groups;
-  for (const std::string& s : options.validation_subjects) validation_groups.insert(groups.Find(s));
-  for (const std::string& s : options.test_subjects) test_groups.insert(groups.Find(s));
+  MP_ASSIGN_OR_RETURN(SplitAssigner splits, SplitAssigner::Create(rows, options));
 
   MP_ASSIGN_OR_RETURN(JointMapLibrary maps, JointMapLibrary::Load(options.joint_map_dir));
   MP_ASSIGN_OR_RETURN(RetargetTarget target, RetargetTarget::FromBodyModel(model));
@@ -171,7 +260,7 @@ absl::StatusOr<Corpus> BuildCorpus(const CorpusBuildOptions& options, const body
     const ManifestRow& row = rows[i];
     if (progress) progress(static_cast<int64_t>(i), static_cast<int64_t>(rows.size()), row.path);
     ClipRequest request;
-    request.path = std::filesystem::path(row.path).is_absolute() ? row.path : data_dir + "/" + row.path;
+    request.path = std::filesystem::path(row.path).is_absolute() ? row.path : collected.data_dir + "/" + row.path;
     auto format = ParseMotionFormat(row.format);
     if (!format.ok()) {
       sum.skipped.push_back({row.path, std::string(format.status().message())});
@@ -191,7 +280,6 @@ absl::StatusOr<Corpus> BuildCorpus(const CorpusBuildOptions& options, const body
       sum.skipped.push_back({row.path, std::string(motion.status().message())});
       continue;
     }
-    sum.source_frames += retarget_summary.frames;
     ClipInfo info;
     info.name = ClipName(row.path);
     motion->name = info.name;
@@ -201,27 +289,8 @@ absl::StatusOr<Corpus> BuildCorpus(const CorpusBuildOptions& options, const body
     info.take = row.take;
     info.description = row.description;
     info.source_path = row.path;
-    const std::string group = groups.Find(row.SubjectKey());
-    info.split = validation_groups.count(group) ? Split::kValidation
-                 : test_groups.count(group)     ? Split::kTest
-                                                : Split::kTrain;
-    const double minutes = ClipMinutes(*motion);
-    for (auto* table_key : {&sum.by_split[SplitName(info.split)], &sum.by_rig[row.rig],
-                            &sum.by_split_rig[absl::StrCat(SplitName(info.split), "/", row.rig)]}) {
-      table_key->first += 1;
-      table_key->second += minutes;
-    }
-    if (!retarget_summary.bones.empty()) {
-      auto& bones = sum.quality[row.rig];
-      for (const BoneError& b : retarget_summary.bones) {
-        auto [it, inserted] = bones.try_emplace(b.name, b);
-        if (!inserted) it->second.Merge(b);
-      }
-      sum.quality_clips[row.rig] += 1;
-    }
-    sum.clip_quality.push_back({row.path, row.rig, retarget_summary.frames, retarget_summary.MeanDegrees(),
-                                retarget_summary.MaxDegrees(), retarget_summary.translation_scale,
-                                retarget_summary.bone_length_rms});
+    info.split = splits.SplitOf(row);
+    RecordClip(row, info.split, *motion, retarget_summary, &sum);
     corpus.clips.push_back(*std::move(motion));
     corpus.info.push_back(std::move(info));
   }

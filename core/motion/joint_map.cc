@@ -1,5 +1,6 @@
 #include "core/motion/joint_map.h"
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -35,9 +36,19 @@ absl::StatusOr<Eigen::Vector3d> ReadVector(const nlohmann::json& j, absl::string
 }  // namespace
 
 absl::StatusOr<JointMap> ParseJointMap(absl::string_view json_text, absl::string_view source) {
-  nlohmann::json j = nlohmann::json::parse(json_text.begin(), json_text.end(), nullptr, /*allow_exceptions=*/false,
-                                           /*ignore_comments=*/true);
-  if (j.is_discarded()) return MapError(source, "not valid JSON");
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(json_text.begin(), json_text.end(), nullptr, /*allow_exceptions=*/true,
+                              /*ignore_comments=*/true);
+  } catch (const nlohmann::json::parse_error& e) {
+    // e.byte: 1-based offset of the character where parsing failed.
+    const size_t at = std::min<size_t>(e.byte > 0 ? e.byte - 1 : 0, json_text.size());
+    const absl::string_view before = json_text.substr(0, at);
+    const size_t line = 1 + std::count(before.begin(), before.end(), '\n');
+    const size_t line_start = before.rfind('\n');
+    const size_t column = at - (line_start == absl::string_view::npos ? 0 : line_start + 1) + 1;
+    return MapError(source, absl::StrCat("not valid JSON at line ", line, ", column ", column));
+  }
   if (!j.is_object()) return MapError(source, "expected a JSON object");
   JointMap map;
   map.source = std::string(source);

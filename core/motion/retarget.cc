@@ -3,10 +3,13 @@
 #include <ATen/ATen.h>
 
 #include <Eigen/Dense>
+#include <algorithm>
 #include <cmath>
 
+#include "absl/strings/ascii.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "absl/strings/str_join.h"
 #include "core/body/smpl_skeleton.h"
 #include "core/util/status_macros.h"
 #include "core/util/torch_boundary.h"
@@ -154,6 +157,346 @@ std::array<Eigen::Vector3d, body::kSmplNumJoints> RetargetTarget::RestJoints(con
   return joints;
 }
 
+namespace {
+
+// The `count` names closest to `query` by edit distance (ignoring case),
+// closest first: what a misspelled joint in a map most likely meant.
+std::vector<std::string> NearestNames(const std::string& query, const std::vector<std::string>& names, size_t count) {
+  const auto distance = [](const std::string& a, const std::string& b) {
+    std::vector<size_t> row(b.size() + 1);
+    for (size_t j = 0; j <= b.size(); ++j) row[j] = j;
+    for (size_t i = 1; i <= a.size(); ++i) {
+      size_t diagonal = row[0];
+      row[0] = i;
+      for (size_t j = 1; j <= b.size(); ++j) {
+        const size_t above = row[j];
+        const bool same = absl::ascii_tolower(a[i - 1]) == absl::ascii_tolower(b[j - 1]);
+        row[j] = std::min({row[j] + 1, row[j - 1] + 1, diagonal + (same ? 0 : 1)});
+        diagonal = above;
+      }
+    }
+    return row[b.size()];
+  };
+  std::vector<std::pair<size_t, std::string>> scored;
+  for (const std::string& name : names) scored.emplace_back(distance(query, name), name);
+  std::stable_sort(scored.begin(), scored.end(), [](const auto& x, const auto& y) { return x.first < y.first; });
+  std::vector<std::string> nearest;
+  for (size_t i = 0; i < scored.size() && i < count; ++i) nearest.push_back(scored[i].second);
+  return nearest;
+}
+
+// The map resolved against one file: the source joint of each SMPL joint
+// (-1: unmapped) and the effective child along its chain (the first mapped
+// joint below it; -1 for unmapped joints and leaves).
+struct ResolvedMap {
+  std::array<int64_t, kJ> src;
+  std::array<int64_t, kJ> child;
+  // With both hips mapped the pelvis is solved from the hip line.
+  bool hips_mapped() const { return src[body::kLeftHip] >= 0 && src[body::kRightHip] >= 0; }
+};
+
+absl::StatusOr<ResolvedMap> ResolveMap(const SkeletonMotion& m, const JointMap& map, const RetargetTarget& target) {
+  ResolvedMap r;
+  r.src.fill(-1);
+  for (int64_t k = 0; k < kJ; ++k) {
+    if (map.joints[k].empty()) continue;
+    if ((k == 22 || k == 23) && !target.has_hands) continue;
+    const std::optional<int64_t> j = m.FindJoint(map.joints[k]);
+    if (!j) {
+      return absl::InvalidArgumentError(absl::StrCat(map.source, ": joint '", map.joints[k], "' (mapped to SMPL '",
+                                                     body::SmplJointNames()[k], "') is not in ", m.source,
+                                                     "; nearest names there: ",
+                                                     absl::StrJoin(NearestNames(map.joints[k], m.names, 3), ", ")));
+    }
+    r.src[k] = *j;
+  }
+  for (int64_t k = 0; k < kJ; ++k) {
+    int64_t c = kPrimaryChild[k];
+    while (c >= 0 && r.src[c] < 0) c = kPrimaryChild[c];
+    r.child[k] = r.src[k] >= 0 ? c : -1;
+  }
+  return r;
+}
+
+// The source, in the target's axes and metres: the mapped joints' world pose
+// every frame, and the zero pose (every local rotation identity, extra roots
+// included), where all joint frames coincide, so position differences are
+// bone vectors in each joint's own frame.
+struct SourcePoses {
+  std::vector<Joints> positions;                // [frames] mapped joints
+  std::vector<std::array<Mat3, kJ>> rotations;  // [frames] mapped joints' world rotations
+  std::vector<Vec3> zero_positions;             // every source joint, source axes and units
+  Joints ref_positions;                         // zero-pose positions of the mapped joints
+};
+
+SourcePoses PoseSource(const SkeletonMotion& m, const ResolvedMap& r, int64_t trim, int64_t frames, const Mat3& axes,
+                       double unit) {
+  SourcePoses out;
+  out.positions.resize(frames);
+  out.rotations.resize(frames);
+  SkeletonPose pose;
+  for (int64_t f = 0; f < frames; ++f) {
+    ComputePose(m, f + trim, &pose);
+    for (int64_t k = 0; k < kJ; ++k) {
+      if (r.src[k] < 0) continue;
+      out.positions[f][k] = axes * pose.positions[r.src[k]] * unit;
+      out.rotations[f][k] = axes * pose.rotations[r.src[k]];
+    }
+  }
+  std::vector<Mat3> zero_local(m.num_joints(), Mat3::Identity());
+  ComputePoseWith(m, zero_local, Vec3::Zero(), &pose);
+  out.zero_positions = pose.positions;
+  for (int64_t k = 0; k < kJ; ++k) {
+    if (r.src[k] >= 0) out.ref_positions[k] = axes * out.zero_positions[r.src[k]] * unit;
+  }
+  return out;
+}
+
+// The bones the shape fit and the quality report measure: the primary chains,
+// then the structural offsets (pelvis to hips, spine to collars). With both
+// hips mapped the pelvis's spine offset is as rigid as the hip offsets.
+std::vector<BonePair> MappedBones(const ResolvedMap& r) {
+  std::vector<BonePair> bones;
+  for (int64_t k = 0; k < kJ; ++k) {
+    if (r.child[k] >= 0) bones.push_back({k, r.child[k], false});
+  }
+  if (r.hips_mapped()) {
+    for (BonePair& b : bones) b.structural |= b.from == body::kPelvis;
+  }
+  for (auto [from, to] : {std::pair<int64_t, int64_t>{0, 1}, {0, 2}, {9, 13}, {9, 14}}) {
+    if (r.src[from] >= 0 && r.src[to] >= 0 && r.child[from] != to) bones.push_back({from, to, true});
+  }
+  return bones;
+}
+
+// Each bone's length averaged over the frames (metres).
+std::vector<double> MeanBoneLengths(const std::vector<BonePair>& bones, const std::vector<Joints>& positions) {
+  std::vector<double> length(bones.size(), 0.0);
+  for (size_t b = 0; b < bones.size(); ++b) {
+    for (const Joints& p : positions) length[b] += (p[bones[b].to] - p[bones[b].from]).norm();
+    length[b] /= static_cast<double>(positions.size());
+  }
+  return length;
+}
+
+// Shape: `count` betas whose rest bones match `source_length` (Gauss-Newton
+// on the bone lengths, four iterations, ridge-regularized and clamped).
+Eigen::VectorXd FitBetas(const std::vector<BonePair>& bones, const std::vector<double>& source_length,
+                         const RetargetTarget& target, const RetargetOptions& options, int64_t count) {
+  Eigen::VectorXd betas = Eigen::VectorXd::Zero(count);
+  if (!options.fit_betas || count == 0) return betas;
+  for (int iteration = 0; iteration < 4; ++iteration) {
+    const Joints joints = target.RestJoints(betas);
+    Eigen::MatrixXd normal = options.beta_regularization * Eigen::MatrixXd::Identity(count, count);
+    Eigen::VectorXd rhs = -options.beta_regularization * betas;
+    for (size_t b = 0; b < bones.size(); ++b) {
+      if (source_length[b] < kMinBoneLength) continue;
+      const Vec3 v = joints[bones[b].to] - joints[bones[b].from];
+      if (v.norm() < kMinBoneLength) continue;
+      const Eigen::RowVectorXd row =
+          v.normalized().transpose() * (target.joint_shape_dirs[bones[b].to].leftCols(count) -
+                                        target.joint_shape_dirs[bones[b].from].leftCols(count));
+      normal += row.transpose() * row;
+      rhs -= row.transpose() * (v.norm() - source_length[b]);
+    }
+    betas += normal.ldlt().solve(rhs);
+    betas = betas.cwiseMax(-options.max_abs_beta).cwiseMin(options.max_abs_beta);
+  }
+  return betas;
+}
+
+// RMS (metres) of the rest bones' lengths against the source's.
+double BoneLengthRms(const std::vector<BonePair>& bones, const std::vector<double>& source_length,
+                     const Joints& joints) {
+  double sum = 0;
+  int64_t n = 0;
+  for (size_t b = 0; b < bones.size(); ++b) {
+    if (source_length[b] < kMinBoneLength) continue;
+    const double r = (joints[bones[b].to] - joints[bones[b].from]).norm() - source_length[b];
+    sum += r * r;
+    ++n;
+  }
+  return n > 0 ? std::sqrt(sum / n) : 0.0;
+}
+
+// Leg lengths (hip -> knee -> ankle, the mean of the mapped sides) and the
+// displacement scale they set.
+struct LegScale {
+  double source_leg = 0.0, target_leg = 0.0;
+  double scale = 1.0;
+};
+
+LegScale MeasureLegs(const ResolvedMap& r, const std::vector<Joints>& positions, const Joints& rest,
+                     const RetargetOptions& options) {
+  LegScale legs;
+  int sides = 0;
+  for (auto [hip, knee, ankle] : {std::array<int64_t, 3>{1, 4, 7}, std::array<int64_t, 3>{2, 5, 8}}) {
+    if (r.src[hip] < 0 || r.src[knee] < 0 || r.src[ankle] < 0) continue;
+    double length = 0;
+    for (const Joints& p : positions) length += (p[knee] - p[hip]).norm() + (p[ankle] - p[knee]).norm();
+    legs.source_leg += length / static_cast<double>(positions.size());
+    legs.target_leg += (rest[knee] - rest[hip]).norm() + (rest[ankle] - rest[knee]).norm();
+    ++sides;
+  }
+  if (sides > 0) {
+    legs.source_leg /= sides;
+    legs.target_leg /= sides;
+    if (options.scale_translation_by_legs && legs.source_leg > kMinBoneLength) {
+      legs.scale = legs.target_leg / legs.source_leg;
+    }
+  }
+  return legs;
+}
+
+// Calibration: pose the source in the target's T-pose, parents first. Each
+// mapped joint turns its bone (seen through its parent's already corrected
+// frame) onto the SMPL rest bone by the shortest rotation (or a half turn
+// about flip_axis first, for bones pointing the other way), so a bone-local
+// rig's bind frames are rebuilt the way they were made. The pelvis takes its
+// frame from the hip line and the spine. Returns, per mapped SMPL joint, the
+// rotation from its world frame in the reference to the source joint's frame.
+std::array<Mat3, kJ> Calibrate(const SkeletonMotion& m, const ResolvedMap& r, const SourcePoses& source,
+                               const Joints& rest, const Mat3& axes, double unit, const Vec3& flip_axis) {
+  const Vec3 rest_hip_line = rest[body::kLeftHip] - rest[body::kRightHip];
+  int64_t spine = -1;  // Highest mapped spine joint off the root (CMU's LowerBack sits on it).
+  for (int64_t k : {body::kSpine3, body::kSpine2, body::kSpine1, body::kNeck}) {
+    if (spine < 0 && r.src[k] >= 0 && (source.ref_positions[k] - source.ref_positions[0]).norm() > kMinBoneLength) {
+      spine = k;
+    }
+  }
+  std::vector<int64_t> smpl_of(m.num_joints(), -1);
+  for (int64_t k = kJ - 1; k >= 0; --k) {
+    if (r.src[k] >= 0) smpl_of[r.src[k]] = k;
+  }
+  std::vector<Mat3> reference(m.num_joints());  // world_from_joint in the T-pose reference (target axes).
+  for (int64_t j = 0; j < m.num_joints(); ++j) {
+    reference[j] = m.parents[j] < 0 ? axes : reference[m.parents[j]];
+    const int64_t k = smpl_of[j];
+    if (k < 0) continue;
+    const auto bone = [&](int64_t from, int64_t to) {  // Zero-pose bone in j's frame, metres.
+      return Vec3((source.zero_positions[r.src[to]] - source.zero_positions[r.src[from]]) * unit);
+    };
+    Mat3 rest_frame, source_frame;
+    if (k == body::kPelvis && r.hips_mapped() && spine >= 0 &&
+        FrameFromTwoVectors(rest_hip_line, rest[spine] - rest[0], &rest_frame) &&
+        FrameFromTwoVectors(reference[j] * bone(body::kRightHip, body::kLeftHip),
+                            reference[j] * bone(body::kPelvis, spine), &source_frame)) {
+      reference[j] = rest_frame * source_frame.transpose() * reference[j];
+    } else if (const int64_t c = r.child[k]; c >= 0) {
+      const Vec3 t = rest[c] - rest[k], bone_in_reference = reference[j] * bone(k, c);
+      if (t.norm() > kMinBoneLength && bone_in_reference.norm() > kMinBoneLength) {
+        reference[j] = CalibrationRotation(bone_in_reference, t, flip_axis) * reference[j];
+      }
+    } else {
+      // No bone to align (the head): its zero-pose frame is the upright one.
+      reference[j] = axes;
+    }
+  }
+  std::array<Mat3, kJ> calibration;
+  for (int64_t k = 0; k < kJ; ++k) {
+    if (r.src[k] >= 0) calibration[k] = reference[r.src[k]].transpose();
+  }
+  return calibration;
+}
+
+// One frame of the target: SMPL local rotations and the root displacement.
+struct TargetFrame {
+  std::array<Mat3, kJ> world, local;
+  Vec3 gamma;
+};
+
+// Each mapped joint takes the calibrated source rotation, turned so its bone
+// points where the source's does (the pelvis: so the hip line matches);
+// unmapped joints follow their parent. Rigs put their root at different
+// heights (CMU: the lower back, SMPL: near the hip line): the hip centre is
+// anchored where the rig has both hips.
+TargetFrame SolveFrame(const ResolvedMap& r, const Joints& p, const std::array<Mat3, kJ>& source_rotations,
+                       const std::array<Mat3, kJ>& calibration, const Joints& rest, double scale) {
+  const auto& smpl_parents = body::SmplParents();
+  const Vec3 rest_hip_line = rest[body::kLeftHip] - rest[body::kRightHip];
+  TargetFrame out;
+  for (int64_t k = 0; k < kJ; ++k) {
+    const int64_t parent = smpl_parents[k];
+    const Mat3 parent_world = parent < 0 ? Mat3::Identity() : out.world[parent];
+    if (r.src[k] < 0) {
+      out.world[k] = parent_world;
+    } else {
+      const Mat3 r0 = source_rotations[k] * calibration[k];
+      out.world[k] = r0;
+      const int64_t c = r.child[k];
+      const Vec3 hip_line = p[body::kLeftHip] - p[body::kRightHip];
+      if (k == body::kPelvis && r.hips_mapped() && hip_line.norm() > kMinBoneLength &&
+          rest_hip_line.norm() > kMinBoneLength) {
+        out.world[k] = ShortestRotation(r0 * rest_hip_line, hip_line) * r0;
+      } else if (c >= 0 && (p[c] - p[k]).norm() > kMinBoneLength && (rest[c] - rest[k]).norm() > kMinBoneLength) {
+        out.world[k] = ShortestRotation(r0 * (rest[c] - rest[k]), p[c] - p[k]) * r0;
+      }
+    }
+    out.local[k] = parent < 0 ? out.world[k] : Mat3(parent_world.transpose() * out.world[k]);
+  }
+  const Vec3 rest_hip_centre = 0.5 * (rest[body::kLeftHip] + rest[body::kRightHip]);
+  out.gamma = r.hips_mapped() ? Vec3(scale * 0.5 * (p[body::kLeftHip] + p[body::kRightHip]) -
+                                     out.world[0] * (rest_hip_centre - rest[0]) - rest[0])
+                              : Vec3(scale * p[0] - rest[0]);
+  return out;
+}
+
+// The modelled joints' local rotations as 6D (the first two columns), float.
+void WriteSixD(const std::array<Mat3, kJ>& local, float* out) {
+  const auto& modelled = body::ModelledJoints();
+  for (int64_t i = 0; i < body::kNumModelledJoints; ++i) {
+    const Mat3& r = local[modelled[i]];
+    for (int a = 0; a < 3; ++a) {
+      out[i * 6 + a] = static_cast<float>(r(a, 0));
+      out[i * 6 + 3 + a] = static_cast<float>(r(a, 1));
+    }
+  }
+}
+
+// Quality: the target's joints by FK of the stored (float, Gram-Schmidt)
+// rotations `six_d`, and each bone's direction error against the source's.
+void AddBoneErrors(const float* six_d, const std::array<Mat3, kJ>& local, const Vec3& gamma, const Joints& rest,
+                   const Joints& p, const std::vector<BonePair>& bones, std::vector<BoneError>* errors) {
+  const auto& modelled = body::ModelledJoints();
+  const auto& smpl_parents = body::SmplParents();
+  std::array<Mat3, kJ> check_world;
+  Joints x;
+  for (int64_t k = 0; k < kJ; ++k) {
+    Mat3 r = local[k];
+    const auto it = std::find(modelled.begin(), modelled.end(), k);
+    if (it == modelled.end()) {
+      r = Mat3::Identity();
+    } else {
+      const float* six = &six_d[(it - modelled.begin()) * 6];
+      const Vec3 c0 = Vec3(six[0], six[1], six[2]).normalized();
+      Vec3 c1 = Vec3(six[3], six[4], six[5]);
+      c1 = (c1 - c1.dot(c0) * c0).normalized();
+      r.col(0) = c0;
+      r.col(1) = c1;
+      r.col(2) = c0.cross(c1);
+    }
+    const int64_t parent = smpl_parents[k];
+    if (parent < 0) {
+      check_world[k] = r;
+      x[k] = rest[k] + gamma;
+    } else {
+      check_world[k] = check_world[parent] * r;
+      x[k] = x[parent] + check_world[parent] * (rest[k] - rest[parent]);
+    }
+  }
+  for (size_t b = 0; b < bones.size(); ++b) {
+    const Vec3 source_dir = p[bones[b].to] - p[bones[b].from];
+    if (source_dir.norm() < kMinBoneLength) continue;
+    const double angle = AngleDegrees(x[bones[b].to] - x[bones[b].from], source_dir);
+    BoneError& e = (*errors)[b];
+    e.count += 1;
+    e.sum_degrees += angle;
+    e.max_degrees = std::max(e.max_degrees, angle);
+  }
+}
+
+}  // namespace
+
 absl::StatusOr<BodyMotion> Retarget(const SkeletonMotion& input, const JointMap& map, const RetargetTarget& target,
                                     const RetargetOptions& options, RetargetSummary* summary) {
   MP_RETURN_IF_ERROR(options.Validate());
@@ -167,29 +510,8 @@ absl::StatusOr<BodyMotion> Retarget(const SkeletonMotion& input, const JointMap&
     stripped.joint_translations.clear();
   }
   const SkeletonMotion& m = strip ? stripped : input;
-  const auto& smpl_names = body::SmplJointNames();
-  const auto& smpl_parents = body::SmplParents();
 
-  // Resolve the map against the file.
-  std::array<int64_t, kJ> src;
-  src.fill(-1);
-  for (int64_t k = 0; k < kJ; ++k) {
-    if (map.joints[k].empty()) continue;
-    if ((k == 22 || k == 23) && !target.has_hands) continue;
-    const std::optional<int64_t> j = m.FindJoint(map.joints[k]);
-    if (!j) {
-      return absl::InvalidArgumentError(absl::StrCat(map.source, ": joint '", map.joints[k], "' (mapped to SMPL '",
-                                                     smpl_names[k], "') is not in ", m.source));
-    }
-    src[k] = *j;
-  }
-  // Effective child along each chain: the first mapped joint below k.
-  std::array<int64_t, kJ> child;
-  for (int64_t k = 0; k < kJ; ++k) {
-    int64_t c = kPrimaryChild[k];
-    while (c >= 0 && src[c] < 0) c = kPrimaryChild[c];
-    child[k] = src[k] >= 0 ? c : -1;
-  }
+  MP_ASSIGN_OR_RETURN(const ResolvedMap resolved, ResolveMap(m, map, target));
   const int64_t trim = options.trim_start_frames >= 0 ? options.trim_start_frames : map.trim_start_frames;
   const int64_t frames = m.num_frames - trim;
   if (frames < 2) {
@@ -200,235 +522,32 @@ absl::StatusOr<BodyMotion> Retarget(const SkeletonMotion& input, const JointMap&
   const double fps = options.fps > 0 ? options.fps : m.fps;
   const Mat3 axes = map.source_to_target;
 
-  // 1. Source world pose of the mapped joints, every frame.
-  std::vector<Joints> positions(frames);
-  std::vector<std::array<Mat3, kJ>> rotations(frames);
-  SkeletonPose pose;
-  for (int64_t f = 0; f < frames; ++f) {
-    ComputePose(m, f + trim, &pose);
-    for (int64_t k = 0; k < kJ; ++k) {
-      if (src[k] < 0) continue;
-      positions[f][k] = axes * pose.positions[src[k]] * unit;
-      rotations[f][k] = axes * pose.rotations[src[k]];
-    }
-  }
-  // 2. The zero pose (every local rotation identity, extra roots included):
-  // all joint frames coincide, so position differences are bone vectors in
-  // each joint's own frame.
-  std::vector<Mat3> zero_local(m.num_joints(), Mat3::Identity());
-  ComputePoseWith(m, zero_local, Vec3::Zero(), &pose);
-  const std::vector<Vec3> zero_positions = pose.positions;
-  Joints ref_positions;  // Zero-pose positions of the mapped joints (target axes, metres).
-  for (int64_t k = 0; k < kJ; ++k) {
-    if (src[k] >= 0) ref_positions[k] = axes * zero_positions[src[k]] * unit;
-  }
-
-  // Bones: primary chains, then the structural offsets.
-  std::vector<BonePair> bones;
-  for (int64_t k = 0; k < kJ; ++k) {
-    if (child[k] >= 0) bones.push_back({k, child[k], false});
-  }
-  // With both hips mapped the pelvis is solved from the hip line, so its
-  // spine offset is as rigid (structural) as the hip offsets.
-  const bool hips_mapped = src[body::kLeftHip] >= 0 && src[body::kRightHip] >= 0;
-  if (hips_mapped) {
-    for (BonePair& b : bones) b.structural |= b.from == body::kPelvis;
-  }
-  for (auto [from, to] : {std::pair<int64_t, int64_t>{0, 1}, {0, 2}, {9, 13}, {9, 14}}) {
-    if (src[from] >= 0 && src[to] >= 0 && child[from] != to) bones.push_back({from, to, true});
-  }
-  std::vector<double> source_length(bones.size(), 0.0);
-  for (size_t b = 0; b < bones.size(); ++b) {
-    for (int64_t f = 0; f < frames; ++f) {
-      source_length[b] += (positions[f][bones[b].to] - positions[f][bones[b].from]).norm();
-    }
-    source_length[b] /= frames;
-  }
-
-  // 3. Shape: fit beta to the bone lengths.
+  // 1. The source's pose; 2. its bones; 3. the shape fitted to them and the
+  // displacement scale from the legs; 4. the calibration; 5. every frame.
+  const SourcePoses source = PoseSource(m, resolved, trim, frames, axes, unit);
+  const std::vector<BonePair> bones = MappedBones(resolved);
+  const std::vector<double> source_length = MeanBoneLengths(bones, source.positions);
   const int64_t s = std::min<int64_t>(options.num_betas, target.num_betas);
-  Eigen::VectorXd betas = Eigen::VectorXd::Zero(s);
-  auto residuals = [&](const Joints& joints, double* rms) {
-    double sum = 0;
-    int64_t n = 0;
-    for (size_t b = 0; b < bones.size(); ++b) {
-      if (source_length[b] < kMinBoneLength) continue;
-      const double r = (joints[bones[b].to] - joints[bones[b].from]).norm() - source_length[b];
-      sum += r * r;
-      ++n;
-    }
-    *rms = n > 0 ? std::sqrt(sum / n) : 0.0;
-  };
-  if (options.fit_betas && s > 0) {
-    for (int iteration = 0; iteration < 4; ++iteration) {
-      const Joints joints = target.RestJoints(betas);
-      Eigen::MatrixXd normal = options.beta_regularization * Eigen::MatrixXd::Identity(s, s);
-      Eigen::VectorXd rhs = -options.beta_regularization * betas;
-      for (size_t b = 0; b < bones.size(); ++b) {
-        if (source_length[b] < kMinBoneLength) continue;
-        const Vec3 v = joints[bones[b].to] - joints[bones[b].from];
-        if (v.norm() < kMinBoneLength) continue;
-        const Eigen::RowVectorXd row =
-            v.normalized().transpose() *
-            (target.joint_shape_dirs[bones[b].to].leftCols(s) - target.joint_shape_dirs[bones[b].from].leftCols(s));
-        normal += row.transpose() * row;
-        rhs -= row.transpose() * (v.norm() - source_length[b]);
-      }
-      betas += normal.ldlt().solve(rhs);
-      betas = betas.cwiseMax(-options.max_abs_beta).cwiseMin(options.max_abs_beta);
-    }
-  }
+  const Eigen::VectorXd betas = FitBetas(bones, source_length, target, options, s);
   const Joints rest = target.RestJoints(betas);
-  double length_rms = 0;
-  residuals(rest, &length_rms);
+  const LegScale legs = MeasureLegs(resolved, source.positions, rest, options);
+  const std::array<Mat3, kJ> calibration = Calibrate(m, resolved, source, rest, axes, unit, map.flip_axis);
 
-  // Leg lengths (hip->knee->ankle, mean of the mapped sides) set the scale.
-  double source_leg = 0, target_leg = 0;
-  int sides = 0;
-  for (auto [hip, knee, ankle] : {std::array<int64_t, 3>{1, 4, 7}, std::array<int64_t, 3>{2, 5, 8}}) {
-    if (src[hip] < 0 || src[knee] < 0 || src[ankle] < 0) continue;
-    double length = 0;
-    for (int64_t f = 0; f < frames; ++f) {
-      length += (positions[f][knee] - positions[f][hip]).norm() + (positions[f][ankle] - positions[f][knee]).norm();
-    }
-    source_leg += length / frames;
-    target_leg += (rest[knee] - rest[hip]).norm() + (rest[ankle] - rest[knee]).norm();
-    ++sides;
-  }
-  double scale = 1.0;
-  if (sides > 0) {
-    source_leg /= sides;
-    target_leg /= sides;
-    if (options.scale_translation_by_legs && source_leg > kMinBoneLength) scale = target_leg / source_leg;
-  }
-
-  // 4. Calibration: pose the source in the target's T-pose, parents first.
-  // Each mapped joint turns its bone (seen through its parent's already
-  // corrected frame) onto the SMPL rest bone by the shortest rotation (or a
-  // half turn about flip_axis first, for bones pointing the other way), so a
-  // bone-local rig's bind frames are rebuilt the way they were made. The
-  // pelvis takes its frame from the hip line and the spine.
-  const Vec3 rest_hip_line = rest[body::kLeftHip] - rest[body::kRightHip];
-  int64_t spine = -1;  // Highest mapped spine joint off the root (CMU's LowerBack sits on it).
-  for (int64_t k : {body::kSpine3, body::kSpine2, body::kSpine1, body::kNeck}) {
-    if (spine < 0 && src[k] >= 0 && (ref_positions[k] - ref_positions[0]).norm() > kMinBoneLength) spine = k;
-  }
-  std::vector<int64_t> smpl_of(m.num_joints(), -1);
-  for (int64_t k = kJ - 1; k >= 0; --k) {
-    if (src[k] >= 0) smpl_of[src[k]] = k;
-  }
-  std::vector<Mat3> reference(m.num_joints());  // world_from_joint in the T-pose reference (target axes).
-  for (int64_t j = 0; j < m.num_joints(); ++j) {
-    reference[j] = m.parents[j] < 0 ? axes : reference[m.parents[j]];
-    const int64_t k = smpl_of[j];
-    if (k < 0) continue;
-    const auto bone = [&](int64_t from, int64_t to) {  // Zero-pose bone in j's frame, metres.
-      return Vec3((zero_positions[src[to]] - zero_positions[src[from]]) * unit);
-    };
-    Mat3 rest_frame, source_frame;
-    if (k == body::kPelvis && hips_mapped && spine >= 0 &&
-        FrameFromTwoVectors(rest_hip_line, rest[spine] - rest[0], &rest_frame) &&
-        FrameFromTwoVectors(reference[j] * bone(body::kRightHip, body::kLeftHip),
-                            reference[j] * bone(body::kPelvis, spine), &source_frame)) {
-      reference[j] = rest_frame * source_frame.transpose() * reference[j];
-    } else if (const int64_t c = child[k]; c >= 0) {
-      const Vec3 t = rest[c] - rest[k], r = reference[j] * bone(k, c);
-      if (t.norm() > kMinBoneLength && r.norm() > kMinBoneLength) {
-        reference[j] = CalibrationRotation(r, t, map.flip_axis) * reference[j];
-      }
-    } else {
-      // No bone to align (the head): its zero-pose frame is the upright one.
-      reference[j] = axes;
-    }
-  }
-  std::array<Mat3, kJ> calibration;
-  for (int64_t k = 0; k < kJ; ++k) {
-    if (src[k] >= 0) calibration[k] = reference[src[k]].transpose();
-  }
-  const Vec3 rest_hip_centre = 0.5 * (rest[body::kLeftHip] + rest[body::kRightHip]);
-
-  // 5. Per-frame solve.
   std::vector<float> rot6d(frames * body::kNumModelledJoints * 6);
   std::vector<float> translation(frames * 3), timestamps(frames);
-  const auto& modelled = body::ModelledJoints();
   std::vector<BoneError> errors(bones.size());
   for (size_t b = 0; b < bones.size(); ++b) {
-    errors[b].name = absl::StrCat(smpl_names[bones[b].from], "->", smpl_names[bones[b].to]);
+    errors[b].name = absl::StrCat(body::SmplJointNames()[bones[b].from], "->", body::SmplJointNames()[bones[b].to]);
     errors[b].structural = bones[b].structural;
   }
-  std::array<Mat3, kJ> world, local;
   for (int64_t f = 0; f < frames; ++f) {
-    const Joints& p = positions[f];
-    for (int64_t k = 0; k < kJ; ++k) {
-      const int64_t parent = smpl_parents[k];
-      const Mat3 parent_world = parent < 0 ? Mat3::Identity() : world[parent];
-      if (src[k] < 0) {
-        world[k] = parent_world;
-      } else {
-        const Mat3 r0 = rotations[f][k] * calibration[k];
-        world[k] = r0;
-        const int64_t c = child[k];
-        const Vec3 hip_line = p[body::kLeftHip] - p[body::kRightHip];
-        if (k == body::kPelvis && hips_mapped && hip_line.norm() > kMinBoneLength &&
-            rest_hip_line.norm() > kMinBoneLength) {
-          // Orientation from the source pelvis, turned so the hip line matches.
-          world[k] = ShortestRotation(r0 * rest_hip_line, hip_line) * r0;
-        } else if (c >= 0 && (p[c] - p[k]).norm() > kMinBoneLength && (rest[c] - rest[k]).norm() > kMinBoneLength) {
-          world[k] = ShortestRotation(r0 * (rest[c] - rest[k]), p[c] - p[k]) * r0;
-        }
-      }
-      local[k] = parent < 0 ? world[k] : Mat3(parent_world.transpose() * world[k]);
-    }
-    float* out = &rot6d[f * body::kNumModelledJoints * 6];
-    for (int64_t i = 0; i < body::kNumModelledJoints; ++i) {
-      const Mat3& r = local[modelled[i]];
-      for (int a = 0; a < 3; ++a) {
-        out[i * 6 + a] = static_cast<float>(r(a, 0));
-        out[i * 6 + 3 + a] = static_cast<float>(r(a, 1));
-      }
-    }
-    // Rigs put their root at different heights (CMU: the lower back, SMPL:
-    // near the hip line): anchor the hip centre where the rig has both hips.
-    const Vec3 gamma = hips_mapped ? Vec3(scale * 0.5 * (p[body::kLeftHip] + p[body::kRightHip]) -
-                                          world[0] * (rest_hip_centre - rest[0]) - rest[0])
-                                   : Vec3(scale * p[0] - rest[0]);
-    for (int a = 0; a < 3; ++a) translation[f * 3 + a] = static_cast<float>(gamma[a]);
+    const Joints& p = source.positions[f];
+    const TargetFrame solved = SolveFrame(resolved, p, source.rotations[f], calibration, rest, legs.scale);
+    float* six_d = &rot6d[f * body::kNumModelledJoints * 6];
+    WriteSixD(solved.local, six_d);
+    for (int a = 0; a < 3; ++a) translation[f * 3 + a] = static_cast<float>(solved.gamma[a]);
     timestamps[f] = static_cast<float>(f / fps);
-
-    // Quality: target FK of the stored (float, Gram-Schmidt) rotations.
-    std::array<Mat3, kJ> check_world;
-    Joints x;
-    for (int64_t k = 0; k < kJ; ++k) {
-      Mat3 r = local[k];
-      const auto it = std::find(modelled.begin(), modelled.end(), k);
-      if (it == modelled.end()) {
-        r = Mat3::Identity();
-      } else {
-        const float* six = &out[(it - modelled.begin()) * 6];
-        const Vec3 c0 = Vec3(six[0], six[1], six[2]).normalized();
-        Vec3 c1 = Vec3(six[3], six[4], six[5]);
-        c1 = (c1 - c1.dot(c0) * c0).normalized();
-        r.col(0) = c0;
-        r.col(1) = c1;
-        r.col(2) = c0.cross(c1);
-      }
-      const int64_t parent = smpl_parents[k];
-      if (parent < 0) {
-        check_world[k] = r;
-        x[k] = rest[k] + gamma;
-      } else {
-        check_world[k] = check_world[parent] * r;
-        x[k] = x[parent] + check_world[parent] * (rest[k] - rest[parent]);
-      }
-    }
-    for (size_t b = 0; b < bones.size(); ++b) {
-      const Vec3 source_dir = p[bones[b].to] - p[bones[b].from];
-      if (source_dir.norm() < kMinBoneLength) continue;
-      const double angle = AngleDegrees(x[bones[b].to] - x[bones[b].from], source_dir);
-      errors[b].count += 1;
-      errors[b].sum_degrees += angle;
-      errors[b].max_degrees = std::max(errors[b].max_degrees, angle);
-    }
+    AddBoneErrors(six_d, solved.local, solved.gamma, rest, p, bones, &errors);
   }
 
   if (summary != nullptr) {
@@ -437,10 +556,10 @@ absl::StatusOr<BodyMotion> Retarget(const SkeletonMotion& input, const JointMap&
     summary->frames = frames;
     summary->fps = fps;
     summary->metres_per_unit = unit;
-    summary->translation_scale = scale;
-    summary->source_leg_length = source_leg;
-    summary->target_leg_length = target_leg;
-    summary->bone_length_rms = length_rms;
+    summary->translation_scale = legs.scale;
+    summary->source_leg_length = legs.source_leg;
+    summary->target_leg_length = legs.target_leg;
+    summary->bone_length_rms = BoneLengthRms(bones, source_length, rest);
     summary->betas.assign(betas.data(), betas.data() + betas.size());
     summary->bones = errors;
   }

@@ -115,6 +115,134 @@ absl::StatusOr<LatentSet> EncodeWindows(model::MotionPriorImpl& prior, const bod
   });
 }
 
+namespace {
+
+// The latents the sequence prior learns: the motion prior's encodings of
+// training windows (augmented as in training) and of fixed validation windows
+// (not augmented), each set drawn with the dataset weights.
+struct LatentSets {
+  LatentSet train, validation;
+};
+
+absl::StatusOr<LatentSets> EncodeLatentSets(const SequencePriorTrainOptions& options,
+                                            const model::LoadedCheckpoint& motion_prior, const motion::Corpus& corpus,
+                                            const body::BodyModel& body) {
+  model::MotionPriorImpl& encoder = *motion_prior.model.ptr();
+  encoder.eval();
+  LatentSets sets;
+  MP_ASSIGN_OR_RETURN(sets.train,
+                      EncodeWindows(encoder, body, corpus.Clips(motion::Split::kTrain),
+                                    ClipWeights(corpus, motion::Split::kTrain, options.dataset_weights),
+                                    options.windows, options.train_windows, options.seed, "training",
+                                    options.show_progress));
+  WindowOptions validation_windows = options.windows;
+  validation_windows.random_mirror = false;
+  validation_windows.betas_noise = 0.0;
+  validation_windows.max_speed_factor = 1.0;
+  MP_ASSIGN_OR_RETURN(sets.validation,
+                      EncodeWindows(encoder, body, corpus.Clips(motion::Split::kValidation),
+                                    ClipWeights(corpus, motion::Split::kValidation, options.dataset_weights),
+                                    validation_windows, options.validation_windows, /*seed=*/12345, "validation",
+                                    options.show_progress));
+  return sets;
+}
+
+// The network, its optimizer and metadata as a run starts: resumed from
+// last.ckpt (the options must match) with the best so far from best.ckpt, or
+// new, normalized by the training latents' statistics, with a new metrics.csv.
+struct SequencePriorRun {
+  model::SequencePrior prior{nullptr};
+  std::unique_ptr<torch::optim::Adam> optimizer;
+  model::SequencePriorMetadata metadata;
+  int64_t first_step = 0;
+  int64_t best_step = 0;
+  double best_validation_nll = std::numeric_limits<double>::infinity();
+};
+
+absl::StatusOr<SequencePriorRun> StartOrResume(const SequencePriorTrainOptions& options,
+                                               const model::SequencePriorOptions& model_options,
+                                               const model::LoadedCheckpoint& motion_prior, const LatentSet& train_set,
+                                               const std::string& last_path, const std::string& best_path,
+                                               const std::string& csv_path) {
+  SequencePriorRun run;
+  run.prior = model::SequencePrior(model_options);
+  run.metadata.options = model_options;
+  run.metadata.version = options.version;
+  run.metadata.prior_model_version = motion_prior.metadata.model_version;
+  run.metadata.prior_step = motion_prior.metadata.step;
+  run.metadata.body_model_fingerprint = motion_prior.metadata.body_model_fingerprint;
+  run.metadata.notes = options.notes;
+  if (!options.resume || !std::filesystem::exists(last_path)) {
+    // Per primitive and dimension: the primitives' codes differ in scale.
+    const at::Tensor std = train_set.z.std(0);
+    run.prior->SetLatentStatistics(train_set.z.mean(0), std.clamp_min(1e-3 * std.mean().item<double>()));
+    run.optimizer =
+        std::make_unique<torch::optim::Adam>(run.prior->parameters(), torch::optim::AdamOptions(options.learning_rate));
+    std::ofstream(csv_path) << "step,seconds,lr,train_nll,val_nll\n";
+    return run;
+  }
+  MP_ASSIGN_OR_RETURN(model::LoadedSequencePrior loaded, model::LoadSequencePrior(last_path, &motion_prior.metadata));
+  if (loaded.metadata.options.ToJson() != model_options.ToJson()) {
+    return absl::FailedPreconditionError(
+        absl::StrCat(last_path, ": was trained with other options; use another output folder"));
+  }
+  run.prior = loaded.prior;
+  run.optimizer =
+      std::make_unique<torch::optim::Adam>(run.prior->parameters(), torch::optim::AdamOptions(options.learning_rate));
+  MP_RETURN_IF_ERROR(model::LoadSequencePriorOptimizer(last_path, run.optimizer.get()));
+  run.first_step = loaded.metadata.step;
+  run.metadata.training_seconds = loaded.metadata.training_seconds;
+  if (auto best = model::LoadSequencePrior(best_path, &motion_prior.metadata); best.ok()) {
+    run.best_validation_nll = best->metadata.validation_nll;
+    run.best_step = best->metadata.step;
+  }
+  if (options.show_progress) {
+    fprintf(stderr, "resuming %s at step %ld\n", last_path.c_str(), static_cast<long>(run.first_step));
+  }
+  return run;
+}
+
+// One Adam step on a batch of training latents drawn for `step`; returns the
+// batch's NLL per dimension.
+absl::StatusOr<double> OptimizeStep(model::SequencePriorImpl& prior, torch::optim::Adam& optimizer,
+                                    const LatentSet& train_set, const SequencePriorTrainOptions& options,
+                                    int64_t step, int64_t dims, const std::string& last_path) {
+  // Each step's batch and dropout are a function of (seed, step): resuming is exact.
+  torch::manual_seed(StepSeed(options.seed, step));
+  const torch::Tensor index = torch::randint(train_set.size(), {options.batch_size}, torch::kLong);
+  SetLearningRate(optimizer, WarmupCosineLearningRate(options.learning_rate, options.min_learning_rate,
+                                                      options.warmup_steps, options.steps, step));
+  const torch::Tensor nll =
+      prior
+          .NegativeLogLikelihood(train_set.z.index_select(0, index), train_set.betas.index_select(0, index),
+                                 train_set.log_duration.index_select(0, index))
+          .mean() /
+      dims;
+  if (!std::isfinite(nll.item<double>())) {
+    return absl::InternalError(absl::StrCat("step ", step, ": the likelihood is not finite; lower the learning "
+                                            "rate or resume from ", last_path));
+  }
+  optimizer.zero_grad();
+  nll.backward();
+  if (options.gradient_clip > 0) torch::nn::utils::clip_grad_norm_(prior.parameters(), options.gradient_clip);
+  optimizer.step();
+  return nll.item<double>();
+}
+
+void PrintProgress(const SequencePriorTrainOptions& options, const SequencePriorTrainSummary& summary, int64_t step,
+                   double elapsed, bool evaluated) {
+  const double rate = (step - summary.first_step) / std::max(elapsed, 1e-9);
+  const int width = 24, filled = static_cast<int>(width * static_cast<double>(step) / options.steps);
+  fprintf(stderr, "\rstep %ld/%ld [%s%s] NLL %.4f nats/dim  best validation %.4f (N(0,I) %.4f)  ETA %s   ",
+          static_cast<long>(step), static_cast<long>(options.steps), std::string(filled, '=').c_str(),
+          std::string(width - filled, ' ').c_str(), summary.final_train_nll,
+          std::isinf(summary.best_validation_nll) ? 0.0 : summary.best_validation_nll, summary.gaussian_validation_nll,
+          FormatDuration((options.steps - step) / std::max(rate, 1e-9)).c_str());
+  if (evaluated) fprintf(stderr, "\n");
+}
+
+}  // namespace
+
 absl::StatusOr<SequencePriorTrainSummary> TrainSequencePrior(const SequencePriorTrainOptions& options,
                                                              const model::SequencePriorOptions& requested,
                                                              const model::LoadedCheckpoint& motion_prior,
@@ -128,84 +256,35 @@ absl::StatusOr<SequencePriorTrainSummary> TrainSequencePrior(const SequencePrior
   model_options.latent_dim = motion_prior.metadata.options.latent_dim;
   model_options.num_betas = motion_prior.metadata.options.num_betas;
   MP_RETURN_IF_ERROR(model_options.Validate());
-  const std::vector<motion::BodyMotion> train_clips = corpus.Clips(motion::Split::kTrain);
-  const std::vector<motion::BodyMotion> validation_clips = corpus.Clips(motion::Split::kValidation);
   std::filesystem::create_directories(options.output_dir);
   const std::string last_path = options.output_dir + "/last.ckpt";
   const std::string best_path = options.output_dir + "/best.ckpt";
   const std::string csv_path = options.output_dir + "/metrics.csv";
-
-  model::MotionPriorImpl& encoder = *motion_prior.model.ptr();
-  encoder.eval();
-  MP_ASSIGN_OR_RETURN(const LatentSet train_set,
-                      EncodeWindows(encoder, body, train_clips,
-                                    ClipWeights(corpus, motion::Split::kTrain, options.dataset_weights),
-                                    options.windows, options.train_windows, options.seed, "training",
-                                    options.show_progress));
-  WindowOptions validation_windows = options.windows;
-  validation_windows.random_mirror = false;
-  validation_windows.betas_noise = 0.0;
-  validation_windows.max_speed_factor = 1.0;
-  MP_ASSIGN_OR_RETURN(const LatentSet validation_set,
-                      EncodeWindows(encoder, body, validation_clips,
-                                    ClipWeights(corpus, motion::Split::kValidation, options.dataset_weights),
-                                    validation_windows, options.validation_windows, /*seed=*/12345, "validation",
-                                    options.show_progress));
+  MP_ASSIGN_OR_RETURN(const LatentSets sets, EncodeLatentSets(options, motion_prior, corpus, body));
 
   return CatchTorchErrors("TrainSequencePrior", [&]() -> absl::StatusOr<SequencePriorTrainSummary> {
     torch::manual_seed(options.seed);
-    model::SequencePrior prior(model_options);
-    model::SequencePriorMetadata metadata;
-    metadata.options = model_options;
-    metadata.version = options.version;
-    metadata.prior_model_version = motion_prior.metadata.model_version;
-    metadata.prior_step = motion_prior.metadata.step;
-    metadata.body_model_fingerprint = motion_prior.metadata.body_model_fingerprint;
-    metadata.notes = options.notes;
-    std::unique_ptr<torch::optim::Adam> optimizer;
+    MP_ASSIGN_OR_RETURN(SequencePriorRun run,
+                        StartOrResume(options, model_options, motion_prior, sets.train, last_path, best_path, csv_path));
+    model::SequencePriorImpl& prior = *run.prior;
     SequencePriorTrainSummary summary;
-    summary.gaussian_validation_nll = DiagonalGaussianNll(validation_set, torch::zeros({}), torch::ones({}));
+    summary.gaussian_validation_nll = DiagonalGaussianNll(sets.validation, torch::zeros({}), torch::ones({}));
     summary.fitted_gaussian_validation_nll =
-        DiagonalGaussianNll(validation_set, train_set.z.mean(0), train_set.z.std(0).clamp_min(1e-6));
-    summary.best_validation_nll = std::numeric_limits<double>::infinity();
-    if (options.resume && std::filesystem::exists(last_path)) {
-      MP_ASSIGN_OR_RETURN(model::LoadedSequencePrior loaded, model::LoadSequencePrior(last_path, &motion_prior.metadata));
-      if (loaded.metadata.options.ToJson() != model_options.ToJson()) {
-        return absl::FailedPreconditionError(
-            absl::StrCat(last_path, ": was trained with other options; use another output folder"));
-      }
-      prior = loaded.prior;
-      optimizer = std::make_unique<torch::optim::Adam>(prior->parameters(),
-                                                       torch::optim::AdamOptions(options.learning_rate));
-      MP_RETURN_IF_ERROR(model::LoadSequencePriorOptimizer(last_path, optimizer.get()));
-      summary.first_step = loaded.metadata.step;
-      metadata.training_seconds = loaded.metadata.training_seconds;
-      if (auto best = model::LoadSequencePrior(best_path, &motion_prior.metadata); best.ok()) {
-        summary.best_validation_nll = best->metadata.validation_nll;
-        summary.best_step = best->metadata.step;
-      }
-      if (options.show_progress) {
-        fprintf(stderr, "resuming %s at step %ld\n", last_path.c_str(), static_cast<long>(summary.first_step));
-      }
-    } else {
-      // Per primitive and dimension: the primitives' codes differ in scale.
-      const at::Tensor std = train_set.z.std(0);
-      prior->SetLatentStatistics(train_set.z.mean(0), std.clamp_min(1e-3 * std.mean().item<double>()));
-      optimizer = std::make_unique<torch::optim::Adam>(prior->parameters(),
-                                                       torch::optim::AdamOptions(options.learning_rate));
-      std::ofstream(csv_path) << "step,seconds,lr,train_nll,val_nll\n";
-    }
-    prior->train();
+        DiagonalGaussianNll(sets.validation, sets.train.z.mean(0), sets.train.z.std(0).clamp_min(1e-6));
+    summary.first_step = run.first_step;
+    summary.best_step = run.best_step;
+    summary.best_validation_nll = run.best_validation_nll;
+    prior.train();
     auto save = [&](const std::string& path, int64_t step, torch::optim::Optimizer* state) {
-      metadata.step = step;
-      return model::SaveSequencePrior(path, prior, metadata, state);
+      run.metadata.step = step;
+      return model::SaveSequencePrior(path, run.prior, run.metadata, state);
     };
     const auto start = Clock::now();
-    const double previous_seconds = metadata.training_seconds;
+    const double previous_seconds = run.metadata.training_seconds;
     const int64_t dims = model_options.num_primitives * model_options.latent_dim;
     double logged_nll = 0.0;
     int64_t logged_steps = 0;
-    int64_t step = summary.first_step;
+    int64_t step = run.first_step;
     summary.stop_reason = "reached the step count";
     while (step < options.steps) {
       if (options.should_stop && options.should_stop()) {
@@ -216,66 +295,37 @@ absl::StatusOr<SequencePriorTrainSummary> TrainSequencePrior(const SequencePrior
         summary.stop_reason = "time budget";
         break;
       }
-      // Each step's batch and dropout are a function of (seed, step):
-      // resuming is exact.
-      torch::manual_seed(StepSeed(options.seed, step));
-      const torch::Tensor index = torch::randint(train_set.size(), {options.batch_size}, torch::kLong);
-      SetLearningRate(*optimizer, WarmupCosineLearningRate(options.learning_rate, options.min_learning_rate,
-                                                           options.warmup_steps, options.steps, step));
-      const torch::Tensor nll = prior->NegativeLogLikelihood(train_set.z.index_select(0, index),
-                                                             train_set.betas.index_select(0, index),
-                                                             train_set.log_duration.index_select(0, index))
-                                    .mean() /
-                                dims;
-      if (!std::isfinite(nll.item<double>())) {
-        return absl::InternalError(absl::StrCat("step ", step, ": the likelihood is not finite; lower the learning "
-                                                "rate or resume from ", last_path));
-      }
-      optimizer->zero_grad();
-      nll.backward();
-      if (options.gradient_clip > 0) torch::nn::utils::clip_grad_norm_(prior->parameters(), options.gradient_clip);
-      optimizer->step();
+      MP_ASSIGN_OR_RETURN(const double nll,
+                          OptimizeStep(prior, *run.optimizer, sets.train, options, step, dims, last_path));
       ++step;
-      logged_nll += nll.item<double>();
+      logged_nll += nll;
       ++logged_steps;
       const bool evaluate_now = step % options.eval_every == 0 || step == options.steps;
-      if (step % options.log_every == 0 || evaluate_now) {
-        metadata.training_seconds = previous_seconds + Seconds(start);
-        double val_nll = std::nan("");
-        if (evaluate_now) {
-          prior->eval();
-          val_nll = MeanNll(*prior, validation_set);
-          prior->train();
-          metadata.validation_nll = val_nll;
-          if (val_nll < summary.best_validation_nll) {
-            summary.best_validation_nll = val_nll;
-            summary.best_step = step;
-            prior->eval();
-            MP_RETURN_IF_ERROR(save(best_path, step, nullptr));
-            prior->train();
-          }
-          MP_RETURN_IF_ERROR(save(last_path, step, optimizer.get()));
+      if (step % options.log_every != 0 && !evaluate_now) continue;
+      run.metadata.training_seconds = previous_seconds + Seconds(start);
+      double val_nll = std::nan("");
+      if (evaluate_now) {
+        prior.eval();
+        val_nll = MeanNll(prior, sets.validation);
+        run.metadata.validation_nll = val_nll;
+        if (val_nll < summary.best_validation_nll) {
+          summary.best_validation_nll = val_nll;
+          summary.best_step = step;
+          MP_RETURN_IF_ERROR(save(best_path, step, nullptr));
         }
-        summary.final_train_nll = logged_nll / logged_steps;
-        std::ofstream(csv_path, std::ios::app)
-            << absl::StrFormat("%d,%.1f,%.3g,%.5f,%s\n", step, metadata.training_seconds, LearningRate(*optimizer),
-                               summary.final_train_nll, std::isnan(val_nll) ? "" : absl::StrFormat("%.5f", val_nll));
-        if (options.show_progress) {
-          const double rate = (step - summary.first_step) / std::max(Seconds(start), 1e-9);
-          const int width = 24, filled = static_cast<int>(width * static_cast<double>(step) / options.steps);
-          fprintf(stderr, "\rstep %ld/%ld [%s%s] NLL %.4f nats/dim  best validation %.4f (N(0,I) %.4f)  ETA %s   ",
-                  static_cast<long>(step), static_cast<long>(options.steps), std::string(filled, '=').c_str(),
-                  std::string(width - filled, ' ').c_str(), summary.final_train_nll,
-                  std::isinf(summary.best_validation_nll) ? 0.0 : summary.best_validation_nll,
-                  summary.gaussian_validation_nll, FormatDuration((options.steps - step) / std::max(rate, 1e-9)).c_str());
-          if (evaluate_now) fprintf(stderr, "\n");
-        }
-        logged_nll = 0.0;
-        logged_steps = 0;
+        prior.train();
+        MP_RETURN_IF_ERROR(save(last_path, step, run.optimizer.get()));
       }
+      summary.final_train_nll = logged_nll / logged_steps;
+      std::ofstream(csv_path, std::ios::app) << absl::StrFormat(
+          "%d,%.1f,%.3g,%.5f,%s\n", step, run.metadata.training_seconds, LearningRate(*run.optimizer),
+          summary.final_train_nll, std::isnan(val_nll) ? "" : absl::StrFormat("%.5f", val_nll));
+      if (options.show_progress) PrintProgress(options, summary, step, Seconds(start), evaluate_now);
+      logged_nll = 0.0;
+      logged_steps = 0;
     }
-    metadata.training_seconds = previous_seconds + Seconds(start);
-    MP_RETURN_IF_ERROR(save(last_path, step, optimizer.get()));
+    run.metadata.training_seconds = previous_seconds + Seconds(start);
+    MP_RETURN_IF_ERROR(save(last_path, step, run.optimizer.get()));
     if (options.show_progress) fprintf(stderr, "\n");
     summary.steps_done = step;
     summary.seconds = Seconds(start);

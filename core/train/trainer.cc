@@ -74,6 +74,174 @@ struct Metrics {
   double Mean(double v) const { return count > 0 ? v / count : 0.0; }
 };
 
+// The clips a run trains and validates on, with their sampling weights.
+struct TrainingSplits {
+  std::vector<motion::BodyMotion> train_clips, validation_clips;
+  std::vector<double> train_weights, validation_weights;
+};
+
+absl::StatusOr<TrainingSplits> SplitsToTrainOn(const motion::Corpus& corpus, const TrainOptions& options) {
+  TrainingSplits splits;
+  splits.train_clips = corpus.Clips(motion::Split::kTrain);
+  splits.validation_clips = corpus.Clips(motion::Split::kValidation);
+  splits.train_weights = ClipWeights(corpus, motion::Split::kTrain, options.dataset_weights);
+  // The validation windows are drawn with the same weights, so they measure
+  // the mixture training optimizes.
+  splits.validation_weights = ClipWeights(corpus, motion::Split::kValidation, options.dataset_weights);
+  for (const auto* w : {&splits.train_weights, &splits.validation_weights}) {
+    if (!w->empty() && *std::max_element(w->begin(), w->end()) <= 0) {
+      return absl::InvalidArgumentError("dataset weights leave no clip of a split to sample");
+    }
+  }
+  if (splits.train_clips.empty()) return absl::FailedPreconditionError("the corpus has no training clips");
+  if (splits.validation_clips.empty()) return absl::FailedPreconditionError("the corpus has no validation clips");
+  return splits;
+}
+
+// The step's windows (a function of its seed) as a batch on `device`.
+absl::StatusOr<model::MotionBatch> SampleStepBatch(WindowSampler& sampler, uint64_t step_seed, int64_t batch_size,
+                                                   int64_t num_betas, const c10::Device& device) {
+  MP_ASSIGN_OR_RETURN(const std::vector<motion::BodyMotion> windows, sampler.SampleBatch(step_seed, batch_size));
+  std::vector<const motion::BodyMotion*> pointers;
+  for (const auto& w : windows) pointers.push_back(&w);
+  MP_ASSIGN_OR_RETURN(model::MotionBatch batch, model::MakeMotionBatch(pointers, num_betas));
+  if (!device.is_cpu()) batch = model::MotionBatchOn(batch, device);
+  return batch;
+}
+
+// Where a run keeps its state (TrainOptions::output_dir).
+struct RunPaths {
+  std::string last, best, csv;
+};
+
+// The network, its optimizer and its metadata as a run starts.
+struct RunState {
+  model::MotionPrior prior{nullptr};
+  std::unique_ptr<torch::optim::Adam> optimizer;
+  model::CheckpointMetadata metadata;
+  int64_t first_step = 0;
+  int64_t best_step = 0;
+  double best_mpjpe_mm = std::numeric_limits<double>::infinity();
+};
+
+// Resumed from last.ckpt (the architecture must match; dropout may change),
+// with Adam's state and the best so far from best.ckpt beside it; or a new
+// network whose displacement range is fitted to the training windows, and a
+// new metrics.csv.
+absl::StatusOr<RunState> StartOrResume(const TrainOptions& options, const model::MotionPriorOptions& model_options,
+                                       const body::BodyModel& body, WindowSampler& sampler, const c10::Device& device,
+                                       const RunPaths& paths) {
+  RunState run;
+  run.prior = model::MotionPrior(model_options);
+  run.metadata.model_version = options.model_version;
+  run.metadata.options = model_options;
+  run.metadata.body_model_name = body.name();
+  run.metadata.body_model_fingerprint = body.fingerprint();
+  run.metadata.notes = options.notes;
+  if (!options.resume || !std::filesystem::exists(paths.last)) {
+    MP_RETURN_IF_ERROR(FitTranslationRange(*run.prior, sampler, 512));
+    run.prior->to(device);
+    run.optimizer =
+        std::make_unique<torch::optim::Adam>(run.prior->parameters(), torch::optim::AdamOptions(options.learning_rate));
+    std::ofstream(paths.csv) << "step,seconds,lr,loss,rotation,translation,segment,kl,joints,val_mpjpe_mm\n";
+    return run;
+  }
+  MP_ASSIGN_OR_RETURN(model::LoadedCheckpoint loaded, model::LoadCheckpoint(paths.last, body.fingerprint()));
+  model::MotionPriorOptions architecture = loaded.metadata.options;
+  architecture.dropout = model_options.dropout;
+  if (architecture.ToJson() != model_options.ToJson()) {
+    return absl::FailedPreconditionError(
+        absl::StrCat(paths.last, ": was trained with other model options; use another output folder"));
+  }
+  run.prior = loaded.model;
+  if (loaded.metadata.options.dropout != model_options.dropout) {
+    fprintf(stderr, "dropout %.3g -> %.3g from this step on\n", loaded.metadata.options.dropout, model_options.dropout);
+    SetDropout(*run.prior, model_options.dropout);
+  }
+  run.prior->train();
+  run.prior->to(device);  // Before the optimizer: its state is loaded onto the parameters' device.
+  run.optimizer =
+      std::make_unique<torch::optim::Adam>(run.prior->parameters(), torch::optim::AdamOptions(options.learning_rate));
+  MP_RETURN_IF_ERROR(model::LoadOptimizerState(paths.last, run.optimizer.get()));
+  run.first_step = loaded.metadata.step;
+  run.metadata.training_seconds = loaded.metadata.training_seconds;
+  if (std::filesystem::exists(paths.best)) {
+    auto best_loaded = model::LoadCheckpoint(paths.best, body.fingerprint());
+    if (best_loaded.ok() && best_loaded->metadata.validation_mpjpe_mm > 0) {
+      run.best_step = best_loaded->metadata.step;
+      run.best_mpjpe_mm = best_loaded->metadata.validation_mpjpe_mm;
+    }
+  }
+  fprintf(stderr, "resuming %s at step %ld (lr %.2e)\n", paths.last.c_str(), static_cast<long>(run.first_step),
+          LearningRate(*run.optimizer));
+  return run;
+}
+
+// One optimization step on `batch` at `step`: the encoder (on noisy input
+// when asked), z drawn from its posterior, the decoder, the loss terms (the
+// 3D joint term once it is on), backward, clipping, Adam.
+absl::StatusOr<model::LossTerms> OptimizeStep(model::MotionPriorImpl& prior, torch::optim::Adam& optimizer,
+                                              const model::MotionBatch& batch, const TrainOptions& options,
+                                              int64_t step, const body::BodyModel& body, const std::string& last_path) {
+  model::LossWeights weights = options.loss;
+  const bool use_joints = step >= static_cast<int64_t>(options.joints_3d_start * options.steps);
+  weights.joints_3d = use_joints ? options.joints_3d_weight : 0.0;
+  model::MotionBatch encoder_input = batch;
+  if (options.encoder_rotation_noise > 0) {
+    encoder_input.rotations = batch.rotations + torch::randn_like(batch.rotations) * options.encoder_rotation_noise;
+  }
+  const model::EncoderOutput encoded = prior.Encode(encoder_input);
+  const torch::Tensor z = encoded.mu + torch::randn_like(encoded.mu) * encoded.log_sigma.exp();
+  const model::DecoderOutput decoded =
+      prior.Decode(z, batch.betas, batch.duration, batch.tau, options.negligible_blend_weight);
+  model::LossTerms terms = model::ComputeLosses(prior, batch, encoded, decoded, weights, use_joints ? &body : nullptr);
+  if (!std::isfinite(terms.total.item<double>())) {
+    return absl::InternalError(absl::StrCat("loss became non-finite at step ", step,
+                                            "; lower the learning rate or resume from ", last_path));
+  }
+  optimizer.zero_grad();
+  terms.total.backward();
+  if (options.gradient_clip > 0) torch::nn::utils::clip_grad_norm_(prior.parameters(), options.gradient_clip);
+  optimizer.step();
+  return terms;
+}
+
+// One metrics.csv line: the means since the last line, and the validation
+// MPJPE when this step was evaluated (NaN: not).
+void AppendMetrics(const std::string& csv_path, int64_t step, double seconds, double learning_rate, const Metrics& m,
+                   double val_mpjpe) {
+  std::ofstream(csv_path, std::ios::app) << absl::StrFormat(
+      "%d,%.1f,%.3g,%.5f,%.5f,%.5f,%.5f,%.3f,%.6f,%s\n", step, seconds, learning_rate, m.Mean(m.total),
+      m.Mean(m.rotation), m.Mean(m.translation), m.Mean(m.segment), m.Mean(m.kl), m.Mean(m.joints),
+      std::isnan(val_mpjpe) ? "" : absl::StrFormat("%.2f", val_mpjpe));
+}
+
+// What the summary says of a run that stopped at `step` after `seconds`.
+void FinishSummary(const RunState& run, const RunPaths& paths, int64_t step, double seconds, TrainSummary* summary) {
+  summary->steps_done = step;
+  summary->seconds = seconds;
+  summary->step_ms = 1000.0 * seconds / std::max<int64_t>(1, step - run.first_step);
+  summary->best_validation_mpjpe_mm = std::isinf(run.best_mpjpe_mm) ? std::nan("") : run.best_mpjpe_mm;
+  summary->best_checkpoint = paths.best;
+  summary->last_checkpoint = paths.last;
+}
+
+// The progress line on stderr (redrawn; a new line after each evaluation).
+void PrintProgress(const TrainOptions& options, int64_t step, int64_t first_step, double elapsed, const Metrics& m,
+                   double best_mpjpe_mm, bool evaluated) {
+  const double rate = static_cast<double>(step - first_step) / std::max(elapsed, 1e-9);
+  const int width = 24;
+  const int filled = static_cast<int>(width * static_cast<double>(step) / options.steps);
+  fprintf(stderr,
+          "\rstep %ld/%ld [%s%s] loss %.4f (rot %.4f trans %.4f seg %.4f kl %.1f) %.1f win/s ETA %s  best %.1f mm   ",
+          static_cast<long>(step), static_cast<long>(options.steps), std::string(filled, '=').c_str(),
+          std::string(width - filled, ' ').c_str(), m.Mean(m.total), m.Mean(m.rotation), m.Mean(m.translation),
+          m.Mean(m.segment), m.Mean(m.kl), rate * options.batch_size,
+          FormatDuration((options.steps - step) / std::max(rate, 1e-9)).c_str(),
+          std::isinf(best_mpjpe_mm) ? 0.0 : best_mpjpe_mm);
+  if (evaluated) fprintf(stderr, "\n");
+}
+
 }  // namespace
 
 absl::Status TrainOptions::Validate() const {
@@ -151,149 +319,66 @@ absl::StatusOr<TrainSummary> Train(const TrainOptions& options, const model::Mot
                                    const motion::Corpus& corpus, const body::BodyModel& body) {
   MP_RETURN_IF_ERROR(options.Validate());
   MP_RETURN_IF_ERROR(model_options.Validate());
-  const std::vector<motion::BodyMotion> train_clips = corpus.Clips(motion::Split::kTrain);
-  const std::vector<double> clip_weights = ClipWeights(corpus, motion::Split::kTrain, options.dataset_weights);
-  // The validation windows are drawn with the same weights, so they measure
-  // the mixture training optimizes.
-  const std::vector<double> validation_weights =
-      ClipWeights(corpus, motion::Split::kValidation, options.dataset_weights);
-  for (const auto* w : {&clip_weights, &validation_weights}) {
-    if (!w->empty() && *std::max_element(w->begin(), w->end()) <= 0) {
-      return absl::InvalidArgumentError("dataset weights leave no clip of a split to sample");
-    }
-  }
-  const std::vector<motion::BodyMotion> validation_clips = corpus.Clips(motion::Split::kValidation);
-  if (train_clips.empty()) return absl::FailedPreconditionError("the corpus has no training clips");
-  if (validation_clips.empty()) return absl::FailedPreconditionError("the corpus has no validation clips");
+  MP_ASSIGN_OR_RETURN(const TrainingSplits splits, SplitsToTrainOn(corpus, options));
   std::filesystem::create_directories(options.output_dir);
-  const std::string last_path = options.output_dir + "/last.ckpt";
-  const std::string best_path = options.output_dir + "/best.ckpt";
-  const std::string csv_path = options.output_dir + "/metrics.csv";
+  const RunPaths paths{options.output_dir + "/last.ckpt", options.output_dir + "/best.ckpt",
+                       options.output_dir + "/metrics.csv"};
 
   MP_ASSIGN_OR_RETURN(const c10::Device device, model::ParseDevice(options.device));
   return CatchTorchErrors("Train", [&]() -> absl::StatusOr<TrainSummary> {
     torch::manual_seed(options.seed);
-    WindowSampler sampler(&train_clips, &body, options.windows, options.seed, clip_weights);
-    model::MotionPrior prior(model_options);
-    model::CheckpointMetadata metadata;
-    metadata.model_version = options.model_version;
-    metadata.options = model_options;
-    metadata.body_model_name = body.name();
-    metadata.body_model_fingerprint = body.fingerprint();
-    metadata.notes = options.notes;
-    std::unique_ptr<torch::optim::Adam> optimizer_holder;
-
+    WindowSampler sampler(&splits.train_clips, &body, options.windows, options.seed, splits.train_weights);
+    MP_ASSIGN_OR_RETURN(RunState run, StartOrResume(options, model_options, body, sampler, device, paths));
+    model::MotionPriorImpl& prior = *run.prior;
+    torch::optim::Adam& optimizer = *run.optimizer;
     TrainSummary summary;
     summary.device = device.str();
-    double best = std::numeric_limits<double>::infinity();
-    if (options.resume && std::filesystem::exists(last_path)) {
-      MP_ASSIGN_OR_RETURN(model::LoadedCheckpoint loaded, model::LoadCheckpoint(last_path, body.fingerprint()));
-      model::MotionPriorOptions architecture = loaded.metadata.options;
-      architecture.dropout = model_options.dropout;
-      if (architecture.ToJson() != model_options.ToJson()) {
-        return absl::FailedPreconditionError(
-            absl::StrCat(last_path, ": was trained with other model options; use another output folder"));
-      }
-      prior = loaded.model;
-      if (loaded.metadata.options.dropout != model_options.dropout) {
-        fprintf(stderr, "dropout %.3g -> %.3g from this step on\n", loaded.metadata.options.dropout,
-                model_options.dropout);
-        SetDropout(*prior, model_options.dropout);
-      }
-      prior->train();
-      prior->to(device);  // Before the optimizer: its state is loaded onto the parameters' device.
-      optimizer_holder = std::make_unique<torch::optim::Adam>(prior->parameters(),
-                                                              torch::optim::AdamOptions(options.learning_rate));
-      MP_RETURN_IF_ERROR(model::LoadOptimizerState(last_path, optimizer_holder.get()));
-      summary.first_step = loaded.metadata.step;
-      metadata.training_seconds = loaded.metadata.training_seconds;
-      if (std::filesystem::exists(best_path)) {
-        auto best_loaded = model::LoadCheckpoint(best_path, body.fingerprint());
-        if (best_loaded.ok() && best_loaded->metadata.validation_mpjpe_mm > 0) {
-          summary.best_step = best_loaded->metadata.step;
-          best = best_loaded->metadata.validation_mpjpe_mm;
-        }
-      }
-      fprintf(stderr, "resuming %s at step %ld (lr %.2e)\n", last_path.c_str(), static_cast<long>(summary.first_step),
-              LearningRate(*optimizer_holder));
-    } else {
-      MP_RETURN_IF_ERROR(FitTranslationRange(*prior, sampler, 512));
-      prior->to(device);
-      optimizer_holder = std::make_unique<torch::optim::Adam>(prior->parameters(),
-                                                              torch::optim::AdamOptions(options.learning_rate));
-      std::ofstream(csv_path) << "step,seconds,lr,loss,rotation,translation,segment,kl,joints,val_mpjpe_mm\n";
-    }
+    summary.first_step = run.first_step;
+    summary.best_step = run.best_step;
 
-    torch::optim::Adam& optimizer = *optimizer_holder;
     // Fixed validation windows: same every evaluation, no augmentation.
     MP_ASSIGN_OR_RETURN(const std::vector<motion::BodyMotion> validation_windows,
-                        FixedWindows(validation_clips, body, options.windows, options.validation_windows,
-                                     /*seed=*/12345, validation_weights));
+                        FixedWindows(splits.validation_clips, body, options.windows, options.validation_windows,
+                                     /*seed=*/12345, splits.validation_weights));
     auto validate = [&]() -> absl::StatusOr<double> {
-      prior->eval();
-      MP_ASSIGN_OR_RETURN(const MpjpeSums sums, WindowsMpjpe(*prior, body, validation_windows, /*batch_size=*/32));
-      prior->train();
+      prior.eval();
+      MP_ASSIGN_OR_RETURN(const MpjpeSums sums, WindowsMpjpe(prior, body, validation_windows, /*batch_size=*/32));
+      prior.train();
       return sums.mpjpe_mm / std::max<int64_t>(1, sums.windows);
     };
 
     const auto start = Clock::now();
-    const double previous_seconds = metadata.training_seconds;
+    const double previous_seconds = run.metadata.training_seconds;
     int64_t evaluations_without_gain = 0;
     Metrics window_metrics;
-    prior->train();
-    int64_t step = summary.first_step;
+    prior.train();
+    int64_t step = run.first_step;
     summary.stop_reason = "reached the step count";
-    auto save_last = [&]() -> absl::Status {
-      metadata.step = step;
-      metadata.training_seconds = previous_seconds + Seconds(start);
-      return model::SaveCheckpoint(last_path, prior, metadata, &optimizer);
+    auto save = [&](const std::string& path, double val_mpjpe, torch::optim::Adam* with_optimizer) -> absl::Status {
+      run.metadata.step = step;
+      run.metadata.training_seconds = previous_seconds + Seconds(start);
+      if (!std::isnan(val_mpjpe)) run.metadata.validation_mpjpe_mm = val_mpjpe;
+      return model::SaveCheckpoint(path, run.prior, run.metadata, with_optimizer);
     };
     while (step < options.steps) {
       if (options.should_stop && options.should_stop()) {
         summary.stop_reason = "interrupted";
-        break;
-      }
-      if (options.max_seconds > 0 && Seconds(start) > options.max_seconds) {
+      } else if (options.max_seconds > 0 && Seconds(start) > options.max_seconds) {
         summary.stop_reason = "time budget spent";
-        break;
       }
+      if (summary.stop_reason != "reached the step count") break;
       // Every step's randomness (windows, augmentation, z noise, dropout) is a
       // function of (seed, step): a run resumed from last.ckpt takes exactly
       // the steps an uninterrupted run would have taken.
       const uint64_t step_seed = StepSeed(options.seed, step);
       torch::manual_seed(step_seed);
-      MP_ASSIGN_OR_RETURN(const std::vector<motion::BodyMotion> windows,
-                          sampler.SampleBatch(step_seed, options.batch_size));
-      std::vector<const motion::BodyMotion*> pointers;
-      for (const auto& w : windows) pointers.push_back(&w);
-      MP_ASSIGN_OR_RETURN(model::MotionBatch batch, model::MakeMotionBatch(pointers, model_options.num_betas));
-      if (!device.is_cpu()) batch = model::MotionBatchOn(batch, device);
-
+      MP_ASSIGN_OR_RETURN(const model::MotionBatch batch,
+                          SampleStepBatch(sampler, step_seed, options.batch_size, model_options.num_betas, device));
       if (options.schedule == LearningRateSchedule::kCosine || step <= options.warmup_steps) {
         SetLearningRate(optimizer, ScheduledLearningRate(options, step));
       }
-      model::LossWeights weights = options.loss;
-      const bool use_joints = step >= static_cast<int64_t>(options.joints_3d_start * options.steps);
-      weights.joints_3d = use_joints ? options.joints_3d_weight : 0.0;
-      model::MotionBatch encoder_input = batch;
-      if (options.encoder_rotation_noise > 0) {
-        encoder_input.rotations =
-            batch.rotations + torch::randn_like(batch.rotations) * options.encoder_rotation_noise;
-      }
-      const model::EncoderOutput encoded = prior->Encode(encoder_input);
-      const torch::Tensor z = encoded.mu + torch::randn_like(encoded.mu) * encoded.log_sigma.exp();
-      const model::DecoderOutput decoded =
-          prior->Decode(z, batch.betas, batch.duration, batch.tau, options.negligible_blend_weight);
-      const model::LossTerms terms =
-          model::ComputeLosses(*prior, batch, encoded, decoded, weights, use_joints ? &body : nullptr);
-      if (!std::isfinite(terms.total.item<double>())) {
-        return absl::InternalError(absl::StrCat("loss became non-finite at step ", step,
-                                                "; lower the learning rate or resume from ", last_path));
-      }
-      optimizer.zero_grad();
-      terms.total.backward();
-      if (options.gradient_clip > 0) torch::nn::utils::clip_grad_norm_(prior->parameters(), options.gradient_clip);
-      optimizer.step();
+      MP_ASSIGN_OR_RETURN(const model::LossTerms terms,
+                          OptimizeStep(prior, optimizer, batch, options, step, body, paths.last));
       ++step;
       window_metrics.Add(terms);
       summary.final_loss = terms.total.item<double>();
@@ -302,14 +387,11 @@ absl::StatusOr<TrainSummary> Train(const TrainOptions& options, const model::Mot
       double val_mpjpe = std::nan("");
       if (evaluate_now) {
         MP_ASSIGN_OR_RETURN(val_mpjpe, validate());
-        if (val_mpjpe < best * 0.99) {
-          best = val_mpjpe;
+        if (val_mpjpe < run.best_mpjpe_mm * 0.99) {
+          run.best_mpjpe_mm = val_mpjpe;
           summary.best_step = step;
           evaluations_without_gain = 0;
-          metadata.step = step;
-          metadata.training_seconds = previous_seconds + Seconds(start);
-          metadata.validation_mpjpe_mm = val_mpjpe;
-          MP_RETURN_IF_ERROR(model::SaveCheckpoint(best_path, prior, metadata));
+          MP_RETURN_IF_ERROR(save(paths.best, val_mpjpe, nullptr));
         } else if (options.schedule == LearningRateSchedule::kPlateau &&
                    ++evaluations_without_gain >= options.plateau_patience) {
           const double lr = std::max(options.min_learning_rate, LearningRate(optimizer) * options.plateau_factor);
@@ -319,41 +401,19 @@ absl::StatusOr<TrainSummary> Train(const TrainOptions& options, const model::Mot
         }
       }
       if (step % options.log_every == 0 || evaluate_now) {
-        std::ofstream(csv_path, std::ios::app)
-            << absl::StrFormat("%d,%.1f,%.3g,%.5f,%.5f,%.5f,%.5f,%.3f,%.6f,%s\n", step,
-                               previous_seconds + Seconds(start), LearningRate(optimizer),
-                               window_metrics.Mean(window_metrics.total), window_metrics.Mean(window_metrics.rotation),
-                               window_metrics.Mean(window_metrics.translation),
-                               window_metrics.Mean(window_metrics.segment), window_metrics.Mean(window_metrics.kl),
-                               window_metrics.Mean(window_metrics.joints),
-                               std::isnan(val_mpjpe) ? "" : absl::StrFormat("%.2f", val_mpjpe));
+        AppendMetrics(paths.csv, step, previous_seconds + Seconds(start), LearningRate(optimizer), window_metrics,
+                      val_mpjpe);
         if (options.show_progress) {
-          const double elapsed = Seconds(start);
-          const double done = static_cast<double>(step - summary.first_step);
-          const double rate = done / std::max(elapsed, 1e-9);
-          const int width = 24;
-          const int filled = static_cast<int>(width * static_cast<double>(step) / options.steps);
-          fprintf(stderr, "\rstep %ld/%ld [%s%s] loss %.4f (rot %.4f trans %.4f seg %.4f kl %.1f) %.1f win/s ETA %s  best %.1f mm   ",
-                  static_cast<long>(step), static_cast<long>(options.steps), std::string(filled, '=').c_str(),
-                  std::string(width - filled, ' ').c_str(), window_metrics.Mean(window_metrics.total),
-                  window_metrics.Mean(window_metrics.rotation), window_metrics.Mean(window_metrics.translation),
-                  window_metrics.Mean(window_metrics.segment), window_metrics.Mean(window_metrics.kl),
-                  rate * options.batch_size, FormatDuration((options.steps - step) / std::max(rate, 1e-9)).c_str(),
-                  std::isinf(best) ? 0.0 : best);
-          if (evaluate_now) fprintf(stderr, "\n");
+          PrintProgress(options, step, run.first_step, Seconds(start), window_metrics, run.best_mpjpe_mm,
+                        evaluate_now);
         }
         window_metrics = Metrics();
       }
-      if (step % options.checkpoint_every == 0) MP_RETURN_IF_ERROR(save_last());
+      if (step % options.checkpoint_every == 0) MP_RETURN_IF_ERROR(save(paths.last, std::nan(""), &optimizer));
     }
-    MP_RETURN_IF_ERROR(save_last());
+    MP_RETURN_IF_ERROR(save(paths.last, std::nan(""), &optimizer));
     if (options.show_progress) fprintf(stderr, "\n");
-    summary.steps_done = step;
-    summary.seconds = Seconds(start);
-    summary.step_ms = 1000.0 * summary.seconds / std::max<int64_t>(1, step - summary.first_step);
-    summary.best_validation_mpjpe_mm = std::isinf(best) ? std::nan("") : best;
-    summary.best_checkpoint = best_path;
-    summary.last_checkpoint = last_path;
+    FinishSummary(run, paths, step, Seconds(start), &summary);
     return summary;
   });
 }

@@ -1,41 +1,40 @@
+# Fixtures of the service tests, each compiled once.
+# raw_call.h: hand-made wire bytes to a server; server_process.h: a real
+# motionprior-server process; job_test_support.h: clouds and jobs for the
+# completion tests; tiny_prior_server.h: an in-process server with the tiny prior.
+add_library(motionprior_test_raw_call STATIC raw_call.cc)
+motionprior_target_defaults(motionprior_test_raw_call)
+target_link_libraries(motionprior_test_raw_call PUBLIC gRPC::grpc++)
+
+add_library(motionprior_test_server_process STATIC server_process.cc)
+motionprior_target_defaults(motionprior_test_server_process)
+target_link_libraries(motionprior_test_server_process PUBLIC motionprior_test_support absl::status absl::statusor)
+
+add_library(motionprior_test_jobs STATIC job_test_support.cc)
+motionprior_target_defaults(motionprior_test_jobs)
+target_link_libraries(motionprior_test_jobs PUBLIC motionprior_model motionprior_geometry motionprior_io)
+
+add_library(motionprior_test_server STATIC tiny_prior_server.cc)
+motionprior_target_defaults(motionprior_test_server)
+target_link_libraries(motionprior_test_server PUBLIC motionprior_server_lib motionprior_test_prior)
+
 # The service end to end: a real server on an ephemeral loopback port, the
-# client library, a tiny trained checkpoint (tiny_prior.cc).
+# client library, a tiny trained checkpoint.
 motionprior_add_test(service_e2e_test
-  SOURCES service_e2e_test.cc raw_call.cc tiny_prior.cc
-  LIBS motionprior_server_lib motionprior_client motionprior_reflection_proto)
+  SOURCES service_e2e_test.cc
+  LIBS motionprior_server_lib motionprior_client motionprior_reflection_proto motionprior_test_raw_call
+       motionprior_test_prior)
 
 # A test checkpoint of any architecture, for bench/service_load and manual checks.
-add_executable(make_test_prior make_test_prior.cc tiny_prior.cc)
+add_executable(make_test_prior make_test_prior.cc)
 motionprior_target_defaults(make_test_prior)
-target_link_libraries(make_test_prior PRIVATE motionprior_model motionprior_test_support CLI11::CLI11)
+target_link_libraries(make_test_prior PRIVATE motionprior_test_prior CLI11::CLI11)
 
 motionprior_add_test(server_process_test
-  SOURCES server_process_test.cc server_process.cc tiny_prior.cc
-  LIBS motionprior_model motionprior_client)
+  SOURCES server_process_test.cc
+  LIBS motionprior_client motionprior_test_server_process motionprior_test_prior)
 target_compile_definitions(server_process_test PRIVATE MOTIONPRIOR_SERVER_BINARY="$<TARGET_FILE:motionprior-server>")
 add_dependencies(server_process_test motionprior-server)
-
-# The client library, its CLI and the load program must not pull in libtorch.
-add_test(NAME client_links_no_torch
-  COMMAND sh -c "for b in \"$@\"; do if ldd \"$b\" | grep -i torch; then echo \"$b links libtorch\"; exit 1; fi; done"
-          sh $<TARGET_FILE:motionprior> $<$<TARGET_EXISTS:service_load>:$<TARGET_FILE:service_load>>
-          $<$<TARGET_EXISTS:jobs_load>:$<TARGET_FILE:jobs_load>>)
-
-motionprior_add_test(cli_test
-  SOURCES cli_test.cc tiny_prior.cc
-  LIBS motionprior_server_lib)
-target_compile_definitions(cli_test PRIVATE MOTIONPRIOR_CLI_BINARY="$<TARGET_FILE:motionprior>")
-add_dependencies(cli_test motionprior)
-
-# Completion input files (client/cli/point_cloud_files.h), no server needed.
-motionprior_add_test(point_cloud_files_test
-  SOURCES point_cloud_files_test.cc
-  LIBS motionprior_point_cloud_files)
-
-# The CLI's motion and latents files on malformed input (client/cli/motion_files.h).
-motionprior_add_test(motion_files_test
-  SOURCES motion_files_test.cc
-  LIBS motionprior_cli_files)
 
 # The completion job store on real SQLite files.
 find_package(SQLite3 REQUIRED)
@@ -57,28 +56,21 @@ motionprior_add_test(job_manager_test
 # Completion jobs end to end (submit/watch/result, cancel, deadlines, lists,
 # queue limit, bad input, uploads, restarts, retention) on a real server.
 motionprior_add_test(completion_jobs_test
-  SOURCES completion_jobs_test.cc job_test_support.cc raw_call.cc tiny_prior.cc
-  LIBS motionprior_server_lib motionprior_client motionprior_geometry)
+  SOURCES completion_jobs_test.cc
+  LIBS motionprior_server_lib motionprior_client motionprior_test_jobs motionprior_test_raw_call motionprior_test_prior)
 
 # kill -9 of a real motionprior-server process with running and queued jobs.
 motionprior_add_test(jobs_process_test
-  SOURCES jobs_process_test.cc job_test_support.cc server_process.cc tiny_prior.cc
-  LIBS motionprior_model motionprior_geometry motionprior_client)
+  SOURCES jobs_process_test.cc
+  LIBS motionprior_client motionprior_test_jobs motionprior_test_server_process motionprior_test_prior)
 target_compile_definitions(jobs_process_test PRIVATE MOTIONPRIOR_SERVER_BINARY="$<TARGET_FILE:motionprior-server>")
 add_dependencies(jobs_process_test motionprior-server)
-
-# `motionprior complete` and `motionprior jobs` against a real server.
-motionprior_add_test(jobs_cli_test
-  SOURCES jobs_cli_test.cc job_test_support.cc tiny_prior.cc
-  LIBS motionprior_server_lib motionprior_point_cloud_files motionprior_geometry nlohmann_json::nlohmann_json)
-target_compile_definitions(jobs_cli_test PRIVATE MOTIONPRIOR_CLI_BINARY="$<TARGET_FILE:motionprior>")
-add_dependencies(jobs_cli_test motionprior)
 
 # The bad-input corpus (bad_inputs/): wire requests and CLI files, each with
 # its expected code or exit status, against a real server and the real programs.
 motionprior_add_test(bad_input_corpus_test
-  SOURCES bad_input_corpus_test.cc raw_call.cc server_process.cc tiny_prior.cc
-  LIBS motionprior_server_lib)
+  SOURCES bad_input_corpus_test.cc
+  LIBS motionprior_test_server motionprior_test_raw_call motionprior_test_server_process)
 target_compile_definitions(bad_input_corpus_test PRIVATE
   MOTIONPRIOR_BAD_INPUTS_DIR="${CMAKE_CURRENT_SOURCE_DIR}/bad_inputs"
   MOTIONPRIOR_MODELS_DIR="${PROJECT_SOURCE_DIR}/models"

@@ -26,7 +26,7 @@
 #include "server/server.h"
 #include "tests/server/raw_call.h"
 #include "tests/server/server_process.h"
-#include "tests/server/tiny_prior.h"
+#include "tests/server/tiny_prior_server.h"
 #include "tests/support/test_support.h"
 
 namespace motionprior {
@@ -147,37 +147,29 @@ bool AllFinite(const pb::Message& message, std::string* where) {
 class BadInputCorpusTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    dir_ = new testing::TempDir();
-    auto files = testing::WriteTinyPrior(dir_->path(), 2);
-    ASSERT_TRUE(files.ok()) << files.status();
-    server::ServerConfig config;
-    config.address = "127.0.0.1:0";
-    config.log_level = "off";
-    config.workers = 2;
-    config.torch_threads = 1;
-    config.completion.store = dir_->File("jobs.sqlite");
-    config.completion.init_encoder = "";
-    auto server = server::MotionPriorServer::Start(config);
+    testing::TinyPriorServerOptions options;
+    options.config.log_level = "off";
+    options.config.workers = 2;
+    options.config.torch_threads = 1;
+    options.job_store_file = "jobs.sqlite";
+    options.config.completion.init_encoder = "";
+    auto server = testing::TinyPriorServer::Start(options);
     ASSERT_TRUE(server.ok()) << server.status();
     server_ = server->release();
-    auto runtime = model::MotionPriorRuntime::Load({.checkpoint = files->checkpoint, .body_model = files->body_model});
-    ASSERT_TRUE(runtime.ok()) << runtime.status();
-    server_->SetModel(std::shared_ptr<const model::MotionPriorRuntime>(std::move(*runtime)));
   }
   static void TearDownTestSuite() {
     delete server_;
-    delete dir_;
   }
 
   // The file {generated:name} stands for, written on first use.
   static std::string Generated(const std::string& name) {
     if (name == "deep_json") {
-      const std::string path = dir_->File("deep.json");
+      const std::string path = server_->dir().File("deep.json");
       std::ofstream(path) << std::string(200000, '[') << std::string(200000, ']');
       return path;
     }
     if (name == "deep_bvh") {
-      const std::string path = dir_->File("deep.bvh");
+      const std::string path = server_->dir().File("deep.bvh");
       std::ofstream out(path);
       out << "HIERARCHY\nROOT j0\n{\nOFFSET 0 0 0\nCHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation "
              "Yrotation\n";
@@ -191,9 +183,9 @@ class BadInputCorpusTest : public ::testing::Test {
 
   static std::string Expand(const std::string& text) {
     std::string out = absl::StrReplaceAll(text, {{"{files}", kCorpusDir + "/files"},
-                                                 {"{out}", dir_->path()},
+                                                 {"{out}", server_->dir().path()},
                                                  {"{models}", MOTIONPRIOR_MODELS_DIR},
-                                                 {"{target}", "127.0.0.1:" + std::to_string(server_->port())}});
+                                                 {"{target}", server_->target()}});
     for (size_t at = out.find("{generated:"); at != std::string::npos; at = out.find("{generated:")) {
       const size_t end = out.find('}', at);
       out.replace(at, end + 1 - at, Generated(out.substr(at + 11, end - at - 11)));
@@ -201,12 +193,10 @@ class BadInputCorpusTest : public ::testing::Test {
     return out;
   }
 
-  static testing::TempDir* dir_;
-  static server::MotionPriorServer* server_;
+  static testing::TinyPriorServer* server_;
 };
 
-testing::TempDir* BadInputCorpusTest::dir_ = nullptr;
-server::MotionPriorServer* BadInputCorpusTest::server_ = nullptr;
+testing::TinyPriorServer* BadInputCorpusTest::server_ = nullptr;
 
 TEST_F(BadInputCorpusTest, EveryWireRequestGetsItsCode) {
   const std::vector<Case> cases = ReadCases(kCorpusDir + "/rpc_cases.txt");
@@ -267,7 +257,7 @@ TEST_F(BadInputCorpusTest, EveryCommandLineGetsItsExitStatus) {
     if (program == "motionprior") binary = MOTIONPRIOR_CLI_BINARY;
     if (program == "motionprior-encode-file") binary = MOTIONPRIOR_ENCODE_FILE_BINARY;
     ASSERT_FALSE(binary.empty()) << "unknown program " << program;
-    const std::string log = dir_->File("cli.log");
+    const std::string log = server_->dir().File("cli.log");
     const int exit_code = testing::WaitExit(testing::StartProcess(binary, args, log), 120);
     const std::string output = testing::ReadAll(log);
     const std::string expect = c.Get("expect");

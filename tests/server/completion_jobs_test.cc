@@ -14,7 +14,7 @@
 #include "server/server.h"
 #include "tests/server/job_test_support.h"
 #include "tests/server/raw_call.h"
-#include "tests/server/tiny_prior.h"
+#include "tests/support/tiny_prior.h"
 #include "tests/support/test_support.h"
 
 namespace motionprior {

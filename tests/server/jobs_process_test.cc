@@ -15,7 +15,7 @@
 #include "core/model/prior_runtime.h"
 #include "tests/server/job_test_support.h"
 #include "tests/server/server_process.h"
-#include "tests/server/tiny_prior.h"
+#include "tests/support/tiny_prior.h"
 #include "tests/support/test_support.h"
 
 namespace motionprior {

@@ -9,7 +9,7 @@
 #include <cstdio>
 #include <filesystem>
 
-#include "tests/server/tiny_prior.h"
+#include "tests/support/tiny_prior.h"
 
 int main(int argc, char** argv) {
   CLI::App app("make_test_prior: a small trained checkpoint for service checks");

@@ -10,7 +10,7 @@
 
 #include "client/motionprior_client.h"
 #include "tests/server/server_process.h"
-#include "tests/server/tiny_prior.h"
+#include "tests/support/tiny_prior.h"
 #include "tests/support/test_support.h"
 
 namespace motionprior {
@@ -26,10 +26,11 @@ pid_t StartServer(const std::vector<std::string>& args, const std::string& log) 
   return testing::StartProcess(MOTIONPRIOR_SERVER_BINARY, args, log);
 }
 
+// The exit code of every program's table (docs/api.md): a missing file is 3.
 TEST(ServerProcessTest, MissingCheckpointExitsWithAClearMessage) {
   testing::TempDir dir;
   const pid_t pid = StartServer({"--checkpoint", dir.File("none.ckpt"), "--address", "127.0.0.1:0"}, dir.File("log"));
-  EXPECT_EQ(WaitExit(pid, 30), 1);
+  EXPECT_EQ(WaitExit(pid, 30), 3);
   const std::string log = ReadAll(dir.File("log"));
   EXPECT_NE(log.find(dir.File("none.ckpt") + ": not found"), std::string::npos) << log;
 }

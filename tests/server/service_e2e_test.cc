@@ -19,7 +19,7 @@
 #include "grpc/reflection/v1alpha/reflection.grpc.pb.h"
 #include "server/server.h"
 #include "tests/server/raw_call.h"
-#include "tests/server/tiny_prior.h"
+#include "tests/support/tiny_prior.h"
 #include "tests/support/test_support.h"
 
 namespace motionprior {

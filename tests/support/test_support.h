@@ -6,8 +6,8 @@
 // - TempDir: a fresh folder removed at scope exit.
 // - ReadAll(), RunShell(): a file's text; a shell command's exit code (the
 //   tool and CLI tests run the programs as a user does).
-// - MakeBoxBodyModelData(): a small SMPL-layout body model made of boxes
-//   skinned to the 24-joint tree, so loader and LBS tests need no outside data.
+// Torch-free (every test links it); the body-model fixtures are in
+// body_fixtures.h, the tiny trained prior in tiny_prior.h.
 #ifndef MOTIONPRIOR_TESTS_SUPPORT_TEST_SUPPORT_H_
 #define MOTIONPRIOR_TESTS_SUPPORT_TEST_SUPPORT_H_
 
@@ -15,8 +15,6 @@
 
 #include <optional>
 #include <string>
-
-#include "core/body/body_model.h"
 
 namespace motionprior::testing {
 
@@ -46,22 +44,6 @@ class TempDir {
  private:
   std::string path_;
 };
-
-struct BoxModelOptions {
-  int num_betas = 4;
-  bool with_posedirs = false;
-  // Blend the weights of the boxes' far corners with the parent joint, so
-  // skinning mixes transforms (not only rigid parts).
-  bool blend_weights = true;
-};
-
-// 24 boxes (8 vertices each, 12 triangles) centred on the SMPL joints of a
-// T-posed body about 1.7 m tall; J_regressor averages each box's vertices, so
-// rest joints are exactly the box centres.
-body::BodyModelData MakeBoxBodyModelData(const BoxModelOptions& options = {});
-
-// Index of the first vertex of joint j's box (its 8 vertices follow).
-inline int64_t BoxFirstVertex(int64_t joint) { return joint * 8; }
 
 }  // namespace motionprior::testing
 

@@ -67,6 +67,150 @@ std::string WorstJoints(const JointRegressorFit& fit) {
   return out;
 }
 
+// One mesh's vertices or joints made left-right symmetric into `row` of
+// `out` (flattened x, y, z): the mean of each point and its mirror, x negated.
+template <typename Points>
+void WriteSymmetrized(const Points& points, const std::vector<int64_t>& mirror, int64_t row, RowMatrix* out) {
+  for (int64_t v = 0; v < static_cast<int64_t>(mirror.size()); ++v) {
+    const int64_t m = mirror[v];
+    (*out)(row, 3 * v + 0) = 0.5 * (points(v, 0) - points(m, 0));
+    (*out)(row, 3 * v + 1) = 0.5 * (points(v, 1) + points(m, 1));
+    (*out)(row, 3 * v + 2) = 0.5 * (points(v, 2) + points(m, 2));
+  }
+}
+
+// Shape samples: random macro parameters applied to the base mesh, re-posed
+// to the T-pose and symmetrized; bodies outside stature_m are redrawn (at
+// most 20 draws per sample). Flattened [N, 3V] vertices and [N, 72] joints.
+struct ShapeSamples {
+  RowMatrix vertices, joints;
+  std::vector<double> statures;
+};
+
+absl::StatusOr<ShapeSamples> DrawShapeSamples(const OpenBodyOptions& options, const SourceData& source,
+                                              OpenBodySummary* summary) {
+  const int64_t nv = source.num_body_vertices;
+  std::vector<int64_t> vertex_mirror(source.mirror.begin(), source.mirror.begin() + nv);
+  const auto& joint_mirror_array = SmplMirrorJoints();
+  const std::vector<int64_t> joint_mirror(joint_mirror_array.begin(), joint_mirror_array.end());
+  MacroTargetLibrary library(absl::StrCat(options.body_dir, "/makehuman/targets/macrodetails"));
+  Sampler sampler(options.seed);
+  ShapeSamples out;
+  out.vertices.resize(options.num_samples, 3 * nv);
+  out.joints.resize(options.num_samples, 3 * kSmplNumJoints);
+  int64_t accepted = 0;
+  const int64_t max_draws = 20 * static_cast<int64_t>(options.num_samples);
+  while (accepted < options.num_samples) {
+    if (summary->samples_drawn >= max_draws) {
+      return absl::FailedPreconditionError(absl::StrCat("open body: only ", accepted, " of ", summary->samples_drawn,
+                                                        " bodies had a stature in range; widen stature_m"));
+    }
+    ++summary->samples_drawn;
+    MacroParameters p;
+    p.gender = sampler.In(options.gender);
+    p.age = sampler.In(options.age);
+    p.muscle = sampler.In(options.muscle);
+    p.weight = sampler.In(options.weight);
+    p.height = sampler.In(options.height);
+    p.proportions = sampler.In(options.proportions);
+    p.african = sampler.Exponential();  // Dirichlet(1, 1, 1) race mix
+    p.asian = sampler.Exponential();
+    p.caucasian = sampler.Exponential();
+    MP_ASSIGN_OR_RETURN(Positions shaped, library.Apply(p, source.base_vertices));
+    shaped *= kMetresPerFileUnit;
+    const Joints a_joints = JointsFromCubes(source, shaped);
+    const PosedMesh posed = ReposeToTPose(shaped.topRows(nv), a_joints, source.weights);
+    double lo = INFINITY, hi = -INFINITY;
+    for (int64_t v = 0; v < nv; ++v) lo = std::min(lo, posed.vertices(v, 1)), hi = std::max(hi, posed.vertices(v, 1));
+    const double stature = hi - lo;
+    if (stature < options.stature_m.lo || stature > options.stature_m.hi) {
+      ++summary->samples_rejected;
+      continue;
+    }
+    out.statures.push_back(stature);
+    WriteSymmetrized(posed.vertices, vertex_mirror, accepted, &out.vertices);
+    WriteSymmetrized(posed.joints, joint_mirror, accepted, &out.joints);
+    ++accepted;
+  }
+  summary->sample_stature_min_m = *std::min_element(out.statures.begin(), out.statures.end());
+  summary->sample_stature_max_m = *std::max_element(out.statures.begin(), out.statures.end());
+  for (double s : out.statures) summary->sample_stature_mean_m += s / static_cast<double>(out.statures.size());
+  return out;
+}
+
+// The mesh reduced on the mean body (or kept whole), with the samples and the
+// skin weights restricted to its vertices.
+struct ReducedShapes {
+  ReducedMesh mesh;
+  RowMatrix samples;  // [N, 3 * kept]
+  Weights weights;    // [kept, 24]
+};
+
+absl::StatusOr<ReducedShapes> ReduceOnMeanBody(const OpenBodyOptions& options, const SourceData& source,
+                                               RowMatrix samples, const Positions& full_mean_positions,
+                                               OpenBodySummary* summary) {
+  const int64_t nv = source.num_body_vertices;
+  ReducedShapes out;
+  summary->full_vertices = nv;
+  summary->full_faces = source.body_faces.rows();
+  if (options.target_vertices > 0 && options.target_vertices < nv) {
+    MP_ASSIGN_OR_RETURN(out.mesh,
+                        ReduceMesh(full_mean_positions, source.body_faces, source.mirror, options.target_vertices));
+  } else {
+    out.mesh.kept.resize(nv);
+    for (int64_t v = 0; v < nv; ++v) out.mesh.kept[v] = static_cast<int32_t>(v);
+    out.mesh.faces = source.body_faces;
+    out.mesh.mirror = source.mirror;
+  }
+  const int64_t rv = static_cast<int64_t>(out.mesh.kept.size());
+  out.samples.resize(samples.rows(), 3 * rv);
+  for (int64_t i = 0; i < rv; ++i) out.samples.middleCols<3>(3 * i) = samples.middleCols<3>(3 * out.mesh.kept[i]);
+  out.weights.resize(rv, kSmplNumJoints);
+  for (int64_t i = 0; i < rv; ++i) out.weights.row(i) = source.weights.row(out.mesh.kept[i]);
+  summary->vertices = rv;
+  summary->faces = out.mesh.faces.rows();
+  summary->boundary_edges = CountBoundaryEdges(out.mesh.faces);
+  return out;
+}
+
+// PCA of the shapes, its first direction turned so that +beta_1 is taller.
+absl::StatusOr<ShapePca> OrientedShapePca(const RowMatrix& samples, int64_t num_betas, OpenBodySummary* summary) {
+  MP_ASSIGN_OR_RETURN(ShapePca pca, ComputeShapePca(samples, num_betas));
+  for (double v : pca.variance) summary->variance_explained.push_back(v / pca.total_variance);
+  RowMatrix line(3, samples.cols());
+  for (int k = 0; k < 3; ++k) line.row(k) = pca.mean.transpose() + (2.0 * k - 2.0) * pca.directions.row(0);
+  if (Stature(line, 2) < Stature(line, 0)) pca.directions.row(0) *= -1.0;  // +beta_1 = taller
+  for (int k = 0; k < 3; ++k) {
+    line.row(k) = pca.mean.transpose() + (2.0 * k - 2.0) * pca.directions.row(0);
+    summary->stature_beta1_m[k] = Stature(line, k);
+  }
+  summary->mean_stature_m = summary->stature_beta1_m[1];
+  return pca;
+}
+
+// The mean body's upper-arm elevation (its joints by the fitted regressor) and
+// how far the reduced mesh lies from the full one.
+void MeasureMeanBody(const ShapePca& pca, const JointRegressorFit& fit, const SourceData& source,
+                     const ReducedMesh& reduced, const Positions& full_mean_positions, uint64_t seed,
+                     OpenBodySummary* summary) {
+  const int64_t nv = source.num_body_vertices;
+  const int64_t rv = static_cast<int64_t>(reduced.kept.size());
+  Joints mean_joints;
+  const Positions mean_positions = Unflatten(pca.mean);
+  const RowMatrix j = fit.regressor * mean_positions;
+  for (int64_t r = 0; r < kSmplNumJoints; ++r) mean_joints.row(r) = j.row(r);
+  summary->mean_upper_arm_elevation_deg[0] = ElevationDegrees(mean_joints, kLeftShoulder, kLeftElbow);
+  summary->mean_upper_arm_elevation_deg[1] = ElevationDegrees(mean_joints, kRightShoulder, kRightElbow);
+  if (rv < nv) {
+    Positions kept_full(rv, 3);
+    for (int64_t i = 0; i < rv; ++i) kept_full.row(i) = full_mean_positions.row(reduced.kept[i]);
+    const SurfaceDistance d =
+        MeshSurfaceDistance(full_mean_positions, source.body_faces, kept_full, reduced.faces, 60000, seed);
+    summary->reduction_chamfer_mm = 1e3 * d.chamfer;
+    summary->reduction_max_mm = 1e3 * d.max;
+  }
+}
+
 }  // namespace
 
 absl::Status OpenBodyOptions::Validate() const {
@@ -120,139 +264,36 @@ absl::StatusOr<OpenBodyBuild> BuildOpenBodyModel(const OpenBodyOptions& options)
   const auto start = std::chrono::steady_clock::now();
   OpenBodyBuild build;
   OpenBodySummary& summary = build.summary;
+  // 1. The MakeHuman sources.
   MP_ASSIGN_OR_RETURN(SourceData source, LoadSourceData(options.body_dir));
   summary.source_weight_asymmetry = source.source_weight_asymmetry;
-  const int64_t nv = source.num_body_vertices;
-  const auto& mirror_joint = SmplMirrorJoints();
   {
     const Joints a_joints = JointsFromCubes(source, source.base_vertices);
     summary.a_pose_upper_arm_elevation_deg = ElevationDegrees(a_joints, kLeftShoulder, kLeftElbow);
   }
-
-  // 2. Shape samples, re-posed and symmetrized, flattened [N, 3V] / [N, 72].
-  MacroTargetLibrary library(absl::StrCat(options.body_dir, "/makehuman/targets/macrodetails"));
-  Sampler sampler(options.seed);
-  RowMatrix samples(options.num_samples, 3 * nv);
-  RowMatrix sample_joints(options.num_samples, 3 * kSmplNumJoints);
-  std::vector<double> statures;
-  int64_t accepted = 0;
-  const int64_t max_draws = 20 * static_cast<int64_t>(options.num_samples);
-  while (accepted < options.num_samples) {
-    if (summary.samples_drawn >= max_draws) {
-      return absl::FailedPreconditionError(absl::StrCat("open body: only ", accepted, " of ", summary.samples_drawn,
-                                                        " bodies had a stature in range; widen stature_m"));
-    }
-    ++summary.samples_drawn;
-    MacroParameters p;
-    p.gender = sampler.In(options.gender);
-    p.age = sampler.In(options.age);
-    p.muscle = sampler.In(options.muscle);
-    p.weight = sampler.In(options.weight);
-    p.height = sampler.In(options.height);
-    p.proportions = sampler.In(options.proportions);
-    p.african = sampler.Exponential();  // Dirichlet(1, 1, 1) race mix
-    p.asian = sampler.Exponential();
-    p.caucasian = sampler.Exponential();
-    MP_ASSIGN_OR_RETURN(Positions shaped, library.Apply(p, source.base_vertices));
-    shaped *= kMetresPerFileUnit;
-    const Joints a_joints = JointsFromCubes(source, shaped);
-    const PosedMesh posed = ReposeToTPose(shaped.topRows(nv), a_joints, source.weights);
-    double lo = INFINITY, hi = -INFINITY;
-    for (int64_t v = 0; v < nv; ++v) lo = std::min(lo, posed.vertices(v, 1)), hi = std::max(hi, posed.vertices(v, 1));
-    const double stature = hi - lo;
-    if (stature < options.stature_m.lo || stature > options.stature_m.hi) {
-      ++summary.samples_rejected;
-      continue;
-    }
-    statures.push_back(stature);
-    for (int64_t v = 0; v < nv; ++v) {
-      const int64_t m = source.mirror[v];
-      samples(accepted, 3 * v + 0) = 0.5 * (posed.vertices(v, 0) - posed.vertices(m, 0));
-      samples(accepted, 3 * v + 1) = 0.5 * (posed.vertices(v, 1) + posed.vertices(m, 1));
-      samples(accepted, 3 * v + 2) = 0.5 * (posed.vertices(v, 2) + posed.vertices(m, 2));
-    }
-    for (int64_t j = 0; j < kSmplNumJoints; ++j) {
-      const int64_t m = mirror_joint[j];
-      sample_joints(accepted, 3 * j + 0) = 0.5 * (posed.joints(j, 0) - posed.joints(m, 0));
-      sample_joints(accepted, 3 * j + 1) = 0.5 * (posed.joints(j, 1) + posed.joints(m, 1));
-      sample_joints(accepted, 3 * j + 2) = 0.5 * (posed.joints(j, 2) + posed.joints(m, 2));
-    }
-    ++accepted;
-  }
-  summary.sample_stature_min_m = *std::min_element(statures.begin(), statures.end());
-  summary.sample_stature_max_m = *std::max_element(statures.begin(), statures.end());
-  for (double s : statures) summary.sample_stature_mean_m += s / static_cast<double>(statures.size());
-
-  // 3. Reduction on the mean body.
-  const Eigen::VectorXd full_mean = samples.colwise().mean().transpose();
-  const Positions full_mean_positions = Unflatten(full_mean);
-  summary.full_vertices = nv;
-  summary.full_faces = source.body_faces.rows();
-  ReducedMesh reduced;
-  if (options.target_vertices > 0 && options.target_vertices < nv) {
-    MP_ASSIGN_OR_RETURN(reduced,
-                        ReduceMesh(full_mean_positions, source.body_faces, source.mirror, options.target_vertices));
-  } else {
-    reduced.kept.resize(nv);
-    for (int64_t v = 0; v < nv; ++v) reduced.kept[v] = static_cast<int32_t>(v);
-    reduced.faces = source.body_faces;
-    reduced.mirror = source.mirror;
-  }
-  const int64_t rv = static_cast<int64_t>(reduced.kept.size());
-  RowMatrix kept_samples(samples.rows(), 3 * rv);
-  for (int64_t i = 0; i < rv; ++i) kept_samples.middleCols<3>(3 * i) = samples.middleCols<3>(3 * reduced.kept[i]);
-  samples.resize(0, 0);  // free the full-resolution samples
-  Weights kept_weights(rv, kSmplNumJoints);
-  for (int64_t i = 0; i < rv; ++i) kept_weights.row(i) = source.weights.row(reduced.kept[i]);
-  summary.vertices = rv;
-  summary.faces = reduced.faces.rows();
-  summary.boundary_edges = CountBoundaryEdges(reduced.faces);
-
-  // 4. PCA.
-  MP_ASSIGN_OR_RETURN(ShapePca pca, ComputeShapePca(kept_samples, options.num_betas));
-  for (double v : pca.variance) summary.variance_explained.push_back(v / pca.total_variance);
-  RowMatrix line(3, 3 * rv);
-  for (int k = 0; k < 3; ++k) line.row(k) = pca.mean.transpose() + (2.0 * k - 2.0) * pca.directions.row(0);
-  if (Stature(line, 2) < Stature(line, 0)) pca.directions.row(0) *= -1.0;  // +beta_1 = taller
-  for (int k = 0; k < 3; ++k) {
-    line.row(k) = pca.mean.transpose() + (2.0 * k - 2.0) * pca.directions.row(0);
-    summary.stature_beta1_m[k] = Stature(line, k);
-  }
-  summary.mean_stature_m = summary.stature_beta1_m[1];
-
-  // 5. Joint regressor.
-  std::vector<int64_t> mirror_joint_vec(mirror_joint.begin(), mirror_joint.end());
-  MP_ASSIGN_OR_RETURN(JointRegressorFit fit, FitJointRegressor(kept_samples, sample_joints, reduced.mirror,
+  // 2. Shape samples; 3. the reduction on their mean body; 4. PCA; 5. the
+  // joint regressor.
+  MP_ASSIGN_OR_RETURN(ShapeSamples samples, DrawShapeSamples(options, source, &summary));
+  const Positions full_mean_positions = Unflatten(samples.vertices.colwise().mean().transpose());
+  MP_ASSIGN_OR_RETURN(ReducedShapes reduced, ReduceOnMeanBody(options, source, std::move(samples.vertices),
+                                                              full_mean_positions, &summary));
+  MP_ASSIGN_OR_RETURN(const ShapePca pca, OrientedShapePca(reduced.samples, options.num_betas, &summary));
+  const auto& mirror_joint = SmplMirrorJoints();
+  const std::vector<int64_t> mirror_joint_vec(mirror_joint.begin(), mirror_joint.end());
+  MP_ASSIGN_OR_RETURN(JointRegressorFit fit, FitJointRegressor(reduced.samples, samples.joints, reduced.mesh.mirror,
                                                                mirror_joint_vec, options.regressor));
-  Joints mean_joints;
-  {
-    const Positions mean_positions = Unflatten(pca.mean);
-    const RowMatrix j = fit.regressor * mean_positions;
-    for (int64_t r = 0; r < kSmplNumJoints; ++r) mean_joints.row(r) = j.row(r);
-    summary.mean_upper_arm_elevation_deg[0] = ElevationDegrees(mean_joints, kLeftShoulder, kLeftElbow);
-    summary.mean_upper_arm_elevation_deg[1] = ElevationDegrees(mean_joints, kRightShoulder, kRightElbow);
-    const Positions kept_full = [&] {
-      Positions out(rv, 3);
-      for (int64_t i = 0; i < rv; ++i) out.row(i) = full_mean_positions.row(reduced.kept[i]);
-      return out;
-    }();
-    if (rv < nv) {
-      const SurfaceDistance d =
-          MeshSurfaceDistance(full_mean_positions, source.body_faces, kept_full, reduced.faces, 60000, options.seed);
-      summary.reduction_chamfer_mm = 1e3 * d.chamfer;
-      summary.reduction_max_mm = 1e3 * d.max;
-    }
-  }
+  MeasureMeanBody(pca, fit, source, reduced.mesh, full_mean_positions, options.seed, &summary);
 
-  // Assemble the SMPL arrays.
+  // The SMPL arrays.
+  const int64_t rv = static_cast<int64_t>(reduced.mesh.kept.size());
   absl::Status status = CatchTorchErrors("open body model", [&]() -> absl::Status {
     BodyModelData& data = build.data;
     data.v_template = ToTensor(Unflatten(pca.mean));
     // directions [S, V*3] -> shapedirs [V, 3, S]
     data.shapedirs = ToTensor(pca.directions).t().reshape({rv, 3, options.num_betas}).contiguous();
     data.j_regressor = ToTensor(fit.regressor);
-    data.weights = ToTensor(kept_weights);
-    data.faces = at::from_blob(reduced.faces.data(), {reduced.faces.rows(), 3}, at::kInt).to(at::kLong);
+    data.weights = ToTensor(reduced.weights);
+    data.faces = at::from_blob(reduced.mesh.faces.data(), {reduced.mesh.faces.rows(), 3}, at::kInt).to(at::kLong);
     data.parents = SmplParents();
     return absl::OkStatus();
   });

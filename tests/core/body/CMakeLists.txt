@@ -1,4 +1,4 @@
-motionprior_add_test(body_model_test SOURCES body_model_test.cc LIBS motionprior_body)
+motionprior_add_test(body_model_test SOURCES body_model_test.cc LIBS motionprior_body motionprior_test_body)
 motionprior_add_test(open_body_model_test SOURCES open_model_test.cc makehuman_test.cc LIBS motionprior_makehuman)
 target_compile_definitions(open_body_model_test PRIVATE MOTIONPRIOR_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-motionprior_add_test(lbs_kernel_test SOURCES lbs_kernel_test.cc LIBS motionprior_body)
+motionprior_add_test(lbs_kernel_test SOURCES lbs_kernel_test.cc LIBS motionprior_body motionprior_test_body)

@@ -10,6 +10,7 @@
 #include "core/geometry/rotations.h"
 #include "core/io/npy_tensor.h"
 #include "core/io/npz.h"
+#include "tests/support/body_fixtures.h"
 #include "tests/support/test_support.h"
 
 namespace motionprior::body {

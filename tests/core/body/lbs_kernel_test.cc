@@ -12,6 +12,7 @@
 #include "core/body/lbs.h"
 #include "core/body/smpl_skeleton.h"
 #include "core/geometry/rotations.h"
+#include "tests/support/body_fixtures.h"
 #include "tests/support/test_support.h"
 
 namespace motionprior::body {

@@ -13,20 +13,12 @@
 #include "core/geometry/chamfer.h"
 #include "gtest/gtest.h"
 #include "tests/core/model/synthetic_motion.h"
+#include "tests/support/body_fixtures.h"
 
 namespace motionprior::completion {
 namespace {
 
 const std::string kBodyPath = std::string(MOTIONPRIOR_SOURCE_DIR) + "/models/open_body.npz";
-
-const body::BodyModel& OpenBody() {
-  static const body::BodyModel* model = [] {
-    absl::StatusOr<body::BodyModel> loaded = body::BodyModel::Load(kBodyPath);
-    if (!loaded.ok()) ADD_FAILURE() << loaded.status();
-    return new body::BodyModel(std::move(*loaded));
-  }();
-  return *model;
-}
 
 std::vector<motion::BodyMotion> SomeClips() {
   return {testing::SyntheticMotion(90, 30.0, 1),    // 2.97 s: too short for 4 s windows
@@ -71,16 +63,24 @@ TEST(CompletionEvaluationTest, WindowsHaveTheRequestedLengthAndRate) {
 TEST(CompletionEvaluationTest, ObservationsAreSeededSamplesOfTheTruthAtTheInputRate) {
   const motion::BodyMotion truth = testing::SyntheticMotion(121, 30.0, 4);
   const ObservationCell cell{500, 5.0};
-  absl::StatusOr<PointCloudSequence> clouds = SampleObservations(OpenBody(), truth, cell, 0.0, 11);
+  absl::StatusOr<PointCloudSequence> clouds = SampleObservations(testing::OpenBodyModel(), truth, cell, 0.0, 11);
   ASSERT_TRUE(clouds.ok()) << clouds.status();
   ASSERT_EQ(clouds->points.size(), 21u);  // 0, 0.2, ..., 4.0 s
   for (size_t f = 0; f < clouds->points.size(); ++f) {
     EXPECT_NEAR(clouds->timestamps[f], 0.2 * f, 1e-12);
     EXPECT_EQ(clouds->points[f].size(0), 500);
   }
+  // A window cut later in a clip: float32 times span a hair under 4 s, and
+  // the cloud at its end is still there (41 at 10 fps, not 40).
+  motion::BodyMotion later = truth;
+  later.timestamps = (truth.timestamps.to(torch::kFloat) + 13.37f).to(torch::kFloat);
+  ASSERT_LT(later.duration(), 4.0);
+  absl::StatusOr<PointCloudSequence> at_ten = SampleObservations(testing::OpenBodyModel(), later, {100, 10.0}, 0.0, 11);
+  ASSERT_TRUE(at_ten.ok()) << at_ten.status();
+  EXPECT_EQ(at_ten->points.size(), 41u);
   // Noise-free points lie on the frame's mesh: within an edge length of its
   // vertices (the mesh's vertices are ~1.5 cm apart).
-  absl::StatusOr<at::Tensor> vertices = MotionVertices(OpenBody(), truth);
+  absl::StatusOr<at::Tensor> vertices = MotionVertices(testing::OpenBodyModel(), truth);
   ASSERT_TRUE(vertices.ok());
   const torch::Tensor frame_6 = (*vertices)[6];  // t = 0.2 s: observation 1
   const torch::Tensor nearest = torch::cdist(clouds->points[1], frame_6).amin(1);
@@ -89,8 +89,8 @@ TEST(CompletionEvaluationTest, ObservationsAreSeededSamplesOfTheTruthAtTheInputR
   const torch::Tensor elsewhere = torch::cdist(clouds->points[1], (*vertices)[60]).amin(1);
   EXPECT_GT(elsewhere.mean().item<double>(), nearest.mean().item<double>());
 
-  absl::StatusOr<PointCloudSequence> same = SampleObservations(OpenBody(), truth, cell, 0.0, 11);
-  absl::StatusOr<PointCloudSequence> noisy = SampleObservations(OpenBody(), truth, cell, 0.01, 11);
+  absl::StatusOr<PointCloudSequence> same = SampleObservations(testing::OpenBodyModel(), truth, cell, 0.0, 11);
+  absl::StatusOr<PointCloudSequence> noisy = SampleObservations(testing::OpenBodyModel(), truth, cell, 0.01, 11);
   ASSERT_TRUE(same.ok() && noisy.ok());
   EXPECT_TRUE(torch::equal(same->points[3], clouds->points[3]));
   // Noise moves the points off the surface (the noisy draw is another sample,
@@ -101,7 +101,7 @@ TEST(CompletionEvaluationTest, ObservationsAreSeededSamplesOfTheTruthAtTheInputR
 
 TEST(CompletionEvaluationTest, MeshChamferIsZeroForTheTruthAndGrowsWithAnOffset) {
   const motion::BodyMotion truth = testing::SyntheticMotion(10, 30.0, 5);
-  absl::StatusOr<at::Tensor> zero = MeshChamferPerFrameMm(OpenBody(), truth, truth);
+  absl::StatusOr<at::Tensor> zero = MeshChamferPerFrameMm(testing::OpenBodyModel(), truth, truth);
   ASSERT_TRUE(zero.ok()) << zero.status();
   ASSERT_EQ(zero->size(0), 10);
   EXPECT_LT(zero->abs().max().item<double>(), 1e-3);
@@ -110,7 +110,7 @@ TEST(CompletionEvaluationTest, MeshChamferIsZeroForTheTruthAndGrowsWithAnOffset)
   std::vector<double> errors;
   for (double offset : {0.005, 0.02, 0.08}) {
     shifted.translation = truth.translation + torch::tensor({static_cast<float>(offset), 0.0f, 0.0f});
-    absl::StatusOr<at::Tensor> e = MeshChamferPerFrameMm(OpenBody(), shifted, truth);
+    absl::StatusOr<at::Tensor> e = MeshChamferPerFrameMm(testing::OpenBodyModel(), shifted, truth);
     ASSERT_TRUE(e.ok());
     errors.push_back(e->mean().item<double>());
     EXPECT_LE(errors.back(), offset * 1000.0 + 1e-3);  // no vertex is further from its own copy
@@ -121,7 +121,7 @@ TEST(CompletionEvaluationTest, MeshChamferIsZeroForTheTruthAndGrowsWithAnOffset)
   EXPECT_GT(errors[2], 20.0);  // well beyond the vertex spacing
 
   shifted = testing::SyntheticMotion(9, 30.0, 5);
-  EXPECT_EQ(MeshChamferPerFrameMm(OpenBody(), shifted, truth).status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(MeshChamferPerFrameMm(testing::OpenBodyModel(), shifted, truth).status().code(), absl::StatusCode::kInvalidArgument);
 }
 
 // A whole evaluation, small: one 2 s window, two cells, the per-frame
@@ -146,9 +146,9 @@ TEST(CompletionEvaluationTest, EvaluatesMethodsAndWritesTablesAndAPicture) {
   quick.search_iterations = 5;
   PerFrameFitOptions no_search = quick;
   no_search.heading_candidates = 1;
-  const std::vector<CompletionMethod> methods = {PerFrameFitMethod("search", &OpenBody(), quick),
-                                                 PerFrameFitMethod("no search", &OpenBody(), no_search)};
-  absl::StatusOr<CompletionEvaluationSummary> summary = EvaluateCompletion(OpenBody(), *clips, methods, options);
+  const std::vector<CompletionMethod> methods = {PerFrameFitMethod("search", &testing::OpenBodyModel(), quick),
+                                                 PerFrameFitMethod("no search", &testing::OpenBodyModel(), no_search)};
+  absl::StatusOr<CompletionEvaluationSummary> summary = EvaluateCompletion(testing::OpenBodyModel(), *clips, methods, options);
   ASSERT_TRUE(summary.ok()) << summary.status();
   EXPECT_EQ(progress_calls, 4);
   ASSERT_EQ(summary->runs.size(), 4u);
@@ -190,7 +190,7 @@ TEST(CompletionEvaluationTest, EvaluatesMethodsAndWritesTablesAndAPicture) {
   figure.columns = 4;
   figure.cell_width = 60;
   figure.cell_height = 90;
-  absl::StatusOr<render::Image> image = RenderCompletionFigure(OpenBody(), *summary->kept, figure);
+  absl::StatusOr<render::Image> image = RenderCompletionFigure(testing::OpenBodyModel(), *summary->kept, figure);
   ASSERT_TRUE(image.ok()) << image.status();
   EXPECT_EQ(image->width, 4 * 60);
   EXPECT_EQ(image->height, 4 * 90);  // cloud, truth, two results
@@ -228,7 +228,7 @@ class PriorMethodsTest : public ::testing::Test {
     absl::StatusOr<std::vector<motion::BodyMotion>> clips = SelectEvaluationClips(SomeClips(), options);
     ASSERT_TRUE(clips.ok()) << clips.status();
     truth_ = clips->front();
-    absl::StatusOr<PointCloudSequence> clouds = SampleObservations(OpenBody(), truth_, {300, 5.0}, 0.005, 1);
+    absl::StatusOr<PointCloudSequence> clouds = SampleObservations(testing::OpenBodyModel(), truth_, {300, 5.0}, 0.005, 1);
     ASSERT_TRUE(clouds.ok()) << clouds.status();
     clouds_ = std::move(*clouds);
   }
@@ -273,7 +273,7 @@ TEST_F(PriorMethodsTest, APerFrameFitCanStartTheLatentOptimization) {
   CompletionOptions latent;
   latent.max_iterations = 10;
   const CompletionMethod method =
-      LatentOptimizationFromPerFrameFitMethod("from fit", &OpenBody(), quick, completer_.get(), runtime_.get(), latent);
+      LatentOptimizationFromPerFrameFitMethod("from fit", &testing::OpenBodyModel(), quick, completer_.get(), runtime_.get(), latent);
   absl::StatusOr<MethodOutput> out = method.complete(clouds_, truth_.timestamps, truth_);
   ASSERT_TRUE(out.ok()) << out.status();
   EXPECT_EQ(out->motion.timestamps.size(0), truth_.timestamps.size(0));
@@ -281,7 +281,7 @@ TEST_F(PriorMethodsTest, APerFrameFitCanStartTheLatentOptimization) {
   // Both stages ran: the per-frame fit's report, then the latent fit's (one start: the fit's encoding).
   EXPECT_NE(out->report.find("per-frame fit"), std::string::npos) << out->report;
   EXPECT_NE(out->report.find("completion:"), std::string::npos) << out->report;
-  absl::StatusOr<at::Tensor> error = MeshChamferPerFrameMm(OpenBody(), out->motion, truth_);
+  absl::StatusOr<at::Tensor> error = MeshChamferPerFrameMm(testing::OpenBodyModel(), out->motion, truth_);
   ASSERT_TRUE(error.ok()) << error.status();
   // On the body, not anywhere (a fit that lost the body is 300+ mm): on this
   // synthetic swinging motion (no real one is at hand in this test), 10 latent
@@ -303,7 +303,7 @@ TEST(CompletionEvaluationTest, BadOptionsAreRefused) {
   options.keep_cell = ObservationCell{};
   options.keep_clip = options.num_clips;
   EXPECT_NE(options.Validate().message().find("keep_clip"), absl::string_view::npos);
-  EXPECT_EQ(EvaluateCompletion(OpenBody(), SomeClips(), {}, CompletionEvaluationOptions{}).status().code(),
+  EXPECT_EQ(EvaluateCompletion(testing::OpenBodyModel(), SomeClips(), {}, CompletionEvaluationOptions{}).status().code(),
             absl::StatusCode::kInvalidArgument);
 }
 

@@ -14,20 +14,11 @@
 #include "core/completion/pose_prior.h"
 #include "gtest/gtest.h"
 #include "tests/core/model/synthetic_motion.h"
+#include "tests/support/body_fixtures.h"
 
 namespace motionprior::completion {
 namespace {
 
-const std::string kBodyPath = std::string(MOTIONPRIOR_SOURCE_DIR) + "/models/open_body.npz";
-
-const body::BodyModel& OpenBody() {
-  static const body::BodyModel* model = [] {
-    absl::StatusOr<body::BodyModel> loaded = body::BodyModel::Load(kBodyPath);
-    if (!loaded.ok()) ADD_FAILURE() << loaded.status();
-    return new body::BodyModel(std::move(*loaded));
-  }();
-  return *model;
-}
 
 // A known pose per frame: the root turned by `yaw` (radians), a few joints
 // bent clearly (hips, knees, shoulders, elbows), moved off the origin.
@@ -43,14 +34,14 @@ motion::BodyMotion KnownPoses(const std::vector<double>& yaw, uint64_t seed) {
   motion::BodyMotion m;
   m.rotations = geometry::MatrixToSixD(geometry::AxisAngleToMatrix(axis_angle));
   m.translation = torch::tensor({0.7f, 0.05f, -1.2f}).repeat({frames, 1}) + 0.3 * torch::randn({frames, 3});
-  m.betas = torch::zeros({OpenBody().num_betas()});
+  m.betas = torch::zeros({testing::OpenBodyModel().num_betas()});
   m.betas.narrow(0, 0, 3).copy_(torch::tensor({0.8f, -0.5f, 0.3f}));
   m.timestamps = torch::arange(frames, torch::kFloat) * 0.2;
   return m;
 }
 
 torch::Tensor Vertices(const motion::BodyMotion& m) {
-  return OpenBody()
+  return testing::OpenBodyModel()
       .Forward(m.betas.unsqueeze(0), motion::ModelledToSmplRotations(m.rotations).unsqueeze(0),
                m.translation.unsqueeze(0))
       .vertices[0];
@@ -60,7 +51,7 @@ PointCloudSequence DenseClouds(const motion::BodyMotion& m, int64_t points, uint
   geometry::SurfaceSamplingOptions sampling;
   sampling.points_per_frame = points;
   sampling.seed = seed;
-  absl::StatusOr<at::Tensor> sampled = geometry::SampleSurface(Vertices(m), OpenBody().data().faces, sampling);
+  absl::StatusOr<at::Tensor> sampled = geometry::SampleSurface(Vertices(m), testing::OpenBodyModel().data().faces, sampling);
   EXPECT_TRUE(sampled.ok()) << sampled.status();
   PointCloudSequence clouds;
   for (int64_t f = 0; f < m.num_frames(); ++f) {
@@ -110,7 +101,7 @@ TEST(PerFrameFitTest, RecoversKnownPosesFromDenseClouds) {
     EXPECT_GE(p.eta_seconds, 0.0);
     ++calls;
   };
-  absl::StatusOr<PerFrameFitResult> fit = FitPerFrame(OpenBody(), clouds, options);
+  absl::StatusOr<PerFrameFitResult> fit = FitPerFrame(testing::OpenBodyModel(), clouds, options);
   ASSERT_TRUE(fit.ok()) << fit.status();
   EXPECT_EQ(last_iteration, options.iterations);
   EXPECT_EQ(calls, options.iterations + options.search_iterations);
@@ -139,7 +130,7 @@ TEST(PerFrameFitTest, HeadingSearchFindsBackwardFacingBodies) {
   const PointCloudSequence clouds = DenseClouds(truth, 1000, 3);
   PerFrameFitOptions options;
   options.iterations = 20;
-  absl::StatusOr<PerFrameFitResult> fit = FitPerFrame(OpenBody(), clouds, options);
+  absl::StatusOr<PerFrameFitResult> fit = FitPerFrame(testing::OpenBodyModel(), clouds, options);
   ASSERT_TRUE(fit.ok()) << fit.status();
   ASSERT_EQ(fit->summary.chosen_heading_rad.size(), yaw.size());
   for (size_t f = 0; f < yaw.size(); ++f) {
@@ -155,14 +146,14 @@ TEST(PerFrameFitTest, CompletePerFrameInterpolatesTheFits) {
   PerFrameFitOptions options;
   options.iterations = 40;
   options.heading_candidates = 2;
-  absl::StatusOr<PerFrameFitResult> fit = FitPerFrame(OpenBody(), clouds, options);
+  absl::StatusOr<PerFrameFitResult> fit = FitPerFrame(testing::OpenBodyModel(), clouds, options);
   ASSERT_TRUE(fit.ok()) << fit.status();
-  PerFrameFitSummary summary;
   const torch::Tensor times = torch::tensor({0.0, 0.05, 0.1, 0.15, 0.2}, torch::kDouble);
-  absl::StatusOr<motion::BodyMotion> out = CompletePerFrame(OpenBody(), clouds, times, options, &summary);
-  ASSERT_TRUE(out.ok()) << out.status();
+  absl::StatusOr<PerFrameFitResult> completed = CompletePerFrame(testing::OpenBodyModel(), clouds, times, options);
+  ASSERT_TRUE(completed.ok()) << completed.status();
+  const motion::BodyMotion* out = &completed->motion;
   ASSERT_EQ(out->num_frames(), 5);
-  EXPECT_NEAR(summary.final_chamfer_mm, fit->summary.final_chamfer_mm, 1e-6);  // deterministic
+  EXPECT_NEAR(completed->summary.final_chamfer_mm, fit->summary.final_chamfer_mm, 1e-6);  // deterministic
   EXPECT_TRUE(torch::allclose(out->translation[0], fit->motion.translation[0], 1e-5, 1e-5));
   EXPECT_TRUE(torch::allclose(out->translation[4], fit->motion.translation[1], 1e-5, 1e-5));
   EXPECT_TRUE(torch::allclose(out->translation[2], 0.5 * (fit->motion.translation[0] + fit->motion.translation[1]),
@@ -179,36 +170,36 @@ TEST(PerFrameFitTest, BadInputIsRefusedWithAClearError) {
 
   PointCloudSequence empty_frame = good;
   empty_frame.points[1] = torch::zeros({0, 3});
-  absl::Status status = FitPerFrame(OpenBody(), empty_frame, options).status();
+  absl::Status status = FitPerFrame(testing::OpenBodyModel(), empty_frame, options).status();
   EXPECT_EQ(status.code(), absl::StatusCode::kInvalidArgument);
   EXPECT_NE(status.message().find("points[1]"), std::string::npos) << status;
 
   PointCloudSequence nan_point = good;
   nan_point.points[2] = nan_point.points[2].clone();
   nan_point.points[2][17][1] = std::nanf("");
-  status = FitPerFrame(OpenBody(), nan_point, options).status();
+  status = FitPerFrame(testing::OpenBodyModel(), nan_point, options).status();
   EXPECT_EQ(status.code(), absl::StatusCode::kInvalidArgument);
   EXPECT_NE(status.message().find("point 17"), std::string::npos) << status;
 
   PointCloudSequence unsorted = good;
   unsorted.timestamps[2] = unsorted.timestamps[1];
-  status = FitPerFrame(OpenBody(), unsorted, options).status();
+  status = FitPerFrame(testing::OpenBodyModel(), unsorted, options).status();
   EXPECT_EQ(status.code(), absl::StatusCode::kInvalidArgument);
   EXPECT_NE(status.message().find("timestamps[2]"), std::string::npos) << status;
 
   CompletionLimits limits;
   limits.max_points_per_frame = 50;
-  status = FitPerFrame(OpenBody(), good, options, limits).status();
+  status = FitPerFrame(testing::OpenBodyModel(), good, options, limits).status();
   EXPECT_EQ(status.code(), absl::StatusCode::kResourceExhausted) << status;
 
   PerFrameFitOptions bad_options;
   bad_options.iterations = 0;
-  status = FitPerFrame(OpenBody(), good, bad_options).status();
+  status = FitPerFrame(testing::OpenBodyModel(), good, bad_options).status();
   EXPECT_EQ(status.code(), absl::StatusCode::kInvalidArgument);
   EXPECT_NE(status.message().find("iterations"), std::string::npos) << status;
   bad_options = {};
   bad_options.pose_weight = -1;
-  status = FitPerFrame(OpenBody(), good, bad_options).status();
+  status = FitPerFrame(testing::OpenBodyModel(), good, bad_options).status();
   EXPECT_NE(status.message().find("pose_weight"), std::string::npos) << status;
 }
 
@@ -219,7 +210,7 @@ TEST(PerFrameFitTest, CancellationEndsTheFit) {
   int64_t steps = 0;
   options.progress = [&](const PerFrameFitProgress&) { ++steps; };
   options.cancelled = [&] { return steps >= 3; };
-  const absl::Status status = FitPerFrame(OpenBody(), clouds, options).status();
+  const absl::Status status = FitPerFrame(testing::OpenBodyModel(), clouds, options).status();
   EXPECT_EQ(status.code(), absl::StatusCode::kCancelled) << status;
   EXPECT_EQ(steps, 3);
 }

@@ -1,1 +1,1 @@
-motionprior_add_test(io_test SOURCES npz_test.cc LIBS motionprior_io)
+motionprior_add_test(io_test SOURCES npz_test.cc point_cloud_files_test.cc LIBS motionprior_io_tensor)

@@ -14,6 +14,7 @@
 #include "core/model/prior_runtime.h"
 #include "tests/core/model/synthetic_motion.h"
 #include "tests/core/model/tiny_options.h"
+#include "tests/support/body_fixtures.h"
 
 namespace motionprior::model {
 namespace {
@@ -25,15 +26,6 @@ MotionPrior ShippedPrior() {
   EXPECT_TRUE(loaded.ok()) << loaded.status();
   loaded->model->eval();
   return loaded->model;
-}
-
-const body::BodyModel& OpenBody() {
-  static const body::BodyModel* body = [] {
-    auto loaded = body::BodyModel::Load(kRoot + "/models/open_body.npz");
-    EXPECT_TRUE(loaded.ok()) << loaded.status();
-    return new body::BodyModel(std::move(*loaded));
-  }();
-  return *body;
 }
 
 MotionPrior RandomTinyPrior(uint64_t seed) {
@@ -151,7 +143,7 @@ TEST(SparseDecodeTest, LongDecodesMatchTheTrainingForwardToo) {
 
 TEST(JointRigTest, MatchesBodyJoints) {
   torch::NoGradGuard no_grad;
-  const body::BodyModel& body = OpenBody();
+  const body::BodyModel& body = testing::OpenBodyModel();
   const JointRig rig = JointRig::FromBodyModel(body);
   torch::manual_seed(6);
   const int64_t n = 40;

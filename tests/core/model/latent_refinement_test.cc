@@ -8,6 +8,7 @@
 #include "core/model/motion_prior.h"
 #include "tests/core/model/synthetic_motion.h"
 #include "tests/core/model/tiny_options.h"
+#include "tests/support/body_fixtures.h"
 #include "tests/support/test_support.h"
 
 namespace motionprior::model {

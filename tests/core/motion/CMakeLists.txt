@@ -1,5 +1,5 @@
 motionprior_add_test(motion_test
   SOURCES bvh_import_test.cc asf_amc_import_test.cc bvh_export_test.cc retarget_test.cc augment_resample_test.cc
           corpus_test.cc
-  LIBS motionprior_motion ZLIB::ZLIB)
-motionprior_add_test(motion_real_data_test SOURCES real_data_test.cc LIBS motionprior_motion)
+  LIBS motionprior_motion motionprior_test_body ZLIB::ZLIB)
+motionprior_add_test(motion_real_data_test SOURCES real_data_test.cc LIBS motionprior_motion motionprior_test_body)

@@ -164,6 +164,28 @@ TEST(CorpusBuilderTest, BuildsSplitsAndSkipsBrokenFiles) {
   ASSERT_EQ(summary.clip_quality.size(), 3u);
   EXPECT_LT(summary.clip_quality[0].max_degrees, 0.01);
   EXPECT_NE(summary.QualityCsv().find("c2.bvh.gz,smpl_bvh,61,"), std::string::npos) << summary.QualityCsv();
+
+  // A validation subject that no row has is a typo, not an empty split.
+  options.validation_subjects = {"D:s9"};
+  auto typo = BuildCorpus(options, model, nullptr);
+  ASSERT_FALSE(typo.ok());
+  EXPECT_EQ(typo.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(std::string(typo.status().message()).find("validation_subjects: 'D:s9' is not a subject of the 5 clips"),
+            std::string::npos)
+      << typo.status();
+}
+
+// One missing joint map skips every file of its rig for one reason: the
+// report says it once, with the first file and how many more.
+TEST(CorpusBuilderTest, TheReportSummarizesSkippedFilesByReason) {
+  CorpusBuildSummary summary;
+  for (int i = 0; i < 5; ++i) summary.skipped.push_back({"x" + std::to_string(i) + ".bvh", "no joint map for rig 'r'"});
+  summary.skipped.push_back({"y.bvh", "y.bvh:3: unexpected end of file"});
+  const std::string report = summary.BriefReport();
+  EXPECT_NE(report.find("skipped: 6\n"), std::string::npos) << report;
+  EXPECT_NE(report.find("  x0.bvh and 4 more files: no joint map for rig 'r'\n"), std::string::npos) << report;
+  EXPECT_EQ(report.find("x1.bvh"), std::string::npos) << report;
+  EXPECT_NE(report.find("  y.bvh: y.bvh:3: unexpected end of file\n"), std::string::npos) << report;
 }
 
 TEST(AmassImportTest, TakesBodyJointsAndTurnsZUpToYUp) {

@@ -9,6 +9,7 @@
 #include "core/body/smpl_skeleton.h"
 #include "core/geometry/rotations.h"
 #include "core/motion/body_motion.h"
+#include "tests/support/body_fixtures.h"
 #include "tests/support/test_support.h"
 
 namespace motionprior::motion {

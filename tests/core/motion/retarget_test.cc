@@ -83,6 +83,9 @@ TEST(RetargetTest, MissingSourceJointIsNamed) {
                                                         " is not in smpl.bvh"),
             std::string::npos)
       << result.status();
+  // The file's joint names closest to the misspelling come with the error.
+  EXPECT_NE(std::string(result.status().message()).find("nearest names there: left_knee"), std::string::npos)
+      << result.status();
 }
 
 TEST(RetargetTest, UnmappedJointsStayAtRest) {
@@ -144,6 +147,9 @@ TEST(RetargetTest, PositionChannelsThatRepeatTheOffsetsCanBeIgnored) {
 TEST(JointMapTest, ParseErrorsNameTheFileAndKey) {
   EXPECT_NE(std::string(ParseJointMap("{", "a.json").status().message()).find("a.json: not valid JSON"),
             std::string::npos);
+  // Where the JSON breaks: its line and column.
+  const absl::Status broken = ParseJointMap("{\n  \"rig\": \"x\",\n  \"joints\": {\"pelvis\" \"Hips\"}\n}", "j.json").status();
+  EXPECT_NE(std::string(broken.message()).find("j.json: not valid JSON at line 3"), std::string::npos) << broken;
   auto status = ParseJointMap(R"({"rig": "x", "joints": {"pelvis": "Hips", "elbow": "E"}})", "b.json").status();
   EXPECT_NE(std::string(status.message()).find("b.json: \"joints\" key \"elbow\" is not an SMPL joint"),
             std::string::npos)

@@ -11,6 +11,7 @@
 #include "core/model/checkpoint.h"
 #include "tests/core/model/synthetic_motion.h"
 #include "tests/core/model/tiny_options.h"
+#include "tests/support/body_fixtures.h"
 #include "tests/support/test_support.h"
 
 namespace motionprior::train {
@@ -100,6 +101,38 @@ TEST(DatasetWeightsTest, ParseAndApplyPerClip) {
   }
   EXPECT_EQ(seen.count(clips[1].name), 0u);
   EXPECT_EQ(seen.size(), 2u);
+}
+
+// A window is n frames at random, increasing timestamps within a span of
+// random length (at most max_seconds once played at its speed factor), so the
+// encoder sees irregular sampling rather than a fixed frame rate; its betas
+// carry the shape noise.
+TEST(WindowSamplerTest, WindowsAreRandomSortedFramesOfSpansOfRandomLength) {
+  const motion::Corpus corpus = TinyCorpus();
+  const body::BodyModel body = Box();
+  const std::vector<motion::BodyMotion> clips = corpus.Clips(motion::Split::kTrain);
+  const WindowOptions options = TinyTraining("unused").windows;
+  WindowSampler sampler(&clips, &body, options, /*seed=*/9);
+  bool irregular = false;
+  double shortest = 1e9, longest = 0.0;
+  for (int i = 0; i < 40; ++i) {
+    absl::StatusOr<motion::BodyMotion> window = sampler.Sample();
+    ASSERT_TRUE(window.ok()) << window.status();
+    ASSERT_EQ(window->num_frames(), options.frames);
+    const torch::Tensor t = window->timestamps.to(torch::kDouble);
+    const torch::Tensor gaps = t.slice(0, 1) - t.slice(0, 0, -1);
+    EXPECT_GT(gaps.min().item<double>(), 0.0) << "window " << i << ": times not increasing";
+    const double span = (t[-1] - t[0]).item<double>();
+    EXPECT_LE(span, options.max_seconds + 1e-4) << "window " << i;
+    shortest = std::min(shortest, span);
+    longest = std::max(longest, span);
+    irregular = irregular || gaps.max().item<double>() > 1.5 * gaps.min().item<double>();
+    EXPECT_FALSE(torch::allclose(window->betas.to(torch::kFloat), clips[0].betas.to(torch::kFloat)))
+        << "window " << i << ": betas without noise";
+  }
+  EXPECT_TRUE(irregular) << "every window was sampled at a fixed rate";
+  EXPECT_GT(longest - shortest, 0.2) << "window spans do not vary (" << shortest << " to " << longest << " s)";
+  EXPECT_GE(shortest, 0.5 * options.min_seconds);
 }
 
 // A step's windows depend on its seed alone: drawn on one thread or several

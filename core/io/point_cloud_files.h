@@ -1,9 +1,8 @@
 // File: point_cloud_files.h
 //
 // Completion input files: sequences of unordered point clouds with
-// timestamps, read without libtorch (library motionprior_point_cloud_files:
-// core/io npz through motionprior_npz_lite, nothing else), so that the CLI and
-// tools share one reader.
+// timestamps, read without libtorch (library motionprior_io, torch-free), so
+// that the CLI, the tools and the tests share one reader.
 //
 // ReadPointClouds(path) accepts:
 //  (1) one .npz holding
@@ -21,17 +20,17 @@
 // Coordinates are metres, Y up. Every frame needs at least one point, every
 // number must be finite and timestamps strictly increasing; errors name the
 // file, the line (text formats) or the array, and what is wrong.
-#ifndef MOTIONPRIOR_CLIENT_CLI_POINT_CLOUD_FILES_H_
-#define MOTIONPRIOR_CLIENT_CLI_POINT_CLOUD_FILES_H_
+#ifndef MOTIONPRIOR_CORE_IO_POINT_CLOUD_FILES_H_
+#define MOTIONPRIOR_CORE_IO_POINT_CLOUD_FILES_H_
 
 #include <string>
 #include <vector>
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
-#include "client/point_clouds.h"
+#include "core/io/point_cloud_frame.h"
 
-namespace motionprior::cli {
+namespace motionprior::io {
 
 struct PointCloudReadOptions {
   // > 0: frame k is at k / input_fps seconds when the input carries no
@@ -41,7 +40,7 @@ struct PointCloudReadOptions {
 };
 
 // An .npz file or a folder of .ply / .xyz files (above).
-absl::StatusOr<std::vector<client::PointCloudFrame>> ReadPointClouds(const std::string& path,
+absl::StatusOr<std::vector<PointCloudFrame>> ReadPointClouds(const std::string& path,
                                                                      const PointCloudReadOptions& options = {});
 
 // One frame's points [P, 3] (flat x, y, z) from a .ply or an .xyz file.
@@ -50,8 +49,8 @@ absl::StatusOr<std::vector<float>> ReadXyzPoints(const std::string& path);
 
 // Writes `frames` as the .npz of (1): dense when every frame has the same
 // point count, ragged (points + counts) otherwise.
-absl::Status WritePointCloudsNpz(const std::string& path, const std::vector<client::PointCloudFrame>& frames);
+absl::Status WritePointCloudsNpz(const std::string& path, const std::vector<PointCloudFrame>& frames);
 
-}  // namespace motionprior::cli
+}  // namespace motionprior::io
 
-#endif  // MOTIONPRIOR_CLIENT_CLI_POINT_CLOUD_FILES_H_
+#endif  // MOTIONPRIOR_CORE_IO_POINT_CLOUD_FILES_H_

@@ -4,8 +4,8 @@
 // transformer layer) trained for a few Adam steps on generated motion and
 // saved as a real checkpoint, with the box body model beside it, so that the
 // server loads them exactly as it loads the shipped model.
-#ifndef MOTIONPRIOR_TESTS_SERVER_TINY_PRIOR_H_
-#define MOTIONPRIOR_TESTS_SERVER_TINY_PRIOR_H_
+#ifndef MOTIONPRIOR_TESTS_SUPPORT_TINY_PRIOR_H_
+#define MOTIONPRIOR_TESTS_SUPPORT_TINY_PRIOR_H_
 
 #include <cstdint>
 #include <string>
@@ -51,4 +51,4 @@ motion::BodyMotion MakeTestMotion(int64_t frames, double fps, uint64_t seed = 0)
 
 }  // namespace motionprior::testing
 
-#endif  // MOTIONPRIOR_TESTS_SERVER_TINY_PRIOR_H_
+#endif  // MOTIONPRIOR_TESTS_SUPPORT_TINY_PRIOR_H_

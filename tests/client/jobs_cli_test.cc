@@ -10,12 +10,12 @@
 
 #include <nlohmann/json.hpp>
 
-#include "client/cli/point_cloud_files.h"
 #include "core/io/npz.h"
+#include "core/io/point_cloud_files.h"
 #include "core/model/prior_runtime.h"
 #include "server/server.h"
 #include "tests/server/job_test_support.h"
-#include "tests/server/tiny_prior.h"
+#include "tests/server/tiny_prior_server.h"
 #include "tests/support/test_support.h"
 
 namespace motionprior {
@@ -24,47 +24,38 @@ namespace {
 class JobsCliTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    dir_ = new testing::TempDir();
-    auto files = testing::WriteTinyPrior(dir_->path(), 2);
-    ASSERT_TRUE(files.ok()) << files.status();
-    server::ServerConfig config;
-    config.address = "127.0.0.1:0";
-    config.log_level = "warn";
-    config.completion.init_encoder = "";
-    config.completion.max_iterations = 1000000;
-    auto server = server::MotionPriorServer::Start(config);
+    testing::TinyPriorServerOptions options;
+    options.config.completion.init_encoder = "";
+    options.config.completion.max_iterations = 1000000;
+    auto server = testing::TinyPriorServer::Start(options);
     ASSERT_TRUE(server.ok()) << server.status();
     server_ = server->release();
-    auto runtime = model::MotionPriorRuntime::Load({.checkpoint = files->checkpoint, .body_model = files->body_model});
-    ASSERT_TRUE(runtime.ok()) << runtime.status();
-    auto clouds = testing::MakeTestClouds(**runtime, {.frames = 6, .fps = 10, .points_per_frame = 60});
+    auto clouds = testing::MakeTestClouds(server_->runtime(), {.frames = 6, .fps = 10, .points_per_frame = 60});
     ASSERT_TRUE(clouds.ok()) << clouds.status();
-    ASSERT_TRUE(cli::WritePointCloudsNpz(dir_->File("clouds.npz"), *clouds).ok());
+    ASSERT_TRUE(io::WritePointCloudsNpz(server_->dir().File("clouds.npz"), *clouds).ok());
     // The same clouds as a folder of .xyz files with a timestamps.txt.
-    std::filesystem::create_directories(dir_->File("scans"));
-    std::ofstream times(dir_->File("scans/timestamps.txt"));
+    std::filesystem::create_directories(server_->dir().File("scans"));
+    std::ofstream times(server_->dir().File("scans/timestamps.txt"));
     for (size_t f = 0; f < clouds->size(); ++f) {
       const std::string name = "frame_" + std::to_string(f) + ".xyz";
-      std::ofstream xyz(dir_->File("scans/" + name));
+      std::ofstream xyz(server_->dir().File("scans/" + name));
       xyz.precision(9);
       const std::vector<float>& p = (*clouds)[f].points_m;
       for (size_t i = 0; i < p.size(); i += 3) xyz << p[i] << " " << p[i + 1] << " " << p[i + 2] << "\n";
       times << name << " " << (*clouds)[f].timestamp_s << "\n";
     }
-    server_->SetModel(std::shared_ptr<const model::MotionPriorRuntime>(std::move(*runtime)));
   }
   static void TearDownTestSuite() {
     delete server_;
-    delete dir_;
   }
 
   // Runs the CLI in the test folder; returns its exit code, stdout in *out.
   static int Run(const std::string& args, std::string* out = nullptr, std::string* err = nullptr) {
-    const int code = testing::RunShell("cd " + dir_->path() + " && " + MOTIONPRIOR_CLI_BINARY +
-                                       " --target 127.0.0.1:" + std::to_string(server_->port()) + " " + args +
+    const int code = testing::RunShell("cd " + server_->dir().path() + " && " + MOTIONPRIOR_CLI_BINARY +
+                                       " --target " + server_->target() + " " + args +
                                        " > cli.out 2> cli.err");
-    if (out != nullptr) *out = testing::ReadAll(dir_->File("cli.out"));
-    if (err != nullptr) *err = testing::ReadAll(dir_->File("cli.err"));
+    if (out != nullptr) *out = testing::ReadAll(server_->dir().File("cli.out"));
+    if (err != nullptr) *err = testing::ReadAll(server_->dir().File("cli.err"));
     return code;
   }
   static std::string Trim(std::string s) {
@@ -72,12 +63,10 @@ class JobsCliTest : public ::testing::Test {
     return s;
   }
 
-  static testing::TempDir* dir_;
-  static server::MotionPriorServer* server_;
+  static testing::TinyPriorServer* server_;
 };
 
-testing::TempDir* JobsCliTest::dir_ = nullptr;
-server::MotionPriorServer* JobsCliTest::server_ = nullptr;
+testing::TinyPriorServer* JobsCliTest::server_ = nullptr;
 
 TEST_F(JobsCliTest, CompleteWaitShowsProgressAndWritesTheResult) {
   std::string out, err;
@@ -91,14 +80,14 @@ TEST_F(JobsCliTest, CompleteWaitShowsProgressAndWritesTheResult) {
   EXPECT_NE(err.find("SUCCEEDED"), std::string::npos) << err;
   EXPECT_NE(out.find("after 20 iterations"), std::string::npos) << out;
   EXPECT_NE(out.find("16 frames -> walk.bvh"), std::string::npos) << out;  // floor(0.5 * 30) + 1
-  EXPECT_NE(testing::ReadAll(dir_->File("walk.bvh")).find("HIERARCHY"), std::string::npos);
-  absl::StatusOr<io::NpzArchive> latents = io::ReadNpz(dir_->File("walk_latents.npz"));
+  EXPECT_NE(testing::ReadAll(server_->dir().File("walk.bvh")).find("HIERARCHY"), std::string::npos);
+  absl::StatusOr<io::NpzArchive> latents = io::ReadNpz(server_->dir().File("walk_latents.npz"));
   ASSERT_TRUE(latents.ok()) << latents.status();
   EXPECT_NE(latents->Find("z"), nullptr);
 
   // A folder of .xyz files with timestamps.txt; without -o the result is <input>.completed.bvh.
   ASSERT_EQ(Run("complete scans --iterations 5 --wait", &out, &err), 0) << out << err;
-  EXPECT_TRUE(std::filesystem::exists(dir_->File("scans.completed.bvh"))) << out << err;
+  EXPECT_TRUE(std::filesystem::exists(server_->dir().File("scans.completed.bvh"))) << out << err;
 }
 
 TEST_F(JobsCliTest, SubmitThenListGetWaitResult) {
@@ -142,8 +131,8 @@ TEST_F(JobsCliTest, ExitCodesForRunningCancelledMissingAndBadInput) {
   EXPECT_EQ(Run("jobs result " + id + " -o x.bvh", &out, &err), 8) << out << err;
   EXPECT_EQ(Run("jobs get job-0123456789abcdef", &out, &err), 3) << out << err;
   EXPECT_EQ(Run("complete missing.npz", &out, &err), 3) << err;
-  std::filesystem::create_directories(dir_->File("one"));
-  std::ofstream(dir_->File("one/a.xyz")) << "0 0 0\n1 nan 1\n";
+  std::filesystem::create_directories(server_->dir().File("one"));
+  std::ofstream(server_->dir().File("one/a.xyz")) << "0 0 0\n1 nan 1\n";
   EXPECT_EQ(Run("complete one --input-fps 10", &out, &err), 2) << err;
   EXPECT_NE(err.find("a.xyz:2: y is not a finite number"), std::string::npos) << err;
   EXPECT_EQ(Run("complete clouds.npz -o x.bvh", &out, &err), 2) << err;  // -o needs --wait

@@ -1,4 +1,4 @@
-#include "tests/server/tiny_prior.h"
+#include "tests/support/tiny_prior.h"
 
 #include <torch/torch.h>
 
@@ -12,6 +12,7 @@
 #include "core/util/status_macros.h"
 #include "core/util/torch_boundary.h"
 #include "tests/core/model/tiny_options.h"
+#include "tests/support/body_fixtures.h"
 #include "tests/support/test_support.h"
 
 namespace motionprior::testing {

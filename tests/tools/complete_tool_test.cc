@@ -6,8 +6,8 @@
 #include <filesystem>
 #include <fstream>
 
-#include "client/cli/point_cloud_files.h"
 #include "core/completion/synthetic_clouds.h"
+#include "core/io/point_cloud_files.h"
 #include "core/motion/body_motion_io.h"
 #include "core/motion/bvh_export.h"
 #include "core/motion/bvh_import.h"
@@ -36,7 +36,7 @@ class CompleteToolTest : public ::testing::Test {
     sampling.noise_std = 0.003;
     auto clouds = completion::SampleMotionClouds(*body, *observed, sampling);
     ASSERT_TRUE(clouds.ok()) << clouds.status();
-    std::vector<client::PointCloudFrame> frames;
+    std::vector<io::PointCloudFrame> frames;
     std::filesystem::create_directories(dir_->File("xyz"));
     std::ofstream stamps(dir_->File("xyz/timestamps.txt"));
     for (size_t f = 0; f < clouds->points.size(); ++f) {
@@ -47,9 +47,9 @@ class CompleteToolTest : public ::testing::Test {
       for (int64_t i = 0; i < p.size(0); ++i) xyz << p[i][0].item<float>() << " " << p[i][1].item<float>() << " " << p[i][2].item<float>() << "\n";
       stamps << name << " " << clouds->timestamps[f] << "\n";
     }
-    ASSERT_TRUE(cli::WritePointCloudsNpz(dir_->File("clouds.npz"), frames).ok());
+    ASSERT_TRUE(io::WritePointCloudsNpz(dir_->File("clouds.npz"), frames).ok());
     frames[4].points_m[7] = std::nanf("");
-    ASSERT_TRUE(cli::WritePointCloudsNpz(dir_->File("nan.npz"), frames).ok());
+    ASSERT_TRUE(io::WritePointCloudsNpz(dir_->File("nan.npz"), frames).ok());
   }
   static void TearDownTestSuite() { delete dir_; }
 
@@ -149,12 +149,12 @@ TEST_F(CompleteToolTest, SampleCloudsMakesInputForTheCompleteTool) {
             0)
       << out;
   EXPECT_NE(out.find("6 clouds of 150 points"), std::string::npos) << out;
-  auto frames = cli::ReadPointClouds(dir_->File("sampled.npz"));
+  auto frames = io::ReadPointClouds(dir_->File("sampled.npz"));
   ASSERT_TRUE(frames.ok()) << frames.status();
   ASSERT_EQ(frames->size(), 6u);  // 0.5 .. 1.5 s at 5 fps
   const double t0 = truth.timestamps[0].item<double>();
   for (size_t f = 0; f < frames->size(); ++f) {
-    const client::PointCloudFrame& frame = (*frames)[f];
+    const io::PointCloudFrame& frame = (*frames)[f];
     EXPECT_NEAR(frame.timestamp_s, t0 + 0.5 + 0.2 * f, 1e-5);
     ASSERT_EQ(frame.num_points(), 150);
     // The cloud sits on the body: its centroid near the root at that time.

@@ -2,15 +2,15 @@
 //
 // Whole-file reads and writes and file-name extensions for the CLI's file
 // formats (motion_files.h, point_cloud_files.h). Errors name the path.
-#ifndef MOTIONPRIOR_CLIENT_CLI_PLAIN_FILES_H_
-#define MOTIONPRIOR_CLIENT_CLI_PLAIN_FILES_H_
+#ifndef MOTIONPRIOR_CORE_IO_PLAIN_FILES_H_
+#define MOTIONPRIOR_CORE_IO_PLAIN_FILES_H_
 
 #include <string>
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
 
-namespace motionprior::cli {
+namespace motionprior::io {
 
 // The lower-case extension without the dot ("npz", "json", "csv", "bvh").
 std::string Extension(const std::string& path);
@@ -19,6 +19,6 @@ std::string Extension(const std::string& path);
 absl::StatusOr<std::string> ReadTextFile(const std::string& path);
 absl::Status WriteTextFile(const std::string& path, const std::string& text);
 
-}  // namespace motionprior::cli
+}  // namespace motionprior::io
 
-#endif  // MOTIONPRIOR_CLIENT_CLI_PLAIN_FILES_H_
+#endif  // MOTIONPRIOR_CORE_IO_PLAIN_FILES_H_

@@ -1,7 +1,7 @@
-// The completion input files of client/cli/point_cloud_files.h: .npz (dense
+// The completion input files of core/io/point_cloud_files.h: .npz (dense
 // and ragged), folders of ASCII / binary PLY and XYZ files with timestamps.txt
 // or a frame rate, and the errors that name the file and line.
-#include "client/cli/point_cloud_files.h"
+#include "core/io/point_cloud_files.h"
 
 #include <gtest/gtest.h>
 
@@ -17,7 +17,7 @@
 namespace motionprior {
 namespace {
 
-using client::PointCloudFrame;
+using io::PointCloudFrame;
 
 void WriteFile(const std::string& path, const std::string& bytes) {
   std::ofstream(path, std::ios::binary) << bytes;
@@ -60,11 +60,11 @@ TEST(PointCloudFilesTest, NpzDenseAndRaggedRoundTrip) {
   testing::TempDir dir;
   for (const std::vector<int64_t>& counts : {std::vector<int64_t>{4, 4, 4}, std::vector<int64_t>{3, 1, 5, 2}}) {
     const std::vector<PointCloudFrame> frames = MakeFrames(counts);
-    ASSERT_TRUE(cli::WritePointCloudsNpz(dir.File("c.npz"), frames).ok());
+    ASSERT_TRUE(io::WritePointCloudsNpz(dir.File("c.npz"), frames).ok());
     absl::StatusOr<io::NpzArchive> archive = io::ReadNpz(dir.File("c.npz"));
     ASSERT_TRUE(archive.ok());
     EXPECT_EQ(archive->Find("counts") != nullptr, counts[0] != counts[1]);  // ragged only when needed
-    absl::StatusOr<std::vector<PointCloudFrame>> read = cli::ReadPointClouds(dir.File("c.npz"));
+    absl::StatusOr<std::vector<PointCloudFrame>> read = io::ReadPointClouds(dir.File("c.npz"));
     ASSERT_TRUE(read.ok()) << read.status();
     ExpectSameFrames(*read, frames);
   }
@@ -76,9 +76,9 @@ TEST(PointCloudFilesTest, NpzTimestampsFromFpsAndItsErrors) {
   std::map<std::string, io::NpyArray> arrays;
   arrays["points"] = io::NpyArray::FromFloat32({2, 2, 3}, points.data());
   ASSERT_TRUE(io::WriteNpz(dir.File("no_t.npz"), arrays).ok());
-  ExpectError(cli::ReadPointClouds(dir.File("no_t.npz")).status(), absl::StatusCode::kInvalidArgument,
+  ExpectError(io::ReadPointClouds(dir.File("no_t.npz")).status(), absl::StatusCode::kInvalidArgument,
               "no \"timestamps\"");
-  absl::StatusOr<std::vector<PointCloudFrame>> read = cli::ReadPointClouds(dir.File("no_t.npz"), {.input_fps = 10});
+  absl::StatusOr<std::vector<PointCloudFrame>> read = io::ReadPointClouds(dir.File("no_t.npz"), {.input_fps = 10});
   ASSERT_TRUE(read.ok()) << read.status();
   ASSERT_EQ(read->size(), 2u);
   EXPECT_DOUBLE_EQ((*read)[1].timestamp_s, 0.1);
@@ -86,24 +86,24 @@ TEST(PointCloudFilesTest, NpzTimestampsFromFpsAndItsErrors) {
   const double duplicate[] = {0.0, 0.0};
   arrays["timestamps"] = io::NpyArray::FromFloat64({2}, duplicate);
   ASSERT_TRUE(io::WriteNpz(dir.File("dup.npz"), arrays).ok());
-  ExpectError(cli::ReadPointClouds(dir.File("dup.npz")).status(), absl::StatusCode::kInvalidArgument,
+  ExpectError(io::ReadPointClouds(dir.File("dup.npz")).status(), absl::StatusCode::kInvalidArgument,
               "dup.npz:timestamps[1]: timestamp 0 s is not after");
 
   std::vector<float> nan_points = points;
   nan_points[7] = NAN;  // frame 1, point 0, y
   arrays["points"] = io::NpyArray::FromFloat32({2, 2, 3}, nan_points.data());
   ASSERT_TRUE(io::WriteNpz(dir.File("nan.npz"), arrays).ok());
-  ExpectError(cli::ReadPointClouds(dir.File("nan.npz")).status(), absl::StatusCode::kInvalidArgument,
+  ExpectError(io::ReadPointClouds(dir.File("nan.npz")).status(), absl::StatusCode::kInvalidArgument,
               "nan.npz:points: frame 1 point 0: y is not a finite number");
 
   const int64_t bad_counts[] = {1, 2};  // sums to 3, points hold 4 rows
   arrays["points"] = io::NpyArray::FromFloat32({4, 3}, points.data());
   arrays["counts"] = io::NpyArray::FromInt64({2}, bad_counts);
   ASSERT_TRUE(io::WriteNpz(dir.File("counts.npz"), arrays).ok());
-  ExpectError(cli::ReadPointClouds(dir.File("counts.npz")).status(), absl::StatusCode::kInvalidArgument,
+  ExpectError(io::ReadPointClouds(dir.File("counts.npz")).status(), absl::StatusCode::kInvalidArgument,
               "counts: sum to 3 points but points holds 4 rows");
 
-  ExpectError(cli::ReadPointClouds(dir.File("missing.npz")).status(), absl::StatusCode::kNotFound, "missing.npz");
+  ExpectError(io::ReadPointClouds(dir.File("missing.npz")).status(), absl::StatusCode::kNotFound, "missing.npz");
 }
 
 TEST(PointCloudFilesTest, PlyAsciiWithExtraPropertiesAndFaces) {
@@ -113,30 +113,30 @@ TEST(PointCloudFilesTest, PlyAsciiWithExtraPropertiesAndFaces) {
             "property float x\r\nproperty float y\r\nproperty float z\r\nproperty uchar red\r\n"
             "element face 1\r\nproperty list uchar int vertex_indices\r\nend_header\r\n"
             "9 0.5 1.5 -2 255\r\n9 1 2 3 0\r\n\r\n9 -1 -2 -3e-1 7\r\n3 0 1 2\r\n");
-  absl::StatusOr<std::vector<float>> points = cli::ReadPlyPoints(dir.File("a.ply"));
+  absl::StatusOr<std::vector<float>> points = io::ReadPlyPoints(dir.File("a.ply"));
   ASSERT_TRUE(points.ok()) << points.status();
   EXPECT_EQ(*points, (std::vector<float>{0.5f, 1.5f, -2, 1, 2, 3, -1, -2, -0.3f}));
 
   WriteFile(dir.File("bad.ply"),
             "ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\nproperty float z\n"
             "end_header\n0 0 0\n1 nan 1\n");
-  ExpectError(cli::ReadPlyPoints(dir.File("bad.ply")).status(), absl::StatusCode::kInvalidArgument,
+  ExpectError(io::ReadPlyPoints(dir.File("bad.ply")).status(), absl::StatusCode::kInvalidArgument,
               "bad.ply:9: vertex 1: y is not a finite number");
   WriteFile(dir.File("short.ply"),
             "ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\nproperty float z\n"
             "end_header\n0 0 0\n1 1\n");
-  ExpectError(cli::ReadPlyPoints(dir.File("short.ply")).status(), absl::StatusCode::kInvalidArgument,
+  ExpectError(io::ReadPlyPoints(dir.File("short.ply")).status(), absl::StatusCode::kInvalidArgument,
               "short.ply:9: vertex 1: property \"z\": expected a number, the line ends");
   WriteFile(dir.File("noz.ply"), "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\n"
                                  "end_header\n0 0\n");
-  ExpectError(cli::ReadPlyPoints(dir.File("noz.ply")).status(), absl::StatusCode::kInvalidArgument,
+  ExpectError(io::ReadPlyPoints(dir.File("noz.ply")).status(), absl::StatusCode::kInvalidArgument,
               "no scalar property \"z\"");
   WriteFile(dir.File("empty.ply"), "ply\nformat ascii 1.0\nelement vertex 0\nproperty float x\nproperty float y\n"
                                    "property float z\nend_header\n");
-  ExpectError(cli::ReadPlyPoints(dir.File("empty.ply")).status(), absl::StatusCode::kInvalidArgument,
+  ExpectError(io::ReadPlyPoints(dir.File("empty.ply")).status(), absl::StatusCode::kInvalidArgument,
               "empty.ply: no vertices");
   WriteFile(dir.File("type.ply"), "ply\nformat ascii 1.0\nelement vertex 1\nproperty float128 x\nend_header\n");
-  ExpectError(cli::ReadPlyPoints(dir.File("type.ply")).status(), absl::StatusCode::kInvalidArgument,
+  ExpectError(io::ReadPlyPoints(dir.File("type.ply")).status(), absl::StatusCode::kInvalidArgument,
               "type.ply:4: unknown PLY type \"float128\"");
 }
 
@@ -168,31 +168,31 @@ TEST(PointCloudFilesTest, PlyBinaryBothByteOrders) {
   testing::TempDir dir;
   for (bool big : {false, true}) {
     WriteFile(dir.File("b.ply"), BinaryPly(big));
-    absl::StatusOr<std::vector<float>> points = cli::ReadPlyPoints(dir.File("b.ply"));
+    absl::StatusOr<std::vector<float>> points = io::ReadPlyPoints(dir.File("b.ply"));
     ASSERT_TRUE(points.ok()) << points.status();
     EXPECT_EQ(*points, (std::vector<float>{0.25f, 1, -1.5f, 3, -0.125f, 2})) << "big endian " << big;
   }
   std::string truncated = BinaryPly(false);
   truncated.resize(truncated.size() - 13 - 15);  // the face (13 bytes) and half of vertex 1 (29)
   WriteFile(dir.File("t.ply"), truncated);
-  ExpectError(cli::ReadPlyPoints(dir.File("t.ply")).status(), absl::StatusCode::kInvalidArgument,
+  ExpectError(io::ReadPlyPoints(dir.File("t.ply")).status(), absl::StatusCode::kInvalidArgument,
               "t.ply: the binary data ends in vertex 1 of 2");
 }
 
 TEST(PointCloudFilesTest, XyzLinesAndErrors) {
   testing::TempDir dir;
   WriteFile(dir.File("a.xyz"), "# x y z nx ny nz\n0 1 2 0 0 1\n\n3,4,5\n\t6\t7\t8  \n");
-  absl::StatusOr<std::vector<float>> points = cli::ReadXyzPoints(dir.File("a.xyz"));
+  absl::StatusOr<std::vector<float>> points = io::ReadXyzPoints(dir.File("a.xyz"));
   ASSERT_TRUE(points.ok()) << points.status();
   EXPECT_EQ(*points, (std::vector<float>{0, 1, 2, 3, 4, 5, 6, 7, 8}));
   WriteFile(dir.File("b.xyz"), "0 1 2\n3 four 5\n");
-  ExpectError(cli::ReadXyzPoints(dir.File("b.xyz")).status(), absl::StatusCode::kInvalidArgument,
+  ExpectError(io::ReadXyzPoints(dir.File("b.xyz")).status(), absl::StatusCode::kInvalidArgument,
               "b.xyz:2: expected \"x y z\", got \"3 four 5\"");
   WriteFile(dir.File("c.xyz"), "0 1 2\ninf 1 1\n");
-  ExpectError(cli::ReadXyzPoints(dir.File("c.xyz")).status(), absl::StatusCode::kInvalidArgument,
+  ExpectError(io::ReadXyzPoints(dir.File("c.xyz")).status(), absl::StatusCode::kInvalidArgument,
               "c.xyz:2: x is not a finite number");
   WriteFile(dir.File("d.xyz"), "# nothing\n");
-  ExpectError(cli::ReadXyzPoints(dir.File("d.xyz")).status(), absl::StatusCode::kInvalidArgument, "no points");
+  ExpectError(io::ReadXyzPoints(dir.File("d.xyz")).status(), absl::StatusCode::kInvalidArgument, "no points");
 }
 
 TEST(PointCloudFilesTest, FolderInNameOrderWithTimestampsFileOrFps) {
@@ -205,8 +205,8 @@ TEST(PointCloudFilesTest, FolderInNameOrderWithTimestampsFileOrFps) {
                                        "property float y\nproperty float z\nend_header\n1 1 1\n");
   WriteFile(folder + "/notes.md", "not a frame");
 
-  ExpectError(cli::ReadPointClouds(folder).status(), absl::StatusCode::kInvalidArgument, "no timestamps.txt");
-  absl::StatusOr<std::vector<PointCloudFrame>> by_fps = cli::ReadPointClouds(folder, {.input_fps = 5});
+  ExpectError(io::ReadPointClouds(folder).status(), absl::StatusCode::kInvalidArgument, "no timestamps.txt");
+  absl::StatusOr<std::vector<PointCloudFrame>> by_fps = io::ReadPointClouds(folder, {.input_fps = 5});
   ASSERT_TRUE(by_fps.ok()) << by_fps.status();
   ASSERT_EQ(by_fps->size(), 3u);
   EXPECT_EQ((*by_fps)[0].points_m, (std::vector<float>{0, 0, 0, 0, 1, 0}));
@@ -216,33 +216,33 @@ TEST(PointCloudFilesTest, FolderInNameOrderWithTimestampsFileOrFps) {
 
   // Names with or without their extension; the file's times win over --input-fps.
   WriteFile(folder + "/timestamps.txt", "# name seconds\nframe_000.xyz 10.0\nframe_001 10.25\nframe_002.xyz\t10.5\n");
-  absl::StatusOr<std::vector<PointCloudFrame>> by_file = cli::ReadPointClouds(folder, {.input_fps = 5});
+  absl::StatusOr<std::vector<PointCloudFrame>> by_file = io::ReadPointClouds(folder, {.input_fps = 5});
   ASSERT_TRUE(by_file.ok()) << by_file.status();
   EXPECT_DOUBLE_EQ((*by_file)[0].timestamp_s, 10.0);
   EXPECT_DOUBLE_EQ((*by_file)[1].timestamp_s, 10.25);
   EXPECT_DOUBLE_EQ((*by_file)[2].timestamp_s, 10.5);
 
   WriteFile(folder + "/timestamps.txt", "frame_000 1\nframe_001 3\nframe_002 2\n");
-  ExpectError(cli::ReadPointClouds(folder).status(), absl::StatusCode::kInvalidArgument,
+  ExpectError(io::ReadPointClouds(folder).status(), absl::StatusCode::kInvalidArgument,
               "frame_002.xyz: timestamp 2 s is not after");
   WriteFile(folder + "/timestamps.txt", "frame_000 1\nframe_002 2\n");
-  ExpectError(cli::ReadPointClouds(folder).status(), absl::StatusCode::kInvalidArgument,
+  ExpectError(io::ReadPointClouds(folder).status(), absl::StatusCode::kInvalidArgument,
               "frame_001.ply: no line for it in");
   WriteFile(folder + "/timestamps.txt", "frame_000 1\nframe_001 2\nframe_002 3\nframe_003 4\n");
-  ExpectError(cli::ReadPointClouds(folder).status(), absl::StatusCode::kInvalidArgument,
+  ExpectError(io::ReadPointClouds(folder).status(), absl::StatusCode::kInvalidArgument,
               "timestamps.txt:4: \"frame_003\" is not a .ply or .xyz file");
   WriteFile(folder + "/timestamps.txt", "frame_000 1\nframe_001 two\n");
-  ExpectError(cli::ReadPointClouds(folder).status(), absl::StatusCode::kInvalidArgument,
+  ExpectError(io::ReadPointClouds(folder).status(), absl::StatusCode::kInvalidArgument,
               "timestamps.txt:2: expected \"NAME SECONDS\"");
   WriteFile(folder + "/timestamps.txt", "frame_000 1\nframe_001 2\nframe_000.xyz 3\n");
-  ExpectError(cli::ReadPointClouds(folder).status(), absl::StatusCode::kInvalidArgument,
+  ExpectError(io::ReadPointClouds(folder).status(), absl::StatusCode::kInvalidArgument,
               "timestamps.txt:3: \"frame_000.xyz\" listed again");
 
   std::filesystem::create_directories(dir.File("empty"));
-  ExpectError(cli::ReadPointClouds(dir.File("empty")).status(), absl::StatusCode::kInvalidArgument,
+  ExpectError(io::ReadPointClouds(dir.File("empty")).status(), absl::StatusCode::kInvalidArgument,
               "no .ply or .xyz files");
   WriteFile(dir.File("x.txt"), "0 0 0\n");
-  ExpectError(cli::ReadPointClouds(dir.File("x.txt")).status(), absl::StatusCode::kInvalidArgument,
+  ExpectError(io::ReadPointClouds(dir.File("x.txt")).status(), absl::StatusCode::kInvalidArgument,
               "expected an .npz file or a folder");
 }
 
@@ -252,7 +252,7 @@ TEST(PointCloudFilesTest, HeaderClaimsBeyondTheFileEndAsTruncatedNotBadAlloc) {
   const std::string ascii = dir.File("huge.ply");
   WriteFile(ascii, "ply\nformat ascii 1.0\nelement vertex 1000000000000\nproperty float x\nproperty float y\n"
                    "property float z\nend_header\n0 0 0\n");
-  ExpectError(cli::ReadPlyPoints(ascii).status(), absl::StatusCode::kInvalidArgument,
+  ExpectError(io::ReadPlyPoints(ascii).status(), absl::StatusCode::kInvalidArgument,
               "the file ends after 1 of 1000000000000 vertex lines (truncated?)");
   // Binary: 4e9 vertices of 12 bytes in a file of one.
   std::string binary = "ply\nformat binary_little_endian 1.0\nelement vertex 4000000000\nproperty float x\n"
@@ -260,7 +260,7 @@ TEST(PointCloudFilesTest, HeaderClaimsBeyondTheFileEndAsTruncatedNotBadAlloc) {
   for (float v : {0.f, 1.f, 2.f}) Append(&binary, v);
   const std::string binary_path = dir.File("huge_binary.ply");
   WriteFile(binary_path, binary);
-  ExpectError(cli::ReadPlyPoints(binary_path).status(), absl::StatusCode::kInvalidArgument,
+  ExpectError(io::ReadPlyPoints(binary_path).status(), absl::StatusCode::kInvalidArgument,
               "the binary data ends in vertex 1 of 4000000000");
 }
 
@@ -277,7 +277,7 @@ TEST(PointCloudFilesTest, NpzCountsThatOverflowTheSumAreRefused) {
       {"timestamps", io::NpyArray::FromFloat64({5}, std::vector<double>{0, 0.1, 0.2, 0.3, 0.4}.data())}};
   const std::string path = dir.File("overflow.npz");
   ASSERT_TRUE(io::WriteNpz(path, arrays).ok());
-  ExpectError(cli::ReadPointClouds(path).status(), absl::StatusCode::kInvalidArgument,
+  ExpectError(io::ReadPointClouds(path).status(), absl::StatusCode::kInvalidArgument,
               "claim more points than the 6 rows of points");
 }
 

@@ -1,4 +1,4 @@
-#include "client/cli/plain_files.h"
+#include "core/io/plain_files.h"
 
 #include <filesystem>
 #include <fstream>
@@ -7,7 +7,7 @@
 #include "absl/strings/ascii.h"
 #include "absl/strings/str_cat.h"
 
-namespace motionprior::cli {
+namespace motionprior::io {
 
 std::string Extension(const std::string& path) {
   std::string ext = std::filesystem::path(path).extension().string();
@@ -31,4 +31,4 @@ absl::Status WriteTextFile(const std::string& path, const std::string& text) {
   return absl::OkStatus();
 }
 
-}  // namespace motionprior::cli
+}  // namespace motionprior::io

@@ -1,4 +1,4 @@
-#include "client/cli/point_cloud_files.h"
+#include "core/io/point_cloud_files.h"
 
 #include <algorithm>
 #include <array>
@@ -13,15 +13,14 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_split.h"
 #include "absl/strings/strip.h"
-#include "client/cli/npy_values.h"
-#include "client/cli/plain_files.h"
+#include "core/io/npy_values.h"
+#include "core/io/plain_files.h"
 #include "core/io/npz.h"
 #include "core/util/status_macros.h"
 
-namespace motionprior::cli {
+namespace motionprior::io {
 namespace {
 
-using client::PointCloudFrame;
 namespace fs = std::filesystem;
 
 constexpr char kTimestampsFile[] = "timestamps.txt";
@@ -325,13 +324,13 @@ absl::Status CheckTimestamps(const std::vector<PointCloudFrame>& frames,
 
 absl::StatusOr<std::vector<PointCloudFrame>> ReadPointCloudNpz(const std::string& path,
                                                                const PointCloudReadOptions& options) {
-  MP_ASSIGN_OR_RETURN(io::NpzArchive archive, io::ReadNpz(path));
-  MP_ASSIGN_OR_RETURN(const io::NpyArray* points_array, archive.Get("points"));
+  MP_ASSIGN_OR_RETURN(NpzArchive archive, ReadNpz(path));
+  MP_ASSIGN_OR_RETURN(const NpyArray* points_array, archive.Get("points"));
   const std::string points_name = path + ":points";
   MP_ASSIGN_OR_RETURN(std::vector<double> values, NpyToDoubles(*points_array, points_name));
   const std::vector<int64_t>& shape = points_array->shape;
   std::vector<int64_t> counts;
-  if (const io::NpyArray* counts_array = archive.Find("counts")) {
+  if (const NpyArray* counts_array = archive.Find("counts")) {
     if (shape.size() != 2 || shape[1] != 3) {
       return absl::InvalidArgumentError(
           absl::StrCat(points_name, ": with \"counts\" expected [N, 3], got ", points_array->ShapeString()));
@@ -374,7 +373,7 @@ absl::StatusOr<std::vector<PointCloudFrame>> ReadPointCloudNpz(const std::string
       MP_RETURN_IF_ERROR(CheckPointFinite(xyz, absl::StrCat(points_name, ": frame ", f, " point ", p)));
     }
   }
-  if (const io::NpyArray* t = archive.Find("timestamps")) {
+  if (const NpyArray* t = archive.Find("timestamps")) {
     MP_ASSIGN_OR_RETURN(std::vector<double> times, NpyToDoubles(*t, path + ":timestamps"));
     if (times.size() != frames.size()) {
       return absl::InvalidArgumentError(absl::StrCat(path, ":timestamps: ", times.size(), " values for ",
@@ -545,15 +544,15 @@ absl::Status WritePointCloudsNpz(const std::string& path, const std::vector<Poin
   }
   const bool dense = std::all_of(counts.begin(), counts.end(), [&](int64_t c) { return c == counts.front(); });
   const int64_t f = static_cast<int64_t>(frames.size());
-  std::map<std::string, io::NpyArray> arrays;
-  arrays["timestamps"] = io::NpyArray::FromFloat64({f}, times.data());
+  std::map<std::string, NpyArray> arrays;
+  arrays["timestamps"] = NpyArray::FromFloat64({f}, times.data());
   if (dense) {
-    arrays["points"] = io::NpyArray::FromFloat32({f, counts.front(), 3}, points.data());
+    arrays["points"] = NpyArray::FromFloat32({f, counts.front(), 3}, points.data());
   } else {
-    arrays["points"] = io::NpyArray::FromFloat32({static_cast<int64_t>(points.size() / 3), 3}, points.data());
-    arrays["counts"] = io::NpyArray::FromInt64({f}, counts.data());
+    arrays["points"] = NpyArray::FromFloat32({static_cast<int64_t>(points.size() / 3), 3}, points.data());
+    arrays["counts"] = NpyArray::FromInt64({f}, counts.data());
   }
-  return io::WriteNpz(path, arrays);
+  return WriteNpz(path, arrays);
 }
 
-}  // namespace motionprior::cli
+}  // namespace motionprior::io

@@ -10,7 +10,7 @@
 #include "core/io/npz.h"
 #include "core/model/prior_runtime.h"
 #include "server/server.h"
-#include "tests/server/tiny_prior.h"
+#include "tests/server/tiny_prior_server.h"
 #include "tests/support/test_support.h"
 
 namespace motionprior {
@@ -19,33 +19,22 @@ namespace {
 class CliTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    dir_ = new testing::TempDir();
-    auto files = testing::WriteTinyPrior(dir_->path(), 2);
-    ASSERT_TRUE(files.ok()) << files.status();
-    server::ServerConfig config;
-    config.address = "127.0.0.1:0";
-    config.log_level = "warn";
-    config.limits.max_frames = 100;
-    auto server = server::MotionPriorServer::Start(config);
+    testing::TinyPriorServerOptions options;
+    options.config.limits.max_frames = 100;
+    options.sequence_prior = true;
+    auto server = testing::TinyPriorServer::Start(options);
     ASSERT_TRUE(server.ok()) << server.status();
     server_ = server->release();
-    auto sequence_prior = testing::WriteTinySequencePrior(dir_->path(), *files);
-    ASSERT_TRUE(sequence_prior.ok()) << sequence_prior.status();
-    auto runtime = model::MotionPriorRuntime::Load(
-        {.checkpoint = files->checkpoint, .body_model = files->body_model, .sequence_prior = *sequence_prior});
-    ASSERT_TRUE(runtime.ok()) << runtime.status();
-    server_->SetModel(std::shared_ptr<const model::MotionPriorRuntime>(std::move(*runtime)));
     WriteMotionFiles(40);
   }
   static void TearDownTestSuite() {
     delete server_;
-    delete dir_;
   }
 
   // walk.json and walk.csv: 6D / axis-angle, `frames` frames at 30 fps.
   static void WriteMotionFiles(int frames) {
-    std::ofstream json(dir_->File("walk.json"));
-    std::ofstream csv(dir_->File("walk.csv"));
+    std::ofstream json(server_->dir().File("walk.json"));
+    std::ofstream csv(server_->dir().File("walk.csv"));
     csv << "time_s,tx,ty,tz";
     for (int j = 0; j < 20; ++j) csv << ",r" << j << "x,r" << j << "y,r" << j << "z";
     csv << "\n";
@@ -69,20 +58,18 @@ class CliTest : public ::testing::Test {
 
   // Runs the CLI with `args`; returns its exit code, output in *out.
   static int Run(const std::string& args, std::string* out = nullptr, const std::string& target = "") {
-    const std::string t = target.empty() ? "127.0.0.1:" + std::to_string(server_->port()) : target;
-    const std::string log = dir_->File("cli.out");
+    const std::string t = target.empty() ? server_->target() : target;
+    const std::string log = server_->dir().File("cli.out");
     const int code = testing::RunShell(std::string(MOTIONPRIOR_CLI_BINARY) + " --target " + t + " " + args + " > " +
                                        log + " 2>&1");
     if (out != nullptr) *out = testing::ReadAll(log);
     return code;
   }
 
-  static testing::TempDir* dir_;
-  static server::MotionPriorServer* server_;
+  static testing::TinyPriorServer* server_;
 };
 
-testing::TempDir* CliTest::dir_ = nullptr;
-server::MotionPriorServer* CliTest::server_ = nullptr;
+testing::TinyPriorServer* CliTest::server_ = nullptr;
 
 TEST_F(CliTest, InfoAndHealth) {
   std::string out;
@@ -97,49 +84,49 @@ TEST_F(CliTest, InfoAndHealth) {
 
 TEST_F(CliTest, EncodeThenDecodeToEveryFormat) {
   std::string out;
-  ASSERT_EQ(Run("encode " + dir_->File("walk.json") + " -o " + dir_->File("l.npz"), &out), 0) << out;
-  ASSERT_EQ(Run("encode " + dir_->File("walk.csv") + " -o " + dir_->File("l.json"), &out), 0) << out;
+  ASSERT_EQ(Run("encode " + server_->dir().File("walk.json") + " -o " + server_->dir().File("l.npz"), &out), 0) << out;
+  ASSERT_EQ(Run("encode " + server_->dir().File("walk.csv") + " -o " + server_->dir().File("l.json"), &out), 0) << out;
   // The same motion as 6D JSON and as axis-angle CSV gives (nearly) the same latents.
-  auto npz = io::ReadNpz(dir_->File("l.npz"));
+  auto npz = io::ReadNpz(server_->dir().File("l.npz"));
   ASSERT_TRUE(npz.ok()) << npz.status();
   EXPECT_EQ(npz->Find("z")->shape, (std::vector<int64_t>{4, 16}));
-  ASSERT_EQ(Run("decode " + dir_->File("l.npz") + " --fps 10 -o " + dir_->File("d.bvh"), &out), 0) << out;
-  std::ifstream bvh(dir_->File("d.bvh"));
+  ASSERT_EQ(Run("decode " + server_->dir().File("l.npz") + " --fps 10 -o " + server_->dir().File("d.bvh"), &out), 0) << out;
+  std::ifstream bvh(server_->dir().File("d.bvh"));
   std::string first;
   std::getline(bvh, first);
   EXPECT_EQ(first, "HIERARCHY");
-  ASSERT_EQ(Run("decode " + dir_->File("l.json") + " --timestamps 0,0.1,0.35 --joints -o " + dir_->File("d.csv"), &out),
+  ASSERT_EQ(Run("decode " + server_->dir().File("l.json") + " --timestamps 0,0.1,0.35 --joints -o " + server_->dir().File("d.csv"), &out),
             0)
       << out;
-  std::ifstream csv(dir_->File("d.csv"));
+  std::ifstream csv(server_->dir().File("d.csv"));
   std::string header, row;
   std::getline(csv, header);
   int rows = 0;
   while (std::getline(csv, row)) ++rows;
   EXPECT_EQ(rows, 3);
   EXPECT_EQ(std::count(header.begin(), header.end(), ','), 3 + 120 + 66) << header;
-  ASSERT_EQ(Run("decode " + dir_->File("l.npz") + " --fps 30 --vertices --rotation_format matrix -o " +
-                    dir_->File("d.npz"),
+  ASSERT_EQ(Run("decode " + server_->dir().File("l.npz") + " --fps 30 --vertices --rotation_format matrix -o " +
+                    server_->dir().File("d.npz"),
                 &out),
             0)
       << out;
-  auto decoded = io::ReadNpz(dir_->File("d.npz"));
+  auto decoded = io::ReadNpz(server_->dir().File("d.npz"));
   ASSERT_TRUE(decoded.ok());
   EXPECT_EQ(decoded->Find("rotations")->shape, (std::vector<int64_t>{40, 20, 3, 3}));
   EXPECT_EQ(decoded->Find("vertices")->shape, (std::vector<int64_t>{40, 24 * 8, 3}));
-  EXPECT_EQ(Run("sample --count 2 --duration_s 1 --seed 3 -o " + dir_->File("s.bvh"), &out), 0) << out;
-  EXPECT_TRUE(std::ifstream(dir_->File("s_0.bvh")).good());
-  EXPECT_TRUE(std::ifstream(dir_->File("s_1.bvh")).good());
+  EXPECT_EQ(Run("sample --count 2 --duration_s 1 --seed 3 -o " + server_->dir().File("s.bvh"), &out), 0) << out;
+  EXPECT_TRUE(std::ifstream(server_->dir().File("s_0.bvh")).good());
+  EXPECT_TRUE(std::ifstream(server_->dir().File("s_1.bvh")).good());
   EXPECT_NE(out.find("learned prior test-seq-1"), std::string::npos) << out;
-  EXPECT_EQ(Run("sample --prior gaussian --seed 3 --fps 0 -o " + dir_->File("g.npz"), &out), 0) << out;
+  EXPECT_EQ(Run("sample --prior gaussian --seed 3 --fps 0 -o " + server_->dir().File("g.npz"), &out), 0) << out;
   EXPECT_NE(out.find("gaussian prior"), std::string::npos) << out;
   // Keep the first 3 primitives of a latents file, draw the rest.
-  ASSERT_EQ(Run("sample --given " + dir_->File("l.npz") + " --given_primitives 3 --fps 0 -o " + dir_->File("k.npz"),
+  ASSERT_EQ(Run("sample --given " + server_->dir().File("l.npz") + " --given_primitives 3 --fps 0 -o " + server_->dir().File("k.npz"),
                 &out),
             0)
       << out;
-  auto given = io::ReadNpz(dir_->File("l.npz"));
-  auto kept = io::ReadNpz(dir_->File("k.npz"));
+  auto given = io::ReadNpz(server_->dir().File("l.npz"));
+  auto kept = io::ReadNpz(server_->dir().File("k.npz"));
   ASSERT_TRUE(given.ok() && kept.ok());
   const std::vector<uint8_t>& a = given->Find("z")->data;
   const std::vector<uint8_t>& b = kept->Find("z")->data;
@@ -147,30 +134,30 @@ TEST_F(CliTest, EncodeThenDecodeToEveryFormat) {
   const size_t kept_bytes = 3 * 16 * given->Find("z")->item_size;
   EXPECT_TRUE(std::equal(a.begin(), a.begin() + kept_bytes, b.begin()));
   EXPECT_FALSE(std::equal(a.begin() + kept_bytes, a.end(), b.begin() + kept_bytes));
-  EXPECT_EQ(Run("sample --given " + dir_->File("l.npz") + " --given_primitives 4 -o " + dir_->File("x.bvh"), &out), 2)
+  EXPECT_EQ(Run("sample --given " + server_->dir().File("l.npz") + " --given_primitives 4 -o " + server_->dir().File("x.bvh"), &out), 2)
       << out;
-  EXPECT_NE(out.find("--given_primitives"), std::string::npos) << out;
-  EXPECT_EQ(Run("sample --prior bogus -o " + dir_->File("x.bvh"), &out), 2) << out;
+  EXPECT_NE(out.find("--given-primitives"), std::string::npos) << out;  // the flag as documented
+  EXPECT_EQ(Run("sample --prior bogus -o " + server_->dir().File("x.bvh"), &out), 2) << out;
   // The walk (40 frames, 1.3 s) and 1 s more, at 30 fps.
-  ASSERT_EQ(Run("continue " + dir_->File("walk.json") + " --duration_s 1 --fit_iterations 5 -o " +
-                    dir_->File("more.bvh"),
+  ASSERT_EQ(Run("continue " + server_->dir().File("walk.json") + " --duration_s 1 --fit_iterations 5 -o " +
+                    server_->dir().File("more.bvh"),
                 &out),
             0)
       << out;
-  const std::string continued = testing::ReadAll(dir_->File("more.bvh"));
+  const std::string continued = testing::ReadAll(server_->dir().File("more.bvh"));
   EXPECT_NE(continued.find("Frames: 70"), std::string::npos) << continued.substr(0, 200);
 }
 
 TEST_F(CliTest, ExitCodesSayWhatWentWrong) {
   std::string out;
-  EXPECT_EQ(Run("encode " + dir_->File("missing.json") + " -o " + dir_->File("x.npz"), &out), 3) << out;
-  ASSERT_EQ(Run("encode " + dir_->File("walk.json") + " -o " + dir_->File("l2.npz"), &out), 0) << out;
-  EXPECT_EQ(Run("decode " + dir_->File("l2.npz") + " --timestamps 0,0.2,0.1 -o " + dir_->File("x.csv"), &out), 2);
+  EXPECT_EQ(Run("encode " + server_->dir().File("missing.json") + " -o " + server_->dir().File("x.npz"), &out), 3) << out;
+  ASSERT_EQ(Run("encode " + server_->dir().File("walk.json") + " -o " + server_->dir().File("l2.npz"), &out), 0) << out;
+  EXPECT_EQ(Run("decode " + server_->dir().File("l2.npz") + " --timestamps 0,0.2,0.1 -o " + server_->dir().File("x.csv"), &out), 2);
   EXPECT_NE(out.find("timestamps_s[2]"), std::string::npos) << out;
-  EXPECT_EQ(Run("decode " + dir_->File("l2.npz") + " -o " + dir_->File("x.csv"), &out), 2) << out;  // no times
+  EXPECT_EQ(Run("decode " + server_->dir().File("l2.npz") + " -o " + server_->dir().File("x.csv"), &out), 2) << out;  // no times
   EXPECT_EQ(Run("no-such-command", &out), 2);
   WriteMotionFiles(150);  // Over the server's max_frames = 100.
-  EXPECT_EQ(Run("encode " + dir_->File("walk.json") + " -o " + dir_->File("x.npz"), &out), 5) << out;
+  EXPECT_EQ(Run("encode " + server_->dir().File("walk.json") + " -o " + server_->dir().File("x.npz"), &out), 5) << out;
   EXPECT_NE(out.find("limits.max_frames"), std::string::npos) << out;
   WriteMotionFiles(40);
   EXPECT_EQ(Run("--timeout_s 1 info", &out, "127.0.0.1:1"), 4) << out;
