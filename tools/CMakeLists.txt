@@ -14,6 +14,12 @@ target_link_libraries(motionprior_corpus_inputs PUBLIC motionprior_motion motion
                       PRIVATE absl::strings)
 
 if(NOT MOTIONPRIOR_TRAINING_ONLY)
+# BodyMotion and tensors as the client library's types (support/client_motion.h), for what calls the service
+# holding core motions: motionprior-encode-file and the service tests.
+add_library(motionprior_client_motion STATIC support/client_motion.cc)
+motionprior_target_defaults(motionprior_client_motion)
+target_link_libraries(motionprior_client_motion PUBLIC motionprior_client motionprior_motion)
+
 add_executable(motionprior-body body_tool.cc)
 motionprior_target_defaults(motionprior-body)
 target_link_libraries(motionprior-body PRIVATE motionprior_program motionprior_body CLI11::CLI11
@@ -33,7 +39,8 @@ target_link_libraries(motionprior-render-body PRIVATE motionprior_program motion
 # Motion import and the training corpus (issue 4).
 add_executable(motionprior-import import_motion.cc)
 motionprior_target_defaults(motionprior-import)
-target_link_libraries(motionprior-import PRIVATE motionprior_program motionprior_motion motionprior_render CLI11::CLI11)
+target_link_libraries(motionprior-import PRIVATE motionprior_program motionprior_motion motionprior_io motionprior_render
+                      CLI11::CLI11)
 
 add_executable(motionprior-build-corpus build_corpus.cc)
 motionprior_target_defaults(motionprior-build-corpus)
@@ -59,7 +66,7 @@ if(NOT MOTIONPRIOR_TRAINING_ONLY)
 # Capture file / corpus clip -> latents through a running server (issue 6; links core for the importers).
 add_executable(motionprior-encode-file encode_file.cc)
 motionprior_target_defaults(motionprior-encode-file)
-target_link_libraries(motionprior-encode-file PRIVATE motionprior_program motionprior_motion motionprior_cli_files
+target_link_libraries(motionprior-encode-file PRIVATE motionprior_program motionprior_motion motionprior_client_motion motionprior_cli_files
                       CLI11::CLI11)
 endif()
 

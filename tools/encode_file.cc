@@ -19,6 +19,7 @@
 #include "core/motion/body_motion_io.h"
 #include "core/motion/clip_importer.h"
 #include "core/motion/corpus.h"
+#include "tools/support/client_motion.h"
 #include "tools/support/program.h"
 
 namespace {
@@ -28,26 +29,6 @@ namespace mm = ::motionprior::motion;
 
 namespace program = motionprior::program;
 constexpr char kProgram[] = "motionprior-encode-file";
-
-cl::FloatArray ToArray(const at::Tensor& t) {
-  const at::Tensor c = t.to(at::kFloat).contiguous();
-  cl::FloatArray a;
-  a.shape.assign(c.sizes().begin(), c.sizes().end());
-  a.values.assign(c.data_ptr<float>(), c.data_ptr<float>() + c.numel());
-  return a;
-}
-
-cl::PoseSequence ToSequence(const mm::BodyMotion& m) {
-  cl::PoseSequence s;
-  s.rotations = ToArray(m.rotations);
-  s.translation_m = ToArray(m.translation);
-  const cl::FloatArray t = ToArray(m.timestamps);
-  s.timestamps_s.assign(t.values.begin(), t.values.end());
-  s.betas = ToArray(m.betas).values;
-  s.fps = m.fps;
-  s.name = m.name;
-  return s;
-}
 
 absl::StatusOr<mm::BodyMotion> FromCorpus(const std::string& corpus_path, const std::string& clip) {
   absl::StatusOr<mm::Corpus> corpus = mm::LoadCorpus(corpus_path);
@@ -115,14 +96,14 @@ int main(int argc, char** argv) {
   absl::StatusOr<cl::Latents> latents = absl::UnknownError("not encoded");
   if (refine >= 0 || refine_ms > 0) {
     absl::StatusOr<cl::EncodeResult> result =
-        (*client)->Encode(ToSequence(*motion), {refine >= 0 ? refine : 1000, refine_ms});
+        (*client)->Encode(motionprior::tools::ToPoseSequence(*motion), {refine >= 0 ? refine : 1000, refine_ms});
     if (!result.ok()) return program::Fail(kProgram, result.status());
     std::printf("refined %lld steps in %.0f ms (%s): reconstruction MPJPE %.1f -> %.1f mm\n",
                 (long long)result->report.refine_iterations, result->report.refine_milliseconds,
                 result->report.stop_reason.c_str(), result->report.mpjpe_before_mm, result->report.mpjpe_after_mm);
     latents = std::move(result->latents);
   } else {
-    latents = (*client)->Encode(ToSequence(*motion));
+    latents = (*client)->Encode(motionprior::tools::ToPoseSequence(*motion));
   }
   if (!latents.ok()) return program::Fail(kProgram, latents.status());
   if (absl::Status s = motionprior::cli::WriteLatentsFile(output, *latents); !s.ok()) return program::Fail(kProgram, s);

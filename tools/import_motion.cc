@@ -3,13 +3,16 @@
 //
 //   motionprior-import ../shared/data/mocap/cmu_mb/02_01.bvh.gz --rig cmu_mb
 //       --npz out/02_01.npz --bvh out/02_01_smpl.bvh --obj-dir out/02_01_obj --every-nth 10
+//   motionprior-import new_rig_take.bvh --suggest-map --rig new_rig --map-out joint_maps/new_rig.json
 #include <CLI/CLI.hpp>
 #include <cstdio>
 
 #include "core/body/body_model.h"
+#include "core/io/plain_files.h"
 #include "core/motion/body_motion_io.h"
 #include "core/motion/bvh_export.h"
 #include "core/motion/clip_importer.h"
+#include "core/motion/joint_map_suggestion.h"
 #include "core/motion/mesh_export.h"
 #include "core/motion/resample.h"
 #include "core/render/png.h"
@@ -60,6 +63,39 @@ absl::Status WriteFilmStrip(const std::string& path, const mm::BodyMotion& motio
 namespace program = motionprior::program;
 constexpr char kProgram[] = "motionprior-import";
 
+// --suggest-map: the proposed joint map as JSON (stdout or `out_path`), and
+// what it is sure of on stderr.
+int SuggestMap(const mm::ClipRequest& request, const std::string& out_path) {
+  mm::ClipImporter reader(nullptr, nullptr);
+  auto skeleton = reader.ReadSkeleton(request);
+  if (!skeleton.ok()) return program::Fail(kProgram, skeleton.status());
+  auto suggestion = mm::SuggestJointMap(*skeleton);
+  if (!suggestion.ok()) return program::Fail(kProgram, suggestion.status());
+  std::string rig = request.rig;
+  if (rig.empty()) {
+    rig = request.path.substr(request.path.find_last_of('/') + 1);
+    rig = rig.substr(0, rig.find('.'));
+  }
+  const std::string json = suggestion->ToJson(rig);
+  if (out_path.empty()) {
+    std::fputs(json.c_str(), stdout);
+  } else if (absl::Status s = motionprior::io::WriteTextFile(out_path, json); !s.ok()) {
+    return program::Fail(kProgram, s);
+  }
+  const auto& names = motionprior::body::SmplJointNames();
+  std::fprintf(stderr, "%s: %lld joints; left and right from the %s\n", request.path.c_str(),
+               static_cast<long long>(skeleton->num_joints()), suggestion->sides_from.c_str());
+  for (size_t k = 0; k < names.size(); ++k) {
+    if (const auto& joint = suggestion->joints[k]) {
+      std::fprintf(stderr, "  %-15s <- %-28s %s\n", std::string(names[k]).c_str(), joint->source.c_str(),
+                   joint->confidence >= 0.9 ? "name and place" : "place only: check it");
+    }
+  }
+  for (const std::string& line : suggestion->unplaced) std::fprintf(stderr, "  unplaced: %s\n", line.c_str());
+  if (!out_path.empty()) std::fprintf(stderr, "wrote %s\n", out_path.c_str());
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -70,7 +106,8 @@ int main(int argc, char** argv) {
   double resample_fps = 0, bvh_scale = 1.0;
   int every_nth = 1;
   mm::RetargetOptions retarget;
-  bool no_fit_betas = false, per_bone = false;
+  bool no_fit_betas = false, per_bone = false, suggest_map = false;
+  std::string map_out;
   app.add_option("input", request.path, "motion file (.bvh[.gz], .amc[.gz], AMASS .npz)")->required();
   app.add_option("--rig", request.rig, "joint map name (e.g. cmu_mb, cmu_daz, cmu_iclone_cc, hdm05)");
   app.add_option("--format", format, "bvh, amc or amass (default: from the file name)");
@@ -88,11 +125,15 @@ int main(int argc, char** argv) {
   app.add_option("--png", png_out, "render a strip of 6 frames (front and side) to this PNG");
   app.add_flag("--no-fit-betas", no_fit_betas, "keep beta = 0");
   app.add_flag("--per-bone", per_bone, "print the error of every bone");
+  app.add_flag("--suggest-map", suggest_map,
+               "instead of importing: propose a joint map for the file's rig from its hierarchy (JSON on stdout)");
+  app.add_option("--map-out", map_out, "with --suggest-map: write the proposed map to this file");
   if (std::optional<int> exit = motionprior::program::ParseCommandLine(app, argc, argv)) return *exit;
   retarget.fit_betas = !no_fit_betas;
   auto parsed_format = mm::ParseMotionFormat(format);
   if (!parsed_format.ok()) return program::Fail(kProgram, parsed_format.status());
   request.format = *parsed_format;
+  if (suggest_map) return SuggestMap(request, map_out);
 
   auto model = motionprior::body::BodyModel::Load(model_path);
   if (!model.ok()) return program::Fail(kProgram, model.status());

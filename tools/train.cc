@@ -77,6 +77,9 @@ int main(int argc, char** argv) {
   app.add_option("--betas-noise", options.windows.betas_noise,
                  "std of Gaussian noise added to each window's betas (augmentation)")
       ->capture_default_str();
+  app.add_option("--pose-offset-degrees", options.windows.pose_offset_degrees,
+                 "posture augmentation: one fixed rotation per joint and window, axis-angle std in degrees (0: off)")
+      ->capture_default_str();
   app.add_option("--eval-every", options.eval_every, "steps between validations")->capture_default_str();
   app.add_option("--checkpoint-every", options.checkpoint_every, "steps between checkpoints")->capture_default_str();
   app.add_option("--log-every", options.log_every, "steps between progress/CSV lines")->capture_default_str();

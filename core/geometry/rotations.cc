@@ -118,11 +118,6 @@ at::Tensor QuaternionMultiply(const at::Tensor& a, const at::Tensor& b) {
                    -1);
 }
 
-at::Tensor QuaternionConjugate(const at::Tensor& q) {
-  TORCH_CHECK_VALUE(q.size(-1) == 4, "quaternion must be [..., 4], got ", q.sizes());
-  return at::cat({q.narrow(-1, 0, 1), -q.narrow(-1, 1, 3)}, -1);
-}
-
 at::Tensor MatrixToSixD(const at::Tensor& matrix) {
   TORCH_CHECK_VALUE(matrix.dim() >= 2 && matrix.size(-1) == 3 && matrix.size(-2) == 3,
                     "rotation matrix must be [..., 3, 3], got ", matrix.sizes());
@@ -191,8 +186,14 @@ at::Tensor MatrixToEuler(const at::Tensor& matrix, absl::string_view order) {
   const double s = ((j - i + 3) % 3 == 1) ? 1.0 : -1.0;
   auto at_ij = [&](int r, int c) { return matrix.select(-2, r).select(-1, c); };
   const at::Tensor beta = (s * at_ij(i, k)).clamp(-1.0, 1.0).asin();
-  const at::Tensor alpha = at::atan2(-s * at_ij(j, k), at_ij(k, k));
-  const at::Tensor gamma = at::atan2(-s * at_ij(i, j), at_ij(i, i));
+  // At gimbal lock (the middle angle at +-90 degrees) only alpha +- gamma is
+  // defined and the entries the general formulas divide are ~0: take
+  // gamma = 0, then R e_j = R_i(alpha) e_j gives alpha.
+  const at::Tensor cos_beta = at::hypot(at_ij(i, i), at_ij(i, j));
+  const at::Tensor locked = cos_beta < (matrix.scalar_type() == at::kDouble ? 1e-9 : 1e-6);
+  const at::Tensor alpha =
+      at::where(locked, at::atan2(s * at_ij(k, j), at_ij(j, j)), at::atan2(-s * at_ij(j, k), at_ij(k, k)));
+  const at::Tensor gamma = at::where(locked, at::zeros_like(beta), at::atan2(-s * at_ij(i, j), at_ij(i, i)));
   return at::stack({alpha, beta, gamma}, -1);
 }
 

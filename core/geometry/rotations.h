@@ -43,8 +43,6 @@ at::Tensor QuaternionToAxisAngle(const at::Tensor& quaternion);
 
 // Hamilton product a * b, [..., 4] x [..., 4] -> [..., 4] (broadcasting).
 at::Tensor QuaternionMultiply(const at::Tensor& a, const at::Tensor& b);
-// Conjugate (= inverse for unit quaternions), [..., 4].
-at::Tensor QuaternionConjugate(const at::Tensor& q);
 
 // [..., 3, 3] -> [..., 6]: the first two columns.
 at::Tensor MatrixToSixD(const at::Tensor& matrix);

@@ -264,9 +264,6 @@ NpyArray NpyArray::FromFloat64(std::vector<int64_t> shape, const double* values)
 NpyArray NpyArray::FromInt64(std::vector<int64_t> shape, const int64_t* values) {
   return FromValues(NpyDType::kInt64, std::move(shape), values);
 }
-NpyArray NpyArray::FromInt32(std::vector<int64_t> shape, const int32_t* values) {
-  return FromValues(NpyDType::kInt32, std::move(shape), values);
-}
 NpyArray NpyArray::FromUInt32(std::vector<int64_t> shape, const uint32_t* values) {
   return FromValues(NpyDType::kUInt32, std::move(shape), values);
 }

@@ -61,7 +61,6 @@ struct NpyArray {
   static NpyArray FromFloat32(std::vector<int64_t> shape, const float* values);
   static NpyArray FromFloat64(std::vector<int64_t> shape, const double* values);
   static NpyArray FromInt64(std::vector<int64_t> shape, const int64_t* values);
-  static NpyArray FromInt32(std::vector<int64_t> shape, const int32_t* values);
   static NpyArray FromUInt32(std::vector<int64_t> shape, const uint32_t* values);
   static NpyArray FromString(const std::string& value);  // 0-d '<U' array.
 };

@@ -37,6 +37,29 @@ std::vector<absl::string_view> Fields(absl::string_view line) {
   return absl::StrSplit(line, absl::ByAnyChar(" \t,"), absl::SkipEmpty());
 }
 
+// One line of a plain-text list that holds data: its fields, the line as
+// written (whitespace stripped) and "path:line" for errors.
+struct DataLine {
+  std::vector<absl::string_view> fields;
+  absl::string_view text;
+  int64_t number = 0;
+  std::string where;
+};
+
+// Calls `visit` on every line of `text` that is neither blank nor a '#'
+// comment, stopping at the first error it returns.
+template <typename Visit>
+absl::Status ForEachDataLine(absl::string_view text, const std::string& path, Visit visit) {
+  int64_t line_number = 0;
+  for (absl::string_view line : Lines(text)) {
+    ++line_number;
+    line = absl::StripAsciiWhitespace(line);
+    if (line.empty() || line[0] == '#') continue;
+    MP_RETURN_IF_ERROR(visit(DataLine{Fields(line), line, line_number, absl::StrCat(path, ":", line_number)}));
+  }
+  return absl::OkStatus();
+}
+
 absl::Status CheckPointFinite(const float* xyz, const std::string& where) {
   for (int k = 0; k < 3; ++k) {
     if (!std::isfinite(xyz[k])) {
@@ -401,24 +424,20 @@ struct TimestampLine {
 absl::StatusOr<std::map<std::string, TimestampLine>> ReadTimestampsFile(const std::string& path) {
   MP_ASSIGN_OR_RETURN(std::string text, ReadTextFile(path));
   std::map<std::string, TimestampLine> out;
-  int64_t line_number = 0;
-  for (absl::string_view line : Lines(text)) {
-    ++line_number;
-    line = absl::StripAsciiWhitespace(line);
-    if (line.empty() || line[0] == '#') continue;
-    const std::string where = absl::StrCat(path, ":", line_number);
-    std::vector<absl::string_view> f = Fields(line);
+  MP_RETURN_IF_ERROR(ForEachDataLine(text, path, [&](const DataLine& line) -> absl::Status {
     double seconds = 0;
-    if (f.size() != 2 || !absl::SimpleAtod(f[1], &seconds)) {
-      return absl::InvalidArgumentError(absl::StrCat(where, ": expected \"NAME SECONDS\", got \"", line, "\""));
+    if (line.fields.size() != 2 || !absl::SimpleAtod(line.fields[1], &seconds)) {
+      return absl::InvalidArgumentError(
+          absl::StrCat(line.where, ": expected \"NAME SECONDS\", got \"", line.text, "\""));
     }
-    if (!std::isfinite(seconds)) return absl::InvalidArgumentError(absl::StrCat(where, ": seconds not finite"));
-    auto [it, inserted] = out.emplace(std::string(f[0]), TimestampLine{seconds, line_number});
+    if (!std::isfinite(seconds)) return absl::InvalidArgumentError(absl::StrCat(line.where, ": seconds not finite"));
+    auto [it, inserted] = out.emplace(std::string(line.fields[0]), TimestampLine{seconds, line.number});
     if (!inserted) {
       return absl::InvalidArgumentError(
-          absl::StrCat(where, ": \"", f[0], "\" listed again (first on line ", it->second.line, ")"));
+          absl::StrCat(line.where, ": \"", line.fields[0], "\" listed again (first on line ", it->second.line, ")"));
     }
-  }
+    return absl::OkStatus();
+  }));
   return out;
 }
 
@@ -497,24 +516,19 @@ absl::StatusOr<std::vector<float>> ReadPlyPoints(const std::string& path) {
 absl::StatusOr<std::vector<float>> ReadXyzPoints(const std::string& path) {
   MP_ASSIGN_OR_RETURN(std::string text, ReadTextFile(path));
   std::vector<float> points;
-  int64_t line_number = 0;
-  for (absl::string_view line : Lines(text)) {
-    ++line_number;
-    line = absl::StripAsciiWhitespace(line);
-    if (line.empty() || line[0] == '#') continue;
-    const std::string where = absl::StrCat(path, ":", line_number);
-    std::vector<absl::string_view> f = Fields(line);
+  MP_RETURN_IF_ERROR(ForEachDataLine(text, path, [&](const DataLine& line) -> absl::Status {
     float xyz[3];
     for (int k = 0; k < 3; ++k) {
       double value = 0;
-      if (k >= static_cast<int>(f.size()) || !absl::SimpleAtod(f[k], &value)) {
-        return absl::InvalidArgumentError(absl::StrCat(where, ": expected \"x y z\", got \"", line, "\""));
+      if (k >= static_cast<int>(line.fields.size()) || !absl::SimpleAtod(line.fields[k], &value)) {
+        return absl::InvalidArgumentError(absl::StrCat(line.where, ": expected \"x y z\", got \"", line.text, "\""));
       }
       xyz[k] = static_cast<float>(value);
     }
-    MP_RETURN_IF_ERROR(CheckPointFinite(xyz, where));
+    MP_RETURN_IF_ERROR(CheckPointFinite(xyz, line.where));
     points.insert(points.end(), xyz, xyz + 3);
-  }
+    return absl::OkStatus();
+  }));
   if (points.empty()) return absl::InvalidArgumentError(absl::StrCat(path, ": no points (an empty frame)"));
   return points;
 }

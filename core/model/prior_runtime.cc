@@ -291,31 +291,34 @@ const char* SamplePriorName(SamplePrior prior) {
   return "default";
 }
 
+absl::Status SampleOptions::Validate(int64_t num_primitives, int64_t latent_dim, int64_t num_betas) const {
+  if (count < 1) return absl::InvalidArgumentError("count: must be >= 1");
+  if (!(std::isfinite(duration) && duration > 0 && duration <= kMaxSampleSeconds)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("duration: must be a positive number of seconds up to ", kMaxSampleSeconds));
+  }
+  MP_RETURN_IF_ERROR(CheckTemperature(temperature));
+  if (betas.defined()) {
+    if (betas.dim() != 1 || betas.size(0) > num_betas) {
+      return absl::InvalidArgumentError(absl::StrCat("betas: expected at most ", num_betas,
+                                                     " shape coefficients, got shape ", c10::str(betas.sizes())));
+    }
+    MP_RETURN_IF_ERROR(CheckRange(betas, kMaxAbsBeta, "betas"));
+  }
+  if (given.defined()) {
+    if (given.dim() != 2 || given.size(0) < 1 || given.size(0) >= num_primitives || given.size(1) != latent_dim) {
+      return absl::InvalidArgumentError(absl::StrCat("given: expected [k, ", latent_dim, "] primitives with 1 <= k < ",
+                                                     num_primitives, ", got shape ", c10::str(given.sizes())));
+    }
+    MP_RETURN_IF_ERROR(CheckRange(given, kMaxAbsLatent, "given"));
+  }
+  return absl::OkStatus();
+}
 
 absl::StatusOr<std::vector<Latents>> MotionPriorRuntime::Sample(const SampleOptions& options,
                                                                 SampleReport* report) const {
   const int64_t m = num_primitives(), d = latent_dim(), s = metadata().options.num_betas;
-  if (options.count < 1) return absl::InvalidArgumentError("count: must be >= 1");
-  if (!(std::isfinite(options.duration) && options.duration > 0 && options.duration <= kMaxSampleSeconds)) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("duration: must be a positive number of seconds up to ", kMaxSampleSeconds));
-  }
-  MP_RETURN_IF_ERROR(CheckTemperature(options.temperature));
-  if (options.betas.defined()) {
-    if (options.betas.dim() != 1 || options.betas.size(0) > s) {
-      return absl::InvalidArgumentError(absl::StrCat("betas: expected at most ", s, " shape coefficients, got shape ",
-                                                     c10::str(options.betas.sizes())));
-    }
-    MP_RETURN_IF_ERROR(CheckRange(options.betas, kMaxAbsBeta, "betas"));
-  }
-  if (options.given.defined()) {
-    if (options.given.dim() != 2 || options.given.size(0) < 1 || options.given.size(0) >= m ||
-        options.given.size(1) != d) {
-      return absl::InvalidArgumentError(absl::StrCat("given: expected [k, ", d, "] primitives with 1 <= k < ", m,
-                                                     ", got shape ", c10::str(options.given.sizes())));
-    }
-    MP_RETURN_IF_ERROR(CheckRange(options.given, kMaxAbsLatent, "given"));
-  }
+  MP_RETURN_IF_ERROR(options.Validate(m, d, s));
   SamplePrior prior = options.prior;
   if (prior == SamplePrior::kDefault) prior = has_sequence_prior() ? SamplePrior::kLearned : SamplePrior::kGaussian;
   if (prior == SamplePrior::kLearned && !has_sequence_prior()) {

@@ -130,6 +130,11 @@ struct SampleOptions {
   // [k, D] with 1 <= k < m: the first k primitives are given and kept, the
   // rest are drawn after them (learned prior only).
   at::Tensor given{};
+
+  // Checks every field against a model of `num_primitives` primitives of
+  // `latent_dim` dimensions and `num_betas` shape coefficients; the error
+  // names the field. Whether a learned prior is loaded is Sample's to check.
+  absl::Status Validate(int64_t num_primitives, int64_t latent_dim, int64_t num_betas) const;
 };
 
 // What Sample drew from.

@@ -5,6 +5,7 @@ add_library(motionprior_motion STATIC
   bvh_import.cc
   asf_amc_import.cc
   joint_map.cc
+  joint_map_suggestion.cc
   retarget.cc
   motion_import.cc
   resample.cc

@@ -77,4 +77,27 @@ absl::StatusOr<BodyMotion> ScaleSpeed(const BodyMotion& motion, double factor) {
   return out;
 }
 
+absl::StatusOr<BodyMotion> OffsetJointRotations(const BodyMotion& motion, const at::Tensor& offsets) {
+  MP_RETURN_IF_ERROR(ValidateBodyMotion(motion));
+  const int64_t joints = motion.rotations.size(1);
+  if (!offsets.defined() || offsets.dim() != 3 || offsets.size(0) != joints || offsets.size(1) != 3 ||
+      offsets.size(2) != 3) {
+    return absl::InvalidArgumentError(absl::StrCat("OffsetJointRotations: offsets must be [", joints, ", 3, 3]"));
+  }
+  return CatchTorchErrors("OffsetJointRotations", [&]() -> absl::StatusOr<BodyMotion> {
+    const at::Tensor o = offsets.to(motion.rotations.options());
+    const at::Tensor identity = at::eye(3, o.options());
+    if (!at::allclose(o[0], identity, 0.0, 1e-6)) {
+      return absl::InvalidArgumentError("OffsetJointRotations: the root's offset must be the identity");
+    }
+    const at::Tensor deviation = at::matmul(o, o.transpose(1, 2)) - identity;
+    if (deviation.abs().max().item<float>() > 1e-4f) {
+      return absl::InvalidArgumentError("OffsetJointRotations: offsets must be rotation matrices");
+    }
+    BodyMotion out = motion;
+    out.rotations = geometry::MatrixToSixD(at::matmul(geometry::SixDToMatrix(motion.rotations), o)).contiguous();
+    return out;
+  });
+}
+
 }  // namespace motionprior::motion

@@ -92,10 +92,4 @@ at::Tensor ModelledToSmplRotations(const at::Tensor& rotations_6d) {
   return full.index_copy(-3, ModelledIndex().to(matrices.device()), matrices);
 }
 
-at::Tensor SmplToModelledRotations(const at::Tensor& rotations) {
-  TORCH_CHECK_VALUE(rotations.dim() >= 3 && rotations.size(-3) >= body::kSmplNumBodyJoints,
-                    "SMPL rotations must be [..., J >= 22, 3, 3], got ", rotations.sizes());
-  return geometry::MatrixToSixD(rotations.index_select(-3, ModelledIndex().to(rotations.device())));
-}
-
 }  // namespace motionprior::motion

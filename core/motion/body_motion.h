@@ -46,8 +46,6 @@ BodyMotion EvenlySpacedFrames(const BodyMotion& motion, int64_t max_frames);
 // [..., 20, 6] modelled-joint 6D rotations -> [..., 24, 3, 3] local rotations
 // of the full SMPL tree (feet and hands at rest), ready for BodyModel::Forward.
 at::Tensor ModelledToSmplRotations(const at::Tensor& rotations_6d);
-// [..., J >= 22, 3, 3] local rotations -> [..., 20, 6] modelled-joint 6D.
-at::Tensor SmplToModelledRotations(const at::Tensor& rotations);
 
 }  // namespace motionprior::motion
 

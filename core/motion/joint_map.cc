@@ -54,8 +54,9 @@ absl::StatusOr<JointMap> ParseJointMap(absl::string_view json_text, absl::string
   map.source = std::string(source);
   if (!j.contains("rig") || !j["rig"].is_string()) return MapError(source, "needs a \"rig\" string");
   map.rig = j["rig"].get<std::string>();
-  static const char* kKnown[] = {"rig", "aliases", "units_to_metres", "trim_start_frames", "source_to_target_axes",
-                                 "flip_axis", "joint_translation_channels", "joints", "description", "notes"};
+  static const char* kKnown[] = {"rig",         "aliases",   "units_to_metres",           "trim_start_frames",
+                                 "tpose_frame", "flip_axis", "source_to_target_axes",     "joints",
+                                 "description", "notes",     "joint_translation_channels"};
   for (auto it = j.begin(); it != j.end(); ++it) {
     bool known = false;
     for (const char* k : kKnown) known |= it.key() == k;
@@ -79,6 +80,12 @@ absl::StatusOr<JointMap> ParseJointMap(absl::string_view json_text, absl::string
       return MapError(source, "\"trim_start_frames\" must be a non-negative integer");
     }
     map.trim_start_frames = j["trim_start_frames"].get<int64_t>();
+  }
+  if (j.contains("tpose_frame")) {
+    if (!j["tpose_frame"].is_number_integer() || j["tpose_frame"].get<int64_t>() < 0) {
+      return MapError(source, "\"tpose_frame\" must be a non-negative integer (a frame of the file)");
+    }
+    map.tpose_frame = j["tpose_frame"].get<int64_t>();
   }
   if (j.contains("joint_translation_channels")) {
     const auto& v = j["joint_translation_channels"];

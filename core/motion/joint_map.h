@@ -8,8 +8,12 @@
 //     "rig": "cmu_mb",                 // the manifest's rig name
 //     "aliases": ["other_rig_name"],   // optional: more rig names it serves
 //     "units_to_metres": 0.056444,     // optional: file units -> metres
-//                                      // (default: what the file says, else 0.01)
+//                                      // (default: what the file says, else
+//                                      // inferred from the legs' length)
 //     "trim_start_frames": 0,          // optional: frames to drop at the start
+//     "tpose_frame": 0,                // optional: a frame (before trimming) in
+//                                      // the T-pose, to calibrate from instead
+//                                      // of the zero pose (retarget.h)
 //     "source_to_target_axes": [[1,0,0],[0,1,0],[0,0,1]],  // optional rows:
 //                                      // p_target = A p_source (target: Y up,
 //                                      // +Z forward, +X the body's left)
@@ -47,6 +51,12 @@ struct JointMap {
   std::string source;  // The JSON file, for messages.
   std::optional<double> units_to_metres;
   int64_t trim_start_frames = 0;
+  // A frame of the file (counted before trimming) in which the performer
+  // stands in the body model's T-pose: the calibration takes every mapped
+  // joint's whole frame from it, twist included, instead of rebuilding it
+  // from the zero pose. For rigs whose zero pose is no T-pose (bones along
+  // their local X, arms down) and whose joint frames follow no convention.
+  std::optional<int64_t> tpose_frame;
   Eigen::Matrix3d source_to_target = Eigen::Matrix3d::Identity();
   Eigen::Vector3d flip_axis = Eigen::Vector3d::UnitZ();
   // Drop the position channels of non-root joints (keep the OFFSETs).

@@ -102,11 +102,45 @@ double RetargetSummary::MaxDegrees() const {
 }
 
 std::string RetargetSummary::BriefReport() const {
-  return absl::StrFormat(
-      "%s [%s]: %d frames at %.3f fps, %.5f m/unit, legs %.3f m -> %.3f m (displacement x%.3f), bone length rms "
+  std::string report = absl::StrFormat(
+      "%s [%s]: %d frames at %.3f fps, %.5f m/unit%s, legs %.3f m -> %.3f m (displacement x%.3f), bone length rms "
       "%.1f mm; bone direction error mean %.3f deg, max %.3f deg",
-      source, rig, frames, fps, metres_per_unit, source_leg_length, target_leg_length, translation_scale,
-      bone_length_rms * 1000, MeanDegrees(), MaxDegrees());
+      source, rig, frames, fps, metres_per_unit, unit_source.empty() ? "" : " (" + unit_source + ")", source_leg_length,
+      target_leg_length, translation_scale, bone_length_rms * 1000, MeanDegrees(), MaxDegrees());
+  for (const std::string& warning : warnings) absl::StrAppend(&report, "; warning: ", warning);
+  return report;
+}
+
+absl::StatusOr<double> InferMetresPerUnit(double leg_units, const std::string& source) {
+  struct Unit {
+    const char* name;
+    double metres;
+  };
+  static constexpr Unit kUnits[] = {
+      {"metres", 1.0}, {"centimetres", 0.01}, {"millimetres", 0.001}, {"inches", 0.0254}, {"feet", 0.3048}};
+  const std::string ask = "set \"units_to_metres\" in the joint map";
+  if (!(leg_units > 0) || !std::isfinite(leg_units)) {
+    return absl::InvalidArgumentError(absl::StrCat(source, ": the legs measure ", leg_units, " units; ", ask));
+  }
+  std::vector<const Unit*> plausible;
+  for (const Unit& unit : kUnits) {
+    const double metres = leg_units * unit.metres;
+    if (metres >= kMinPlausibleLegMetres && metres <= kMaxPlausibleLegMetres) plausible.push_back(&unit);
+  }
+  if (plausible.size() == 1) return plausible[0]->metres;
+  if (plausible.empty()) {
+    return absl::InvalidArgumentError(absl::StrFormat(
+        "%s: the legs measure %.4g file units, which is no person's legs (%.1f-%.1f m) in metres, centimetres, "
+        "millimetres, inches or feet; %s",
+        source, leg_units, kMinPlausibleLegMetres, kMaxPlausibleLegMetres, ask));
+  }
+  std::string readings;
+  for (const Unit* unit : plausible) {
+    absl::StrAppend(&readings, readings.empty() ? "" : " or ",
+                    absl::StrFormat("%.2f m in %s", leg_units * unit->metres, unit->name));
+  }
+  return absl::InvalidArgumentError(
+      absl::StrFormat("%s: the legs measure %.4g file units: %s; %s", source, leg_units, readings, ask));
 }
 
 absl::StatusOr<RetargetTarget> RetargetTarget::FromBodyModel(const body::BodyModel& model) {
@@ -319,6 +353,46 @@ double BoneLengthRms(const std::vector<BonePair>& bones, const std::vector<doubl
   return n > 0 ? std::sqrt(sum / n) : 0.0;
 }
 
+// Hip, knee and ankle of each leg (SMPL indices).
+constexpr std::array<std::array<int64_t, 3>, 2> kLegChains = {{{1, 4, 7}, {2, 5, 8}}};
+
+// The mapped legs' length (hip -> knee -> ankle, the mean of the mapped
+// sides) in the file's own units at `frame`; 0 when no leg is mapped whole.
+double LegLengthInFileUnits(const SkeletonMotion& m, const ResolvedMap& r, int64_t frame) {
+  SkeletonPose pose;
+  ComputePose(m, frame, &pose);
+  double total = 0;
+  int sides = 0;
+  for (const auto& [hip, knee, ankle] : kLegChains) {
+    if (r.src[hip] < 0 || r.src[knee] < 0 || r.src[ankle] < 0) continue;
+    const auto& x = pose.positions;
+    total += (x[r.src[knee]] - x[r.src[hip]]).norm() + (x[r.src[ankle]] - x[r.src[knee]]).norm();
+    ++sides;
+  }
+  return sides > 0 ? total / sides : 0.0;
+}
+
+struct SourceUnit {
+  double metres_per_unit = 0.0;
+  std::string source;  // RetargetSummary::unit_source
+};
+
+// The joint map's unit, else the file's, else the one its legs imply.
+absl::StatusOr<SourceUnit> ChooseUnit(const SkeletonMotion& m, const JointMap& map, const ResolvedMap& r,
+                                      int64_t frame) {
+  if (map.units_to_metres) return SourceUnit{*map.units_to_metres, "joint map"};
+  if (m.metres_per_unit > 0) return SourceUnit{m.metres_per_unit, "file"};
+  const double leg = LegLengthInFileUnits(m, r, frame);
+  if (!(leg > 0)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(m.source,
+                     ": the file does not say its unit, the joint map has no \"units_to_metres\", and without a mapped "
+                     "hip, knee and ankle it cannot be inferred; set \"units_to_metres\" in the joint map"));
+  }
+  MP_ASSIGN_OR_RETURN(const double unit, InferMetresPerUnit(leg, m.source));
+  return SourceUnit{unit, absl::StrFormat("inferred from the legs (%.4g units)", leg)};
+}
+
 // Leg lengths (hip -> knee -> ankle, the mean of the mapped sides) and the
 // displacement scale they set.
 struct LegScale {
@@ -330,7 +404,7 @@ LegScale MeasureLegs(const ResolvedMap& r, const std::vector<Joints>& positions,
                      const RetargetOptions& options) {
   LegScale legs;
   int sides = 0;
-  for (auto [hip, knee, ankle] : {std::array<int64_t, 3>{1, 4, 7}, std::array<int64_t, 3>{2, 5, 8}}) {
+  for (const auto& [hip, knee, ankle] : kLegChains) {
     if (r.src[hip] < 0 || r.src[knee] < 0 || r.src[ankle] < 0) continue;
     double length = 0;
     for (const Joints& p : positions) length += (p[knee] - p[hip]).norm() + (p[ankle] - p[knee]).norm();
@@ -395,6 +469,22 @@ std::array<Mat3, kJ> Calibrate(const SkeletonMotion& m, const ResolvedMap& r, co
   std::array<Mat3, kJ> calibration;
   for (int64_t k = 0; k < kJ; ++k) {
     if (r.src[k] >= 0) calibration[k] = reference[r.src[k]].transpose();
+  }
+  return calibration;
+}
+
+// Calibration from a frame in which the performer stands in the T-pose (the
+// map's tpose_frame): there the target's every world frame is the identity,
+// so each mapped joint's calibration is the inverse of its source world
+// rotation in that frame, twist included, whatever convention the rig's
+// joint frames follow.
+std::array<Mat3, kJ> CalibrateFromTPoseFrame(const SkeletonMotion& m, const ResolvedMap& r, const Mat3& axes,
+                                             int64_t frame) {
+  SkeletonPose pose;
+  ComputePose(m, frame, &pose);
+  std::array<Mat3, kJ> calibration;
+  for (int64_t k = 0; k < kJ; ++k) {
+    if (r.src[k] >= 0) calibration[k] = (axes * pose.rotations[r.src[k]]).transpose();
   }
   return calibration;
 }
@@ -518,7 +608,8 @@ absl::StatusOr<BodyMotion> Retarget(const SkeletonMotion& input, const JointMap&
     return absl::InvalidArgumentError(
         absl::StrCat(m.source, ": ", m.num_frames, " frames, ", trim, " trimmed: fewer than 2 left"));
   }
-  const double unit = map.units_to_metres ? *map.units_to_metres : m.metres_per_unit > 0 ? m.metres_per_unit : 0.01;
+  MP_ASSIGN_OR_RETURN(const SourceUnit source_unit, ChooseUnit(m, map, resolved, trim));
+  const double unit = source_unit.metres_per_unit;
   const double fps = options.fps > 0 ? options.fps : m.fps;
   const Mat3 axes = map.source_to_target;
 
@@ -531,7 +622,13 @@ absl::StatusOr<BodyMotion> Retarget(const SkeletonMotion& input, const JointMap&
   const Eigen::VectorXd betas = FitBetas(bones, source_length, target, options, s);
   const Joints rest = target.RestJoints(betas);
   const LegScale legs = MeasureLegs(resolved, source.positions, rest, options);
-  const std::array<Mat3, kJ> calibration = Calibrate(m, resolved, source, rest, axes, unit, map.flip_axis);
+  if (map.tpose_frame && *map.tpose_frame >= m.num_frames) {
+    return absl::InvalidArgumentError(absl::StrCat(m.source, ": the joint map's \"tpose_frame\" ", *map.tpose_frame,
+                                                   " is past the file's ", m.num_frames, " frames (", map.source, ")"));
+  }
+  const std::array<Mat3, kJ> calibration = map.tpose_frame
+                                               ? CalibrateFromTPoseFrame(m, resolved, axes, *map.tpose_frame)
+                                               : Calibrate(m, resolved, source, rest, axes, unit, map.flip_axis);
 
   std::vector<float> rot6d(frames * body::kNumModelledJoints * 6);
   std::vector<float> translation(frames * 3), timestamps(frames);
@@ -556,12 +653,20 @@ absl::StatusOr<BodyMotion> Retarget(const SkeletonMotion& input, const JointMap&
     summary->frames = frames;
     summary->fps = fps;
     summary->metres_per_unit = unit;
+    summary->unit_source = source_unit.source;
     summary->translation_scale = legs.scale;
     summary->source_leg_length = legs.source_leg;
     summary->target_leg_length = legs.target_leg;
     summary->bone_length_rms = BoneLengthRms(bones, source_length, rest);
     summary->betas.assign(betas.data(), betas.data() + betas.size());
     summary->bones = errors;
+    summary->warnings.clear();
+    if (legs.source_leg > 0 && (legs.source_leg < kMinPlausibleLegMetres || legs.source_leg > kMaxPlausibleLegMetres)) {
+      summary->warnings.push_back(absl::StrFormat(
+          "the legs measure %.3f m (hip-knee-ankle), outside a person's %.1f-%.1f m: check the unit (%.5g m/unit, "
+          "from the %s) and the map's hip, knee and ankle joints",
+          legs.source_leg, kMinPlausibleLegMetres, kMaxPlausibleLegMetres, unit, source_unit.source));
+    }
   }
   return CatchTorchErrors("Retarget", [&]() -> absl::StatusOr<BodyMotion> {
     BodyMotion motion;

@@ -13,6 +13,10 @@
 //    t_kc (T-pose) onto the source's reference bone: the shortest rotation,
 //    or for a bone pointing the opposite way (bone-local rigs), a half turn
 //    about the map's flip_axis first. Q_k carries the source frame's twist.
+//    With the map's tpose_frame, Q_k is instead the inverse of the source
+//    joint's world rotation in that frame (the performer in the T-pose),
+//    which fixes twist and leaf joints for rigs of any joint-frame convention.
+// The file's unit: the map's, else the file's, else InferMetresPerUnit.
 // 3. Per frame, R_k = Swing(R0 t_kc -> s_kc) * R0 with R0 = G_k * Q_k (G_k the
 //    source joint's world rotation): bone directions match the source
 //    exactly, twist follows the source. The pelvis keeps the source root's
@@ -94,17 +98,35 @@ struct RetargetSummary {
   int64_t frames = 0;
   double fps = 0.0;
   double metres_per_unit = 0.0;
+  // Where metres_per_unit came from: "joint map", "file", or "inferred from
+  // the legs (N units)" when neither gives it (InferMetresPerUnit).
+  std::string unit_source;
   double translation_scale = 1.0;
   double source_leg_length = 0.0;  // metres
   double target_leg_length = 0.0;  // metres
   double bone_length_rms = 0.0;    // metres, after the beta fit
   std::vector<double> betas;
   std::vector<BoneError> bones;
+  // What a user should look at before trusting the clip (an implausible leg
+  // length: a wrong unit or a wrong hip/knee/ankle in the map).
+  std::vector<std::string> warnings;
   // Over the non-structural bones: mean of all angles, and the largest.
   double MeanDegrees() const;
   double MaxDegrees() const;
   std::string BriefReport() const;
 };
+
+// A person's legs (hip -> knee -> ankle) measure 0.4-1.3 m: outside that the
+// unit or the map is wrong.
+inline constexpr double kMinPlausibleLegMetres = 0.4;
+inline constexpr double kMaxPlausibleLegMetres = 1.3;
+
+// The file unit, from a leg that measures `leg_units` in it, among metres,
+// centimetres, millimetres, inches and feet: the one unit that makes it a
+// plausible leg. INVALID_ARGUMENT, asking for the joint map's
+// "units_to_metres", when none does or two do (45 units: centimetres or
+// inches). `source` names the file in the error.
+absl::StatusOr<double> InferMetresPerUnit(double leg_units, const std::string& source);
 
 // Retargets `source` with `map` onto `target`. Errors name the source file,
 // the map file and the joint (e.g. a map naming a joint the file lacks).

@@ -80,20 +80,4 @@ void ComputePose(const SkeletonMotion& m, int64_t frame, SkeletonPose* pose) {
   }
 }
 
-absl::Status DropLeadingFrames(int64_t count, SkeletonMotion* m) {
-  if (count <= 0) return absl::OkStatus();
-  if (count >= m->num_frames) {
-    return absl::InvalidArgumentError(
-        absl::StrCat(m->source, ": cannot drop ", count, " leading frames of ", m->num_frames));
-  }
-  const int64_t joints = m->num_joints();
-  m->local_rotations.erase(m->local_rotations.begin(), m->local_rotations.begin() + count * joints);
-  m->root_positions.erase(m->root_positions.begin(), m->root_positions.begin() + count);
-  if (!m->joint_translations.empty()) {
-    m->joint_translations.erase(m->joint_translations.begin(), m->joint_translations.begin() + count * joints);
-  }
-  m->num_frames -= count;
-  return absl::OkStatus();
-}
-
 }  // namespace motionprior::motion

@@ -70,9 +70,6 @@ void ComputePose(const SkeletonMotion& motion, int64_t frame, SkeletonPose* pose
 void ComputePoseWith(const SkeletonMotion& motion, const std::vector<Eigen::Matrix3d>& local_rotations,
                      const Eigen::Vector3d& root_position, SkeletonPose* pose);
 
-// Drops the first `count` frames (e.g. the rest-pose ramp of the Daz files).
-absl::Status DropLeadingFrames(int64_t count, SkeletonMotion* motion);
-
 }  // namespace motionprior::motion
 
 #endif  // MOTIONPRIOR_CORE_MOTION_SKELETON_MOTION_H_

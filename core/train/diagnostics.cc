@@ -112,6 +112,7 @@ absl::StatusOr<std::vector<motion::BodyMotion>> FixedWindows(const std::vector<m
   options.random_rotation = false;
   options.random_mirror = false;
   options.betas_noise = 0.0;
+  options.pose_offset_degrees = 0.0;
   WindowSampler sampler(&clips, &body, options, seed, clip_weights);
   std::vector<motion::BodyMotion> windows;
   windows.reserve(count);

@@ -138,6 +138,7 @@ absl::StatusOr<LatentSets> EncodeLatentSets(const SequencePriorTrainOptions& opt
   WindowOptions validation_windows = options.windows;
   validation_windows.random_mirror = false;
   validation_windows.betas_noise = 0.0;
+  validation_windows.pose_offset_degrees = 0.0;
   validation_windows.max_speed_factor = 1.0;
   MP_ASSIGN_OR_RETURN(sets.validation,
                       EncodeWindows(encoder, body, corpus.Clips(motion::Split::kValidation),

@@ -8,11 +8,26 @@
 #include <numeric>
 
 #include "absl/strings/str_cat.h"
+#include "core/geometry/rotations.h"
 #include "core/motion/augment.h"
 #include "core/train/training_loop.h"
 #include "core/util/status_macros.h"
 
 namespace motionprior::train {
+
+namespace {
+
+// [joints, 3, 3]: the identity for the root, elsewhere the rotation of an
+// axis-angle vector with N(0, sigma^2) components.
+at::Tensor RandomPostureOffsets(int64_t joints, double sigma_degrees, std::mt19937_64& rng) {
+  std::normal_distribution<float> component(0.0f, static_cast<float>(sigma_degrees * M_PI / 180.0));
+  at::Tensor axis_angle = at::zeros({joints, 3}, at::kFloat);
+  float* a = axis_angle.data_ptr<float>();
+  for (int64_t i = 3; i < joints * 3; ++i) a[i] = component(rng);
+  return geometry::AxisAngleToMatrix(axis_angle);
+}
+
+}  // namespace
 
 absl::Status WindowOptions::Validate() const {
   if (!(min_seconds > 0 && max_seconds >= min_seconds)) {
@@ -22,6 +37,10 @@ absl::Status WindowOptions::Validate() const {
   if (frames < 2) return absl::InvalidArgumentError(absl::StrCat("window frames must be >= 2, got ", frames));
   if (!(betas_noise >= 0.0 && betas_noise <= 3.0)) {
     return absl::InvalidArgumentError(absl::StrCat("betas_noise must be in [0, 3], got ", betas_noise));
+  }
+  if (!(pose_offset_degrees >= 0.0 && pose_offset_degrees <= 30.0)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("pose_offset_degrees must be in [0, 30], got ", pose_offset_degrees));
   }
   if (!(max_speed_factor >= 1.0 && max_speed_factor <= 4.0)) {
     return absl::InvalidArgumentError(absl::StrCat("max_speed_factor must be in [1, 4], got ", max_speed_factor));
@@ -115,6 +134,11 @@ absl::StatusOr<motion::BodyMotion> WindowSampler::SampleWith(std::mt19937_64& rn
   }
   if (options_.random_mirror && unit(rng) < 0.5) {
     MP_ASSIGN_OR_RETURN(window, motion::MirrorLeftRight(window, pelvis_rest_[c]));
+  }
+  if (options_.pose_offset_degrees > 0.0) {
+    MP_ASSIGN_OR_RETURN(window,
+                        motion::OffsetJointRotations(
+                            window, RandomPostureOffsets(window.rotations.size(1), options_.pose_offset_degrees, rng)));
   }
   if (options_.betas_noise > 0.0) {
     std::normal_distribution<float> noise(0.0f, static_cast<float>(options_.betas_noise));

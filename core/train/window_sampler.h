@@ -3,7 +3,8 @@
 // Training windows (METHOD.md, "Encoder": n = 100 frames sampled from 3-5 s
 // clips): a random window of a random duration, n frames at random (sorted,
 // non-uniform) timestamps within it, and the augmentations of the corpus
-// issue: speed scaling, rotation about the vertical axis, left/right mirror.
+// issue: speed scaling, rotation about the vertical axis, left/right mirror;
+// and posture offsets and shape noise against the few subjects.
 #ifndef MOTIONPRIOR_CORE_TRAIN_WINDOW_SAMPLER_H_
 #define MOTIONPRIOR_CORE_TRAIN_WINDOW_SAMPLER_H_
 
@@ -38,6 +39,11 @@ struct WindowOptions {
   // identify its subject, so the network can memorize per-subject motion
   // through them; noise keeps beta a body shape rather than an identity code.
   double betas_noise = 0.0;
+  // Posture offsets (motion::OffsetJointRotations): each non-root joint's
+  // local rotations composed with one fixed rotation per window, its
+  // axis-angle components N(0, sigma^2), sigma in degrees (0 = off). Held-out
+  // subjects differ from the training ones most in such habitual postures.
+  double pose_offset_degrees = 0.0;
 
   absl::Status Validate() const;
 };

@@ -59,11 +59,8 @@ class CliTest : public ::testing::Test {
   // Runs the CLI with `args`; returns its exit code, output in *out.
   static int Run(const std::string& args, std::string* out = nullptr, const std::string& target = "") {
     const std::string t = target.empty() ? server_->target() : target;
-    const std::string log = server_->dir().File("cli.out");
-    const int code = testing::RunShell(std::string(MOTIONPRIOR_CLI_BINARY) + " --target " + t + " " + args + " > " +
-                                       log + " 2>&1");
-    if (out != nullptr) *out = testing::ReadAll(log);
-    return code;
+    return testing::RunShellLogged(std::string(MOTIONPRIOR_CLI_BINARY) + " --target " + t + " " + args,
+                                   server_->dir().File("cli.out"), out);
   }
 
   static testing::TinyPriorServer* server_;

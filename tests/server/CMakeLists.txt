@@ -22,8 +22,8 @@ target_link_libraries(motionprior_test_server PUBLIC motionprior_server_lib moti
 # client library, a tiny trained checkpoint.
 motionprior_add_test(service_e2e_test
   SOURCES service_e2e_test.cc
-  LIBS motionprior_server_lib motionprior_client motionprior_reflection_proto motionprior_test_raw_call
-       motionprior_test_prior)
+  LIBS motionprior_server_lib motionprior_client motionprior_client_motion motionprior_reflection_proto
+       motionprior_test_raw_call motionprior_test_prior)
 
 # A test checkpoint of any architecture, for bench/service_load and manual checks.
 add_executable(make_test_prior make_test_prior.cc)

@@ -19,43 +19,24 @@
 #include "grpc/reflection/v1alpha/reflection.grpc.pb.h"
 #include "server/server.h"
 #include "tests/server/raw_call.h"
-#include "tests/support/tiny_prior.h"
 #include "tests/support/test_support.h"
+#include "tests/support/tiny_prior.h"
+#include "tools/support/client_motion.h"
 
 namespace motionprior {
 namespace {
 
 namespace cl = ::motionprior::client;
 
-cl::FloatArray ToArray(const at::Tensor& t) {
-  const at::Tensor c = t.to(at::kFloat).contiguous();
-  cl::FloatArray a;
-  a.shape.assign(c.sizes().begin(), c.sizes().end());
-  a.values.assign(c.data_ptr<float>(), c.data_ptr<float>() + c.numel());
-  return a;
-}
-
-at::Tensor ToTensor(const cl::FloatArray& a) {
-  return torch::tensor(a.values).reshape(a.shape);
-}
-
-cl::PoseSequence ToSequence(const motion::BodyMotion& m) {
-  cl::PoseSequence s;
-  s.rotations = ToArray(m.rotations);
-  s.translation_m = ToArray(m.translation);
-  const at::Tensor t = m.timestamps.to(at::kDouble).contiguous();
-  s.timestamps_s.assign(t.data_ptr<double>(), t.data_ptr<double>() + t.numel());
-  s.betas = ToArray(m.betas).values;
-  s.fps = m.fps;
-  s.name = m.name;
-  return s;
-}
+using tools::ToClientArray;
+using tools::ToPoseSequence;
+using tools::ToTensor;
 
 cl::Latents ToClientLatents(const model::Latents& l) {
   cl::Latents c;
-  c.z = ToArray(l.z);
-  c.betas = ToArray(l.betas).values;
-  c.origin_m = ToArray(l.origin).values;
+  c.z = ToClientArray(l.z);
+  c.betas = ToClientArray(l.betas).values;
+  c.origin_m = ToClientArray(l.origin).values;
   c.duration_s = l.duration;
   c.start_time_s = l.start_time;
   c.heading_rad = l.heading;
@@ -245,7 +226,7 @@ TEST_F(ServiceTest, ReflectionShowsItsOwnServicesAndFilesOnly) {
 TEST_F(ServiceTest, EncodeDecodeRoundTripMatchesCore) {
   auto client = NewClient();
   const motion::BodyMotion m = testing::MakeTestMotion(60, 30.0, 11);
-  absl::StatusOr<cl::Latents> latents = client->Encode(ToSequence(m));
+  absl::StatusOr<cl::Latents> latents = client->Encode(ToPoseSequence(m));
   ASSERT_TRUE(latents.ok()) << latents.status();
   absl::StatusOr<model::Latents> expected = reference_->Encode(m);
   ASSERT_TRUE(expected.ok()) << expected.status();
@@ -276,7 +257,7 @@ TEST_F(ServiceTest, ALongMotionIsEncodedFromEvenlySpacedFramesLikeCore) {
   auto client = NewClient();
   // As many frames as the server takes: the encoder sees kEncoderFrames of them.
   const motion::BodyMotion m = testing::MakeTestMotion(limits_.max_frames, 100.0, 21);
-  absl::StatusOr<cl::Latents> latents = client->Encode(ToSequence(m));
+  absl::StatusOr<cl::Latents> latents = client->Encode(ToPoseSequence(m));
   ASSERT_TRUE(latents.ok()) << latents.status();
   absl::StatusOr<model::Latents> expected =
       reference_->Encode(motion::EvenlySpacedFrames(m, model::kEncoderFrames));
@@ -290,7 +271,7 @@ TEST_F(ServiceTest, DecodeAtTheAdvertisedTimestampLimitFitsTheMessageLimit) {
   auto client = NewClient();
   auto info = client->GetModelInfo();
   ASSERT_TRUE(info.ok()) << info.status();
-  absl::StatusOr<cl::Latents> latents = client->Encode(ToSequence(testing::MakeTestMotion(60, 30.0, 22)));
+  absl::StatusOr<cl::Latents> latents = client->Encode(ToPoseSequence(testing::MakeTestMotion(60, 30.0, 22)));
   ASSERT_TRUE(latents.ok()) << latents.status();
   const int64_t n = info->limits.max_timestamps;
   std::vector<double> timestamps(n);
@@ -306,7 +287,7 @@ TEST_F(ServiceTest, DecodeAtTheAdvertisedTimestampLimitFitsTheMessageLimit) {
 TEST_F(ServiceTest, EncodeWithRefinementMatchesCoreAndReportsItsGain) {
   auto client = NewClient();
   const motion::BodyMotion m = testing::MakeTestMotion(60, 30.0, 12);
-  absl::StatusOr<cl::EncodeResult> refined = client->Encode(ToSequence(m), cl::EncodeRefinement{15, 0});
+  absl::StatusOr<cl::EncodeResult> refined = client->Encode(ToPoseSequence(m), cl::EncodeRefinement{15, 0});
   ASSERT_TRUE(refined.ok()) << refined.status();
   const cl::EncodeReport& r = refined->report;
   EXPECT_EQ(r.refine_iterations, 15);
@@ -323,21 +304,21 @@ TEST_F(ServiceTest, EncodeWithRefinementMatchesCoreAndReportsItsGain) {
   EXPECT_NEAR(r.mpjpe_after_mm, core_report.mpjpe_after_mm, 1e-2);
 
   // A zero budget (and the server's default of 0) is the plain encoder; so is the old call.
-  absl::StatusOr<cl::EncodeResult> plain = client->Encode(ToSequence(m), cl::EncodeRefinement{});
+  absl::StatusOr<cl::EncodeResult> plain = client->Encode(ToPoseSequence(m), cl::EncodeRefinement{});
   ASSERT_TRUE(plain.ok()) << plain.status();
   EXPECT_EQ(plain->report.refine_iterations, 0);
   EXPECT_EQ(plain->report.stop_reason, "no budget");
   EXPECT_LT(MaxAbsDiff(ToTensor(plain->latents.z), expected->mu), 1e-5);
 
   // A time budget stops the refinement early, and so does the call's deadline.
-  absl::StatusOr<cl::EncodeResult> timed = client->Encode(ToSequence(m), cl::EncodeRefinement{1000, 40});
+  absl::StatusOr<cl::EncodeResult> timed = client->Encode(ToPoseSequence(m), cl::EncodeRefinement{1000, 40});
   ASSERT_TRUE(timed.ok()) << timed.status();
   EXPECT_EQ(timed->report.stop_reason, "time");
   EXPECT_LT(timed->report.refine_iterations, 1000);
   EXPECT_LT(timed->report.refine_milliseconds, 40 + 500);
   cl::CallOptions call;
   call.timeout_s = 0.5;
-  absl::StatusOr<cl::EncodeResult> bounded = client->Encode(ToSequence(m), cl::EncodeRefinement{1000, 0}, call);
+  absl::StatusOr<cl::EncodeResult> bounded = client->Encode(ToPoseSequence(m), cl::EncodeRefinement{1000, 0}, call);
   ASSERT_TRUE(bounded.ok()) << "the refinement must end before the deadline: " << bounded.status();
   EXPECT_EQ(bounded->report.stop_reason, "time");
 }
@@ -345,15 +326,15 @@ TEST_F(ServiceTest, EncodeWithRefinementMatchesCoreAndReportsItsGain) {
 TEST_F(ServiceTest, EncodeAcceptsAxisAngleAndMatrices) {
   auto client = NewClient();
   const motion::BodyMotion m = testing::MakeTestMotion(45, 30.0, 12);
-  absl::StatusOr<cl::Latents> six_d = client->Encode(ToSequence(m));
+  absl::StatusOr<cl::Latents> six_d = client->Encode(ToPoseSequence(m));
   ASSERT_TRUE(six_d.ok()) << six_d.status();
   const at::Tensor matrices = geometry::SixDToMatrix(m.rotations);
-  cl::PoseSequence as_matrix = ToSequence(m);
+  cl::PoseSequence as_matrix = ToPoseSequence(m);
   as_matrix.rotation_format = cl::RotationFormat::kMatrix;
-  as_matrix.rotations = ToArray(matrices);
-  cl::PoseSequence as_axis_angle = ToSequence(m);
+  as_matrix.rotations = ToClientArray(matrices);
+  cl::PoseSequence as_axis_angle = ToPoseSequence(m);
   as_axis_angle.rotation_format = cl::RotationFormat::kAxisAngle;
-  as_axis_angle.rotations = ToArray(geometry::MatrixToAxisAngle(matrices));
+  as_axis_angle.rotations = ToClientArray(geometry::MatrixToAxisAngle(matrices));
   for (const cl::PoseSequence& s : {as_matrix, as_axis_angle}) {
     absl::StatusOr<cl::Latents> l = client->Encode(s);
     ASSERT_TRUE(l.ok()) << l.status();
@@ -395,7 +376,7 @@ TEST_F(ServiceTest, DecodeAtNonUniformTimestampsMatchesCoreInEveryFormat) {
 TEST_F(ServiceTest, DecodeAtFpsCoversTheClipAndWritesBvh) {
   auto client = NewClient();
   const motion::BodyMotion m = testing::MakeTestMotion(31, 30.0, 14);  // 1 s
-  absl::StatusOr<cl::Latents> latents = client->Encode(ToSequence(m));
+  absl::StatusOr<cl::Latents> latents = client->Encode(ToPoseSequence(m));
   ASSERT_TRUE(latents.ok());
   absl::StatusOr<cl::DecodedMotion> d = client->DecodeAtFps(*latents, 10.0, {.bvh = true});
   ASSERT_TRUE(d.ok()) << d.status();
@@ -439,7 +420,7 @@ TEST_F(ServiceTest, SampleIsReproducibleAndMatchesCore) {
 TEST_F(ServiceTest, ThirtyTwoConcurrentClientsGetIdenticalAnswers) {
   const motion::BodyMotion m = testing::MakeTestMotion(40, 30.0, 15);
   auto first = NewClient();
-  absl::StatusOr<cl::Latents> latents = first->Encode(ToSequence(m));
+  absl::StatusOr<cl::Latents> latents = first->Encode(ToPoseSequence(m));
   ASSERT_TRUE(latents.ok());
   std::vector<double> timestamps;
   for (int i = 0; i < 30; ++i) timestamps.push_back(i / 30.0);
@@ -455,7 +436,7 @@ TEST_F(ServiceTest, ThirtyTwoConcurrentClientsGetIdenticalAnswers) {
       for (int i = 0; i < kCalls; ++i) {
         // Mix Decode and Encode: both must be deterministic under load.
         if (i % 10 == 9) {
-          absl::StatusOr<cl::Latents> l = client->Encode(ToSequence(m));
+          absl::StatusOr<cl::Latents> l = client->Encode(ToPoseSequence(m));
           if (!l.ok()) { errors[c] = l.status().ToString(); continue; }
           ++ok;
           if (l->z.values == latents->z.values) ++identical;
@@ -497,7 +478,7 @@ TEST_F(ServiceTest, ConcurrentMixedDecodesMatchSequentialOnesAndBadOnesFailAlone
                                         cl::RotationFormat::kAxisAngle};
   for (int motion = 0; motion < 3; ++motion) {
     absl::StatusOr<cl::Latents> latents =
-        first->Encode(ToSequence(testing::MakeTestMotion(30 + 20 * motion, 30.0, 40 + motion)));
+        first->Encode(ToPoseSequence(testing::MakeTestMotion(30 + 20 * motion, 30.0, 40 + motion)));
     ASSERT_TRUE(latents.ok()) << latents.status();
     for (int k = 0; k < 5; ++k) {
       Call c;
@@ -568,13 +549,13 @@ class BadInputTest : public ServiceTest {
   void TearDown() override {
     auto client = NewClient();
     EXPECT_EQ(*client->Health(server::kServiceName), cl::HealthStatus::kServing);
-    EXPECT_TRUE(client->Encode(ToSequence(testing::MakeTestMotion(20, 30.0, 1))).ok());
+    EXPECT_TRUE(client->Encode(ToPoseSequence(testing::MakeTestMotion(20, 30.0, 1))).ok());
   }
 };
 
 TEST_F(BadInputTest, EncodeRejectsBadMotions) {
   auto client = NewClient();
-  const cl::PoseSequence good = ToSequence(testing::MakeTestMotion(30, 30.0, 2));
+  const cl::PoseSequence good = ToPoseSequence(testing::MakeTestMotion(30, 30.0, 2));
   auto with = [&](auto mutate) {
     cl::PoseSequence s = good;
     mutate(s);
@@ -615,7 +596,7 @@ TEST_F(BadInputTest, EncodeRejectsBadMotions) {
 // poses in an OK answer (issue 18): each is now refused, naming the field.
 TEST_F(BadInputTest, ExtremeFiniteValuesAreRefusedNotAnsweredWithNaN) {
   auto client = NewClient();
-  const cl::PoseSequence good = ToSequence(testing::MakeTestMotion(30, 30.0, 2));
+  const cl::PoseSequence good = ToPoseSequence(testing::MakeTestMotion(30, 30.0, 2));
   auto encode_with = [&](auto mutate) {
     cl::PoseSequence s = good;
     mutate(s);
@@ -661,11 +642,11 @@ TEST_F(BadInputTest, ExtremeFiniteValuesAreRefusedNotAnsweredWithNaN) {
 
 TEST_F(BadInputTest, EncodeEnforcesLimits) {
   auto client = NewClient();
-  const cl::PoseSequence huge = ToSequence(testing::MakeTestMotion(limits_.max_frames + 1, 100.0, 3));
+  const cl::PoseSequence huge = ToPoseSequence(testing::MakeTestMotion(limits_.max_frames + 1, 100.0, 3));
   Expect(client->Encode(huge).status(),
          {"too many frames", absl::StatusCode::kResourceExhausted, "limits.max_frames"});
   // Over the message size: gRPC's own limit, RESOURCE_EXHAUSTED before the service runs.
-  cl::PoseSequence bloated = ToSequence(testing::MakeTestMotion(30, 30.0, 4));
+  cl::PoseSequence bloated = ToPoseSequence(testing::MakeTestMotion(30, 30.0, 4));
   bloated.name.assign(5 << 20, 'x');
   const absl::Status s = client->Encode(bloated).status();
   EXPECT_EQ(s.code(), absl::StatusCode::kResourceExhausted) << s;
@@ -673,7 +654,7 @@ TEST_F(BadInputTest, EncodeEnforcesLimits) {
 
 TEST_F(BadInputTest, EncodeRejectsBadRefinementBudgetsNamingTheField) {
   auto client = NewClient();
-  const cl::PoseSequence good = ToSequence(testing::MakeTestMotion(30, 30.0, 7));
+  const cl::PoseSequence good = ToPoseSequence(testing::MakeTestMotion(30, 30.0, 7));
   Expect(client->Encode(good, cl::EncodeRefinement{-1, 0}).status(),
          {"negative steps", absl::StatusCode::kInvalidArgument, "refinement.max_iterations"});
   Expect(client->Encode(good, cl::EncodeRefinement{limits_.max_refine_iterations + 1, 0}).status(),
@@ -688,7 +669,7 @@ TEST_F(BadInputTest, EncodeRejectsBadRefinementBudgetsNamingTheField) {
 
 TEST_F(BadInputTest, DecodeRejectsBadLatentsAndTimestamps) {
   auto client = NewClient();
-  absl::StatusOr<cl::Latents> good = client->Encode(ToSequence(testing::MakeTestMotion(30, 30.0, 5)));
+  absl::StatusOr<cl::Latents> good = client->Encode(ToPoseSequence(testing::MakeTestMotion(30, 30.0, 5)));
   ASSERT_TRUE(good.ok());
   const std::vector<double> ts = {0.0, 0.1, 0.2};
   auto with = [&](auto mutate, std::vector<double> t = {0.0, 0.1, 0.2}, cl::DecodeOutputs o = {}) {
@@ -747,7 +728,7 @@ TEST_F(BadInputTest, ExpiredDeadlineIsDeadlineExceeded) {
   call.timeout_s = 1e-6;
   // gRPC keeps deadlines to the millisecond, and a warm channel answers a
   // 30-frame Encode within one: a 1,500-frame Encode takes longer than that.
-  absl::Status s = client->Encode(ToSequence(testing::MakeTestMotion(1500, 30.0, 6)), call).status();
+  absl::Status s = client->Encode(ToPoseSequence(testing::MakeTestMotion(1500, 30.0, 6)), call).status();
   EXPECT_EQ(s.code(), absl::StatusCode::kDeadlineExceeded) << s;
 }
 
@@ -879,7 +860,7 @@ TEST(ServerSampleTest, TheLearnedPriorSamplesContinuesAndValidatesOverTheWire) {
   continuation.decode_fps = 10;
   motion::BodyMotion motion = testing::MakeTestMotion(31, 30.0, 4);
   motion.timestamps = motion.timestamps + 2.0f;
-  continuation.continue_from = ToSequence(motion);
+  continuation.continue_from = ToPoseSequence(motion);
   continuation.continue_fit_iterations = 5;
   absl::StatusOr<cl::SampleResult> continued = client->Sample(continuation);
   ASSERT_TRUE(continued.ok()) << continued.status();
@@ -946,7 +927,7 @@ TEST(ServerDeadlineTest, QueuedCallsEndAtTheirDeadline) {
   const absl::Status started = StartOwnServer(config, &own);
   ASSERT_TRUE(started.ok()) << started;
   cl::MotionPriorClient* client = own.client.get();
-  absl::StatusOr<cl::Latents> latents = client->Encode(ToSequence(testing::MakeTestMotion(30, 30.0, 9)));
+  absl::StatusOr<cl::Latents> latents = client->Encode(ToPoseSequence(testing::MakeTestMotion(30, 30.0, 9)));
   ASSERT_TRUE(latents.ok());
   std::vector<double> many(3000);
   for (size_t i = 0; i < many.size(); ++i) many[i] = i * 1e-4;
@@ -985,7 +966,7 @@ TEST(ServerDefaultRefinementTest, AnEncodeThatNamesNoBudgetGetsTheServersDefault
   EXPECT_EQ(info->default_refine_iterations, 7);
   EXPECT_EQ(info->limits.max_refine_iterations, config.limits.max_refine_iterations);
   const motion::BodyMotion m = testing::MakeTestMotion(40, 30.0, 13);
-  absl::StatusOr<cl::Latents> latents = client->Encode(ToSequence(m));
+  absl::StatusOr<cl::Latents> latents = client->Encode(ToPoseSequence(m));
   ASSERT_TRUE(latents.ok()) << latents.status();
   auto expected = (*reference)->Encode(m, {.refine_iterations = 7}, nullptr);
   ASSERT_TRUE(expected.ok()) << expected.status();

@@ -21,6 +21,12 @@ int RunShell(const std::string& command) {
   return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
 }
 
+int RunShellLogged(const std::string& command, const std::string& log, std::string* output) {
+  const int code = RunShell(command + " > " + log + " 2>&1");
+  if (output != nullptr) *output = ReadAll(log);
+  return code;
+}
+
 std::optional<std::string> SharedDataDir() {
   std::string base;
   if (const char* env = std::getenv("MOTIONPRIOR_SHARED_DIR"); env != nullptr && *env != '\0') base = env;

@@ -4,7 +4,7 @@
 // - SharedDataDir(): ../shared/data (or $MOTIONPRIOR_SHARED_DIR/data) when it
 //   exists; tests that need real data skip with MP_SKIP_WITHOUT_SHARED_DATA().
 // - TempDir: a fresh folder removed at scope exit.
-// - ReadAll(), RunShell(): a file's text; a shell command's exit code (the
+// - ReadAll(), RunShell(), RunShellLogged(): a file's text; a shell command's exit code (the
 //   tool and CLI tests run the programs as a user does).
 // Torch-free (every test links it); the body-model fixtures are in
 // body_fixtures.h, the tiny trained prior in tiny_prior.h.
@@ -31,6 +31,9 @@ std::optional<std::string> SharedDataDir();
 std::string ReadAll(const std::string& path);
 // Runs `command` with /bin/sh; its exit code, -1 when it did not exit normally.
 int RunShell(const std::string& command);
+// The same with stdout and stderr together in the file `log`, whose text goes
+// to *output when given (what the program said, for the failure message).
+int RunShellLogged(const std::string& command, const std::string& log, std::string* output = nullptr);
 
 class TempDir {
  public:

@@ -58,10 +58,7 @@ class CompleteToolTest : public ::testing::Test {
     return RunTool(MOTIONPRIOR_COMPLETE_BINARY, args, out);
   }
   static int RunTool(const std::string& binary, const std::string& args, std::string* out = nullptr) {
-    const std::string log = dir_->File("tool.out");
-    const int code = testing::RunShell("cd " + kSource + " && " + binary + " " + args + " > " + log + " 2>&1");
-    if (out != nullptr) *out = testing::ReadAll(log);
-    return code;
+    return testing::RunShellLogged("cd " + kSource + " && " + binary + " " + args, dir_->File("tool.out"), out);
   }
 
   static testing::TempDir* dir_;

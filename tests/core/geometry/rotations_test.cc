@@ -117,6 +117,16 @@ TEST(RotationsTest, EulerOrdersRoundTrip) {
     const at::Tensor r = EulerToMatrix(angles, order);
     ExpectClose(MatrixToEuler(r, order), angles, 1e-9);
   }
+  // At gimbal lock (middle angle +-90 degrees) the angles are not unique, but
+  // they must give the rotation back (bones along a rig's X axis put BVH
+  // channels there exactly).
+  const at::Tensor locked =
+      torch::tensor({{0.4, M_PI / 2, 0.0}, {-1.2, -M_PI / 2, 0.7}, {M_PI, M_PI / 2, M_PI / 2}}, torch::kDouble);
+  for (const char* order : {"XYZ", "XZY", "YXZ", "YZX", "ZXY", "ZYX"}) {
+    const at::Tensor r = EulerToMatrix(locked, order);
+    ExpectClose(EulerToMatrix(MatrixToEuler(r, order), order), r, 1e-9);
+    ExpectClose(EulerToMatrix(MatrixToEuler(r.to(torch::kFloat), order), order), r.to(torch::kFloat), 1e-5);
+  }
   // "ZXY" means Rz * Rx * Ry.
   const at::Tensor a = torch::tensor({0.3, -0.7, 1.1}, torch::kDouble);
   const at::Tensor expected = torch::matmul(torch::matmul(AxisRotationMatrix(a[0], 'Z'), AxisRotationMatrix(a[1], 'X')),

@@ -251,6 +251,22 @@ TEST_F(SequenceRuntimeTest, SampleUsesTheLearnedPriorOnceLoadedAndValidatesItsOp
   fails_on(bad, "duration");
 }
 
+// The options' own check needs no runtime: only the model's shape.
+TEST(SampleOptionsTest, ValidateChecksEveryFieldAgainstTheModelShape) {
+  EXPECT_TRUE(SampleOptions{}.Validate(/*num_primitives=*/4, /*latent_dim=*/16, /*num_betas=*/4).ok());
+  SampleOptions bad;
+  bad.count = 0;
+  EXPECT_NE(bad.Validate(4, 16, 4).message().find("count"), std::string::npos);
+  bad = SampleOptions{};
+  bad.temperature = -1;
+  EXPECT_NE(bad.Validate(4, 16, 4).message().find("temperature"), std::string::npos);
+  bad = SampleOptions{};
+  bad.given = torch::zeros({3, 16});
+  EXPECT_TRUE(bad.Validate(4, 16, 4).ok()) << "k = 3 < m = 4";
+  EXPECT_NE(bad.Validate(3, 16, 4).message().find("given"), std::string::npos) << "k = m";
+  EXPECT_NE(bad.Validate(4, 8, 4).message().find("given"), std::string::npos) << "wrong D";
+}
+
 TEST_F(SequenceRuntimeTest, ContinueKeepsTheGivenMotionsClockAndRunsOnForTheExtraDuration) {
   motion::BodyMotion given = testing::SyntheticMotion(45, 30.0, 11);
   given.timestamps = given.timestamps + 3.0f;

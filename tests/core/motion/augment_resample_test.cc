@@ -65,6 +65,40 @@ TEST(AugmentTest, ScaleSpeed) {
   EXPECT_FALSE(ScaleSpeed(m, 0.0).ok());
 }
 
+TEST(AugmentTest, OffsetJointRotationsComposesOneFixedRotationPerJoint) {
+  const body::BodyModel model = BoxModel();
+  const BodyMotion m = RandomMotion(8, 30.0, 4, 15);
+  at::Tensor axis_angle = at::randn({20, 3}, at::TensorOptions().dtype(at::kFloat)) * 0.3;
+  axis_angle[0].zero_();
+  const at::Tensor offsets = geometry::AxisAngleToMatrix(axis_angle);
+  auto offset = OffsetJointRotations(m, offsets);
+  ASSERT_TRUE(offset.ok()) << offset.status();
+  // R^T R' is the joint's offset in every frame.
+  const at::Tensor before = geometry::SixDToMatrix(m.rotations), after = geometry::SixDToMatrix(offset->rotations);
+  const at::Tensor relative = at::matmul(before.transpose(-1, -2), after);
+  EXPECT_LT((relative - offsets.unsqueeze(0)).abs().max().item<double>(), 1e-5);
+  // The pose changed, the pelvis path did not.
+  const at::Tensor a = Joints(model, m), b = Joints(model, *offset);
+  EXPECT_GT((a - b).abs().max().item<double>(), 0.01);
+  EXPECT_LT((a.select(1, 0) - b.select(1, 0)).abs().max().item<double>(), 1e-5);
+  EXPECT_TRUE(offset->translation.equal(m.translation));
+}
+
+TEST(AugmentTest, OffsetJointRotationsRefusesBadOffsets) {
+  const BodyMotion m = RandomMotion(4, 30.0, 4, 16);
+  const at::Tensor identity = at::eye(3).expand({20, 3, 3}).contiguous();
+  EXPECT_TRUE(OffsetJointRotations(m, identity).ok());
+  EXPECT_FALSE(OffsetJointRotations(m, at::eye(3).expand({19, 3, 3}).contiguous()).ok());
+  at::Tensor root_turned = identity.clone();
+  root_turned[0] = geometry::AxisRotationMatrix(at::tensor(0.5, at::kDouble), 'Y').to(at::kFloat).reshape({3, 3});
+  const absl::Status root = OffsetJointRotations(m, root_turned).status();
+  EXPECT_NE(root.message().find("root"), std::string::npos) << root;
+  at::Tensor scaled = identity.clone();
+  scaled[3] *= 2.0;
+  const absl::Status not_rotation = OffsetJointRotations(m, scaled).status();
+  EXPECT_NE(not_rotation.message().find("rotation matrices"), std::string::npos) << not_rotation;
+}
+
 TEST(ResampleTest, KeepsPosesAtOriginalTimestamps) {
   const BodyMotion m = RandomMotion(25, 30.0, 4, 21);
   auto same = ResampleAt(m, m.timestamps);

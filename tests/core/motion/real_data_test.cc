@@ -2,6 +2,7 @@
 // a message when the folder is missing.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
@@ -9,6 +10,7 @@
 #include "core/body/body_model.h"
 #include "core/motion/clip_importer.h"
 #include "core/motion/joint_map.h"
+#include "core/motion/joint_map_suggestion.h"
 #include "core/motion/resample.h"
 #include "core/motion/retarget.h"
 #include "tests/core/motion/motion_test_util.h"
@@ -164,6 +166,47 @@ TEST_F(RealDataTest, SameTakeInTwoRigsAgrees) {
     PrintDifference((std::string(take) + " cmu_daz2 vs cmu_iclone_cc").c_str(), d);
     EXPECT_LT(d.index_select(0, legs).max().item<double>(), 15.0);
     EXPECT_LT(d.mean().item<double>(), 25.0);
+  }
+}
+
+// --suggest-map on each shipped rig gives the shipped map back, apart from
+// the choices listed here (docs/motion_data.md says why).
+TEST_F(RealDataTest, SuggestedMapsReproduceTheShippedOnes) {
+  MP_SKIP_WITHOUT_SHARED_DATA(shared);
+  struct Rig {
+    const char* file;
+    const char* rig;
+    std::vector<std::string> differs;  // SMPL joints where the shipped map chose otherwise
+  };
+  const std::vector<Rig> rigs = {
+      {"cmu_mb/02_01.bvh.gz", "cmu_mb", {}},
+      {"cmu_daz/60_01.bvh.gz", "cmu_daz", {}},
+      {"cmu_iclone_cc/01_08.bvh.gz", "cmu_iclone_cc", {}},
+      {"hdm05/amc/HDM_bd_lieDownFloor_001_120.amc.gz", "hdm05", {}},
+      {"cmu_asf/amc/03_03.amc.gz", "cmu_asf", {}},
+      {"reactidle/002_genuine.bvh.gz", "reactidle", {}},
+  };
+  SkeletonMotionReader reader;
+  for (const Rig& r : rigs) {
+    SCOPED_TRACE(r.file);
+    auto skeleton = reader.Read(shared + "/mocap/" + r.file);
+    ASSERT_TRUE(skeleton.ok()) << skeleton.status();
+    auto suggestion = SuggestJointMap(*skeleton);
+    ASSERT_TRUE(suggestion.ok()) << suggestion.status();
+    auto shipped = maps_.Find(r.rig);
+    ASSERT_TRUE(shipped.ok()) << shipped.status();
+    for (int64_t k = 0; k < body::kSmplNumJoints; ++k) {
+      const std::string name(body::SmplJointNames()[k]);
+      const std::string got = suggestion->joints[k] ? suggestion->joints[k]->source : "";
+      if (std::find(r.differs.begin(), r.differs.end(), name) != r.differs.end()) {
+        EXPECT_NE(got, (*shipped)->joints[k]) << name << ": listed as a difference but now agrees";
+        continue;
+      }
+      EXPECT_EQ(got, (*shipped)->joints[k]) << name;
+    }
+    EXPECT_EQ(suggestion->ignore_joint_translations, (*shipped)->ignore_joint_translations);
+    std::printf("%s: sides from the %s, %zu unplaced\n", r.file, suggestion->sides_from.c_str(),
+                suggestion->unplaced.size());
   }
 }
 

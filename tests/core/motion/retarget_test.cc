@@ -144,6 +144,60 @@ TEST(RetargetTest, PositionChannelsThatRepeatTheOffsetsCanBeIgnored) {
       << bad.status();
 }
 
+TEST(RetargetTest, InfersTheUnitFromTheLegsWhenNeitherTheMapNorTheFileSaysIt) {
+  EXPECT_EQ(*InferMetresPerUnit(0.8, "a.bvh"), 1.0);
+  EXPECT_EQ(*InferMetresPerUnit(80.0, "a.bvh"), 0.01);
+  EXPECT_EQ(*InferMetresPerUnit(850.0, "a.bvh"), 0.001);
+  EXPECT_EQ(*InferMetresPerUnit(31.5, "a.bvh"), 0.0254);
+  EXPECT_EQ(*InferMetresPerUnit(2.6, "a.bvh"), 0.3048);
+  // 45 units: a short leg in centimetres or a long one in inches.
+  const absl::Status ambiguous = InferMetresPerUnit(45.0, "a.bvh").status();
+  EXPECT_NE(ambiguous.message().find("centimetres or"), std::string::npos) << ambiguous;
+  EXPECT_NE(ambiguous.message().find("units_to_metres"), std::string::npos) << ambiguous;
+  EXPECT_FALSE(InferMetresPerUnit(14.0, "a.bvh").ok()) << "no unit makes 14 units a leg";
+  EXPECT_FALSE(InferMetresPerUnit(0.0, "a.bvh").ok());
+
+  // The exported BVH is in metres and says nothing of it; a map without the unit.
+  const body::BodyModel model = BoxModel();
+  auto target = RetargetTarget::FromBodyModel(model);
+  ASSERT_TRUE(target.ok()) << target.status();
+  BodyMotion motion = RandomMotion(10, 30.0, 4, 8, 0.5);
+  motion.betas.zero_();
+  const SkeletonMotion skeleton = ExportedSkeleton(model, motion);
+  std::string json = IdentityMapJson();
+  json.replace(json.find("\"units_to_metres\": 1.0, "), std::string("\"units_to_metres\": 1.0, ").size(), "");
+  auto map = ParseJointMap(json, "no_unit.json");
+  ASSERT_TRUE(map.ok()) << map.status();
+  RetargetOptions options;
+  options.fit_betas = false;
+  RetargetSummary summary;
+  auto back = Retarget(skeleton, *map, *target, options, &summary);
+  ASSERT_TRUE(back.ok()) << back.status();
+  EXPECT_EQ(summary.metres_per_unit, 1.0);
+  EXPECT_NE(summary.unit_source.find("inferred from the legs"), std::string::npos) << summary.BriefReport();
+  EXPECT_TRUE(summary.warnings.empty()) << summary.BriefReport();
+  EXPECT_LT((motion.translation - back->translation).abs().max().item<double>(), 1e-3);
+}
+
+TEST(RetargetTest, WarnsWhenTheMapsUnitGivesImplausibleLegs) {
+  const body::BodyModel model = BoxModel();
+  auto target = RetargetTarget::FromBodyModel(model);
+  ASSERT_TRUE(target.ok()) << target.status();
+  BodyMotion motion = RandomMotion(10, 30.0, 4, 9, 0.5);
+  motion.betas.zero_();
+  const SkeletonMotion skeleton = ExportedSkeleton(model, motion);
+  std::string json = IdentityMapJson();
+  json.replace(json.find("1.0"), 3, "0.01");  // centimetres declared for a file in metres
+  auto map = ParseJointMap(json, "wrong_unit.json");
+  ASSERT_TRUE(map.ok()) << map.status();
+  RetargetSummary summary;
+  ASSERT_TRUE(Retarget(skeleton, *map, *target, RetargetOptions{}, &summary).ok());
+  EXPECT_EQ(summary.unit_source, "joint map");
+  ASSERT_EQ(summary.warnings.size(), 1u) << summary.BriefReport();
+  EXPECT_NE(summary.warnings[0].find("the legs measure 0.007 m"), std::string::npos) << summary.warnings[0];
+  EXPECT_NE(summary.BriefReport().find("; warning: "), std::string::npos);
+}
+
 TEST(JointMapTest, ParseErrorsNameTheFileAndKey) {
   EXPECT_NE(std::string(ParseJointMap("{", "a.json").status().message()).find("a.json: not valid JSON"),
             std::string::npos);

@@ -49,6 +49,7 @@ TrainOptions TinyTraining(const std::string& dir) {
   o.windows.min_seconds = 2.0;
   o.windows.max_seconds = 3.0;
   o.windows.betas_noise = 0.1;
+  o.windows.pose_offset_degrees = 5.0;
   o.encoder_rotation_noise = 0.02;  // Drawn from the step's seed: resuming stays exact.
   o.eval_every = 3;
   o.checkpoint_every = 3;
@@ -257,6 +258,11 @@ TEST(TrainTest, BadOptionsAreRefusedNamingTheField) {
   r = Train(o, testing::TinyModelOptions(), corpus, body);
   ASSERT_FALSE(r.ok());
   EXPECT_NE(std::string(r.status().message()).find("encoder_rotation_noise"), std::string::npos);
+  o = TinyTraining(dir.path());
+  o.windows.pose_offset_degrees = 45.0;
+  r = Train(o, testing::TinyModelOptions(), corpus, body);
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(std::string(r.status().message()).find("pose_offset_degrees"), std::string::npos);
 }
 
 }  // namespace
