@@ -154,6 +154,7 @@ void RecordClip(const ManifestRow& row, Split split, const BodyMotion& motion, c
   }
   sum->clip_quality.push_back({row.path, row.rig, retargeted.frames, retargeted.MeanDegrees(),
                                retargeted.MaxDegrees(), retargeted.translation_scale, retargeted.bone_length_rms});
+  for (const std::string& warning : retargeted.warnings) sum->warnings.emplace_back(row.path, warning);
 }
 
 }  // namespace
@@ -215,6 +216,12 @@ std::string CorpusBuildSummary::BriefReport() const {
   }
   absl::StrAppend(&out, "retargeting (bone direction error, degrees; structural = rigid pelvis/chest offsets):\n",
                   QualityReport());
+  absl::StrAppendFormat(&out, "retargeting warnings: %d\n", warnings.size());
+  constexpr size_t kWarningsShown = 10;
+  for (size_t i = 0; i < warnings.size() && i < kWarningsShown; ++i) {
+    absl::StrAppend(&out, "  ", warnings[i].first, ": ", warnings[i].second, "\n");
+  }
+  if (warnings.size() > kWarningsShown) absl::StrAppendFormat(&out, "  and %d more\n", warnings.size() - kWarningsShown);
   absl::StrAppendFormat(&out, "skipped: %d\n", skipped.size());
   // One line per distinct reason (one missing joint map skips every file of
   // its rig for the same reason), with the first file and how many more.

@@ -81,6 +81,9 @@ struct CorpusBuildSummary {
   std::map<std::string, std::map<std::string, BoneError>> quality;
   std::map<std::string, int64_t> quality_clips;
   std::vector<ClipQuality> clip_quality;  // Every imported clip, in manifest order.
+  // The retargeting warnings of imported clips (RetargetSummary::warnings),
+  // as (clip path, warning): a wrong unit or a swapped map.
+  std::vector<std::pair<std::string, std::string>> warnings;
   double seconds = 0.0;
   int64_t source_frames = 0;
   std::string BriefReport() const;

@@ -473,6 +473,44 @@ std::array<Mat3, kJ> Calibrate(const SkeletonMotion& m, const ResolvedMap& r, co
   return calibration;
 }
 
+// Maps with left and right swapped import without a bone error (every bone
+// still points where the source's does) but turn the body around: the legs
+// or arms whose "left" lies on the body's right, averaged over the frames,
+// with left = up x forward (up: pelvis to the highest mapped spine joint;
+// forward: ankles to toes, so the feet must be mapped).
+std::vector<std::string> SideWarnings(const ResolvedMap& r, const std::vector<Joints>& positions) {
+  std::vector<std::string> warnings;
+  int64_t top = -1;
+  for (int64_t k : {body::kHead, body::kNeck, body::kSpine3, body::kSpine2, body::kSpine1}) {
+    if (top < 0 && r.src[k] >= 0) top = k;
+  }
+  const bool feet = r.src[body::kLeftAnkle] >= 0 && r.src[body::kLeftFoot] >= 0 && r.src[body::kRightAnkle] >= 0 &&
+                    r.src[body::kRightFoot] >= 0;
+  if (top < 0 || r.src[body::kPelvis] < 0 || !feet) return warnings;
+  struct Pair {
+    int64_t left, right;
+    const char* what;
+  };
+  for (const Pair& pair : {Pair{body::kLeftHip, body::kRightHip, "legs"},
+                           Pair{body::kLeftShoulder, body::kRightShoulder, "arms"}}) {
+    if (r.src[pair.left] < 0 || r.src[pair.right] < 0) continue;
+    int swapped = 0;
+    for (const Joints& p : positions) {
+      const Vec3 up = (p[top] - p[body::kPelvis]).normalized();
+      Vec3 forward = p[body::kLeftFoot] - p[body::kLeftAnkle] + p[body::kRightFoot] - p[body::kRightAnkle];
+      forward -= forward.dot(up) * up;
+      swapped += (p[pair.left] - p[pair.right]).dot(up.cross(forward)) < 0;
+    }
+    if (2 * swapped > static_cast<int>(positions.size())) {
+      warnings.push_back(absl::StrFormat(
+          "the map's left and right %s look swapped: its %s lies on the body's right in %d of %d frames (left = up "
+          "x forward, forward from the ankles to the toes)",
+          pair.what, body::SmplJointNames()[pair.left], swapped, positions.size()));
+    }
+  }
+  return warnings;
+}
+
 // Calibration from a frame in which the performer stands in the T-pose (the
 // map's tpose_frame): there the target's every world frame is the identity,
 // so each mapped joint's calibration is the inverse of its source world
@@ -660,7 +698,7 @@ absl::StatusOr<BodyMotion> Retarget(const SkeletonMotion& input, const JointMap&
     summary->bone_length_rms = BoneLengthRms(bones, source_length, rest);
     summary->betas.assign(betas.data(), betas.data() + betas.size());
     summary->bones = errors;
-    summary->warnings.clear();
+    summary->warnings = SideWarnings(resolved, source.positions);
     if (legs.source_leg > 0 && (legs.source_leg < kMinPlausibleLegMetres || legs.source_leg > kMaxPlausibleLegMetres)) {
       summary->warnings.push_back(absl::StrFormat(
           "the legs measure %.3f m (hip-knee-ankle), outside a person's %.1f-%.1f m: check the unit (%.5g m/unit, "

@@ -107,8 +107,9 @@ struct RetargetSummary {
   double bone_length_rms = 0.0;    // metres, after the beta fit
   std::vector<double> betas;
   std::vector<BoneError> bones;
-  // What a user should look at before trusting the clip (an implausible leg
-  // length: a wrong unit or a wrong hip/knee/ankle in the map).
+  // What a user should look at before trusting the clip: an implausible leg
+  // length (a wrong unit or a wrong hip/knee/ankle in the map), left and
+  // right legs or arms swapped in the map.
   std::vector<std::string> warnings;
   // Over the non-structural bones: mean of all angles, and the largest.
   double MeanDegrees() const;

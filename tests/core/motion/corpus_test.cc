@@ -159,6 +159,8 @@ TEST(CorpusBuilderTest, BuildsSplitsAndSkipsBrokenFiles) {
   EXPECT_NE(summary.skipped[1].reason.find("broken.bvh:3: unexpected end of file"), std::string::npos)
       << summary.skipped[1].reason;
   EXPECT_NE(summary.BriefReport().find("broken.bvh"), std::string::npos);
+  EXPECT_TRUE(summary.warnings.empty()) << summary.warnings[0].second;
+  EXPECT_NE(summary.BriefReport().find("retargeting warnings: 0"), std::string::npos);
   EXPECT_EQ(summary.by_split.at("validation").first, 2);
   EXPECT_LT(summary.quality_clips.at("smpl_bvh"), 4);
   ASSERT_EQ(summary.clip_quality.size(), 3u);

@@ -13,8 +13,8 @@
 namespace motionprior::motion {
 namespace {
 
-using testing::RigFrames;
-using testing::SyntheticRig;
+using synthetic::RigFrames;
+using synthetic::SyntheticRig;
 
 // The suggestion for `rig` and the rig's own map.
 struct Suggested {
@@ -26,9 +26,9 @@ Suggested Suggest(const SyntheticRig& rig) {
   const body::BodyModel model = BoxModel();
   BodyMotion motion = RandomMotion(6, 30.0, 4, 31, 0.5);
   motion.betas.zero_();
-  auto skeleton = ParseBvh(testing::SyntheticRigBvh(testing::HoldAtRest(motion, rig.missing), model, rig), "r.bvh");
+  auto skeleton = ParseBvh(synthetic::SyntheticRigBvh(synthetic::HoldAtRest(motion, rig.missing), model, rig), "r.bvh");
   EXPECT_TRUE(skeleton.ok()) << skeleton.status();
-  auto expected = ParseJointMap(testing::SyntheticRigMapJson(rig, true, false), "expected.json");
+  auto expected = ParseJointMap(synthetic::SyntheticRigMapJson(rig, true, false), "expected.json");
   EXPECT_TRUE(expected.ok()) << expected.status();
   Suggested out;
   if (!skeleton.ok() || !expected.ok()) return out;

@@ -198,6 +198,36 @@ TEST(RetargetTest, WarnsWhenTheMapsUnitGivesImplausibleLegs) {
   EXPECT_NE(summary.BriefReport().find("; warning: "), std::string::npos);
 }
 
+// A map with left and right swapped gives no bone error (each bone still
+// points where the source's does) but turns the body around: it is warned of.
+TEST(RetargetTest, WarnsOfAMapWithLeftAndRightSwapped) {
+  const body::BodyModel model = BoxModel();
+  auto target = RetargetTarget::FromBodyModel(model);
+  ASSERT_TRUE(target.ok()) << target.status();
+  BodyMotion motion = RandomMotion(10, 30.0, 4, 10, 0.3);
+  motion.betas.zero_();
+  const SkeletonMotion skeleton = ExportedSkeleton(model, motion);
+  std::string joints;
+  for (const auto name : body::SmplJointNames()) {
+    std::string source(name);
+    if (source.rfind("left_", 0) == 0) source = "right_" + source.substr(5);
+    else if (source.rfind("right_", 0) == 0) source = "left_" + source.substr(6);
+    joints += (joints.empty() ? "\"" : ", \"") + std::string(name) + "\": \"" + source + "\"";
+  }
+  auto swapped = ParseJointMap("{\"rig\": \"swapped\", \"units_to_metres\": 1.0, \"joints\": {" + joints + "}}", "s.json");
+  ASSERT_TRUE(swapped.ok()) << swapped.status();
+  RetargetSummary summary;
+  ASSERT_TRUE(Retarget(skeleton, *swapped, *target, RetargetOptions{}, &summary).ok());
+  ASSERT_EQ(summary.warnings.size(), 2u) << summary.BriefReport();
+  EXPECT_NE(summary.warnings[0].find("left and right legs look swapped"), std::string::npos) << summary.warnings[0];
+  EXPECT_NE(summary.warnings[1].find("left and right arms look swapped"), std::string::npos) << summary.warnings[1];
+
+  auto right = ParseJointMap(IdentityMapJson(), "identity.json");
+  ASSERT_TRUE(right.ok());
+  ASSERT_TRUE(Retarget(skeleton, *right, *target, RetargetOptions{}, &summary).ok());
+  EXPECT_TRUE(summary.warnings.empty()) << summary.BriefReport();
+}
+
 TEST(JointMapTest, ParseErrorsNameTheFileAndKey) {
   EXPECT_NE(std::string(ParseJointMap("{", "a.json").status().message()).find("a.json: not valid JSON"),
             std::string::npos);

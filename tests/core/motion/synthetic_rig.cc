@@ -12,7 +12,7 @@
 #include "core/body/smpl_skeleton.h"
 #include "core/geometry/rotations.h"
 
-namespace motionprior::motion::testing {
+namespace motionprior::motion::synthetic {
 namespace {
 
 using Mat3 = Eigen::Matrix3d;
@@ -301,4 +301,4 @@ std::string SyntheticRigMapJson(const SyntheticRig& rig, bool with_unit, bool ca
   return json;
 }
 
-}  // namespace motionprior::motion::testing
+}  // namespace motionprior::motion::synthetic

@@ -18,7 +18,7 @@
 #include "core/body/body_model.h"
 #include "core/motion/body_motion.h"
 
-namespace motionprior::motion::testing {
+namespace motionprior::motion::synthetic {
 
 enum class RigFrames {
   kBody,         // the body model's own: world-aligned frames, the zero pose a T-pose
@@ -60,6 +60,6 @@ std::string SyntheticRigMapJson(const SyntheticRig& rig, bool with_unit, bool ca
 // `motion` with the named joints' local rotations set to the identity.
 BodyMotion HoldAtRest(const BodyMotion& motion, const std::vector<std::string>& joints);
 
-}  // namespace motionprior::motion::testing
+}  // namespace motionprior::motion::synthetic
 
 #endif  // MOTIONPRIOR_TESTS_CORE_MOTION_SYNTHETIC_RIG_H_

@@ -14,8 +14,8 @@
 namespace motionprior::motion {
 namespace {
 
-using testing::RigFrames;
-using testing::SyntheticRig;
+using synthetic::RigFrames;
+using synthetic::SyntheticRig;
 
 constexpr double kPositionToleranceMm = 1.0;
 constexpr double kRotationToleranceDegrees = 0.5;
@@ -50,11 +50,11 @@ RoundTrip ThroughRig(const SyntheticRig& rig, bool map_has_unit, bool calibrate_
   RoundTrip trip;
   BodyMotion motion = RandomMotion(12, 30.0, 4, seed, 0.6);
   motion.betas.zero_();
-  trip.truth = testing::HoldAtRest(motion, rig.missing);
-  const std::string bvh = testing::SyntheticRigBvh(trip.truth, model, rig);
+  trip.truth = synthetic::HoldAtRest(motion, rig.missing);
+  const std::string bvh = synthetic::SyntheticRigBvh(trip.truth, model, rig);
   auto skeleton = ParseBvh(bvh, "synthetic.bvh");
   EXPECT_TRUE(skeleton.ok()) << skeleton.status();
-  auto map = ParseJointMap(testing::SyntheticRigMapJson(rig, map_has_unit, calibrate_on_tpose), "synthetic.json");
+  auto map = ParseJointMap(synthetic::SyntheticRigMapJson(rig, map_has_unit, calibrate_on_tpose), "synthetic.json");
   EXPECT_TRUE(map.ok()) << map.status();
   auto target = RetargetTarget::FromBodyModel(model);
   EXPECT_TRUE(target.ok()) << target.status();
@@ -141,9 +141,9 @@ TEST(SyntheticRigTest, ATPoseFramePastTheFileIsRefusedNamingTheKey) {
   const body::BodyModel model = BoxModel();
   BodyMotion motion = RandomMotion(4, 30.0, 4, 26, 0.3);
   motion.betas.zero_();
-  auto skeleton = ParseBvh(testing::SyntheticRigBvh(motion, model, rig), "short.bvh");
+  auto skeleton = ParseBvh(synthetic::SyntheticRigBvh(motion, model, rig), "short.bvh");
   ASSERT_TRUE(skeleton.ok()) << skeleton.status();
-  std::string json = testing::SyntheticRigMapJson(rig, true, false);
+  std::string json = synthetic::SyntheticRigMapJson(rig, true, false);
   json.insert(1, "\"tpose_frame\": 9, ");
   auto map = ParseJointMap(json, "late.json");
   ASSERT_TRUE(map.ok()) << map.status();
