@@ -16,6 +16,7 @@ packages=(
   libzip-dev zlib1g-dev libnanoflann-dev libsqlite3-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   clang libclang-rt-14-dev   # the fuzz preset (fuzz/run.sh): libFuzzer, ASan, UBSan
+  assimp-utils               # a glTF reader that is not ours (gltf_export_test)
 )
 
 missing=()

@@ -3,6 +3,7 @@
 //
 //   motionprior-import ../shared/data/mocap/cmu_mb/02_01.bvh.gz --rig cmu_mb
 //       --npz out/02_01.npz --bvh out/02_01_smpl.bvh --obj-dir out/02_01_obj --every-nth 10
+//   motionprior-import ../shared/data/mocap/cmu_mb/02_01.bvh.gz --rig cmu_mb --glb out/02_01.glb
 //   motionprior-import new_rig_take.bvh --suggest-map --rig new_rig --map-out joint_maps/new_rig.json
 #include <CLI/CLI.hpp>
 #include <cstdio>
@@ -12,6 +13,7 @@
 #include "core/motion/body_motion_io.h"
 #include "core/motion/bvh_export.h"
 #include "core/motion/clip_importer.h"
+#include "core/motion/gltf_export.h"
 #include "core/motion/joint_map_suggestion.h"
 #include "core/motion/mesh_export.h"
 #include "core/motion/resample.h"
@@ -102,7 +104,7 @@ int main(int argc, char** argv) {
   CLI::App app{"Import one motion file (BVH, ASF/AMC, AMASS .npz) onto the body model"};
   mm::ClipRequest request;
   std::string format, model_path = "models/open_body.npz", joint_maps = mm::DefaultJointMapDir();
-  std::string npz_out, bvh_out, obj_dir, png_out;
+  std::string npz_out, bvh_out, glb_out, obj_dir, png_out;
   double resample_fps = 0, bvh_scale = 1.0;
   int every_nth = 1;
   mm::RetargetOptions retarget;
@@ -120,6 +122,7 @@ int main(int argc, char** argv) {
   app.add_option("--npz", npz_out, "write the BodyMotion here (.npz)");
   app.add_option("--bvh", bvh_out, "write the motion as BVH in the body skeleton");
   app.add_option("--bvh-scale", bvh_scale, "BVH length unit per metre (100: centimetres)");
+  app.add_option("--glb", glb_out, "write the motion as a skinned, animated body mesh (binary glTF 2.0)");
   app.add_option("--obj-dir", obj_dir, "write a mesh (OBJ) per frame into this folder");
   app.add_option("--every-nth", every_nth, "with --obj-dir: every n-th frame");
   app.add_option("--png", png_out, "render a strip of 6 frames (front and side) to this PNG");
@@ -168,6 +171,10 @@ int main(int argc, char** argv) {
       return program::Fail(kProgram, s);
     }
     std::printf("wrote %s\n", bvh_out.c_str());
+  }
+  if (!glb_out.empty()) {
+    if (absl::Status s = mm::WriteBodyMotionGlb(glb_out, *motion, *model); !s.ok()) return program::Fail(kProgram, s);
+    std::printf("wrote %s\n", glb_out.c_str());
   }
   if (!obj_dir.empty()) {
     mm::MeshSequenceOptions options;

@@ -16,6 +16,7 @@ add_library(motionprior_motion STATIC
   clip_importer.cc
   corpus_builder.cc
   bvh_export.cc
+  gltf_export.cc
   mesh_export.cc
   body_motion_io.cc)
 motionprior_target_defaults(motionprior_motion)
