@@ -36,11 +36,20 @@ motionprior_target_defaults(motionprior-render-body)
 target_link_libraries(motionprior-render-body PRIVATE motionprior_program motionprior_makehuman motionprior_render
                       CLI11::CLI11)
 
+# Film strips of motions (support/film_strip.h), for the tools that draw bodies.
+add_library(motionprior_film_strip STATIC support/film_strip.cc)
+motionprior_target_defaults(motionprior_film_strip)
+target_link_libraries(motionprior_film_strip PUBLIC motionprior_motion motionprior_body motionprior_render)
+
 # Motion import and the training corpus (issue 4).
 add_executable(motionprior-import import_motion.cc)
 motionprior_target_defaults(motionprior-import)
-target_link_libraries(motionprior-import PRIVATE motionprior_program motionprior_motion motionprior_io motionprior_render
-                      CLI11::CLI11)
+target_link_libraries(motionprior-import PRIVATE motionprior_program motionprior_motion motionprior_io
+                      motionprior_film_strip CLI11::CLI11)
+
+add_executable(motionprior-render render_motion.cc)
+motionprior_target_defaults(motionprior-render)
+target_link_libraries(motionprior-render PRIVATE motionprior_program motionprior_motion motionprior_film_strip CLI11::CLI11)
 
 add_executable(motionprior-build-corpus build_corpus.cc)
 motionprior_target_defaults(motionprior-build-corpus)

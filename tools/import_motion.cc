@@ -18,49 +18,12 @@
 #include "core/motion/mesh_export.h"
 #include "core/motion/resample.h"
 #include "core/render/png.h"
-#include "core/render/rasterizer.h"
+#include "tools/support/film_strip.h"
 #include "tools/support/program.h"
 
 namespace mm = motionprior::motion;
 
 namespace {
-
-// A strip of `count` evenly spaced frames, front and side views, for a quick look.
-absl::Status WriteFilmStrip(const std::string& path, const mm::BodyMotion& motion,
-                            const motionprior::body::BodyModel& model, int count) {
-  namespace render = motionprior::render;
-  render::RenderOptions options;
-  options.width = 240;
-  options.height = 360;
-  render::Image strip;
-  strip.width = options.width * count;
-  strip.height = options.height * 2;
-  strip.rgb.assign(static_cast<size_t>(strip.width) * strip.height * 3, 255);
-  const at::Tensor faces = model.data().faces.to(at::kLong).contiguous();
-  const std::vector<int64_t> face_list(faces.data_ptr<int64_t>(), faces.data_ptr<int64_t>() + faces.numel());
-  for (int i = 0; i < count; ++i) {
-    const int64_t frame = count > 1 ? i * (motion.num_frames() - 1) / (count - 1) : 0;
-    auto posed = model.Pose(motion.betas.unsqueeze(0),
-                            mm::ModelledToSmplRotations(motion.rotations.narrow(0, frame, 1)).unsqueeze(0),
-                            motion.translation.narrow(0, frame, 1).unsqueeze(0));
-    if (!posed.ok()) return posed.status();
-    const at::Tensor v = posed->vertices[0][0].to(at::kDouble).contiguous();
-    const std::vector<double> vertices(v.data_ptr<double>(), v.data_ptr<double>() + v.numel());
-    for (int row = 0; row < 2; ++row) {
-      auto image =
-          render::RenderMesh(vertices, face_list, row == 0 ? render::FrontCamera() : render::SideCamera(), options);
-      if (!image.ok()) return image.status();
-      for (int y = 0; y < image->height; ++y) {
-        std::copy(image->rgb.begin() + static_cast<size_t>(y) * image->width * 3,
-                  image->rgb.begin() + static_cast<size_t>(y + 1) * image->width * 3,
-                  strip.rgb.begin() + (static_cast<size_t>(row * options.height + y) * strip.width +
-                                       static_cast<size_t>(i) * options.width) *
-                                          3);
-      }
-    }
-  }
-  return render::WritePng(path, strip);
-}
 
 namespace program = motionprior::program;
 constexpr char kProgram[] = "motionprior-import";
@@ -184,7 +147,9 @@ int main(int argc, char** argv) {
     std::printf("wrote %lld meshes to %s\n", static_cast<long long>(*written), obj_dir.c_str());
   }
   if (!png_out.empty()) {
-    if (absl::Status s = WriteFilmStrip(png_out, *motion, *model, 6); !s.ok()) return program::Fail(kProgram, s);
+    auto strip = motionprior::tools::RenderFilmStrip({&*motion}, *model);
+    if (!strip.ok()) return program::Fail(kProgram, strip.status());
+    if (absl::Status s = motionprior::render::WritePng(png_out, *strip); !s.ok()) return program::Fail(kProgram, s);
     std::printf("wrote %s\n", png_out.c_str());
   }
   return 0;

@@ -39,6 +39,7 @@ std::vector<Program> Programs() {
       {tools + "/motionprior-complete", "{missing}.npz -o {dir}/x.npz"},
       {tools + "/motionprior-train-sequence-prior", "--body-model {missing}.npz --out {dir}/seq"},
       {tools + "/motionprior-evaluate-sampling", "--checkpoint {missing}.ckpt --body-model {missing}.npz"},
+      {tools + "/motionprior-render", "{missing}.npz -o {dir}/x.png"},
   };
 }
 

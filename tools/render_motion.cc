@@ -1,0 +1,86 @@
+// motionprior-render: film strips of motion files, for looking rather than
+// reading (tools/support/film_strip.h): any BodyMotion .npz (motionprior-import
+// --npz, a decoded motion) or capture file the importers read (with --rig),
+// one after another, each as a row of bodies from the front and the side at
+// the same fractions of its duration.
+//
+//   motionprior-render walk.npz -o walk.png
+//   motionprior-render take.bvh.gz --rig cmu_mb completed.npz -o take_vs_completed.png --frames 8
+#include <CLI/CLI.hpp>
+#include <cstdio>
+
+#include "core/body/body_model.h"
+#include "core/motion/body_motion_io.h"
+#include "core/motion/clip_importer.h"
+#include "core/render/png.h"
+#include "tools/support/film_strip.h"
+#include "tools/support/program.h"
+
+namespace {
+
+namespace mm = motionprior::motion;
+namespace program = motionprior::program;
+constexpr char kProgram[] = "motionprior-render";
+
+bool IsBodyMotionNpz(const std::string& path) {
+  return path.size() > 4 && path.compare(path.size() - 4, 4, ".npz") == 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"Film strips (PNG) of motion files: BodyMotion .npz or capture files with --rig"};
+  std::vector<std::string> inputs;
+  std::string out_path, rig, model_path = "models/open_body.npz", joint_maps = mm::DefaultJointMapDir();
+  double fps = 0.0;
+  motionprior::tools::FilmStripOptions options;
+  bool no_side = false;
+  app.add_option("inputs", inputs,
+                 "motion files, one row each (.npz BodyMotion, .bvh[.gz], .amc[.gz], AMASS .npz "
+                 "with --rig amass)")
+      ->required();
+  app.add_option("-o,--out", out_path, "the PNG to write")->required();
+  app.add_option("--rig", rig, "joint map of the capture files among the inputs (e.g. cmu_mb)");
+  app.add_option("--fps", fps, "true frame rate of the capture files, overriding their headers");
+  app.add_option("--frames", options.frames, "bodies per row")->capture_default_str();
+  app.add_option("--tile-width", options.tile_width, "pixels per body picture")->capture_default_str();
+  app.add_option("--tile-height", options.tile_height, "pixels per body picture")->capture_default_str();
+  app.add_flag("--no-side", no_side, "front views only");
+  app.add_option("--model", model_path, "body model .npz")->capture_default_str();
+  app.add_option("--joint-maps", joint_maps, "folder of <rig>.json joint maps");
+  if (std::optional<int> exit = program::ParseCommandLine(app, argc, argv)) return *exit;
+  options.side_view = !no_side;
+  if (absl::Status s = options.Validate(); !s.ok()) return program::Fail(kProgram, s);
+
+  auto model = motionprior::body::BodyModel::Load(model_path);
+  if (!model.ok()) return program::Fail(kProgram, model.status());
+  auto target = mm::RetargetTarget::FromBodyModel(*model);
+  if (!target.ok()) return program::Fail(kProgram, target.status());
+  auto maps = mm::JointMapLibrary::Load(joint_maps);
+  if (!maps.ok()) return program::Fail(kProgram, maps.status());
+  mm::ClipImporter importer(&*maps, &*target);
+  std::vector<mm::BodyMotion> motions;
+  for (const std::string& path : inputs) {
+    absl::StatusOr<mm::BodyMotion> motion;
+    if (IsBodyMotionNpz(path) && rig != "amass") {
+      motion = mm::ReadBodyMotionNpz(path);
+    } else if (rig.empty()) {
+      return program::Fail(kProgram, absl::InvalidArgumentError(absl::StrCat(
+                                         path,
+                                         ": a capture file needs --rig (its joint map; see motionprior-import "
+                                         "--suggest-map for a rig without one)")));
+    } else {
+      motion = importer.Import(mm::ClipRequest{path, mm::MotionFormat::kAuto, rig, fps, ""});
+    }
+    if (!motion.ok()) return program::Fail(kProgram, motion.status());
+    motions.push_back(*std::move(motion));
+  }
+  std::vector<const mm::BodyMotion*> rows;
+  for (const mm::BodyMotion& m : motions) rows.push_back(&m);
+  auto strip = motionprior::tools::RenderFilmStrip(rows, *model, options);
+  if (!strip.ok()) return program::Fail(kProgram, strip.status());
+  if (absl::Status s = motionprior::render::WritePng(out_path, *strip); !s.ok()) return program::Fail(kProgram, s);
+  std::printf("wrote %s (%d x %d: %zu motions, %d frames each)\n", out_path.c_str(), strip->width, strip->height,
+              motions.size(), options.frames);
+  return 0;
+}
