@@ -5,7 +5,9 @@
 // the same fractions of its duration.
 //
 //   motionprior-render walk.npz -o walk.png
-//   motionprior-render take.bvh.gz --rig cmu_mb completed.npz -o take_vs_completed.png --frames 8
+//   motionprior-render take.bvh.gz --rig cmu_mb completed.npz -o take_vs_completed.png --frames 8 --from 2 --to 6
+#include <ATen/ATen.h>
+
 #include <CLI/CLI.hpp>
 #include <cstdio>
 
@@ -22,6 +24,22 @@ namespace mm = motionprior::motion;
 namespace program = motionprior::program;
 constexpr char kProgram[] = "motionprior-render";
 
+// The frames of `motion` with timestamps in [from, to] (seconds, as in the file).
+absl::StatusOr<mm::BodyMotion> Crop(const mm::BodyMotion& motion, double from, double to, const std::string& path) {
+  const at::Tensor t = motion.timestamps.to(at::kDouble);
+  const at::Tensor keep = ((t >= from - 1e-9) & (t <= to + 1e-9)).nonzero().view(-1);
+  if (keep.numel() < 2) {
+    return absl::InvalidArgumentError(absl::StrCat(path, ": fewer than 2 frames between --from ", from, " and --to ",
+                                                   to, " s (it spans ", t[0].item<double>(), "-",
+                                                   t[-1].item<double>(), " s)"));
+  }
+  mm::BodyMotion out = motion;
+  out.rotations = motion.rotations.index_select(0, keep);
+  out.translation = motion.translation.index_select(0, keep);
+  out.timestamps = motion.timestamps.index_select(0, keep);
+  return out;
+}
+
 bool IsBodyMotionNpz(const std::string& path) {
   return path.size() > 4 && path.compare(path.size() - 4, 4, ".npz") == 0;
 }
@@ -32,7 +50,7 @@ int main(int argc, char** argv) {
   CLI::App app{"Film strips (PNG) of motion files: BodyMotion .npz or capture files with --rig"};
   std::vector<std::string> inputs;
   std::string out_path, rig, model_path = "models/open_body.npz", joint_maps = mm::DefaultJointMapDir();
-  double fps = 0.0;
+  double fps = 0.0, from = -1e30, to = 1e30;
   motionprior::tools::FilmStripOptions options;
   bool no_side = false;
   app.add_option("inputs", inputs,
@@ -46,6 +64,8 @@ int main(int argc, char** argv) {
   app.add_option("--tile-width", options.tile_width, "pixels per body picture")->capture_default_str();
   app.add_option("--tile-height", options.tile_height, "pixels per body picture")->capture_default_str();
   app.add_flag("--no-side", no_side, "front views only");
+  app.add_option("--from", from, "draw only from this time on (seconds, as in the files)");
+  app.add_option("--to", to, "draw only up to this time (seconds, as in the files)");
   app.add_option("--model", model_path, "body model .npz")->capture_default_str();
   app.add_option("--joint-maps", joint_maps, "folder of <rig>.json joint maps");
   if (std::optional<int> exit = program::ParseCommandLine(app, argc, argv)) return *exit;
@@ -73,7 +93,9 @@ int main(int argc, char** argv) {
       motion = importer.Import(mm::ClipRequest{path, mm::MotionFormat::kAuto, rig, fps, ""});
     }
     if (!motion.ok()) return program::Fail(kProgram, motion.status());
-    motions.push_back(*std::move(motion));
+    auto cropped = Crop(*motion, from, to, path);
+    if (!cropped.ok()) return program::Fail(kProgram, cropped.status());
+    motions.push_back(*std::move(cropped));
   }
   std::vector<const mm::BodyMotion*> rows;
   for (const mm::BodyMotion& m : motions) rows.push_back(&m);

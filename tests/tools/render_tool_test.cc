@@ -63,6 +63,14 @@ TEST(RenderToolTest, DrawsARowPerMotionAndView) {
                                     dir.File("log"), &out),
             2);
   EXPECT_NE(out.find("frames"), std::string::npos) << out;
+  EXPECT_EQ(testing::RunShellLogged(tool + " " + dir.File("m.npz") + " -o " + dir.File("x.png") + " --from 0.2 --to 0.6",
+                                    dir.File("log"), &out),
+            0)
+      << out;
+  EXPECT_EQ(testing::RunShellLogged(tool + " " + dir.File("m.npz") + " -o " + dir.File("x.png") + " --from 5",
+                                    dir.File("log"), &out),
+            2);
+  EXPECT_NE(out.find("fewer than 2 frames between --from 5"), std::string::npos) << out;
 }
 
 }  // namespace
