@@ -45,11 +45,12 @@ target_link_libraries(motionprior_film_strip PUBLIC motionprior_motion motionpri
 add_executable(motionprior-import import_motion.cc)
 motionprior_target_defaults(motionprior-import)
 target_link_libraries(motionprior-import PRIVATE motionprior_program motionprior_motion motionprior_io
-                      motionprior_film_strip CLI11::CLI11)
+                      motionprior_corpus_inputs motionprior_film_strip CLI11::CLI11)
 
 add_executable(motionprior-render render_motion.cc)
 motionprior_target_defaults(motionprior-render)
-target_link_libraries(motionprior-render PRIVATE motionprior_program motionprior_motion motionprior_film_strip CLI11::CLI11)
+target_link_libraries(motionprior-render PRIVATE motionprior_program motionprior_motion motionprior_corpus_inputs
+                      motionprior_film_strip CLI11::CLI11)
 
 add_executable(motionprior-build-corpus build_corpus.cc)
 motionprior_target_defaults(motionprior-build-corpus)
@@ -75,7 +76,8 @@ if(NOT MOTIONPRIOR_TRAINING_ONLY)
 # Capture file / corpus clip -> latents through a running server (issue 6; links core for the importers).
 add_executable(motionprior-encode-file encode_file.cc)
 motionprior_target_defaults(motionprior-encode-file)
-target_link_libraries(motionprior-encode-file PRIVATE motionprior_program motionprior_motion motionprior_client_motion motionprior_cli_files
+target_link_libraries(motionprior-encode-file PRIVATE motionprior_program motionprior_motion motionprior_corpus_inputs motionprior_client_motion
+                      motionprior_cli_files
                       CLI11::CLI11)
 endif()
 

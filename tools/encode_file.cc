@@ -19,7 +19,9 @@
 #include "core/motion/body_motion_io.h"
 #include "core/motion/clip_importer.h"
 #include "core/motion/corpus.h"
+#include "core/util/status_macros.h"
 #include "tools/support/client_motion.h"
+#include "tools/support/corpus_inputs.h"
 #include "tools/support/program.h"
 
 namespace {
@@ -40,14 +42,9 @@ absl::StatusOr<mm::BodyMotion> FromCorpus(const std::string& corpus_path, const 
 
 absl::StatusOr<mm::BodyMotion> FromFile(const mm::ClipRequest& request, const std::string& model_path,
                                         const std::string& joint_maps) {
-  absl::StatusOr<motionprior::body::BodyModel> model = motionprior::body::BodyModel::Load(model_path);
-  if (!model.ok()) return model.status();
-  absl::StatusOr<mm::RetargetTarget> target = mm::RetargetTarget::FromBodyModel(*model);
-  if (!target.ok()) return target.status();
-  absl::StatusOr<mm::JointMapLibrary> maps = mm::JointMapLibrary::Load(joint_maps);
-  if (!maps.ok()) return maps.status();
-  mm::ClipImporter importer(&*maps, &*target);
-  return importer.Import(request);
+  MP_ASSIGN_OR_RETURN(std::unique_ptr<motionprior::tools::ImportInputs> inputs,
+                      motionprior::tools::LoadImportInputs(model_path, joint_maps));
+  return inputs->Importer().Import(request);
 }
 
 }  // namespace

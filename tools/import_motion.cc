@@ -18,6 +18,7 @@
 #include "core/motion/mesh_export.h"
 #include "core/motion/resample.h"
 #include "core/render/png.h"
+#include "tools/support/corpus_inputs.h"
 #include "tools/support/film_strip.h"
 #include "tools/support/program.h"
 
@@ -101,13 +102,10 @@ int main(int argc, char** argv) {
   request.format = *parsed_format;
   if (suggest_map) return SuggestMap(request, map_out);
 
-  auto model = motionprior::body::BodyModel::Load(model_path);
-  if (!model.ok()) return program::Fail(kProgram, model.status());
-  auto target = mm::RetargetTarget::FromBodyModel(*model);
-  if (!target.ok()) return program::Fail(kProgram, target.status());
-  auto maps = mm::JointMapLibrary::Load(joint_maps);
-  if (!maps.ok()) return program::Fail(kProgram, maps.status());
-  mm::ClipImporter importer(&*maps, &*target, retarget);
+  auto inputs = motionprior::tools::LoadImportInputs(model_path, joint_maps);
+  if (!inputs.ok()) return program::Fail(kProgram, inputs.status());
+  const motionprior::body::BodyModel* model = &(*inputs)->body;
+  mm::ClipImporter importer = (*inputs)->Importer(retarget);
   mm::RetargetSummary summary;
   auto motion = importer.Import(request, &summary);
   if (!motion.ok()) return program::Fail(kProgram, motion.status());

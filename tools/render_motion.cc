@@ -15,6 +15,7 @@
 #include "core/motion/body_motion_io.h"
 #include "core/motion/clip_importer.h"
 #include "core/render/png.h"
+#include "tools/support/corpus_inputs.h"
 #include "tools/support/film_strip.h"
 #include "tools/support/program.h"
 
@@ -72,13 +73,10 @@ int main(int argc, char** argv) {
   options.side_view = !no_side;
   if (absl::Status s = options.Validate(); !s.ok()) return program::Fail(kProgram, s);
 
-  auto model = motionprior::body::BodyModel::Load(model_path);
-  if (!model.ok()) return program::Fail(kProgram, model.status());
-  auto target = mm::RetargetTarget::FromBodyModel(*model);
-  if (!target.ok()) return program::Fail(kProgram, target.status());
-  auto maps = mm::JointMapLibrary::Load(joint_maps);
-  if (!maps.ok()) return program::Fail(kProgram, maps.status());
-  mm::ClipImporter importer(&*maps, &*target);
+  auto loaded = motionprior::tools::LoadImportInputs(model_path, joint_maps);
+  if (!loaded.ok()) return program::Fail(kProgram, loaded.status());
+  const motionprior::body::BodyModel* model = &(*loaded)->body;
+  mm::ClipImporter importer = (*loaded)->Importer();
   std::vector<mm::BodyMotion> motions;
   for (const std::string& path : inputs) {
     absl::StatusOr<mm::BodyMotion> motion;

@@ -251,10 +251,10 @@ class Suggester {
     }
     if (chest_branches.size() >= 3) PlaceNeckAndHead(chest, chest_branches[2]);
     for (int64_t k = 0; k < body::kSmplNumJoints; ++k) {
-      if (!out_.joints[k] && !Explained(k))
-        out_.unplaced.push_back(absl::StrCat(body::SmplJointNames()[k], ": not found"));
-    }
-    InferUnit(leg);
+      if (out_.joints[k]) continue;
+      out_.unplaced.push_back(why_unplaced_[k].empty() ? absl::StrCat(body::SmplJointNames()[k], ": not found")
+                                                       : why_unplaced_[k]);
+    }    InferUnit(leg);
     return out_;
   }
 
@@ -380,8 +380,8 @@ class Suggester {
     Place(body::kSpine3, spine.back());
     if (spine.size() >= 2) Place(body::kSpine1, spine.front());
     if (spine.size() >= 3) Place(body::kSpine2, spine[(spine.size() - 1) / 2]);
-    if (spine.size() < 3) explained_[body::kSpine2] = "spine2: no joint between spine1 and the chest";
-    if (spine.size() < 2) explained_[body::kSpine1] = "spine1: no joint between the pelvis and the chest";
+    if (spine.size() < 3) why_unplaced_[body::kSpine2] = "spine2: no joint between spine1 and the chest";
+    if (spine.size() < 2) why_unplaced_[body::kSpine1] = "spine1: no joint between the pelvis and the chest";
   }
 
   void PlaceLeg(const Limb& leg, int side) {
@@ -417,12 +417,6 @@ class Suggester {
     if (std::optional<size_t> head = NextDistinct(t_, path, *neck)) Place(body::kHead, path[*head]);
   }
 
-  bool Explained(int64_t k) {
-    if (explained_[k].empty()) return false;
-    out_.unplaced.push_back(explained_[k]);
-    return true;
-  }
-
   void InferUnit(const std::array<Limb, 2>& leg) {
     if (m_.metres_per_unit > 0) return;
     double total = 0.0;
@@ -445,7 +439,7 @@ class Suggester {
   const SkeletonMotion& m_;
   Tree t_;
   JointMapSuggestion out_;
-  std::array<std::string, body::kSmplNumJoints> explained_;
+  std::array<std::string, body::kSmplNumJoints> why_unplaced_;  // when more can be said than "not found"
 };
 
 }  // namespace

@@ -30,4 +30,12 @@ absl::StatusOr<EvaluationInputs> LoadEvaluationInputs(const std::string& body_pa
   return EvaluationInputs{std::move(loaded.body), std::move(loaded.corpus), split};
 }
 
+absl::StatusOr<std::unique_ptr<ImportInputs>> LoadImportInputs(const std::string& body_path,
+                                                               const std::string& joint_map_dir) {
+  MP_ASSIGN_OR_RETURN(body::BodyModel body, body::BodyModel::Load(body_path));
+  MP_ASSIGN_OR_RETURN(motion::RetargetTarget target, motion::RetargetTarget::FromBodyModel(body));
+  MP_ASSIGN_OR_RETURN(motion::JointMapLibrary maps, motion::JointMapLibrary::Load(joint_map_dir));
+  return std::make_unique<ImportInputs>(ImportInputs{std::move(body), std::move(target), std::move(maps)});
+}
+
 }  // namespace motionprior::tools

@@ -8,11 +8,13 @@
 #ifndef MOTIONPRIOR_TOOLS_SUPPORT_CORPUS_INPUTS_H_
 #define MOTIONPRIOR_TOOLS_SUPPORT_CORPUS_INPUTS_H_
 
+#include <memory>
 #include <string>
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
 #include "core/body/body_model.h"
+#include "core/motion/clip_importer.h"
 #include "core/motion/corpus.h"
 
 namespace motionprior::tools {
@@ -40,6 +42,20 @@ struct EvaluationInputs {
 };
 absl::StatusOr<EvaluationInputs> LoadEvaluationInputs(const std::string& body_path, const std::string& corpus_path,
                                                       const std::string& split_name);
+
+// What the import tools need to turn capture files into BodyMotions: the
+// body model, the retargeting target made from it and the joint maps.
+// Importer() points into it, so it is loaded behind a pointer that stays put.
+struct ImportInputs {
+  body::BodyModel body;
+  motion::RetargetTarget target;
+  motion::JointMapLibrary maps;
+  motion::ClipImporter Importer(const motion::RetargetOptions& retarget = {}) const {
+    return motion::ClipImporter(&maps, &target, retarget);
+  }
+};
+absl::StatusOr<std::unique_ptr<ImportInputs>> LoadImportInputs(const std::string& body_path,
+                                                               const std::string& joint_map_dir);
 
 }  // namespace motionprior::tools
 

@@ -29,19 +29,35 @@ SkeletonMotion ExportedSkeleton(const body::BodyModel& model, const BodyMotion& 
   return *std::move(skeleton);
 }
 
+// The box body, its retargeting target, and a random motion of it (zero
+// betas) exported as BVH in the body's own skeleton.
+struct BoxTake {
+  body::BodyModel model = BoxModel();
+  RetargetTarget target;
+  BodyMotion motion;
+  SkeletonMotion skeleton;
+};
+
+BoxTake MakeBoxTake(int64_t frames, uint64_t seed, double max_angle) {
+  BoxTake take;
+  auto target = RetargetTarget::FromBodyModel(take.model);
+  EXPECT_TRUE(target.ok()) << target.status();
+  if (target.ok()) take.target = *std::move(target);
+  take.motion = RandomMotion(frames, 30.0, 4, seed, max_angle);
+  take.motion.betas.zero_();
+  take.skeleton = ExportedSkeleton(take.model, take.motion);
+  return take;
+}
+
 TEST(RetargetTest, SameSkeletonGivesTheMotionBack) {
-  const body::BodyModel model = BoxModel();
-  auto target = RetargetTarget::FromBodyModel(model);
-  ASSERT_TRUE(target.ok()) << target.status();
-  BodyMotion motion = RandomMotion(30, 30.0, 4, 3, 0.8);
-  motion.betas.zero_();
-  const SkeletonMotion skeleton = ExportedSkeleton(model, motion);
+  const BoxTake take = MakeBoxTake(30, 3, 0.8);
+  const BodyMotion& motion = take.motion;
   auto map = ParseJointMap(IdentityMapJson(), "identity.json");
   ASSERT_TRUE(map.ok()) << map.status();
   RetargetOptions options;
   options.fit_betas = false;
   RetargetSummary summary;
-  auto back = Retarget(skeleton, *map, *target, options, &summary);
+  auto back = Retarget(take.skeleton, *map, take.target, options, &summary);
   ASSERT_TRUE(back.ok()) << back.status();
   EXPECT_LT(summary.MaxDegrees(), 0.01);
   EXPECT_NEAR(summary.translation_scale, 1.0, 1e-6);
@@ -158,12 +174,10 @@ TEST(RetargetTest, InfersTheUnitFromTheLegsWhenNeitherTheMapNorTheFileSaysIt) {
   EXPECT_FALSE(InferMetresPerUnit(0.0, "a.bvh").ok());
 
   // The exported BVH is in metres and says nothing of it; a map without the unit.
-  const body::BodyModel model = BoxModel();
-  auto target = RetargetTarget::FromBodyModel(model);
-  ASSERT_TRUE(target.ok()) << target.status();
-  BodyMotion motion = RandomMotion(10, 30.0, 4, 8, 0.5);
-  motion.betas.zero_();
-  const SkeletonMotion skeleton = ExportedSkeleton(model, motion);
+  const BoxTake take = MakeBoxTake(10, 8, 0.5);
+  const RetargetTarget& target = take.target;
+  const BodyMotion& motion = take.motion;
+  const SkeletonMotion& skeleton = take.skeleton;
   std::string json = IdentityMapJson();
   json.replace(json.find("\"units_to_metres\": 1.0, "), std::string("\"units_to_metres\": 1.0, ").size(), "");
   auto map = ParseJointMap(json, "no_unit.json");
@@ -171,7 +185,7 @@ TEST(RetargetTest, InfersTheUnitFromTheLegsWhenNeitherTheMapNorTheFileSaysIt) {
   RetargetOptions options;
   options.fit_betas = false;
   RetargetSummary summary;
-  auto back = Retarget(skeleton, *map, *target, options, &summary);
+  auto back = Retarget(skeleton, *map, target, options, &summary);
   ASSERT_TRUE(back.ok()) << back.status();
   EXPECT_EQ(summary.metres_per_unit, 1.0);
   EXPECT_NE(summary.unit_source.find("inferred from the legs"), std::string::npos) << summary.BriefReport();
@@ -180,18 +194,15 @@ TEST(RetargetTest, InfersTheUnitFromTheLegsWhenNeitherTheMapNorTheFileSaysIt) {
 }
 
 TEST(RetargetTest, WarnsWhenTheMapsUnitGivesImplausibleLegs) {
-  const body::BodyModel model = BoxModel();
-  auto target = RetargetTarget::FromBodyModel(model);
-  ASSERT_TRUE(target.ok()) << target.status();
-  BodyMotion motion = RandomMotion(10, 30.0, 4, 9, 0.5);
-  motion.betas.zero_();
-  const SkeletonMotion skeleton = ExportedSkeleton(model, motion);
+  const BoxTake take = MakeBoxTake(10, 9, 0.5);
+  const RetargetTarget& target = take.target;
+  const SkeletonMotion& skeleton = take.skeleton;
   std::string json = IdentityMapJson();
   json.replace(json.find("1.0"), 3, "0.01");  // centimetres declared for a file in metres
   auto map = ParseJointMap(json, "wrong_unit.json");
   ASSERT_TRUE(map.ok()) << map.status();
   RetargetSummary summary;
-  ASSERT_TRUE(Retarget(skeleton, *map, *target, RetargetOptions{}, &summary).ok());
+  ASSERT_TRUE(Retarget(skeleton, *map, target, RetargetOptions{}, &summary).ok());
   EXPECT_EQ(summary.unit_source, "joint map");
   ASSERT_EQ(summary.warnings.size(), 1u) << summary.BriefReport();
   EXPECT_NE(summary.warnings[0].find("the legs measure 0.007 m"), std::string::npos) << summary.warnings[0];
@@ -201,12 +212,9 @@ TEST(RetargetTest, WarnsWhenTheMapsUnitGivesImplausibleLegs) {
 // A map with left and right swapped gives no bone error (each bone still
 // points where the source's does) but turns the body around: it is warned of.
 TEST(RetargetTest, WarnsOfAMapWithLeftAndRightSwapped) {
-  const body::BodyModel model = BoxModel();
-  auto target = RetargetTarget::FromBodyModel(model);
-  ASSERT_TRUE(target.ok()) << target.status();
-  BodyMotion motion = RandomMotion(10, 30.0, 4, 10, 0.3);
-  motion.betas.zero_();
-  const SkeletonMotion skeleton = ExportedSkeleton(model, motion);
+  const BoxTake take = MakeBoxTake(10, 10, 0.3);
+  const RetargetTarget& target = take.target;
+  const SkeletonMotion& skeleton = take.skeleton;
   std::string joints;
   for (const auto name : body::SmplJointNames()) {
     std::string source(name);
@@ -217,14 +225,14 @@ TEST(RetargetTest, WarnsOfAMapWithLeftAndRightSwapped) {
   auto swapped = ParseJointMap("{\"rig\": \"swapped\", \"units_to_metres\": 1.0, \"joints\": {" + joints + "}}", "s.json");
   ASSERT_TRUE(swapped.ok()) << swapped.status();
   RetargetSummary summary;
-  ASSERT_TRUE(Retarget(skeleton, *swapped, *target, RetargetOptions{}, &summary).ok());
+  ASSERT_TRUE(Retarget(skeleton, *swapped, target, RetargetOptions{}, &summary).ok());
   ASSERT_EQ(summary.warnings.size(), 2u) << summary.BriefReport();
   EXPECT_NE(summary.warnings[0].find("left and right legs look swapped"), std::string::npos) << summary.warnings[0];
   EXPECT_NE(summary.warnings[1].find("left and right arms look swapped"), std::string::npos) << summary.warnings[1];
 
   auto right = ParseJointMap(IdentityMapJson(), "identity.json");
   ASSERT_TRUE(right.ok());
-  ASSERT_TRUE(Retarget(skeleton, *right, *target, RetargetOptions{}, &summary).ok());
+  ASSERT_TRUE(Retarget(skeleton, *right, target, RetargetOptions{}, &summary).ok());
   EXPECT_TRUE(summary.warnings.empty()) << summary.BriefReport();
 }
 
