@@ -112,6 +112,11 @@ int main(int argc, char** argv) {
   std::printf("%s\n", summary.BriefReport().c_str());
   if (per_bone) {
     for (const mm::BoneError& b : summary.bones) {
+      if (b.count == 0) {
+        std::printf("  %-30s %s not checked: zero length in the source\n", b.name.c_str(),
+                    b.structural ? "(structural)" : "            ");
+        continue;
+      }
       std::printf("  %-30s %s mean %7.3f max %7.3f deg\n", b.name.c_str(),
                   b.structural ? "(structural)" : "            ", b.mean(), b.max_degrees);
     }

@@ -101,12 +101,23 @@ double RetargetSummary::MaxDegrees() const {
   return max;
 }
 
+std::vector<std::string> RetargetSummary::UncheckedBones() const {
+  std::vector<std::string> names;
+  for (const BoneError& b : bones) {
+    if (b.count == 0) names.push_back(b.name);
+  }
+  return names;
+}
+
 std::string RetargetSummary::BriefReport() const {
   std::string report = absl::StrFormat(
       "%s [%s]: %d frames at %.3f fps, %.5f m/unit%s, legs %.3f m -> %.3f m (displacement x%.3f), bone length rms "
       "%.1f mm; bone direction error mean %.3f deg, max %.3f deg",
       source, rig, frames, fps, metres_per_unit, unit_source.empty() ? "" : " (" + unit_source + ")", source_leg_length,
       target_leg_length, translation_scale, bone_length_rms * 1000, MeanDegrees(), MaxDegrees());
+  if (const std::vector<std::string> unchecked = UncheckedBones(); !unchecked.empty()) {
+    absl::StrAppend(&report, "; not checked (zero length in the source): ", absl::StrJoin(unchecked, ", "));
+  }
   for (const std::string& warning : warnings) absl::StrAppend(&report, "; warning: ", warning);
   return report;
 }

@@ -114,6 +114,10 @@ struct RetargetSummary {
   // Over the non-structural bones: mean of all angles, and the largest.
   double MeanDegrees() const;
   double MaxDegrees() const;
+  // Mapped bones of zero length in the source in every frame (two SMPL joints
+  // on one source joint): their directions could not be checked, and the
+  // mean and maximum above leave them out.
+  std::vector<std::string> UncheckedBones() const;
   std::string BriefReport() const;
 };
 

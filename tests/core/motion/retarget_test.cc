@@ -236,6 +236,23 @@ TEST(RetargetTest, WarnsOfAMapWithLeftAndRightSwapped) {
   EXPECT_TRUE(summary.warnings.empty()) << summary.BriefReport();
 }
 
+// Two SMPL joints on one source joint make a bone of zero length: it is
+// reported as not checked rather than as 0 degrees of error.
+TEST(RetargetTest, BonesOfZeroLengthInTheSourceAreReportedAsNotChecked) {
+  const BoxTake take = MakeBoxTake(6, 11, 0.3);
+  std::string json = IdentityMapJson();
+  const std::string foot = "\"left_foot\": \"left_foot\"";
+  json.replace(json.find(foot), foot.size(), "\"left_foot\": \"left_ankle\"");
+  auto map = ParseJointMap(json, "zero.json");
+  ASSERT_TRUE(map.ok()) << map.status();
+  RetargetSummary summary;
+  ASSERT_TRUE(Retarget(take.skeleton, *map, take.target, RetargetOptions{}, &summary).ok());
+  EXPECT_EQ(summary.UncheckedBones(), std::vector<std::string>{"left_ankle->left_foot"});
+  EXPECT_NE(summary.BriefReport().find("not checked (zero length in the source): left_ankle->left_foot"),
+            std::string::npos)
+      << summary.BriefReport();
+}
+
 TEST(JointMapTest, ParseErrorsNameTheFileAndKey) {
   EXPECT_NE(std::string(ParseJointMap("{", "a.json").status().message()).find("a.json: not valid JSON"),
             std::string::npos);
