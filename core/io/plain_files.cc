@@ -26,8 +26,10 @@ absl::StatusOr<std::string> ReadTextFile(const std::string& path) {
 
 absl::Status WriteTextFile(const std::string& path, const std::string& text) {
   std::ofstream out(path, std::ios::binary);
-  out << text;
   if (!out) return absl::PermissionDeniedError(absl::StrCat(path, ": cannot write"));
+  out << text;
+  out.close();
+  if (!out) return absl::DataLossError(absl::StrCat(path, ": write failed"));
   return absl::OkStatus();
 }
 

@@ -17,6 +17,8 @@ std::string Extension(const std::string& path);
 
 // The file's bytes (NOT_FOUND when missing or unreadable).
 absl::StatusOr<std::string> ReadTextFile(const std::string& path);
+// Writes `text` (any bytes) to `path`: PERMISSION_DENIED when it cannot be
+// opened, DATA_LOSS when the write or the close fails.
 absl::Status WriteTextFile(const std::string& path, const std::string& text);
 
 }  // namespace motionprior::io

@@ -4,11 +4,11 @@
 
 #include <Eigen/Geometry>
 #include <cmath>
-#include <fstream>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "core/body/smpl_skeleton.h"
+#include "core/io/plain_files.h"
 #include "core/util/status_macros.h"
 #include "core/util/torch_boundary.h"
 
@@ -106,13 +106,8 @@ absl::StatusOr<std::string> BodyMotionToBvh(const BodyMotion& motion, const body
 
 absl::Status WriteBodyMotionBvh(const std::string& path, const BodyMotion& motion, const body::BodyModel& model,
                                 const BvhExportOptions& options) {
-  MP_ASSIGN_OR_RETURN(std::string text, BodyMotionToBvh(motion, model, options));
-  std::ofstream out(path, std::ios::binary);
-  if (!out) return absl::PermissionDeniedError(absl::StrCat(path, ": cannot write"));
-  out << text;
-  out.close();
-  if (!out) return absl::DataLossError(absl::StrCat(path, ": write failed"));
-  return absl::OkStatus();
+  MP_ASSIGN_OR_RETURN(const std::string text, BodyMotionToBvh(motion, model, options));
+  return io::WriteTextFile(path, text);
 }
 
 absl::StatusOr<BodyMotion> SmplBvhToBodyMotion(const SkeletonMotion& skeleton, const at::Tensor& betas,

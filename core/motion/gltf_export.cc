@@ -4,7 +4,6 @@
 
 #include <cstdint>
 #include <cstring>
-#include <fstream>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <vector>
@@ -12,6 +11,7 @@
 #include "absl/strings/str_cat.h"
 #include "core/body/smpl_skeleton.h"
 #include "core/geometry/rotations.h"
+#include "core/io/plain_files.h"
 #include "core/util/status_macros.h"
 #include "core/util/torch_boundary.h"
 
@@ -175,12 +175,7 @@ absl::StatusOr<std::string> BodyMotionToGlb(const BodyMotion& motion, const body
 
 absl::Status WriteBodyMotionGlb(const std::string& path, const BodyMotion& motion, const body::BodyModel& model) {
   MP_ASSIGN_OR_RETURN(const std::string bytes, BodyMotionToGlb(motion, model));
-  std::ofstream out(path, std::ios::binary);
-  if (!out) return absl::PermissionDeniedError(absl::StrCat(path, ": cannot write"));
-  out << bytes;
-  out.close();
-  if (!out) return absl::DataLossError(absl::StrCat(path, ": write failed"));
-  return absl::OkStatus();
+  return io::WriteTextFile(path, bytes);
 }
 
 }  // namespace motionprior::motion
