@@ -13,13 +13,13 @@
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_join.h"
 #include "absl/strings/str_split.h"
 #include "core/body/body_model.h"
+#include "core/io/plain_files.h"
 #include "core/motion/corpus.h"
 #include "core/motion/corpus_builder.h"
 #include "core/motion/resample.h"
@@ -90,6 +90,9 @@ int main(int argc, char** argv) {
   app.add_option("--num-betas", options.retarget.num_betas, "shape coefficients per clip");
   app.add_flag("--no-fit-betas", no_fit_betas, "keep beta = 0 instead of fitting bone lengths");
   app.add_option("--quality-csv", quality_csv, "write every clip's retargeting error (degrees) to this CSV");
+  app.add_flag("--assess-quality", options.assess_quality,
+               "judge every retargeted clip (feet against the source's contacts, joint limits, rotation jumps) into "
+               "the report and --quality-csv; skins every source frame (minutes)");
   app.add_option("--inspect", inspect, "load this corpus file, print its splits and the load time, and exit");
   std::string compact;
   app.add_option("--compact", compact,
@@ -154,9 +157,9 @@ int main(int argc, char** argv) {
               corpus->body_model.c_str());
   std::printf("%s", summary.BriefReport().c_str());
   if (!quality_csv.empty()) {
-    std::ofstream out(quality_csv);
-    out << summary.QualityCsv();
-    if (!out) return program::Fail(kProgram, absl::PermissionDeniedError(absl::StrCat("cannot write ", quality_csv)));
+    if (absl::Status s = motionprior::io::WriteTextFile(quality_csv, summary.QualityCsv()); !s.ok()) {
+      return program::Fail(kProgram, s);
+    }
     std::printf("wrote %s\n", quality_csv.c_str());
   }
   return 0;

@@ -17,6 +17,7 @@
 #include "core/motion/joint_map_suggestion.h"
 #include "core/motion/mesh_export.h"
 #include "core/motion/resample.h"
+#include "core/motion/retarget_quality.h"
 #include "core/render/png.h"
 #include "tools/support/corpus_inputs.h"
 #include "tools/support/film_strip.h"
@@ -31,7 +32,47 @@ constexpr char kProgram[] = "motionprior-import";
 
 // --suggest-map: the proposed joint map as JSON (stdout or `out_path`), and
 // what it is sure of on stderr.
-int SuggestMap(const mm::ClipRequest& request, const std::string& out_path) {
+// The skeleton's rest (zero) pose and first frame in the suggestion's axes,
+// scaled to a 1.7 m person whatever the file's unit, the suggested joints
+// marked as in the import's strip.
+motionprior::tools::SkeletonTrack SuggestionTrack(const mm::SkeletonMotion& skeleton,
+                                                  const mm::JointMapSuggestion& suggestion) {
+  std::vector<std::array<uint8_t, 3>> colours(skeleton.num_joints(), {185, 185, 185});
+  for (size_t k = 0; k < suggestion.joints.size(); ++k) {
+    if (!suggestion.joints[k]) continue;
+    if (auto j = skeleton.FindJoint(suggestion.joints[k]->source)) {
+      colours[*j] = motionprior::tools::MappedJointColour(static_cast<int64_t>(k));
+    }
+  }
+  motionprior::tools::SkeletonTrack track;
+  mm::SkeletonPose pose;
+  for (int which = 0; which < 2; ++which) {
+    if (which == 0) {
+      mm::ComputePoseWith(skeleton, std::vector<Eigen::Matrix3d>(skeleton.num_joints(), Eigen::Matrix3d::Identity()),
+                          Eigen::Vector3d::Zero(), &pose);
+    } else {
+      mm::ComputePose(skeleton, 0, &pose);
+    }
+    double lo = 1e30, hi = -1e30;
+    for (const Eigen::Vector3d& p : pose.positions) {
+      const double up = (suggestion.source_to_target * p).y();
+      lo = std::min(lo, up), hi = std::max(hi, up);
+    }
+    const double scale = hi > lo ? 1.7 / (hi - lo) : 1.0;
+    motionprior::render::StickFigure figure;
+    figure.parents = skeleton.parents;
+    figure.joint_colours = colours;
+    for (const Eigen::Vector3d& p : pose.positions) {
+      const Eigen::Vector3d q = suggestion.source_to_target * p * scale;
+      figure.joints.push_back({q.x(), q.y(), q.z()});
+    }
+    track.timestamps.push_back(which);
+    track.frames.push_back(std::move(figure));
+  }
+  return track;
+}
+
+int SuggestMap(const mm::ClipRequest& request, const std::string& out_path, const std::string& png_path) {
   mm::ClipImporter reader(nullptr, nullptr);
   auto skeleton = reader.ReadSkeleton(request);
   if (!skeleton.ok()) return program::Fail(kProgram, skeleton.status());
@@ -59,6 +100,16 @@ int SuggestMap(const mm::ClipRequest& request, const std::string& out_path) {
   }
   for (const std::string& line : suggestion->unplaced) std::fprintf(stderr, "  unplaced: %s\n", line.c_str());
   if (!out_path.empty()) std::fprintf(stderr, "wrote %s\n", out_path.c_str());
+  if (!png_path.empty()) {
+    const motionprior::tools::SkeletonTrack track = SuggestionTrack(*skeleton, *suggestion);
+    motionprior::tools::FilmStripOptions options;
+    options.frames = 2;
+    auto strip = motionprior::tools::RenderFilmStrip({{nullptr, &track}}, /*model=*/nullptr, options);
+    if (!strip.ok()) return program::Fail(kProgram, strip.status());
+    if (absl::Status s = motionprior::render::WritePng(png_path, *strip); !s.ok()) return program::Fail(kProgram, s);
+    std::fprintf(stderr, "wrote %s (the rest pose, then frame 0: left blue, right red, middle green, unmapped grey)\n",
+                 png_path.c_str());
+  }
   return 0;
 }
 
@@ -89,7 +140,10 @@ int main(int argc, char** argv) {
   app.add_option("--glb", glb_out, "write the motion as a skinned, animated body mesh (binary glTF 2.0)");
   app.add_option("--obj-dir", obj_dir, "write a mesh (OBJ) per frame into this folder");
   app.add_option("--every-nth", every_nth, "with --obj-dir: every n-th frame");
-  app.add_option("--png", png_out, "render a strip of 6 frames (front and side) to this PNG");
+  app.add_option("--png", png_out,
+                 "render a strip of 6 frames (front and side) to this PNG: the file's skeleton (mapped joints marked: "
+                 "left blue, right red, middle green, unmapped grey) above the body; with --suggest-map, the rest "
+                 "pose and the first frame with the suggested joints marked");
   app.add_flag("--no-fit-betas", no_fit_betas, "keep beta = 0");
   app.add_flag("--per-bone", per_bone, "print the error of every bone");
   app.add_flag("--suggest-map", suggest_map,
@@ -100,16 +154,22 @@ int main(int argc, char** argv) {
   auto parsed_format = mm::ParseMotionFormat(format);
   if (!parsed_format.ok()) return program::Fail(kProgram, parsed_format.status());
   request.format = *parsed_format;
-  if (suggest_map) return SuggestMap(request, map_out);
+  if (suggest_map) return SuggestMap(request, map_out, png_out);
 
   auto inputs = motionprior::tools::LoadImportInputs(model_path, joint_maps);
   if (!inputs.ok()) return program::Fail(kProgram, inputs.status());
   const motionprior::body::BodyModel* model = &(*inputs)->body;
   mm::ClipImporter importer = (*inputs)->Importer(retarget);
   mm::RetargetSummary summary;
-  auto motion = importer.Import(request, &summary);
+  mm::RetargetTrace trace;
+  auto motion = importer.Import(request, &summary, &trace);
   if (!motion.ok()) return program::Fail(kProgram, motion.status());
   std::printf("%s\n", summary.BriefReport().c_str());
+  if (!trace.positions.empty()) {  // retargeted (not AMASS)
+    auto quality = mm::AssessRetargetQuality(trace, *motion, *model);
+    if (!quality.ok()) return program::Fail(kProgram, quality.status());
+    std::printf("%s\n", quality->Report().c_str());
+  }
   if (per_bone) {
     for (const mm::BoneError& b : summary.bones) {
       if (b.count == 0) {
@@ -150,7 +210,12 @@ int main(int argc, char** argv) {
     std::printf("wrote %lld meshes to %s\n", static_cast<long long>(*written), obj_dir.c_str());
   }
   if (!png_out.empty()) {
-    auto strip = motionprior::tools::RenderFilmStrip({&*motion}, *model);
+    // The file's skeleton (mapped joints marked) above the body it became.
+    const motionprior::tools::SkeletonTrack source = motionprior::tools::SourceSkeletonTrack(trace);
+    std::vector<motionprior::tools::FilmStripRow> rows;
+    if (!source.frames.empty()) rows.push_back({nullptr, &source});
+    rows.push_back({&*motion, nullptr});
+    auto strip = motionprior::tools::RenderFilmStrip(rows, model);
     if (!strip.ok()) return program::Fail(kProgram, strip.status());
     if (absl::Status s = motionprior::render::WritePng(png_out, *strip); !s.ok()) return program::Fail(kProgram, s);
     std::printf("wrote %s\n", png_out.c_str());

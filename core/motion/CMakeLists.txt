@@ -7,6 +7,7 @@ add_library(motionprior_motion STATIC
   joint_map.cc
   joint_map_suggestion.cc
   retarget.cc
+  retarget_quality.cc
   motion_import.cc
   resample.cc
   augment.cc

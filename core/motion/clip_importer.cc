@@ -9,7 +9,8 @@ absl::StatusOr<SkeletonMotion> ClipImporter::ReadSkeleton(const ClipRequest& req
   return reader_.Read(request.path, request.format, request.asf_path, request.fps);
 }
 
-absl::StatusOr<BodyMotion> ClipImporter::Import(const ClipRequest& request, RetargetSummary* summary) {
+absl::StatusOr<BodyMotion> ClipImporter::Import(const ClipRequest& request, RetargetSummary* summary,
+                                                RetargetTrace* trace) {
   const MotionFormat format = request.format == MotionFormat::kAuto ? FormatFromPath(request.path) : request.format;
   if (format == MotionFormat::kAmass) {
     AmassImportOptions options = amass_;
@@ -28,7 +29,7 @@ absl::StatusOr<BodyMotion> ClipImporter::Import(const ClipRequest& request, Reta
   MP_ASSIGN_OR_RETURN(SkeletonMotion skeleton, ReadSkeleton(request));
   RetargetOptions options = retarget_;
   if (request.fps > 0) options.fps = request.fps;
-  return Retarget(skeleton, *map, *target_, options, summary);
+  return Retarget(skeleton, *map, *target_, options, summary, trace);
 }
 
 }  // namespace motionprior::motion

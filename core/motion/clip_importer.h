@@ -32,8 +32,11 @@ class ClipImporter {
                AmassImportOptions amass = {})
       : maps_(maps), target_(target), retarget_(retarget), amass_(amass) {}
 
-  // `summary` (optional) receives the retargeting report (empty for AMASS).
-  absl::StatusOr<BodyMotion> Import(const ClipRequest& request, RetargetSummary* summary = nullptr);
+  // `summary` (optional) receives the retargeting report (empty for AMASS),
+  // `trace` (optional) the source as retargeted (Retarget; untouched for
+  // AMASS, which is not retargeted).
+  absl::StatusOr<BodyMotion> Import(const ClipRequest& request, RetargetSummary* summary = nullptr,
+                                    RetargetTrace* trace = nullptr);
   // The source skeleton motion only (BVH / AMC).
   absl::StatusOr<SkeletonMotion> ReadSkeleton(const ClipRequest& request);
 

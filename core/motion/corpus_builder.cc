@@ -1,12 +1,15 @@
 #include "core/motion/corpus_builder.h"
 
+#include <algorithm>
 #include <chrono>
 #include <filesystem>
+#include <map>
 #include <set>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_join.h"
+#include "core/body/smpl_skeleton.h"
 #include "core/motion/manifest.h"
 #include "core/motion/resample.h"
 #include "core/util/status_macros.h"
@@ -157,6 +160,44 @@ void RecordClip(const ManifestRow& row, Split split, const BodyMotion& motion, c
   for (const std::string& warning : retargeted.warnings) sum->warnings.emplace_back(row.path, warning);
 }
 
+// The assessed clips' retargeting quality (retarget_quality.h) summed over
+// the corpus, for the build's report.
+void AppendAssessedTotals(const std::vector<ClipQuality>& clips, std::string* out) {
+  int64_t assessed = 0, jumps = 0, jumps_in_source = 0, jump_clips = 0, limit_frames = 0, floor_frames = 0;
+  int64_t floor_clips = 0, contacts = 0, frames = 0;
+  double source_speed = 0.0, result_speed = 0.0;
+  std::map<std::string, int64_t> limit_frames_by_joint;
+  for (const ClipQuality& c : clips) {
+    if (!c.assessed) continue;
+    const RetargetQuality& q = *c.assessed;
+    assessed += 1;
+    frames += q.frames;
+    jumps += q.jump_count;
+    jumps_in_source += q.jumps_in_source;
+    jump_clips += q.jump_count > 0 ? 1 : 0;
+    for (const JointLimitViolation& v : q.limits) {
+      limit_frames += v.frames;
+      limit_frames_by_joint[absl::StrCat(body::SmplJointNames()[v.joint], " ", v.what)] += v.frames;
+    }
+    floor_frames += q.penetration_frames;
+    floor_clips += q.penetration_frames > 0 ? 1 : 0;
+    contacts += q.contact_foot_frames;
+    source_speed += q.source_contact_speed * static_cast<double>(q.contact_foot_frames);
+    result_speed += q.result_contact_speed * static_cast<double>(q.contact_foot_frames);
+  }
+  if (assessed == 0) return;
+  absl::StrAppendFormat(out, "assessed %d clips (%d source frames):\n", assessed, frames);
+  absl::StrAppendFormat(out, "  rotation jumps: %d in %d clips (%d in the source, %d made by the retargeting)\n", jumps,
+                        jump_clips, jumps_in_source, jumps - jumps_in_source);
+  absl::StrAppendFormat(out, "  joint-limit frames: %d%s\n", limit_frames, limit_frames > 0 ? ":" : "");
+  for (const auto& [what, n] : limit_frames_by_joint) absl::StrAppendFormat(out, "    %-32s %d\n", what, n);
+  absl::StrAppendFormat(out, "  below the floor: %d frames in %d clips\n", floor_frames, floor_clips);
+  if (contacts > 0) {
+    absl::StrAppendFormat(out, "  foot contacts: %d foot-frames, speed %.3f m/s in the source (scaled), %.3f in the result\n",
+                          contacts, source_speed / contacts, result_speed / contacts);
+  }
+}
+
 }  // namespace
 
 absl::Status CorpusBuildOptions::Validate() const {
@@ -195,10 +236,29 @@ std::string CorpusBuildSummary::QualityReport() const {
 }
 
 std::string CorpusBuildSummary::QualityCsv() const {
-  std::string out = "path,rig,frames,mean_deg,max_deg,translation_scale,bone_length_rms_m\n";
+  const bool any_assessed =
+      std::any_of(clip_quality.begin(), clip_quality.end(), [](const ClipQuality& q) { return q.assessed; });
+  std::string out = "path,rig,frames,mean_deg,max_deg,translation_scale,bone_length_rms_m";
+  if (any_assessed) {
+    absl::StrAppend(&out,
+                    ",contact_foot_frames,source_contact_speed_m_s,result_contact_speed_m_s,contact_sole_height_m,"
+                    "penetration_frames,max_penetration_m,limit_frames,jumps,jumps_in_source");
+  }
+  absl::StrAppend(&out, "\n");
   for (const ClipQuality& q : clip_quality) {
-    absl::StrAppendFormat(&out, "%s,%s,%d,%.6f,%.6f,%.5f,%.5f\n", q.path, q.rig, q.frames, q.mean_degrees,
+    absl::StrAppendFormat(&out, "%s,%s,%d,%.6f,%.6f,%.5f,%.5f", q.path, q.rig, q.frames, q.mean_degrees,
                           q.max_degrees, q.translation_scale, q.bone_length_rms);
+    if (q.assessed) {
+      const RetargetQuality& a = *q.assessed;
+      int64_t limit_frames = 0;
+      for (const JointLimitViolation& v : a.limits) limit_frames += v.frames;
+      absl::StrAppendFormat(&out, ",%d,%.4f,%.4f,%.4f,%d,%.4f,%d,%d,%d", a.contact_foot_frames,
+                            a.source_contact_speed, a.result_contact_speed, a.contact_sole_height,
+                            a.penetration_frames, a.max_penetration, limit_frames, a.jump_count, a.jumps_in_source);
+    } else if (any_assessed) {
+      absl::StrAppend(&out, ",,,,,,,,,");
+    }
+    absl::StrAppend(&out, "\n");
   }
   return out;
 }
@@ -222,6 +282,7 @@ std::string CorpusBuildSummary::BriefReport() const {
     absl::StrAppend(&out, "  ", warnings[i].first, ": ", warnings[i].second, "\n");
   }
   if (warnings.size() > kWarningsShown) absl::StrAppendFormat(&out, "  and %d more\n", warnings.size() - kWarningsShown);
+  AppendAssessedTotals(clip_quality, &out);
   absl::StrAppendFormat(&out, "skipped: %d\n", skipped.size());
   // One line per distinct reason (one missing joint map skips every file of
   // its rig for the same reason), with the first file and how many more.
@@ -277,7 +338,18 @@ absl::StatusOr<Corpus> BuildCorpus(const CorpusBuildOptions& options, const body
     request.rig = row.rig;
     request.fps = row.fps;
     RetargetSummary retarget_summary;
-    absl::StatusOr<BodyMotion> motion = importer.Import(request, &retarget_summary);
+    RetargetTrace trace;
+    absl::StatusOr<BodyMotion> motion =
+        importer.Import(request, &retarget_summary, options.assess_quality ? &trace : nullptr);
+    std::optional<RetargetQuality> assessed;
+    if (motion.ok() && !trace.positions.empty()) {
+      absl::StatusOr<RetargetQuality> quality = AssessRetargetQuality(trace, *motion, model);
+      if (!quality.ok()) {
+        sum.skipped.push_back({row.path, std::string(quality.status().message())});
+        continue;
+      }
+      assessed = *std::move(quality);
+    }
     if (motion.ok() && options.fps > 0) {
       const std::string name = motion->name;
       motion = ResampleToFps(*motion, options.fps);
@@ -298,6 +370,7 @@ absl::StatusOr<Corpus> BuildCorpus(const CorpusBuildOptions& options, const body
     info.source_path = row.path;
     info.split = splits.SplitOf(row);
     RecordClip(row, info.split, *motion, retarget_summary, &sum);
+    sum.clip_quality.back().assessed = std::move(assessed);
     corpus.clips.push_back(*std::move(motion));
     corpus.info.push_back(std::move(info));
   }

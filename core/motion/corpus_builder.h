@@ -15,6 +15,7 @@
 
 #include <functional>
 #include <map>
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -25,6 +26,7 @@
 #include "core/motion/corpus.h"
 #include "core/motion/joint_map.h"
 #include "core/motion/retarget.h"
+#include "core/motion/retarget_quality.h"
 
 namespace motionprior::motion {
 
@@ -52,6 +54,10 @@ struct CorpusBuildOptions {
   int64_t max_clips = 0;
   RetargetOptions retarget;
   AmassImportOptions amass;
+  // Judge every retargeted clip (retarget_quality.h: feet, joint limits,
+  // rotation jumps) into ClipQuality::assessed. Skins every source frame:
+  // minutes for the whole manifest, so off unless asked for.
+  bool assess_quality = false;
 
   absl::Status Validate() const;
 };
@@ -70,6 +76,8 @@ struct ClipQuality {
   double max_degrees = 0.0;
   double translation_scale = 1.0;
   double bone_length_rms = 0.0;  // metres, after the beta fit
+  // With CorpusBuildOptions::assess_quality (retargeted clips only).
+  std::optional<RetargetQuality> assessed;
 };
 
 struct CorpusBuildSummary {
@@ -89,7 +97,10 @@ struct CorpusBuildSummary {
   std::string BriefReport() const;
   // "rig: mean X deg, max Y deg" over non-structural bones.
   std::string QualityReport() const;
-  // clip_quality as CSV (header: path,rig,frames,mean_deg,max_deg,translation_scale,bone_length_rms_m).
+  // clip_quality as CSV (header: path,rig,frames,mean_deg,max_deg,translation_scale,bone_length_rms_m, then
+  // with assessed clips contact_foot_frames,source_contact_speed_m_s,result_contact_speed_m_s,
+  // contact_sole_height_m,penetration_frames,max_penetration_m,limit_frames,jumps,jumps_in_source; empty cells
+  // for a clip not assessed).
   std::string QualityCsv() const;
 };
 

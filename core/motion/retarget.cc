@@ -5,6 +5,7 @@
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
+#include <optional>
 
 #include "absl/strings/ascii.h"
 #include "absl/strings/str_cat.h"
@@ -275,13 +276,17 @@ struct SourcePoses {
 };
 
 SourcePoses PoseSource(const SkeletonMotion& m, const ResolvedMap& r, int64_t trim, int64_t frames, const Mat3& axes,
-                       double unit) {
+                       double unit, RetargetTrace* trace) {
   SourcePoses out;
   out.positions.resize(frames);
   out.rotations.resize(frames);
+  if (trace != nullptr) trace->source_joints.assign(frames, std::vector<Vec3>(m.num_joints()));
   SkeletonPose pose;
   for (int64_t f = 0; f < frames; ++f) {
     ComputePose(m, f + trim, &pose);
+    if (trace != nullptr) {
+      for (int64_t j = 0; j < m.num_joints(); ++j) trace->source_joints[f][j] = axes * pose.positions[j] * unit;
+    }
     for (int64_t k = 0; k < kJ; ++k) {
       if (r.src[k] < 0) continue;
       out.positions[f][k] = axes * pose.positions[r.src[k]] * unit;
@@ -433,6 +438,24 @@ LegScale MeasureLegs(const ResolvedMap& r, const std::vector<Joints>& positions,
   return legs;
 }
 
+// A leaf SMPL joint's bone in the file: the mean direction of source joint
+// j's bones to its children (an end site; two end sites left and right of a
+// head average to its top), in the target's axes through j's reference
+// frame, when it points within 60 degrees of up there (a head's); else
+// nullopt.
+std::optional<Vec3> LeafBoneUp(const SkeletonMotion& m, int64_t j, const Mat3& reference,
+                               const std::vector<Vec3>& zero_positions) {
+  Vec3 sum = Vec3::Zero();
+  for (int64_t c = j + 1; c < m.num_joints(); ++c) {
+    const Vec3 bone = zero_positions[c] - zero_positions[j];
+    if (m.parents[c] == j && bone.norm() > 0) sum += bone.normalized();
+  }
+  if (sum.norm() < 1e-6) return std::nullopt;
+  const Vec3 bone = reference * sum;
+  if (bone.normalized().y() < std::cos(60.0 / kRadToDeg)) return std::nullopt;
+  return bone;
+}
+
 // Calibration: pose the source in the target's T-pose, parents first. Each
 // mapped joint turns its bone (seen through its parent's already corrected
 // frame) onto the SMPL rest bone by the shortest rotation (or a half turn
@@ -472,8 +495,13 @@ std::array<Mat3, kJ> Calibrate(const SkeletonMotion& m, const ResolvedMap& r, co
       if (t.norm() > kMinBoneLength && bone_in_reference.norm() > kMinBoneLength) {
         reference[j] = CalibrationRotation(bone_in_reference, t, flip_axis) * reference[j];
       }
+    } else if (const std::optional<Vec3> up = LeafBoneUp(m, j, reference[j], source.zero_positions)) {
+      // A leaf of SMPL's tree with a bone in the file (the head and its end
+      // site): the bone points up out of the skull, so the head keeps the
+      // pitch of the neck below it whatever pose the file's zero pose is in.
+      reference[j] = ShortestRotation(*up, Vec3::UnitY()) * reference[j];
     } else {
-      // No bone to align (the head): its zero-pose frame is the upright one.
+      // No bone to align: its zero-pose frame is the upright one.
       reference[j] = axes;
     }
   }
@@ -637,7 +665,7 @@ void AddBoneErrors(const float* six_d, const std::array<Mat3, kJ>& local, const 
 }  // namespace
 
 absl::StatusOr<BodyMotion> Retarget(const SkeletonMotion& input, const JointMap& map, const RetargetTarget& target,
-                                    const RetargetOptions& options, RetargetSummary* summary) {
+                                    const RetargetOptions& options, RetargetSummary* summary, RetargetTrace* trace) {
   MP_RETURN_IF_ERROR(options.Validate());
   MP_RETURN_IF_ERROR(ValidateSkeletonMotion(input));
   // Rigs whose non-root position channels only repeat the OFFSETs (ReActIdle)
@@ -664,7 +692,7 @@ absl::StatusOr<BodyMotion> Retarget(const SkeletonMotion& input, const JointMap&
 
   // 1. The source's pose; 2. its bones; 3. the shape fitted to them and the
   // displacement scale from the legs; 4. the calibration; 5. every frame.
-  const SourcePoses source = PoseSource(m, resolved, trim, frames, axes, unit);
+  const SourcePoses source = PoseSource(m, resolved, trim, frames, axes, unit, trace);
   const std::vector<BonePair> bones = MappedBones(resolved);
   const std::vector<double> source_length = MeanBoneLengths(bones, source.positions);
   const int64_t s = std::min<int64_t>(options.num_betas, target.num_betas);
@@ -716,6 +744,15 @@ absl::StatusOr<BodyMotion> Retarget(const SkeletonMotion& input, const JointMap&
           "from the %s) and the map's hip, knee and ankle joints",
           legs.source_leg, kMinPlausibleLegMetres, kMaxPlausibleLegMetres, unit, source_unit.source));
     }
+  }
+  if (trace != nullptr) {
+    for (int64_t k = 0; k < kJ; ++k) trace->mapped[k] = resolved.src[k] >= 0;
+    trace->source_of = resolved.src;
+    trace->source_parents = m.parents;
+    trace->positions = source.positions;
+    trace->rotations = source.rotations;
+    trace->fps = fps;
+    trace->translation_scale = legs.scale;
   }
   return CatchTorchErrors("Retarget", [&]() -> absl::StatusOr<BodyMotion> {
     BodyMotion motion;

@@ -121,6 +121,22 @@ struct RetargetSummary {
   std::string BriefReport() const;
 };
 
+// The source as the retargeting saw it, for judging the result against it
+// (retarget_quality.h): every frame of the mapped joints in the target's
+// axes and metres, before the displacement scale.
+struct RetargetTrace {
+  std::array<bool, body::kSmplNumJoints> mapped{};
+  std::vector<std::array<Eigen::Vector3d, body::kSmplNumJoints>> positions;  // [frames]
+  std::vector<std::array<Eigen::Matrix3d, body::kSmplNumJoints>> rotations;  // [frames], world
+  // Every joint of the file, for drawing it: the tree (SkeletonMotion's),
+  // each SMPL joint's source joint (-1: unmapped) and the positions [frames][J].
+  std::vector<int64_t> source_parents;
+  std::array<int64_t, body::kSmplNumJoints> source_of{};
+  std::vector<std::vector<Eigen::Vector3d>> source_joints;
+  double fps = 0.0;
+  double translation_scale = 1.0;
+};
+
 // A person's legs (hip -> knee -> ankle) measure 0.4-1.3 m: outside that the
 // unit or the map is wrong.
 inline constexpr double kMinPlausibleLegMetres = 0.4;
@@ -135,8 +151,10 @@ absl::StatusOr<double> InferMetresPerUnit(double leg_units, const std::string& s
 
 // Retargets `source` with `map` onto `target`. Errors name the source file,
 // the map file and the joint (e.g. a map naming a joint the file lacks).
+// `summary` and `trace`, when given, are filled.
 absl::StatusOr<BodyMotion> Retarget(const SkeletonMotion& source, const JointMap& map, const RetargetTarget& target,
-                                    const RetargetOptions& options, RetargetSummary* summary = nullptr);
+                                    const RetargetOptions& options, RetargetSummary* summary = nullptr,
+                                    RetargetTrace* trace = nullptr);
 
 }  // namespace motionprior::motion
 

@@ -26,6 +26,14 @@ absl::Status RenderOptions::Validate() const {
   }
   if (!(margin >= 0 && margin < 0.5)) return absl::InvalidArgumentError("RenderOptions.margin must be in [0, 0.5)");
   if (!(ambient >= 0 && ambient <= 1)) return absl::InvalidArgumentError("RenderOptions.ambient must be in [0, 1]");
+  if (frame_box) {
+    for (int k = 0; k < 3; ++k) {
+      const double lo = (*frame_box)[0][k], hi = (*frame_box)[1][k];
+      if (!std::isfinite(lo) || !std::isfinite(hi) || lo > hi) {
+        return absl::InvalidArgumentError("RenderOptions.frame_box must be finite with its first corner the lowest");
+      }
+    }
+  }
   return absl::OkStatus();
 }
 
@@ -53,6 +61,17 @@ absl::StatusOr<Image> RenderMesh(const std::vector<double>& vertices, const std:
     cam[v] = {Dot(p, camera.right), Dot(p, camera.up), Dot(p, camera.forward)};
     lo_x = std::min(lo_x, cam[v][0]), hi_x = std::max(hi_x, cam[v][0]);
     lo_y = std::min(lo_y, cam[v][1]), hi_y = std::max(hi_y, cam[v][1]);
+  }
+  if (options.frame_box) {
+    const auto& [lo, hi] = *options.frame_box;
+    lo_x = lo_y = INFINITY;
+    hi_x = hi_y = -INFINITY;
+    for (int corner = 0; corner < 8; ++corner) {
+      const Vec3 p{corner & 1 ? hi[0] : lo[0], corner & 2 ? hi[1] : lo[1], corner & 4 ? hi[2] : lo[2]};
+      const double x = Dot(p, camera.right), y = Dot(p, camera.up);
+      lo_x = std::min(lo_x, x), hi_x = std::max(hi_x, x);
+      lo_y = std::min(lo_y, y), hi_y = std::max(hi_y, y);
+    }
   }
   const double usable_w = options.width * (1 - 2 * options.margin);
   const double usable_h = options.height * (1 - 2 * options.margin);

@@ -12,6 +12,7 @@
 
 #include <array>
 #include <cstdint>
+#include <optional>
 #include <vector>
 
 #include "absl/status/statusor.h"
@@ -38,6 +39,10 @@ struct RenderOptions {
   std::array<uint8_t, 3> background{255, 255, 255};
   std::array<uint8_t, 3> colour{200, 170, 150};  // default face colour
   double ambient = 0.25;  // light added to every face, 0..1
+  // Fit this world-space box (lowest and highest corner) into the image
+  // instead of the mesh's own bounds: the same framing in every frame of an
+  // animation, or for a skeleton drawn beside its body.
+  std::optional<std::array<Vec3, 2>> frame_box;
   absl::Status Validate() const;
 };
 
