@@ -6,6 +6,7 @@ add_library(motionprior_motion STATIC
   asf_amc_import.cc
   joint_map.cc
   joint_map_suggestion.cc
+  foot_contacts.cc
   retarget.cc
   retarget_quality.cc
   motion_import.cc

@@ -12,6 +12,7 @@
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_join.h"
 #include "core/body/smpl_skeleton.h"
+#include "core/motion/foot_contacts.h"
 #include "core/util/status_macros.h"
 #include "core/util/torch_boundary.h"
 
@@ -116,6 +117,9 @@ std::string RetargetSummary::BriefReport() const {
       "%.1f mm; bone direction error mean %.3f deg, max %.3f deg",
       source, rig, frames, fps, metres_per_unit, unit_source.empty() ? "" : " (" + unit_source + ")", source_leg_length,
       target_leg_length, translation_scale, bone_length_rms * 1000, MeanDegrees(), MaxDegrees());
+  if (floor_shift != 0.0) {
+    absl::StrAppendFormat(&report, "; floor placed by the feet's contacts (moved %+.1f mm)", floor_shift * 1000);
+  }
   if (const std::vector<std::string> unchecked = UncheckedBones(); !unchecked.empty()) {
     absl::StrAppend(&report, "; not checked (zero length in the source): ", absl::StrJoin(unchecked, ", "));
   }
@@ -173,7 +177,20 @@ absl::StatusOr<RetargetTarget> RetargetTarget::FromBodyModel(const body::BodyMod
     target.has_hands = model.num_joints() == kJ && parents[22] == 20 && parents[23] == 21;
     target.num_betas = model.num_betas();
     const at::Tensor betas = at::zeros({model.num_betas()}, at::kDouble);
-    const at::Tensor rest = model.RestJoints(model.ShapedVertices(betas)).contiguous();  // [J, 3]
+    const at::Tensor shaped = model.ShapedVertices(betas).contiguous();
+    const at::Tensor rest = model.RestJoints(shaped).contiguous();  // [J, 3]
+    const at::Tensor heaviest = std::get<1>(model.data().weights.max(1)).to(at::kLong).contiguous();  // [V]
+    for (int side = 0; side < 2; ++side) {
+      const int64_t ankle = side == 0 ? body::kLeftAnkle : body::kRightAnkle;
+      const int64_t toes = side == 0 ? body::kLeftFoot : body::kRightFoot;
+      const double* a = rest.data_ptr<double>() + ankle * 3;
+      for (int64_t v = 0; v < model.num_vertices(); ++v) {
+        const int64_t j = heaviest.data_ptr<int64_t>()[v];
+        if (j != ankle && j != toes) continue;
+        const double* p = shaped.data_ptr<double>() + v * 3;
+        target.foot_skin[side].emplace_back(p[0] - a[0], p[1] - a[1], p[2] - a[2]);
+      }
+    }
     const int64_t s = model.num_betas();
     at::Tensor dirs;  // [J, 3, S]
     if (s > 0) {
@@ -662,6 +679,50 @@ void AddBoneErrors(const float* six_d, const std::array<Mat3, kJ>& local, const 
   }
 }
 
+// The target's joint positions of a solved frame (forward kinematics of
+// its world rotations on the rest skeleton).
+Joints SolvedJoints(const TargetFrame& solved, const Joints& rest) {
+  const auto& parents = body::SmplParents();
+  Joints x;
+  for (int64_t k = 0; k < kJ; ++k) {
+    x[k] = parents[k] < 0 ? Vec3(rest[k] + solved.gamma)
+                          : Vec3(x[parents[k]] + solved.world[parents[k]] * (rest[k] - rest[parents[k]]));
+  }
+  return x;
+}
+
+// How far above y = 0 the result's soles are when the source's feet are on
+// the ground (metres): the median over every contact frame of both feet
+// (detected on the source's toe joint where mapped, else its ankle) of the
+// lowest point of that foot's skin in the result. nullopt without a mapped
+// foot or a contact.
+std::optional<double> FloorOffset(const ResolvedMap& r, const SourcePoses& source, const std::vector<Joints>& result,
+                                  const std::vector<std::array<Mat3, kJ>>& result_world, const RetargetTarget& target,
+                                  double fps) {
+  std::vector<double> offsets;
+  for (int side = 0; side < 2; ++side) {
+    const int64_t foot = side == 0 ? body::kLeftFoot : body::kRightFoot;
+    const int64_t ankle = side == 0 ? body::kLeftAnkle : body::kRightAnkle;
+    const int64_t k = r.src[foot] >= 0 ? foot : (r.src[ankle] >= 0 ? ankle : -1);
+    if (k < 0 || target.foot_skin[side].empty()) continue;
+    std::vector<Vec3> track(source.positions.size());
+    for (size_t f = 0; f < track.size(); ++f) track[f] = source.positions[f][k];
+    const std::vector<bool> contact = FootContacts(track, fps);
+    for (size_t f = 0; f < track.size(); ++f) {
+      if (!contact[f]) continue;
+      // The skin follows the ankle (the toes are not modelled), shaped by
+      // beta only through the ankle's place: millimetres.
+      const Eigen::RowVector3d height_of = result_world[f][ankle].row(1);  // (R v).y
+      double lowest = 1e30;
+      for (const Vec3& v : target.foot_skin[side]) lowest = std::min(lowest, height_of.dot(v));
+      offsets.push_back(result[f][ankle].y() + lowest);
+    }
+  }
+  if (offsets.empty()) return std::nullopt;
+  std::nth_element(offsets.begin(), offsets.begin() + offsets.size() / 2, offsets.end());
+  return offsets[offsets.size() / 2];
+}
+
 }  // namespace
 
 absl::StatusOr<BodyMotion> Retarget(const SkeletonMotion& input, const JointMap& map, const RetargetTarget& target,
@@ -710,6 +771,8 @@ absl::StatusOr<BodyMotion> Retarget(const SkeletonMotion& input, const JointMap&
   std::vector<float> rot6d(frames * body::kNumModelledJoints * 6);
   std::vector<float> translation(frames * 3), timestamps(frames);
   std::vector<BoneError> errors(bones.size());
+  std::vector<Joints> result_joints(options.place_on_floor ? frames : 0);
+  std::vector<std::array<Mat3, kJ>> result_world(options.place_on_floor ? frames : 0);
   for (size_t b = 0; b < bones.size(); ++b) {
     errors[b].name = absl::StrCat(body::SmplJointNames()[bones[b].from], "->", body::SmplJointNames()[bones[b].to]);
     errors[b].structural = bones[b].structural;
@@ -722,6 +785,18 @@ absl::StatusOr<BodyMotion> Retarget(const SkeletonMotion& input, const JointMap&
     for (int a = 0; a < 3; ++a) translation[f * 3 + a] = static_cast<float>(solved.gamma[a]);
     timestamps[f] = static_cast<float>(f / fps);
     AddBoneErrors(six_d, solved.local, solved.gamma, rest, p, bones, &errors);
+    if (options.place_on_floor) {
+      result_joints[f] = SolvedJoints(solved, rest);
+      result_world[f] = solved.world;
+    }
+  }
+  double floor_shift = 0.0;
+  if (options.place_on_floor) {
+    if (const std::optional<double> offset =
+            FloorOffset(resolved, source, result_joints, result_world, target, fps)) {
+      floor_shift = -*offset;
+      for (int64_t f = 0; f < frames; ++f) translation[f * 3 + 1] += static_cast<float>(floor_shift);
+    }
   }
 
   if (summary != nullptr) {
@@ -735,6 +810,7 @@ absl::StatusOr<BodyMotion> Retarget(const SkeletonMotion& input, const JointMap&
     summary->source_leg_length = legs.source_leg;
     summary->target_leg_length = legs.target_leg;
     summary->bone_length_rms = BoneLengthRms(bones, source_length, rest);
+    summary->floor_shift = floor_shift;
     summary->betas.assign(betas.data(), betas.data() + betas.size());
     summary->bones = errors;
     summary->warnings = SideWarnings(resolved, source.positions);

@@ -58,6 +58,11 @@ struct RetargetTarget {
   std::array<Eigen::MatrixXd, body::kSmplNumJoints> joint_shape_dirs;
   int64_t num_betas = 0;
   bool has_hands = true;  // Joints 22/23 are SMPL hands (false for SMPL-H).
+  // Each foot's skin (left, right): the vertices at beta = 0 whose heaviest
+  // skinning weight is on the ankle or the toes, relative to the ankle's rest
+  // position (the result's toes never turn against the ankle: they are not
+  // modelled). Where the sole is, for placing the floor.
+  std::array<std::vector<Eigen::Vector3d>, 2> foot_skin;
 
   static absl::StatusOr<RetargetTarget> FromBodyModel(const body::BodyModel& model);
   std::array<Eigen::Vector3d, body::kSmplNumJoints> RestJoints(const Eigen::VectorXd& betas) const;
@@ -78,6 +83,13 @@ struct RetargetOptions {
   int64_t trim_start_frames = -1;
   // Scale the root displacement by the leg-length ratio (else 1).
   bool scale_translation_by_legs = true;
+  // Put the floor at y = 0: the result moved up or down so that its feet,
+  // in the frames the source's feet are on the ground (foot_contacts.h),
+  // stand as high above y = 0 as the rest pose's above its lowest vertex. A
+  // capture's floor lies wherever its calibration put it (the shipped data:
+  // -180 to +180 mm from the heights the scaled source gives). Clips with no
+  // mapped foot or no contact keep the source's heights. false: always keep.
+  bool place_on_floor = true;
 
   absl::Status Validate() const;
 };
@@ -105,6 +117,7 @@ struct RetargetSummary {
   double source_leg_length = 0.0;  // metres
   double target_leg_length = 0.0;  // metres
   double bone_length_rms = 0.0;    // metres, after the beta fit
+  double floor_shift = 0.0;        // metres the result was moved up (RetargetOptions::place_on_floor)
   std::vector<double> betas;
   std::vector<BoneError> bones;
   // What a user should look at before trusting the clip: an implausible leg

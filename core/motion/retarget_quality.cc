@@ -10,6 +10,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "core/body/smpl_skeleton.h"
+#include "core/motion/foot_contacts.h"
 #include "core/util/status_macros.h"
 #include "core/util/torch_boundary.h"
 
@@ -77,20 +78,6 @@ double AngleDegrees(const Mat3& r) {
   return std::acos(std::clamp((r.trace() - 1.0) / 2.0, -1.0, 1.0)) * kRadToDeg;
 }
 
-// Horizontal (X, Z) speed per frame, central differences (m/s).
-std::vector<double> HorizontalSpeed(const std::vector<Vec3>& p, double fps) {
-  const size_t n = p.size();
-  std::vector<double> speed(n, 0.0);
-  if (n < 2) return speed;
-  for (size_t f = 0; f < n; ++f) {
-    const size_t a = f == 0 ? 0 : f - 1, b = f + 1 == n ? n - 1 : f + 1;
-    Vec3 d = p[b] - p[a];
-    d.y() = 0.0;
-    speed[f] = d.norm() * fps / static_cast<double>(b - a);
-  }
-  return speed;
-}
-
 // The source's rotation of SMPL joint k in its nearest mapped ancestor's
 // frame: what the result's local rotation of k follows.
 Mat3 SourceLocal(const RetargetTrace& trace, int64_t frame, int64_t k) {
@@ -152,16 +139,15 @@ void AssessFeet(const RetargetTrace& trace, const ResultPoses& result, const Ret
     const int64_t k = trace.mapped[foot] ? foot : (trace.mapped[ankle] ? ankle : -1);
     if (k < 0) continue;
     std::vector<Vec3> source(frames), target(frames);
-    double lowest = 1e30;
     for (size_t f = 0; f < frames; ++f) {
       source[f] = trace.positions[f][k];
       target[f] = result.joints[f][k];
-      lowest = std::min(lowest, source[f].y());
     }
+    const std::vector<bool> contact = FootContacts(source, trace.fps, options.contacts);
     const std::vector<double> source_v = HorizontalSpeed(source, trace.fps);
     const std::vector<double> target_v = HorizontalSpeed(target, trace.fps);
     for (size_t f = 0; f < frames; ++f) {
-      if (source[f].y() - lowest >= options.contact_height || source_v[f] >= options.contact_speed) continue;
+      if (!contact[f]) continue;
       any_contact[f] = true;
       q->contact_foot_frames += 1;
       source_speed += source_v[f] * trace.translation_scale;
@@ -234,12 +220,12 @@ void AssessJumps(const RetargetTrace& trace, const ResultPoses& result, const Re
 }  // namespace
 
 absl::Status RetargetQualityOptions::Validate() const {
-  if (!(contact_height > 0) || !(contact_speed > 0) || !(penetration_tolerance >= 0) || !(jump_degrees > 0) ||
+  if (!(contacts.height > 0) || !(contacts.speed > 0) || !(penetration_tolerance >= 0) || !(jump_degrees > 0) ||
       jump_degrees > 180 || max_listed_jumps < 0) {
     return absl::InvalidArgumentError(absl::StrFormat(
-        "RetargetQualityOptions: contact_height %g and contact_speed %g must be > 0, penetration_tolerance %g >= 0, "
-        "jump_degrees %g in (0, 180], max_listed_jumps %d >= 0",
-        contact_height, contact_speed, penetration_tolerance, jump_degrees, max_listed_jumps));
+        "RetargetQualityOptions: contacts.height %g and contacts.speed %g must be > 0, penetration_tolerance %g >= "
+        "0, jump_degrees %g in (0, 180], max_listed_jumps %d >= 0",
+        contacts.height, contacts.speed, penetration_tolerance, jump_degrees, max_listed_jumps));
   }
   return absl::OkStatus();
 }

@@ -5,7 +5,7 @@
 // (issue 19's quality report).
 //
 // - Feet. A source foot is in contact where it is near its lowest height in
-//   the clip and nearly still (RetargetQualityOptions). During those frames
+//   the clip and nearly still (foot_contacts.h). During those frames
 //   the result's foot should be as still as the source's (scaled by the
 //   displacement scale): "skating" is the result's horizontal foot speed
 //   there. The result's floor is y = 0 (the body model's convention): its
@@ -34,15 +34,14 @@
 #include "absl/status/statusor.h"
 #include "core/body/body_model.h"
 #include "core/motion/body_motion.h"
+#include "core/motion/foot_contacts.h"
 #include "core/motion/retarget.h"
 
 namespace motionprior::motion {
 
 struct RetargetQualityOptions {
-  // A source foot is in contact within this height of its lowest point in the
-  // clip (metres) while moving slower than `contact_speed` (m/s, horizontal).
-  double contact_height = 0.05;
-  double contact_speed = 0.25;
+  // When a source foot is on the ground (foot_contacts.h).
+  FootContactOptions contacts;
   // The result's lowest vertex below y = -penetration_tolerance (metres) is
   // a frame of floor penetration.
   double penetration_tolerance = 0.01;

@@ -2,9 +2,8 @@
 
 #include <zlib.h>
 
-#include <fstream>
-
 #include "absl/strings/str_cat.h"
+#include "core/io/plain_files.h"
 
 namespace motionprior::render {
 namespace {
@@ -59,10 +58,7 @@ absl::StatusOr<std::string> EncodePng(const Image& image) {
 absl::Status WritePng(const std::string& path, const Image& image) {
   absl::StatusOr<std::string> bytes = EncodePng(image);
   if (!bytes.ok()) return bytes.status();
-  std::ofstream file(path, std::ios::binary);
-  file.write(bytes->data(), static_cast<std::streamsize>(bytes->size()));
-  if (!file) return absl::UnavailableError(absl::StrCat(path, ": cannot write"));
-  return absl::OkStatus();
+  return io::WriteTextFile(path, *bytes);
 }
 
 }  // namespace motionprior::render

@@ -3,6 +3,7 @@
 #include <ATen/ATen.h>
 
 #include <algorithm>
+#include <cmath>
 
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
@@ -54,20 +55,17 @@ absl::StatusOr<render::ColouredMesh> RowMesh(const FilmStripRow& row, int64_t f,
   return mesh;
 }
 
-}  // namespace
-
-absl::Status FilmStripOptions::Validate() const {
-  if (frames < 1 || frames > 64) return absl::InvalidArgumentError(absl::StrCat("frames: 1-64, got ", frames));
-  if (tile_width < 16 || tile_height < 16 || tile_width > 4096 || tile_height > 4096) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("tile size: 16-4096 pixels a side, got ", tile_width, " x ", tile_height));
+// A box around `mesh` (lowest and highest corner).
+std::array<render::Vec3, 2> Bounds(const render::ColouredMesh& mesh) {
+  std::array<render::Vec3, 2> box{render::Vec3{1e30, 1e30, 1e30}, render::Vec3{-1e30, -1e30, -1e30}};
+  for (size_t i = 0; i < mesh.vertices.size(); ++i) {
+    box[0][i % 3] = std::min(box[0][i % 3], mesh.vertices[i]);
+    box[1][i % 3] = std::max(box[1][i % 3], mesh.vertices[i]);
   }
-  return absl::OkStatus();
+  return box;
 }
 
-absl::StatusOr<render::Image> RenderFilmStrip(const std::vector<FilmStripRow>& rows, const body::BodyModel* model,
-                                              const FilmStripOptions& options) {
-  MP_RETURN_IF_ERROR(options.Validate());
+absl::Status ValidateRows(const std::vector<FilmStripRow>& rows, const body::BodyModel* model) {
   if (rows.empty()) return absl::InvalidArgumentError("film strip: no motion to draw");
   for (const FilmStripRow& row : rows) {
     if ((row.body == nullptr) == (row.skeleton == nullptr)) {
@@ -83,6 +81,105 @@ absl::StatusOr<render::Image> RenderFilmStrip(const std::vector<FilmStripRow>& r
                                                      " poses with ", row.skeleton->timestamps.size(), " timestamps"));
     }
   }
+  return absl::OkStatus();
+}
+
+std::vector<int64_t> BodyFaces(const body::BodyModel* model) {
+  if (model == nullptr) return {};
+  const at::Tensor faces = model->data().faces.to(at::kLong).contiguous();
+  return std::vector<int64_t>(faces.data_ptr<int64_t>(), faces.data_ptr<int64_t>() + faces.numel());
+}
+
+}  // namespace
+
+absl::Status AnimationOptions::Validate() const {
+  if (!(fps >= 1 && fps <= 50)) return absl::InvalidArgumentError(absl::StrCat("animation fps: 1-50, got ", fps));
+  if (max_frames < 1) return absl::InvalidArgumentError(absl::StrCat("animation max_frames: >= 1, got ", max_frames));
+  if (tile_width < 16 || tile_height < 16 || tile_width > 2048 || tile_height > 2048) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("tile size: 16-2048 pixels a side, got ", tile_width, " x ", tile_height));
+  }
+  return absl::OkStatus();
+}
+
+absl::StatusOr<std::vector<render::Image>> RenderAnimation(const std::vector<FilmStripRow>& rows,
+                                                           const body::BodyModel* model,
+                                                           const AnimationOptions& options) {
+  MP_RETURN_IF_ERROR(options.Validate());
+  MP_RETURN_IF_ERROR(ValidateRows(rows, model));
+  return CatchTorchErrors("RenderAnimation", [&]() -> absl::StatusOr<std::vector<render::Image>> {
+    const std::vector<double> first = Timestamps(rows[0]);
+    const double duration = first.back() - first.front();
+    const int64_t count = static_cast<int64_t>(std::floor(duration * options.fps + 1e-9)) + 1;
+    if (count > options.max_frames) {
+      return absl::InvalidArgumentError(absl::StrCat("animation: ", duration, " s at ", options.fps, " fps is ", count,
+                                                     " frames, more than ", options.max_frames,
+                                                     " (draw less with --from / --to, or lower the fps)"));
+    }
+    const std::vector<int64_t> body_faces = BodyFaces(model);
+    // Every row's meshes first: the scale of a row's pictures is the largest
+    // extent its body takes in any frame.
+    std::vector<std::vector<render::ColouredMesh>> meshes(rows.size());
+    std::vector<render::Vec3> extent(rows.size(), render::Vec3{0, 0, 0});
+    std::vector<std::array<double, 2>> heights(rows.size(), {1e30, -1e30});
+    for (size_t r = 0; r < rows.size(); ++r) {
+      const std::vector<double> t = Timestamps(rows[r]);
+      for (int64_t i = 0; i < count; ++i) {
+        const double fraction = count > 1 && duration > 0 ? (static_cast<double>(i) / options.fps) / duration : 0.0;
+        MP_ASSIGN_OR_RETURN(render::ColouredMesh mesh,
+                            RowMesh(rows[r], NearestIndex(t, std::min(fraction, 1.0)), model, body_faces));
+        const auto box = Bounds(mesh);
+        for (int k = 0; k < 3; ++k) extent[r][k] = std::max(extent[r][k], box[1][k] - box[0][k]);
+        heights[r] = {std::min(heights[r][0], box[0][1]), std::max(heights[r][1], box[1][1])};
+        meshes[r].push_back(std::move(mesh));
+      }
+    }
+    const int views = options.side_view ? 2 : 1;
+    std::vector<render::Image> frames;
+    for (int64_t i = 0; i < count; ++i) {
+      render::Image frame;
+      frame.width = options.tile_width * views * static_cast<int>(rows.size());
+      frame.height = options.tile_height;
+      frame.rgb.assign(static_cast<size_t>(frame.width) * frame.height * 3, 255);
+      for (size_t r = 0; r < rows.size(); ++r) {
+        const render::ColouredMesh& mesh = meshes[r][i];
+        const auto box = Bounds(mesh);
+        render::RenderOptions tile;
+        tile.width = options.tile_width;
+        tile.height = options.tile_height;
+        // Centred on the body across the floor, the floor-to-top range of the
+        // whole animation upright, the largest extent across.
+        const double cx = 0.5 * (box[0][0] + box[1][0]), cz = 0.5 * (box[0][2] + box[1][2]);
+        const double half = 0.5 * std::max(extent[r][0], extent[r][2]);
+        tile.frame_box = std::array<render::Vec3, 2>{render::Vec3{cx - half, heights[r][0], cz - half},
+                                                     render::Vec3{cx + half, heights[r][1], cz + half}};
+        for (int view = 0; view < views; ++view) {
+          MP_ASSIGN_OR_RETURN(render::Image image,
+                              render::RenderMesh(mesh.vertices, mesh.faces,
+                                                 view == 0 ? render::FrontCamera() : render::SideCamera(), tile,
+                                                 mesh.face_colours));
+          Paste(image, (static_cast<int>(r) * views + view) * options.tile_width, 0, &frame);
+        }
+      }
+      frames.push_back(std::move(frame));
+    }
+    return frames;
+  });
+}
+
+absl::Status FilmStripOptions::Validate() const {
+  if (frames < 1 || frames > 64) return absl::InvalidArgumentError(absl::StrCat("frames: 1-64, got ", frames));
+  if (tile_width < 16 || tile_height < 16 || tile_width > 4096 || tile_height > 4096) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("tile size: 16-4096 pixels a side, got ", tile_width, " x ", tile_height));
+  }
+  return absl::OkStatus();
+}
+
+absl::StatusOr<render::Image> RenderFilmStrip(const std::vector<FilmStripRow>& rows, const body::BodyModel* model,
+                                              const FilmStripOptions& options) {
+  MP_RETURN_IF_ERROR(options.Validate());
+  MP_RETURN_IF_ERROR(ValidateRows(rows, model));
   return CatchTorchErrors("RenderFilmStrip", [&]() -> absl::StatusOr<render::Image> {
     render::RenderOptions tile;
     tile.width = options.tile_width;
@@ -92,11 +189,7 @@ absl::StatusOr<render::Image> RenderFilmStrip(const std::vector<FilmStripRow>& r
     strip.width = tile.width * options.frames;
     strip.height = tile.height * views * static_cast<int>(rows.size());
     strip.rgb.assign(static_cast<size_t>(strip.width) * strip.height * 3, 255);
-    std::vector<int64_t> body_faces;
-    if (model != nullptr) {
-      const at::Tensor faces = model->data().faces.to(at::kLong).contiguous();
-      body_faces.assign(faces.data_ptr<int64_t>(), faces.data_ptr<int64_t>() + faces.numel());
-    }
+    const std::vector<int64_t> body_faces = BodyFaces(model);
     for (size_t r = 0; r < rows.size(); ++r) {
       const std::vector<double> t = Timestamps(rows[r]);
       for (int i = 0; i < options.frames; ++i) {

@@ -46,6 +46,23 @@ absl::StatusOr<render::Image> RenderFilmStrip(const std::vector<FilmStripRow>& r
 absl::StatusOr<render::Image> RenderFilmStrip(const std::vector<const motion::BodyMotion*>& motions,
                                               const body::BodyModel& model, const FilmStripOptions& options = {});
 
+struct AnimationOptions {
+  double fps = 15.0;      // animation frames per second of motion
+  int max_frames = 900;   // refuse longer animations (a minute at 15 fps)
+  int tile_width = 240;   // pixels per body picture
+  int tile_height = 360;
+  bool side_view = true;  // each motion from the front and from its left
+  absl::Status Validate() const;
+};
+
+// An animation of the rows side by side (each from the front, then the
+// side), one image per 1/fps of the first row's duration, every row at the
+// same fraction of its own. Each picture keeps one scale through the whole
+// animation and follows the body across the floor, so it is seen to move.
+absl::StatusOr<std::vector<render::Image>> RenderAnimation(const std::vector<FilmStripRow>& rows,
+                                                           const body::BodyModel* model,
+                                                           const AnimationOptions& options = {});
+
 // The source skeleton of a retargeted clip as Retarget saw it (every joint
 // of the file, target axes and metres), its mapped joints marked: SMPL's
 // left side blue, right red, the middle green, unmapped joints grey.

@@ -56,7 +56,8 @@ struct Imported {
 };
 
 // `truth` written as BVH through a rig in centimetres and imported back.
-Imported Import(const BodyMotion& truth, const body::BodyModel& model) {
+Imported Import(const BodyMotion& truth, const body::BodyModel& model, bool place_on_floor = true,
+                RetargetSummary* summary = nullptr) {
   synthetic::SyntheticRig rig;
   rig.units_per_metre = 100.0;
   Imported out;
@@ -67,7 +68,8 @@ Imported Import(const BodyMotion& truth, const body::BodyModel& model) {
   if (!skeleton.ok() || !map.ok() || !target.ok()) return out;
   RetargetOptions options;
   options.fit_betas = false;
-  auto result = Retarget(*skeleton, *map, *target, options, nullptr, &out.trace);
+  options.place_on_floor = place_on_floor;
+  auto result = Retarget(*skeleton, *map, *target, options, summary, &out.trace);
   EXPECT_TRUE(result.ok()) << result.status();
   if (result.ok()) out.result = *std::move(result);
   return out;
@@ -175,6 +177,32 @@ TEST(RetargetQualityTest, JumpsAreMeasuredPerThirtiethOfASecond) {
   imported.trace.fps = 120.0;
   imported.result.timestamps = (at::arange(kFrames, at::kDouble) / 120.0).to(at::kFloat);
   EXPECT_EQ(Assess(imported, model).jump_count, 1);
+}
+
+TEST(RetargetFloorTest, ACaptureWithItsFloorElsewhereLandsOnYZero) {
+  const body::BodyModel model = BoxModel();
+  BodyMotion truth = Standing(model);
+  truth.translation.select(1, 1).add_(0.07f);  // the capture's floor 7 cm below its feet
+  RetargetSummary summary;
+  const RetargetQuality placed = Assess(Import(truth, model, /*place_on_floor=*/true, &summary), model);
+  EXPECT_NEAR(placed.contact_sole_height, 0.0, 1e-3);
+  EXPECT_NEAR(summary.floor_shift, -0.07, 1e-3);
+  EXPECT_NE(summary.BriefReport().find("floor placed by the feet's contacts (moved -70.0 mm)"), std::string::npos)
+      << summary.BriefReport();
+  const RetargetQuality kept = Assess(Import(truth, model, /*place_on_floor=*/false, &summary), model);
+  EXPECT_NEAR(kept.contact_sole_height, 0.07, 1e-3);
+  EXPECT_EQ(summary.floor_shift, 0.0);
+}
+
+TEST(RetargetFloorTest, ABodyThatNeverStandsKeepsItsHeight) {
+  // Every frame far from the clip's lowest: the feet fall 2 m, no contact.
+  const body::BodyModel model = BoxModel();
+  BodyMotion truth = Standing(model);
+  truth.translation.select(1, 1).add_(at::arange(kFrames, at::kFloat) * -0.2f + 2.0f);
+  truth.translation.select(1, 0).add_(at::arange(kFrames, at::kFloat) * 0.1f);  // and drift: never still
+  RetargetSummary summary;
+  Import(truth, model, /*place_on_floor=*/true, &summary);
+  EXPECT_EQ(summary.floor_shift, 0.0);
 }
 
 TEST(RetargetQualityTest, BadOptionsAndMismatchedInputsAreRefused) {
