@@ -692,10 +692,13 @@ Joints SolvedJoints(const TargetFrame& solved, const Joints& rest) {
 }
 
 // How far above y = 0 the result's soles are when the source's feet are on
-// the ground (metres): the median over every contact frame of both feet
-// (detected on the source's toe joint where mapped, else its ankle) of the
-// lowest point of that foot's skin in the result. nullopt without a mapped
-// foot or a contact.
+// the ground (metres): over every contact frame of both feet (detected on
+// the source's toe joint where mapped, else its ankle), the lowest point of
+// that foot's skin in the result, at its 10th percentile: a rigid foot
+// rolling over heel and toes dips below the flat foot's level, and the floor
+// is where the feet stop (measured on the shipped data: the median put a
+// third more frames below the floor).
+// nullopt without a mapped foot or a contact.
 std::optional<double> FloorOffset(const ResolvedMap& r, const SourcePoses& source, const std::vector<Joints>& result,
                                   const std::vector<std::array<Mat3, kJ>>& result_world, const RetargetTarget& target,
                                   double fps) {
@@ -719,8 +722,8 @@ std::optional<double> FloorOffset(const ResolvedMap& r, const SourcePoses& sourc
     }
   }
   if (offsets.empty()) return std::nullopt;
-  std::nth_element(offsets.begin(), offsets.begin() + offsets.size() / 2, offsets.end());
-  return offsets[offsets.size() / 2];
+  std::nth_element(offsets.begin(), offsets.begin() + offsets.size() / 10, offsets.end());
+  return offsets[offsets.size() / 10];
 }
 
 }  // namespace

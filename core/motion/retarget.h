@@ -83,11 +83,12 @@ struct RetargetOptions {
   int64_t trim_start_frames = -1;
   // Scale the root displacement by the leg-length ratio (else 1).
   bool scale_translation_by_legs = true;
-  // Put the floor at y = 0: the result moved up or down so that its feet,
+  // Put the floor at y = 0: the result moved up or down so that its soles,
   // in the frames the source's feet are on the ground (foot_contacts.h),
-  // stand as high above y = 0 as the rest pose's above its lowest vertex. A
-  // capture's floor lies wherever its calibration put it (the shipped data:
-  // -180 to +180 mm from the heights the scaled source gives). Clips with no
+  // touch y = 0 (the 10th percentile of their lowest points). A capture's
+  // floor lies wherever its calibration put it: on the shipped data the
+  // scaled source put the soles -150 to +95 mm from y = 0 (10th-90th
+  // percentile of clips of one rig; docs/motion_data.md). Clips with no
   // mapped foot or no contact keep the source's heights. false: always keep.
   bool place_on_floor = true;
 
