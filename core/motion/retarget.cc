@@ -455,24 +455,6 @@ LegScale MeasureLegs(const ResolvedMap& r, const std::vector<Joints>& positions,
   return legs;
 }
 
-// A leaf SMPL joint's bone in the file: the mean direction of source joint
-// j's bones to its children (an end site; two end sites left and right of a
-// head average to its top), in the target's axes through j's reference
-// frame, when it points within 60 degrees of up there (a head's); else
-// nullopt.
-std::optional<Vec3> LeafBoneUp(const SkeletonMotion& m, int64_t j, const Mat3& reference,
-                               const std::vector<Vec3>& zero_positions) {
-  Vec3 sum = Vec3::Zero();
-  for (int64_t c = j + 1; c < m.num_joints(); ++c) {
-    const Vec3 bone = zero_positions[c] - zero_positions[j];
-    if (m.parents[c] == j && bone.norm() > 0) sum += bone.normalized();
-  }
-  if (sum.norm() < 1e-6) return std::nullopt;
-  const Vec3 bone = reference * sum;
-  if (bone.normalized().y() < std::cos(60.0 / kRadToDeg)) return std::nullopt;
-  return bone;
-}
-
 // Calibration: pose the source in the target's T-pose, parents first. Each
 // mapped joint turns its bone (seen through its parent's already corrected
 // frame) onto the SMPL rest bone by the shortest rotation (or a half turn
@@ -512,15 +494,13 @@ std::array<Mat3, kJ> Calibrate(const SkeletonMotion& m, const ResolvedMap& r, co
       if (t.norm() > kMinBoneLength && bone_in_reference.norm() > kMinBoneLength) {
         reference[j] = CalibrationRotation(bone_in_reference, t, flip_axis) * reference[j];
       }
-    } else if (const std::optional<Vec3> up = LeafBoneUp(m, j, reference[j], source.zero_positions)) {
-      // A leaf of SMPL's tree with a bone in the file (the head and its end
-      // site): the bone points up out of the skull, so the head keeps the
-      // pitch of the neck below it whatever pose the file's zero pose is in.
-      reference[j] = ShortestRotation(*up, Vec3::UnitY()) * reference[j];
-    } else {
-      // No bone to align: its zero-pose frame is the upright one.
-      reference[j] = axes;
     }
+    // A leaf of SMPL's tree (the head) has no bone to align: it keeps its
+    // parent's corrected frame, so in the reference pose it sits in line with
+    // the neck and keeps the neck's pitch. (Taking its zero-pose frame as
+    // upright instead pitched cmu_daz2's heads back; on the same takes in two
+    // rigs the head's median difference fell from 11-47 to 7-33 degrees,
+    // RealDataTest.SameTakeInTwoRigsAgrees.)
   }
   std::array<Mat3, kJ> calibration;
   for (int64_t k = 0; k < kJ; ++k) {
