@@ -88,7 +88,7 @@ struct CompletionConfig {
   // disk) before the job ends FAILED without it.
   double store_retry_s = 600.0;
   // Iterations of a job whose options do not say.
-  int64_t default_iterations = 100;
+  int64_t default_iterations = 200;
   // Per-job limits (RESOURCE_EXHAUSTED naming the field beyond them).
   int64_t max_frames = 600;
   int64_t max_points_per_frame = 20000;

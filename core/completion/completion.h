@@ -58,7 +58,7 @@ struct CompletionProgress {
 // The defaults below were chosen by measurement; the figures are in
 // docs/completion.md ("Why these defaults").
 struct CompletionOptions {
-  int64_t max_iterations = 100;
+  int64_t max_iterations = 200;
   // Adam, on z, beta, heading and origin.
   double learning_rate = 0.1;
   // lambda_prior on |z - z_init|^2 (the method's 0.01).
