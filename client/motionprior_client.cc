@@ -7,8 +7,10 @@
 #include <chrono>
 #include <random>
 #include <thread>
+#include <tuple>
 
 #include "absl/strings/str_cat.h"
+#include "core/io/plain_files.h"
 #include "client/client_impl.h"
 #include "client/wire.h"
 
@@ -82,8 +84,33 @@ absl::Status ClientOptions::Validate() const {
                                       "max_backoff_s >= initial_backoff_s");
   }
   if (max_message_bytes < 1024) return absl::InvalidArgumentError("max_message_bytes: must be >= 1024");
+  if (!tls.enabled && (!tls.ca_file.empty() || !tls.cert_file.empty() || !tls.key_file.empty())) {
+    return absl::InvalidArgumentError("tls: certificate files given but tls.enabled is false (--tls)");
+  }
+  if (tls.cert_file.empty() != tls.key_file.empty()) {
+    return absl::InvalidArgumentError("tls: cert_file and key_file go together (the client's certificate and key)");
+  }
   return absl::OkStatus();
 }
+
+namespace {
+
+// Plaintext, or TLS from the PEM files `tls` names (errors name the file).
+absl::StatusOr<std::shared_ptr<grpc::ChannelCredentials>> Credentials(const ClientTls& tls) {
+  if (!tls.enabled) return grpc::InsecureChannelCredentials();
+  grpc::SslCredentialsOptions options;
+  for (auto [path, field, out] : {std::tuple{&tls.ca_file, "ca_file", &options.pem_root_certs},
+                                  std::tuple{&tls.cert_file, "cert_file", &options.pem_cert_chain},
+                                  std::tuple{&tls.key_file, "key_file", &options.pem_private_key}}) {
+    if (path->empty()) continue;
+    absl::StatusOr<std::string> text = io::ReadTextFile(*path);
+    if (!text.ok()) return absl::Status(text.status().code(), absl::StrCat("tls.", field, ": ", text.status().message()));
+    *out = *std::move(text);
+  }
+  return grpc::SslCredentials(options);
+}
+
+}  // namespace
 
 MotionPriorClient::MotionPriorClient(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
 MotionPriorClient::~MotionPriorClient() = default;
@@ -103,7 +130,10 @@ absl::StatusOr<std::unique_ptr<MotionPriorClient>> MotionPriorClient::Connect(co
   args.SetInt(GRPC_ARG_INITIAL_RECONNECT_BACKOFF_MS, initial_ms);
   args.SetInt(GRPC_ARG_MIN_RECONNECT_BACKOFF_MS, initial_ms);
   args.SetInt(GRPC_ARG_MAX_RECONNECT_BACKOFF_MS, std::max(initial_ms, static_cast<int>(options.max_backoff_s * 1000)));
-  impl->channel = grpc::CreateCustomChannel(options.target, grpc::InsecureChannelCredentials(), args);
+  if (!options.tls.server_name.empty()) args.SetSslTargetNameOverride(options.tls.server_name);
+  absl::StatusOr<std::shared_ptr<grpc::ChannelCredentials>> credentials = Credentials(options.tls);
+  if (!credentials.ok()) return credentials.status();
+  impl->channel = grpc::CreateCustomChannel(options.target, *credentials, args);
   if (impl->channel == nullptr) return absl::InvalidArgumentError(absl::StrCat("target ", options.target, ": bad"));
   impl->stub = v1::MotionPrior::NewStub(impl->channel);
   impl->health = grpc::health::v1::Health::NewStub(impl->channel);

@@ -36,9 +36,24 @@
 
 namespace motionprior::client {
 
+// TLS towards a server started with a certificate (docs/api.md, "TLS").
+struct ClientTls {
+  bool enabled = false;
+  // PEM: the CA that signed the server's certificate (empty: the system's
+  // roots), and this client's certificate chain and key for a server that
+  // requires mutual TLS (both or neither).
+  std::string ca_file;
+  std::string cert_file;
+  std::string key_file;
+  // Check the server's certificate for this name instead of the target's
+  // host (e.g. a certificate for "prior.internal" reached by IP address).
+  std::string server_name;
+};
+
 struct ClientOptions {
   // gRPC target, e.g. "127.0.0.1:50051" or "dns:///prior.example:50051".
   std::string target = "127.0.0.1:50051";
+  ClientTls tls;
   // Deadline of one call, all retries included, seconds (> 0).
   double timeout_s = 30.0;
   // Attempts per call while the server answers UNAVAILABLE (>= 1).

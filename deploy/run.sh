@@ -4,7 +4,8 @@
 # and models/open_body.npz (its body model), listening on 127.0.0.1:50051.
 #
 #   deploy/run.sh                                  # serve on 127.0.0.1:50051
-#   MOTIONPRIOR_ADDRESS=0.0.0.0:50051 deploy/run.sh
+#   MOTIONPRIOR_ADDRESS=0.0.0.0:50051 deploy/run.sh --tls-cert server.pem --tls-key server.key
+#   MOTIONPRIOR_ADDRESS=0.0.0.0:50051 deploy/run.sh --allow-insecure   # plaintext for everyone on the network
 #   deploy/run.sh --config server.json --workers 2 # any motionprior-server flag
 #
 # Then, from another shell: build/release/client/motionprior info (docs/api.md).

@@ -3,7 +3,7 @@
 // a SQLite store, grpc.health.v1, reflection).
 //
 //   motionprior-server                                   # models/prior.ckpt + models/open_body.npz on 127.0.0.1:50051
-//   motionprior-server --config server.json --address 0.0.0.0:50051
+//   motionprior-server --config server.json --address 0.0.0.0:50051 --tls-cert server.pem --tls-key server.key
 //   motionprior-server --job-store /var/lib/motionprior/jobs.sqlite --completion-workers 1
 //
 // Flags override the config file, which overrides the defaults.
@@ -33,6 +33,12 @@ int main(int argc, char** argv) {
   ms::ServerConfig flags;
   app.add_option("--config", config_path, "JSON config file (keys as the flags; limits in an object \"limits\")");
   auto* address = app.add_option("--address", flags.address, "host:port to listen on (port 0: any free port)");
+  auto* tls_cert = app.add_option("--tls-cert", flags.tls.cert_file, "TLS: the server's certificate chain (PEM)");
+  auto* tls_key = app.add_option("--tls-key", flags.tls.key_file, "TLS: its private key (PEM)");
+  auto* tls_client_ca = app.add_option("--tls-client-ca", flags.tls.client_ca_file,
+                                       "mutual TLS: clients must present a certificate from this CA (PEM)");
+  auto* insecure = app.add_flag("--allow-insecure", flags.allow_insecure,
+                                "serve plaintext on an address other machines can reach (refused without it)");
   auto* checkpoint = app.add_option("--checkpoint", flags.checkpoint, "trained prior (.ckpt)");
   auto* body = app.add_option("--body-model", flags.body_model, "body model .npz the prior was trained with");
   auto* sequence = app.add_option("--sequence-prior", flags.sequence_prior,
@@ -69,6 +75,10 @@ int main(int argc, char** argv) {
   }
   // Only the flags given on the command line override the file.
   if (*address) config.address = flags.address;
+  if (*tls_cert) config.tls.cert_file = flags.tls.cert_file;
+  if (*tls_key) config.tls.key_file = flags.tls.key_file;
+  if (*tls_client_ca) config.tls.client_ca_file = flags.tls.client_ca_file;
+  if (*insecure) config.allow_insecure = flags.allow_insecure;
   if (*checkpoint) config.checkpoint = flags.checkpoint;
   if (*body) config.body_model = flags.body_model;
   if (*sequence) config.sequence_prior = flags.sequence_prior;

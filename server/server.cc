@@ -1,6 +1,7 @@
 #include "server/server.h"
 
 #include <grpcpp/health_check_service_interface.h>
+#include <grpcpp/security/server_credentials.h>
 #include <grpcpp/server_builder.h>
 #include <signal.h>
 #include <spdlog/spdlog.h>
@@ -13,6 +14,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "core/completion/completion.h"
+#include "core/io/plain_files.h"
 #include "core/util/status_macros.h"
 #include "server/completion_runner.h"
 #include "server/reflection_service.h"
@@ -73,6 +75,36 @@ void LoadSequencePrior(const std::string& path, model::MotionPriorRuntime* runti
   spdlog::info("sample: sequence prior {} ({})", path, runtime->sequence_prior_metadata().version);
 }
 
+// Plaintext, or TLS (mutual when a client CA is given) from the PEM files
+// named in `tls`; a file that cannot be read is an error naming it.
+absl::StatusOr<std::shared_ptr<grpc::ServerCredentials>> Credentials(const ServerConfig& config) {
+  const TlsConfig& tls = config.tls;
+  if (!tls.enabled()) {
+    if (!IsLoopbackAddress(config.address)) {
+      spdlog::warn("serving PLAINTEXT on {}, reachable from other machines (allow_insecure): anyone on the network "
+                   "can call it and read the traffic; give tls.cert_file and tls.key_file for TLS",
+                   config.address);
+    }
+    return grpc::InsecureServerCredentials();
+  }
+  const auto read = [](const std::string& path, const char* field) -> absl::StatusOr<std::string> {
+    absl::StatusOr<std::string> text = io::ReadTextFile(path);
+    if (!text.ok()) return absl::Status(text.status().code(), absl::StrCat("tls.", field, ": ", text.status().message()));
+    return text;
+  };
+  grpc::SslServerCredentialsOptions options(tls.client_ca_file.empty()
+                                                ? GRPC_SSL_DONT_REQUEST_CLIENT_CERTIFICATE
+                                                : GRPC_SSL_REQUEST_AND_REQUIRE_CLIENT_CERTIFICATE_AND_VERIFY);
+  grpc::SslServerCredentialsOptions::PemKeyCertPair pair;
+  MP_ASSIGN_OR_RETURN(pair.private_key, read(tls.key_file, "key_file"));
+  MP_ASSIGN_OR_RETURN(pair.cert_chain, read(tls.cert_file, "cert_file"));
+  options.pem_key_cert_pairs.push_back(std::move(pair));
+  if (!tls.client_ca_file.empty()) {
+    MP_ASSIGN_OR_RETURN(options.pem_root_certs, read(tls.client_ca_file, "client_ca_file"));
+  }
+  return grpc::SslServerCredentials(options);
+}
+
 }  // namespace
 
 MotionPriorServer::MotionPriorServer(const ServerConfig& config)
@@ -94,7 +126,8 @@ absl::StatusOr<std::unique_ptr<MotionPriorServer>> MotionPriorServer::Start(cons
                       ReflectionService::Create({kServiceName, kCompletionServiceName, "grpc.health.v1.Health"}));
   grpc::EnableDefaultHealthCheckService(true);
   grpc::ServerBuilder builder;
-  builder.AddListeningPort(config.address, grpc::InsecureServerCredentials(), &server->port_);
+  MP_ASSIGN_OR_RETURN(std::shared_ptr<grpc::ServerCredentials> credentials, Credentials(config));
+  builder.AddListeningPort(config.address, credentials, &server->port_);
   builder.RegisterService(&server->service_);
   builder.RegisterService(server->completion_service_.get());
   server->reflection_->RegisterOn(&builder);
@@ -117,9 +150,13 @@ absl::StatusOr<std::unique_ptr<MotionPriorServer>> MotionPriorServer::Start(cons
   health->SetServingStatus(kServiceName, false);
   health->SetServingStatus(kCompletionServiceName, false);
   const CompletionConfig& c = config.completion;
-  spdlog::info("listening on port {} ({} workers x {} torch threads, {} of them for large calls; completion: {} "
+  spdlog::info("listening on port {} ({}; {} workers x {} torch threads, {} of them for large calls; completion: {} "
                "workers x {} torch threads at nice {}, queue {}); health NOT_SERVING until the model is loaded",
-               server->port_, server->limiter_.workers(), server->limiter_.torch_threads(),
+               server->port_,
+               !config.tls.enabled()               ? "plaintext"
+               : config.tls.client_ca_file.empty() ? "TLS"
+                                                   : "mutual TLS",
+               server->limiter_.workers(), server->limiter_.torch_threads(),
                server->limiter_.large_workers(), c.workers, c.torch_threads, c.nice, c.queue_capacity);
   return server;
 }

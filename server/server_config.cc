@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cstdint>
+#include <cstring>
 #include <fstream>
 #include <limits>
 #include <sstream>
@@ -11,6 +12,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
 #include "core/util/status_macros.h"
 
@@ -118,8 +120,39 @@ absl::Status CompletionConfig::Validate() const {
   return absl::OkStatus();
 }
 
+absl::Status TlsConfig::Validate() const {
+  if (cert_file.empty() != key_file.empty()) {
+    return absl::InvalidArgumentError(
+        "tls: cert_file and key_file go together (the certificate chain and its private key, PEM)");
+  }
+  if (!client_ca_file.empty() && cert_file.empty()) {
+    return absl::InvalidArgumentError("tls.client_ca_file: mutual TLS needs the server's cert_file and key_file too");
+  }
+  return absl::OkStatus();
+}
+
+bool IsLoopbackAddress(const std::string& address) {
+  if (absl::StartsWith(address, "unix:") || absl::StartsWith(address, "unix-abstract:")) return true;
+  std::string host = address;
+  for (const char* scheme : {"ipv4:", "ipv6:"}) {
+    if (absl::StartsWith(host, scheme)) host = host.substr(std::strlen(scheme));
+  }
+  if (absl::StartsWith(host, "[")) {
+    host = host.substr(1, host.find(']') == std::string::npos ? std::string::npos : host.find(']') - 1);
+  } else if (const size_t colon = host.rfind(':'); colon != std::string::npos) {
+    host = host.substr(0, colon);
+  }
+  return host == "localhost" || host == "::1" || absl::StartsWith(host, "127.");
+}
+
 absl::Status ServerConfig::Validate() const {
   if (address.empty()) return absl::InvalidArgumentError("address: must be host:port");
+  MP_RETURN_IF_ERROR(tls.Validate());
+  if (!tls.enabled() && !allow_insecure && !IsLoopbackAddress(address)) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "address ", address, " is reachable from other machines: give tls.cert_file and tls.key_file (--tls-cert, "
+        "--tls-key), or allow_insecure (--allow-insecure) to serve plaintext there anyway"));
+  }
   if (checkpoint.empty()) return absl::InvalidArgumentError("checkpoint: must name a .ckpt file");
   if (body_model.empty()) return absl::InvalidArgumentError("body_model: must name a body model .npz");
   if (workers < 0) return absl::InvalidArgumentError(absl::StrCat("workers: must be >= 0, got ", workers));
@@ -152,11 +185,21 @@ absl::Status ApplyServerConfigJson(const std::string& json_text, const std::stri
   }
   if (!root.is_object()) return absl::InvalidArgumentError(absl::StrCat(source, ": expected a JSON object"));
   MP_RETURN_IF_ERROR(RejectUnknown(root,
-                                   {"address", "checkpoint", "body_model", "sequence_prior", "workers", "torch_threads",
+                                   {"address", "tls", "allow_insecure", "checkpoint", "body_model", "sequence_prior",
+                                    "workers", "torch_threads",
                                     "large_workers", "shutdown_grace_s", "keepalive_time_ms", "keepalive_timeout_ms", "log_level",
                                     "limits", "completion"},
                                    source));
   MP_RETURN_IF_ERROR(Read(root, "address", source, &config->address));
+  MP_RETURN_IF_ERROR(Read(root, "allow_insecure", source, &config->allow_insecure));
+  if (auto it = root.find("tls"); it != root.end()) {
+    const std::string where = source + ": tls";
+    if (!it->is_object()) return absl::InvalidArgumentError(absl::StrCat(where, ": expected an object"));
+    MP_RETURN_IF_ERROR(RejectUnknown(*it, {"cert_file", "key_file", "client_ca_file"}, where));
+    MP_RETURN_IF_ERROR(Read(*it, "cert_file", where, &config->tls.cert_file));
+    MP_RETURN_IF_ERROR(Read(*it, "key_file", where, &config->tls.key_file));
+    MP_RETURN_IF_ERROR(Read(*it, "client_ca_file", where, &config->tls.client_ca_file));
+  }
   MP_RETURN_IF_ERROR(Read(root, "checkpoint", source, &config->checkpoint));
   MP_RETURN_IF_ERROR(Read(root, "body_model", source, &config->body_model));
   MP_RETURN_IF_ERROR(Read(root, "sequence_prior", source, &config->sequence_prior));

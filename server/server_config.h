@@ -99,9 +99,31 @@ struct CompletionConfig {
   absl::Status Validate() const;
 };
 
+// Transport security (docs/api.md, "TLS"). Plaintext when no certificate is
+// given: fine on loopback, refused elsewhere unless allow_insecure.
+struct TlsConfig {
+  // PEM files: the server's certificate chain and its private key (both or
+  // neither), and the CA whose certificates every client must present
+  // (mutual TLS; empty: clients are not asked for one). Read at start: a
+  // changed certificate takes a restart.
+  std::string cert_file;
+  std::string key_file;
+  std::string client_ca_file;
+  bool enabled() const { return !cert_file.empty() || !key_file.empty(); }
+  absl::Status Validate() const;
+};
+
+// Whether `address` (host:port, ipv4:/ipv6: or unix: targets) can only be
+// reached from this machine: 127.x.y.z, ::1, localhost, unix sockets.
+bool IsLoopbackAddress(const std::string& address);
+
 struct ServerConfig {
   // host:port to listen on; port 0 picks a free port (tests).
   std::string address = "127.0.0.1:50051";
+  TlsConfig tls;
+  // Serve plaintext on an address other machines can reach (a warning is
+  // logged); without it the server refuses to start there without TLS.
+  bool allow_insecure = false;
   // The trained prior and the body model it was trained with.
   std::string checkpoint = "models/prior.ckpt";
   std::string body_model = "models/open_body.npz";

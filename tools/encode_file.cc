@@ -14,6 +14,7 @@
 #include <cstdio>
 
 #include "client/cli/motion_files.h"
+#include "client/cli/tls_flags.h"
 #include "client/motionprior_client.h"
 #include "core/body/body_model.h"
 #include "core/motion/body_motion_io.h"
@@ -66,6 +67,7 @@ int main(int argc, char** argv) {
   app.add_option("-o,--output", output, "latents file (.npz or .json)")->required();
   app.add_option("--motion-out", motion_out, "also write the imported motion (BodyMotion .npz)");
   app.add_option("--target", options.target, "server host:port");
+  cl::AddTlsFlags(app, &options.tls);
   app.add_option("--timeout-s", options.timeout_s, "deadline of the Encode call, seconds");
   int64_t refine = -1;
   double refine_ms = 0;

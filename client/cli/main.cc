@@ -42,6 +42,7 @@
 #include "absl/strings/str_split.h"
 #include "client/cli/job_output.h"
 #include "client/cli/motion_files.h"
+#include "client/cli/tls_flags.h"
 #include "client/motionprior_client.h"
 #include "core/io/npz.h"
 #include "core/io/plain_files.h"
@@ -63,6 +64,7 @@ int Fail(const absl::Status& s) { return program::Fail(kProgram, s); }
 
 struct Common {
   std::string target;
+  cl::ClientTls tls;
   double timeout_s = 30.0;
   bool json = false;
 };
@@ -70,6 +72,7 @@ struct Common {
 absl::StatusOr<std::unique_ptr<cl::MotionPriorClient>> Connect(const Common& common) {
   cl::ClientOptions options;
   options.target = common.target;
+  options.tls = common.tls;
   options.timeout_s = common.timeout_s;
   return cl::MotionPriorClient::Connect(options);
 }
@@ -153,6 +156,7 @@ int DelegateToImporter(const Common& common, const EncodeArgs& a) {
     if (!error && std::filesystem::exists(candidate)) tool = candidate.string();
   }
   std::vector<std::string> args = {tool, "--target", common.target, "--timeout-s", std::to_string(common.timeout_s)};
+  for (std::string& arg : cl::TlsArguments(common.tls)) args.push_back(std::move(arg));
   if (!a.input.empty()) args.push_back(a.input);
   if (!a.output.empty()) args.insert(args.end(), {"-o", a.output});
   if (!a.rig.empty()) args.insert(args.end(), {"--rig", a.rig});
@@ -596,6 +600,7 @@ int main(int argc, char** argv) {
   common.target = env_target != nullptr ? env_target : "127.0.0.1:50051";
   app.add_option("--target", common.target, "server host:port (default $MOTIONPRIOR_TARGET or 127.0.0.1:50051)");
   app.add_option("--timeout-s", common.timeout_s, "deadline of each call, seconds (retries included)");
+  cl::AddTlsFlags(app, &common.tls);
   app.add_flag("--json", common.json, "print the result as JSON on stdout");
 
   CLI::App* info = app.add_subcommand("info", "model version, m, D, joints, body model, limits");

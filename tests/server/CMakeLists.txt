@@ -77,3 +77,6 @@ target_compile_definitions(bad_input_corpus_test PRIVATE
   MOTIONPRIOR_CLI_BINARY="$<TARGET_FILE:motionprior>"
   MOTIONPRIOR_ENCODE_FILE_BINARY="$<TARGET_FILE:motionprior-encode-file>")
 add_dependencies(bad_input_corpus_test motionprior motionprior-encode-file)
+
+# TLS and mutual TLS over loopback with certificates made by openssl.
+motionprior_add_test(tls_test SOURCES tls_test.cc LIBS motionprior_server_lib motionprior_client)
