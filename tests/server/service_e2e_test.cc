@@ -979,10 +979,13 @@ TEST(ServerDefaultRefinementTest, AnEncodeThatNamesNoBudgetGetsTheServersDefault
 
 TEST(ServerConfigTest, JsonOverlaysDefaultsAndRejectsUnknownKeys) {
   server::ServerConfig config;
-  ASSERT_TRUE(server::ApplyServerConfigJson(R"({"address": "0.0.0.0:6000", "limits": {"max_frames": 7}})", "test",
-                                            &config)
+  ASSERT_TRUE(server::ApplyServerConfigJson(
+                  R"({"address": "0.0.0.0:6000", "allow_insecure": true, "limits": {"max_frames": 7}})", "test",
+                  &config)
                   .ok());
   EXPECT_EQ(config.address, "0.0.0.0:6000");
+  EXPECT_TRUE(config.allow_insecure);
+  EXPECT_TRUE(config.Validate().ok()) << config.Validate();
   EXPECT_EQ(config.limits.max_frames, 7);
   EXPECT_EQ(config.checkpoint, "models/prior.ckpt");
   const absl::Status typo = server::ApplyServerConfigJson(R"({"adress": "x"})", "test", &config);
