@@ -27,7 +27,12 @@
 //    model's rest bone lengths match the source's mean bone lengths. gamma
 //    places the model's hip centre at s * the source's hip centre (rigs put
 //    their root at different heights), s = model leg length / source leg
-//    length, so feet keep their stride and the floor stays at y = 0.
+//    length, so feet keep their stride.
+// 5. The floor (RetargetOptions::place_on_floor): the whole motion moved up
+//    or down so the feet's skin touches y = 0 in the frames the source's
+//    feet are on the ground (foot_contacts.h): captures put their floors
+//    anywhere.
+// The head, a leaf of SMPL's tree, keeps its parent's calibrated frame.
 // Quality: for every mapped bone, the angle between its direction in the
 // source and in the retargeted motion (target FK of the float32 result).
 // "Structural" offsets, rigid inside the SMPL pelvis or chest (pelvis->hips,

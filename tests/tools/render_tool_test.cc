@@ -71,6 +71,32 @@ TEST(RenderToolTest, DrawsARowPerMotionAndView) {
                                     dir.File("log"), &out),
             2);
   EXPECT_NE(out.find("fewer than 2 frames between --from 5"), std::string::npos) << out;
+
+  // The capture file's skeleton before its body, and the same as an animated
+  // GIF: 31 frames at 30 fps is 1 s, 11 pictures at 10 fps, both motions' three
+  // rows (skeleton, its body, the npz) side by side, front and side.
+  ASSERT_EQ(testing::RunShellLogged(tool + " " + dir.File("m.bvh") + " " + dir.File("m.npz") +
+                                        " --rig smpl_bvh --joint-maps " + dir.File("maps") + " --source -o " +
+                                        dir.File("source.png") + " --gif " + dir.File("m.gif") +
+                                        " --gif-fps 10 --frames 3 --tile-width 50 --tile-height 80",
+                                    dir.File("log"), &out),
+            0)
+      << out;
+  const auto [source_width, source_height] = PngSize(testing::ReadAll(dir.File("source.png")));
+  EXPECT_EQ(source_width, 150u);
+  EXPECT_EQ(source_height, 3u * 2u * 80u) << "the skeleton, its body and the npz, front and side";
+  const std::string gif = testing::ReadAll(dir.File("m.gif"));
+  ASSERT_GE(gif.size(), 13u);
+  EXPECT_EQ(gif.substr(0, 6), "GIF89a");
+  EXPECT_EQ(uint8_t(gif[6]) | (uint8_t(gif[7]) << 8), 3 * 2 * 50) << "three rows side by side, front and side";
+  EXPECT_EQ(uint8_t(gif[8]) | (uint8_t(gif[9]) << 8), 80);
+  EXPECT_NE(out.find("11 frames"), std::string::npos) << out;
+  EXPECT_EQ(testing::RunShellLogged(tool + " " + dir.File("m.npz") + " --gif " + dir.File("y.gif") + " --gif-fps 100",
+                                    dir.File("log"), &out),
+            2);
+  EXPECT_NE(out.find("--gif-fps: 2-50"), std::string::npos) << out;
+  EXPECT_EQ(testing::RunShellLogged(tool + " " + dir.File("m.npz"), dir.File("log"), &out), 2);
+  EXPECT_NE(out.find("nothing to write"), std::string::npos) << out;
 }
 
 }  // namespace

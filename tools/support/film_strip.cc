@@ -110,7 +110,8 @@ absl::StatusOr<std::vector<render::Image>> RenderAnimation(const std::vector<Fil
   return CatchTorchErrors("RenderAnimation", [&]() -> absl::StatusOr<std::vector<render::Image>> {
     const std::vector<double> first = Timestamps(rows[0]);
     const double duration = first.back() - first.front();
-    const int64_t count = static_cast<int64_t>(std::floor(duration * options.fps + 1e-9)) + 1;
+    // A tenth of a millisecond of slack: float32 timestamps end a 1 s motion at 0.99999994 s.
+    const int64_t count = static_cast<int64_t>(std::floor(duration * options.fps + 1e-4)) + 1;
     if (count > options.max_frames) {
       return absl::InvalidArgumentError(absl::StrCat("animation: ", duration, " s at ", options.fps, " fps is ", count,
                                                      " frames, more than ", options.max_frames,
