@@ -37,7 +37,10 @@ namespace motionprior::train {
 struct SequencePriorTrainOptions {
   std::string output_dir = "runs/sequence_prior";
   std::string version = "mp-seq-1.0";
-  int64_t steps = 3000;
+  // mp-seq-1.6's validation NLL was best at step 750 of 3,000 and rose after
+  // (it overfits the 16,384 windows); 1,200 keeps the cosine's tail short of
+  // that (models/sequence_prior.md).
+  int64_t steps = 1200;
   int64_t batch_size = 256;
   // Adam with a linear warm-up and a cosine decay to min_learning_rate.
   double learning_rate = 1e-3;
