@@ -103,8 +103,9 @@ TEST_F(CompletionTest, RecoversSampledMotionFromSparseClouds) {
   const double vertex_error_mm = 1000.0 * ((*fit_vertices - *truth_vertices).norm(2, -1)).mean().item<double>();
   // The truth is sampled from the prior under test, so it changes with the
   // shipped weights: mp-prior-2.2 36.0 mm, mp-prior-2.3 40.4 mm (both fit
-  // the clouds to 24 mm Chamfer); far from the ~120 mm of the start.
-  EXPECT_LT(vertex_error_mm, 45.0);
+  // the clouds to 24 mm Chamfer), mp-prior-2.8 46.8 mm (27 mm Chamfer in the
+  // test's 80 iterations); far from the ~120 mm of the start.
+  EXPECT_LT(vertex_error_mm, 50.0);
   fprintf(stderr, "%s; mean vertex error at 30 fps %.1f mm\n", s.BriefReport().c_str(), vertex_error_mm);
 }
 

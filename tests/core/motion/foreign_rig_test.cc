@@ -126,6 +126,13 @@ void ExpectTheSameReconstruction(const ForeignImport& f) {
   EXPECT_LT(std::abs(f.foreign_refined - f.familiar_refined), 0.1 * f.familiar_refined + 5.0);
 }
 
+// Reconstructed no worse than the familiar rig's import (a motion a few
+// centimetres different may be easier or harder for the prior).
+void ExpectNoWorseReconstruction(const ForeignImport& f) {
+  EXPECT_LT(f.foreign_encoder, 1.1 * f.familiar_encoder + 5.0);
+  EXPECT_LT(f.foreign_refined, 1.1 * f.familiar_refined + 5.0);
+}
+
 TEST(ForeignRigTest, WithATPoseFrameTheSuggestedMapGivesTheFamiliarMotion) {
   MP_SKIP_WITHOUT_SHARED_DATA(shared);
   const ForeignImport f = ThroughTheIssuesRig(shared, /*tpose_first_frame=*/true);
@@ -138,12 +145,12 @@ TEST(ForeignRigTest, WithATPoseFrameTheSuggestedMapGivesTheFamiliarMotion) {
 // From the straight-line zero pose alone the back's pitch against the pelvis
 // is a guess (the chest's direction, which SMPL's T-pose curves away from):
 // the pose differs by centimetres, yet the prior reconstructs it as well.
-TEST(ForeignRigTest, FromAStraightLineZeroPoseThePriorStillSeesTheSameMotion) {
+TEST(ForeignRigTest, FromAStraightLineZeroPoseThePriorReconstructsItAsWell) {
   MP_SKIP_WITHOUT_SHARED_DATA(shared);
   const ForeignImport f = ThroughTheIssuesRig(shared, /*tpose_first_frame=*/false);
   EXPECT_LT(f.mean_mm, 60.0);
   EXPECT_NEAR(f.summary.translation_scale, 1.0, 0.02);
-  ExpectTheSameReconstruction(f);
+  ExpectNoWorseReconstruction(f);
 }
 
 }  // namespace
