@@ -17,6 +17,7 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev
   clang libclang-rt-14-dev   # the fuzz preset (fuzz/run.sh): libFuzzer, ASan, UBSan
   assimp-utils               # a glTF reader that is not ours (gltf_export_test)
+  openssl                    # certificates for the TLS tests (tls_test)
 )
 
 missing=()

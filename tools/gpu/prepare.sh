@@ -7,11 +7,11 @@
 #   .gpu/corpus.npz  the training corpus with int16 rotations (~24 MB instead of 66),
 #                    so the working tree stays under the device tool's 64 MiB
 #
-# Usage: tools/gpu/prepare.sh [CORPUS]   (default build/corpus_v2.npz)
+# Usage: tools/gpu/prepare.sh [CORPUS]   (default build/corpus_v3.npz)
 # Then: run tools/gpu/train_on_gpu.sh on the GPU machine with `.gpu` carried.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
-corpus=${1:-build/corpus_v2.npz}
+corpus=${1:-build/corpus_v3.npz}
 build_corpus=build/release/tools/motionprior-build-corpus
 [[ -f $corpus ]] || { echo "prepare.sh: $corpus not found (docs/training.md: building the corpus)" >&2; exit 2; }
 [[ -x $build_corpus ]] || { echo "prepare.sh: build $build_corpus first (README)" >&2; exit 2; }
