@@ -805,7 +805,6 @@ absl::StatusOr<BodyMotion> Retarget(const SkeletonMotion& input, const JointMap&
     }
   }
   if (trace != nullptr) {
-    for (int64_t k = 0; k < kJ; ++k) trace->mapped[k] = resolved.src[k] >= 0;
     trace->source_of = resolved.src;
     trace->source_parents = m.parents;
     trace->positions = source.positions;

@@ -144,13 +144,13 @@ struct RetargetSummary {
 // (retarget_quality.h): every frame of the mapped joints in the target's
 // axes and metres, before the displacement scale.
 struct RetargetTrace {
-  std::array<bool, body::kSmplNumJoints> mapped{};
   std::vector<std::array<Eigen::Vector3d, body::kSmplNumJoints>> positions;  // [frames]
   std::vector<std::array<Eigen::Matrix3d, body::kSmplNumJoints>> rotations;  // [frames], world
   // Every joint of the file, for drawing it: the tree (SkeletonMotion's),
   // each SMPL joint's source joint (-1: unmapped) and the positions [frames][J].
   std::vector<int64_t> source_parents;
   std::array<int64_t, body::kSmplNumJoints> source_of{};
+  bool mapped(int64_t smpl_joint) const { return source_of[smpl_joint] >= 0; }
   std::vector<std::vector<Eigen::Vector3d>> source_joints;
   double fps = 0.0;
   double translation_scale = 1.0;

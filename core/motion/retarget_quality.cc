@@ -83,7 +83,7 @@ double AngleDegrees(const Mat3& r) {
 Mat3 SourceLocal(const RetargetTrace& trace, int64_t frame, int64_t k) {
   const auto& parents = body::SmplParents();
   int64_t a = parents[k];
-  while (a >= 0 && !trace.mapped[a]) a = parents[a];
+  while (a >= 0 && !trace.mapped(a)) a = parents[a];
   const Mat3& g = trace.rotations[frame][k];
   return a < 0 ? g : Mat3(trace.rotations[frame][a].transpose() * g);
 }
@@ -119,8 +119,8 @@ absl::StatusOr<ResultPoses> PoseResult(const BodyMotion& result, const body::Bod
       const at::Tensor lowest = std::get<0>(posed.vertices[0].select(-1, 1).min(-1)).to(at::kDouble).contiguous();
       const at::Tensor joints = posed.joints[0].narrow(1, 0, kJ).to(at::kDouble).contiguous();
       const double* j = joints.data_ptr<double>();
+      std::copy(lowest.data_ptr<double>(), lowest.data_ptr<double>() + n, out.lowest.begin() + start);
       for (int64_t i = 0; i < n; ++i) {
-        out.lowest[start + i] = lowest[i].item<double>();
         for (int64_t k = 0; k < kJ; ++k) out.joints[start + i][k] = Vec3(j[(i * kJ + k) * 3], j[(i * kJ + k) * 3 + 1],
                                                                          j[(i * kJ + k) * 3 + 2]);
       }
@@ -136,7 +136,7 @@ void AssessFeet(const RetargetTrace& trace, const ResultPoses& result, const Ret
   double source_speed = 0.0, result_speed = 0.0;
   for (auto [foot, ankle] : {std::pair<int64_t, int64_t>{body::kLeftFoot, body::kLeftAnkle},
                              {body::kRightFoot, body::kRightAnkle}}) {
-    const int64_t k = trace.mapped[foot] ? foot : (trace.mapped[ankle] ? ankle : -1);
+    const int64_t k = trace.mapped(foot) ? foot : (trace.mapped(ankle) ? ankle : -1);
     if (k < 0) continue;
     std::vector<Vec3> source(frames), target(frames);
     for (size_t f = 0; f < frames; ++f) {
@@ -202,7 +202,7 @@ void AssessJumps(const RetargetTrace& trace, const ResultPoses& result, const Re
   const double per_30th = trace.fps / 30.0;
   for (size_t f = 0; f + 1 < result.local.size(); ++f) {
     for (int64_t k : body::ModelledJoints()) {
-      if (!trace.mapped[k]) continue;
+      if (!trace.mapped(k)) continue;
       const double degrees = AngleDegrees(result.local[f][k].transpose() * result.local[f + 1][k]) * per_30th;
       if (degrees <= options.jump_degrees) continue;
       const double source = AngleDegrees(SourceLocal(trace, f, k).transpose() * SourceLocal(trace, f + 1, k)) *
