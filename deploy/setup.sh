@@ -18,6 +18,7 @@ packages=(
   clang libclang-rt-14-dev   # the fuzz preset (fuzz/run.sh): libFuzzer, ASan, UBSan
   assimp-utils               # a glTF reader that is not ours (gltf_export_test)
   openssl                    # certificates for the TLS tests (tls_test)
+  python3-yaml               # the Kubernetes manifests' check (deploy/k8s/validate.py)
 )
 
 missing=()
