@@ -19,6 +19,7 @@ packages=(
   assimp-utils               # a glTF reader that is not ours (gltf_export_test)
   openssl                    # certificates for the TLS tests (tls_test)
   python3-yaml               # the Kubernetes manifests' check (deploy/k8s/validate.py)
+  python3-grpcio python3-protobuf python3-numpy python3-matplotlib python3-pytest  # client/python and its tests
 )
 
 missing=()
