@@ -17,17 +17,23 @@
 ARG BASE=debian:bookworm
 
 FROM ${BASE} AS build
-ARG JOBS=1
 WORKDIR /src
-# setup.sh alone first: its layer (the build packages, ~2 GB) is reused until
+# setup.sh alone first: its layer (the build packages, ~2.3 GB) is reused until
 # setup.sh itself changes, not rebuilt on every source edit.
 COPY deploy/setup.sh deploy/setup.sh
 RUN deploy/setup.sh && rm -rf /var/lib/apt/lists/*
 COPY . .
+# Declared here, not above: build arguments are part of a layer's cache key,
+# and the setup layer does not depend on these.
+ARG JOBS=1
+# ccache keys on the locale too: docker/test.sh passes the host's, so that the
+# host's cache hits; unset when empty, like a host without one.
+ARG LANG
 # The cache keys are relative to CCACHE_BASEDIR (as deploy/build.sh sets on the
 # host), so objects compiled in a checkout elsewhere are hits in /src.
 # Tests and benchmarks are off: the image ships neither.
-RUN if mountpoint -q /ccache; then \
+RUN if [ -z "${LANG:-}" ]; then unset LANG; fi \
+ && if mountpoint -q /ccache; then \
       export CCACHE_DIR=/ccache CCACHE_BASEDIR=/src CCACHE_NOHASHDIR=true; \
     else \
       export CCACHE_DISABLE=1; \

@@ -74,7 +74,15 @@ elif [ -f /etc/apt/sources.list ]; then
 fi
 [ -n "${mirror:-}" ] || skip "no Debian bookworm archive found in this machine's apt sources"
 
-base=localhost/debian:bookworm
+# The base prefers, for every package, the version installed here, so that
+# the build stage compiles against the host's very headers and compiler:
+# ccache keys on their contents, and one header of a newer security update
+# (say glibc's) turns every lookup into a miss. Priority 990 prefers without
+# downgrading what debootstrap installed. The tag names these preferences, so
+# the base is made again after the host upgrades. The image a release builds
+# from debian:bookworm takes the archive's current packages.
+host_versions=$(dpkg-query -W -f='Package: ${Package}\nPin: version ${Version}\nPin-Priority: 990\n\n')
+base="localhost/debian:bookworm-host-$(sha256sum <<<"$host_versions" | cut -c1-12)"
 if ! podman image exists "$base"; then
   log "making $base with debootstrap from this machine's apt sources"
   rootfs=$(mktemp -d "$state/rootfs.XXXXXX")
@@ -83,8 +91,9 @@ if ! podman image exists "$base"; then
     { tail -n 20 "$state/debootstrap.log" >&2; rm -rf "$rootfs"; exit 1; }
   rm -f "$rootfs/etc/apt/sources.list"
   cp "$sources" "$rootfs/etc/apt/sources.list.d/"
+  printf '%s\n' "$host_versions" >"$rootfs/etc/apt/preferences.d/host-versions"
   rm -rf "$rootfs"/var/lib/apt/lists/* "$rootfs"/var/cache/apt/*.bin "$rootfs"/var/cache/apt/archives/*.deb
-  tar -C "$rootfs" -c . | podman import - "$base" >/dev/null
+  tar -C "$rootfs" -c . | podman import --quiet - "$base" >/dev/null
   rm -rf "$rootfs"
   log "$base made in $((SECONDS - start)) s"
 fi
@@ -95,7 +104,8 @@ image=localhost/motionprior:test
 log "building $image (nice 19, ${MOTIONPRIOR_JOBS:-1} compile job(s), ccache $ccache_dir)"
 start=$SECONDS
 nice -n 19 podman build --format docker -f docker/Dockerfile -t "$image" \
-  --build-arg BASE="$base" --build-arg JOBS="${MOTIONPRIOR_JOBS:-1}" -v "$ccache_dir:/ccache" . \
+  --build-arg BASE="$base" --build-arg JOBS="${MOTIONPRIOR_JOBS:-1}" --build-arg LANG="${LANG:-}" \
+  -v "$ccache_dir:/ccache" . \
   >"$state/build.log" 2>&1 || { tail -n 40 "$state/build.log" >&2; exit 1; }
 log "built in $((SECONDS - start)) s; $(podman image inspect --format '{{.Size}}' "$image" | awk '{printf "%.0f MB", $1 / 1e6}')"
 
@@ -114,7 +124,7 @@ trap 'remove_containers; rm -rf "$work"' EXIT
 start_server() {
   podman run -d --name motionprior-test -p "127.0.0.1:$port:50051" -v "$volume:/var/lib/motionprior" \
     -e MOTIONPRIOR_SERVER_ALLOW_INSECURE=true -e MOTIONPRIOR_SERVER_WORKERS=1 -e MOTIONPRIOR_SERVER_TORCH_THREADS=1 \
-    "$image" >/dev/null
+    "$image" >/dev/null 2>>"$work/podman.err" || { cat "$work/podman.err" >&2; exit 1; }
   local start=$SECONDS
   until "$cli" --target "127.0.0.1:$port" --timeout-s 2 health >/dev/null 2>&1; do
     if [ "$(podman inspect --format '{{.State.Running}}' motionprior-test)" != true ] || ((SECONDS - start > 120)); then
@@ -130,11 +140,12 @@ start_server() {
 stop_server() {
   # podman stop sends the image's STOPSIGNAL (SIGTERM) and waits; 30 s is well
   # past the server's drain (shutdown_grace_s, 5 s by default).
-  podman stop -t 30 motionprior-test >/dev/null
+  # Its stderr: complaints that no systemd runs the healthcheck's timer here.
+  podman stop -t 30 motionprior-test >/dev/null 2>>"$work/podman.err"
   local code
   code=$(podman inspect --format '{{.State.ExitCode}}' motionprior-test)
   podman logs motionprior-test >"$work/server-$1.log" 2>&1
-  podman rm motionprior-test >/dev/null
+  podman rm motionprior-test >/dev/null 2>>"$work/podman.err"
   if [ "$code" != 0 ]; then
     cat "$work/server-$1.log" >&2
     echo "docker/test.sh: the server exited with $code after SIGTERM" >&2
@@ -148,11 +159,12 @@ mp() { "$cli" --target "127.0.0.1:$port" --timeout-s 60 "$@"; }
 start_server
 user=$(podman exec motionprior-test id -u)
 [ "$user" = 10001 ] || { echo "docker/test.sh: the server runs as uid $user, not 10001" >&2; exit 1; }
-health=$(podman inspect --format '{{.Config.Healthcheck.Test}}' "$image")
+health=$(podman image inspect --format '{{.HealthCheck}}' "$image")
 [[ "$health" == *motionprior-healthcheck* ]] || { echo "docker/test.sh: no HEALTHCHECK in the image" >&2; exit 1; }
 podman healthcheck run motionprior-test || { echo "docker/test.sh: the image's HEALTHCHECK failed" >&2; exit 1; }
 mp health
-mp info | head -n 3
+mp info >"$work/info.txt"
+head -n 3 "$work/info.txt"
 mp sample --count 1 --duration-s 2 --seed 7 --fps 0 -o "$work/latents.npz" >/dev/null
 mp decode "$work/latents.npz" --fps 30 -o "$work/decoded.bvh"
 frames=$(awk '/^Frames:/ {print $2}' "$work/decoded.bvh")

@@ -256,10 +256,12 @@ def mounted_key(path, container, volumes, sources):
             volume = volumes.get(mount["name"], {})
             key = path[len(prefix):]
             if "configMap" in volume:
-                return ("ConfigMap", volume["configMap"]["name"], key) in sources and ("ConfigMap", volume["configMap"]["name"], key)
-            if "secret" in volume:
-                return ("Secret", volume["secret"]["secretName"], key) in sources and ("Secret", volume["secret"]["secretName"], key)
-            return None
+                source = ("ConfigMap", volume["configMap"]["name"], key)
+            elif "secret" in volume:
+                source = ("Secret", volume["secret"]["secretName"], key)
+            else:
+                return None
+            return source if source in sources else None
     return None
 
 
