@@ -37,6 +37,13 @@ struct MotionPriorClient::Impl {
   std::unique_ptr<grpc::health::v1::Health::Stub> health;
   std::unique_ptr<v1::MotionCompletion::Stub> jobs;
 
+  // A call's deadline and metadata: its request id, and the bearer token.
+  void Prepare(grpc::ClientContext* context, const CallOptions& call, Clock::time_point deadline) const {
+    context->set_deadline(deadline);
+    if (!call.request_id.empty()) context->AddMetadata("x-request-id", call.request_id);
+    if (!options.bearer_token.empty()) context->AddMetadata("authorization", "Bearer " + options.bearer_token);
+  }
+
   // Runs `rpc(context)` until it succeeds, fails with a code other than
   // UNAVAILABLE, runs out of attempts or the call's deadline passes.
   template <typename Rpc>
@@ -46,8 +53,7 @@ struct MotionPriorClient::Impl {
     thread_local std::minstd_rand jitter(std::random_device{}());
     for (int attempt = 1;; ++attempt) {
       grpc::ClientContext context;
-      context.set_deadline(deadline);
-      if (!call.request_id.empty()) context.AddMetadata("x-request-id", call.request_id);
+      Prepare(&context, call, deadline);
       const grpc::Status status = rpc(&context);
       if (status.ok() || !retry || status.error_code() != grpc::StatusCode::UNAVAILABLE ||
           attempt >= options.max_attempts) {

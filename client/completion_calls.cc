@@ -186,8 +186,7 @@ absl::StatusOr<std::unique_ptr<FrameUploader>> MotionPriorClient::StartUpload(co
                                                                               const CallOptions& call) const {
   if (absl::Status s = CheckUploadOptions(upload); !s.ok()) return s;
   auto state = std::make_unique<FrameUploader::State>();
-  state->context.set_deadline(DeadlineIn(call.timeout_s > 0 ? call.timeout_s : impl_->options.timeout_s));
-  if (!call.request_id.empty()) state->context.AddMetadata("x-request-id", call.request_id);
+  impl_->Prepare(&state->context, call, DeadlineIn(call.timeout_s > 0 ? call.timeout_s : impl_->options.timeout_s));
   state->writer = impl_->jobs->UploadPointClouds(&state->context, &state->response);
   state->chunk.emplace(RequestHeader(request), upload);
   std::unique_ptr<FrameUploader> uploader(new FrameUploader(std::move(state)));

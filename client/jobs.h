@@ -77,6 +77,8 @@ struct Job {
   JobState state = JobState::kUnspecified;
   std::string name;
   std::string request_id;
+  // The principal whose bearer token submitted it ("" without token auth).
+  std::string owner;
   double create_time_s = 0.0;
   double start_time_s = 0.0;
   double end_time_s = 0.0;

@@ -87,6 +87,10 @@ absl::Status ClientOptions::Validate() const {
   if (!tls.enabled && (!tls.ca_file.empty() || !tls.cert_file.empty() || !tls.key_file.empty())) {
     return absl::InvalidArgumentError("tls: certificate files given but tls.enabled is false (--tls)");
   }
+  for (const char c : bearer_token) {
+    // gRPC refuses such metadata values at send time with a less clear error.
+    if (c < 0x20 || c > 0x7e) return absl::InvalidArgumentError("bearer_token: only printable ASCII is allowed");
+  }
   if (tls.cert_file.empty() != tls.key_file.empty()) {
     return absl::InvalidArgumentError("tls: cert_file and key_file go together (the client's certificate and key)");
   }

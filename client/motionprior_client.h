@@ -54,6 +54,10 @@ struct ClientOptions {
   // gRPC target, e.g. "127.0.0.1:50051" or "dns:///prior.example:50051".
   std::string target = "127.0.0.1:50051";
   ClientTls tls;
+  // Sent as "authorization: Bearer <token>" on every call (servers started
+  // with --token-file need one; "" = none). Use it over TLS off loopback: a
+  // token on a plaintext connection can be read by anyone on the path.
+  std::string bearer_token;
   // Deadline of one call, all retries included, seconds (> 0).
   double timeout_s = 30.0;
   // Attempts per call while the server answers UNAVAILABLE (>= 1).

@@ -184,6 +184,7 @@ Job FromProto(const v1::Job& in) {
   out.state = FromProto(in.state());
   out.name = in.name();
   out.request_id = in.request_id();
+  out.owner = in.owner();
   out.create_time_s = in.create_time_s();
   out.start_time_s = in.start_time_s();
   out.end_time_s = in.end_time_s();

@@ -14,6 +14,7 @@ packages=(
   libgrpc++-dev protobuf-compiler-grpc libprotobuf-dev protobuf-compiler grpc-proto
   libeigen3-dev libspdlog-dev libabsl-dev libcli11-dev nlohmann-json3-dev
   libzip-dev zlib1g-dev libnanoflann-dev libsqlite3-dev
+  libssl-dev                 # SHA-256 and constant-time compare for bearer tokens (server/token_auth.cc)
   libgtest-dev libgmock-dev libbenchmark-dev
   clang libclang-rt-14-dev   # the fuzz preset (fuzz/run.sh): libFuzzer, ASan, UBSan
   assimp-utils               # a glTF reader that is not ours (gltf_export_test)

@@ -9,14 +9,18 @@ target_link_libraries(motionprior_jobs
   PUBLIC motionprior_proto absl::status absl::statusor
   PRIVATE SQLite::SQLite3 spdlog::spdlog absl::strings absl::str_format)
 
+# Token digests (SHA-256) and their constant-time comparison: OpenSSL's
+# libcrypto, which gRPC's TLS already loads (libssl-dev in deploy/setup.sh).
+find_package(OpenSSL REQUIRED)
 add_library(motionprior_server_lib STATIC grpc_status.cc server_config.cc convert.cc work_limiter.cc request_log.cc
-            motion_prior_service.cc completion_runner.cc completion_service.cc unparsable_request_interceptor.cc
-            reflection_service.cc server.cc)
+            token_auth.cc metrics_registry.cc metrics_http_server.cc process_stats.cc server_metrics.cc
+            rpc_metrics_interceptor.cc motion_prior_service.cc completion_runner.cc completion_service.cc
+            unparsable_request_interceptor.cc reflection_service.cc server.cc)
 motionprior_target_defaults(motionprior_server_lib)
 target_link_libraries(motionprior_server_lib
   PUBLIC motionprior_proto motionprior_model motionprior_completion motionprior_jobs gRPC::grpc++ absl::status
          absl::statusor absl::strings
-  PRIVATE motionprior_reflection_proto spdlog::spdlog nlohmann_json::nlohmann_json)
+  PRIVATE motionprior_reflection_proto spdlog::spdlog nlohmann_json::nlohmann_json OpenSSL::Crypto)
 
 add_executable(motionprior-server main.cc)
 motionprior_target_defaults(motionprior-server)

@@ -2,6 +2,8 @@
 
 #include <ATen/ATen.h>
 
+#include <optional>
+
 #include "absl/strings/str_cat.h"
 #include "core/motion/bvh_export.h"
 #include "core/util/status_macros.h"
@@ -41,14 +43,25 @@ std::function<absl::Status()> CallAlive(grpc::ServerContext* context) {
 }  // namespace
 
 CompletionService::CompletionService(const CompletionConfig& config, const ServiceLimits& limits, JobManager* jobs,
-                                     WorkLimiter* limiter)
-    : config_(config), limits_(limits), jobs_(jobs), limiter_(limiter) {}
+                                     WorkLimiter* limiter, const TokenAuthenticator* auth)
+    : config_(config), limits_(limits), jobs_(jobs), limiter_(limiter), auth_(auth) {}
 
 void CompletionService::SetModel(std::shared_ptr<const model::MotionPriorRuntime> runtime,
                                  const std::string& init_encoder) {
   std::lock_guard<std::mutex> lock(mutex_);
   runtime_ = std::move(runtime);
   init_encoder_ = init_encoder;
+}
+
+absl::Status CompletionService::AuthorizeJob(grpc::ServerContext* context, const std::string& job_id) const {
+  MP_ASSIGN_OR_RETURN(const Principal caller, auth_->Authorize(*context, Scope::kSubmit));
+  MP_RETURN_IF_ERROR(CheckJobId(job_id));
+  if (caller.Has(Scope::kAdmin)) return absl::OkStatus();
+  // Another principal's job answers exactly as a job that does not exist: its
+  // id tells a caller nothing.
+  MP_ASSIGN_OR_RETURN(const v1::Job job, jobs_->Get(job_id));
+  if (!caller.MaySee(job.owner())) return absl::NotFoundError(absl::StrCat("job ", job_id, ": not found"));
+  return absl::OkStatus();
 }
 
 absl::StatusOr<std::shared_ptr<const model::MotionPriorRuntime>> CompletionService::Runtime() const {
@@ -60,13 +73,15 @@ absl::StatusOr<std::shared_ptr<const model::MotionPriorRuntime>> CompletionServi
 grpc::Status CompletionService::Complete(grpc::ServerContext* context, const v1::CompleteRequest* request,
                                          v1::Job* response) {
   RequestLog log(context, "Complete");
-  return log.Finish(DoComplete(*request, response));
+  absl::StatusOr<Principal> caller = auth_->Authorize(*context, Scope::kSubmit);
+  if (!caller.ok()) return log.Finish(caller.status());
+  return log.Finish(DoComplete(*request, *caller, response));
 }
 
-absl::Status CompletionService::DoComplete(v1::CompleteRequest request, v1::Job* response) {
+absl::Status CompletionService::DoComplete(v1::CompleteRequest request, const Principal& caller, v1::Job* response) {
   MP_RETURN_IF_ERROR(Runtime().status());
   MP_ASSIGN_OR_RETURN(JobInputSummary summary, CheckCompleteRequest(config_, &request));
-  MP_ASSIGN_OR_RETURN(*response, jobs_->Submit(request, summary));
+  MP_ASSIGN_OR_RETURN(*response, jobs_->Submit(request, summary, caller.name));
   return absl::OkStatus();
 }
 
@@ -74,12 +89,14 @@ grpc::Status CompletionService::UploadPointClouds(grpc::ServerContext* context,
                                                   grpc::ServerReader<v1::UploadPointCloudsRequest>* reader,
                                                   v1::Job* response) {
   RequestLog log(context, "UploadPointClouds");
-  return log.Finish(DoUpload(context, reader, response));
+  absl::StatusOr<Principal> caller = auth_->Authorize(*context, Scope::kSubmit);
+  if (!caller.ok()) return log.Finish(caller.status());
+  return log.Finish(DoUpload(context, reader, *caller, response));
 }
 
 absl::Status CompletionService::DoUpload(grpc::ServerContext* context,
                                          grpc::ServerReader<v1::UploadPointCloudsRequest>* reader,
-                                         v1::Job* response) {
+                                         const Principal& caller, v1::Job* response) {
   MP_RETURN_IF_ERROR(Runtime().status());
   v1::CompleteRequest request;
   CompletionInputChecker checker(config_);
@@ -129,7 +146,7 @@ absl::Status CompletionService::DoUpload(grpc::ServerContext* context,
   MP_ASSIGN_OR_RETURN(JobInputSummary summary, checker.Finish("frames"));
   MP_RETURN_IF_ERROR(ResolveCompletionOptions(config_, request.mutable_options(), "request.options"));
   summary.max_iterations = request.options().max_iterations();
-  MP_ASSIGN_OR_RETURN(*response, jobs_->Submit(request, summary));
+  MP_ASSIGN_OR_RETURN(*response, jobs_->Submit(request, summary, caller.name));
   return absl::OkStatus();
 }
 
@@ -138,7 +155,7 @@ grpc::Status CompletionService::GetJob(grpc::ServerContext* context, const v1::G
   RequestLog log(context, "GetJob");
   return log.Finish([&]() -> absl::Status {
     MP_RETURN_IF_ERROR(Runtime().status());
-    MP_RETURN_IF_ERROR(CheckJobId(request->job_id()));
+    MP_RETURN_IF_ERROR(AuthorizeJob(context, request->job_id()));
     MP_ASSIGN_OR_RETURN(*response, jobs_->Get(request->job_id()));
     return absl::OkStatus();
   }());
@@ -147,10 +164,13 @@ grpc::Status CompletionService::GetJob(grpc::ServerContext* context, const v1::G
 grpc::Status CompletionService::ListJobs(grpc::ServerContext* context, const v1::ListJobsRequest* request,
                                          v1::ListJobsResponse* response) {
   RequestLog log(context, "ListJobs");
-  return log.Finish(DoListJobs(*request, response));
+  absl::StatusOr<Principal> caller = auth_->Authorize(*context, Scope::kSubmit);
+  if (!caller.ok()) return log.Finish(caller.status());
+  return log.Finish(DoListJobs(*request, *caller, response));
 }
 
-absl::Status CompletionService::DoListJobs(const v1::ListJobsRequest& request, v1::ListJobsResponse* response) {
+absl::Status CompletionService::DoListJobs(const v1::ListJobsRequest& request, const Principal& caller,
+                                           v1::ListJobsResponse* response) {
   MP_RETURN_IF_ERROR(Runtime().status());
   std::vector<v1::JobState> states;
   for (int i = 0; i < request.states_size(); ++i) {
@@ -165,7 +185,10 @@ absl::Status CompletionService::DoListJobs(const v1::ListJobsRequest& request, v
     return absl::InvalidArgumentError(
         absl::StrCat("page_size: must be in [0, ", kMaxPageSize, "] (0: ", kDefaultPageSize, "), got ", page_size));
   }
-  MP_ASSIGN_OR_RETURN(JobListPage page, jobs_->List(states, page_size, request.page_token()));
+  // Admins list every job; everyone else their own.
+  const std::optional<std::string> owner =
+      caller.Has(Scope::kAdmin) ? std::nullopt : std::optional<std::string>(caller.name);
+  MP_ASSIGN_OR_RETURN(JobListPage page, jobs_->List(states, page_size, request.page_token(), owner));
   for (v1::Job& job : page.jobs) response->add_jobs()->Swap(&job);
   response->set_next_page_token(page.next_page_token);
   return absl::OkStatus();
@@ -176,7 +199,7 @@ grpc::Status CompletionService::WaitJob(grpc::ServerContext* context, const v1::
   RequestLog log(context, "WaitJob");
   return log.Finish([&]() -> absl::Status {
     MP_RETURN_IF_ERROR(Runtime().status());
-    MP_RETURN_IF_ERROR(CheckJobId(request->job_id()));
+    MP_RETURN_IF_ERROR(AuthorizeJob(context, request->job_id()));
     MP_ASSIGN_OR_RETURN(*response, jobs_->Wait(request->job_id(), context->deadline(), CallAlive(context)));
     return absl::OkStatus();
   }());
@@ -187,7 +210,7 @@ grpc::Status CompletionService::CancelJob(grpc::ServerContext* context, const v1
   RequestLog log(context, "CancelJob");
   return log.Finish([&]() -> absl::Status {
     MP_RETURN_IF_ERROR(Runtime().status());
-    MP_RETURN_IF_ERROR(CheckJobId(request->job_id()));
+    MP_RETURN_IF_ERROR(AuthorizeJob(context, request->job_id()));
     MP_ASSIGN_OR_RETURN(*response, jobs_->Cancel(request->job_id()));
     return absl::OkStatus();
   }());
@@ -202,7 +225,7 @@ grpc::Status CompletionService::WatchJob(grpc::ServerContext* context, const v1:
 absl::Status CompletionService::DoWatchJob(grpc::ServerContext* context, const v1::WatchJobRequest& request,
                                            grpc::ServerWriter<v1::Job>* writer) {
   MP_RETURN_IF_ERROR(Runtime().status());
-  MP_RETURN_IF_ERROR(CheckJobId(request.job_id()));
+  MP_RETURN_IF_ERROR(AuthorizeJob(context, request.job_id()));
   double rate = request.max_updates_per_s();
   if (!(rate >= 0) || !std::isfinite(rate)) {
     return absl::InvalidArgumentError(absl::StrCat("max_updates_per_s: must be >= 0 (0: ", kDefaultUpdatesPerSecond,
@@ -222,7 +245,7 @@ grpc::Status CompletionService::GetJobResult(grpc::ServerContext* context, const
 absl::Status CompletionService::DoGetJobResult(grpc::ServerContext* context, const v1::GetJobResultRequest& request,
                                                v1::JobResult* response) {
   MP_ASSIGN_OR_RETURN(auto runtime, Runtime());
-  MP_RETURN_IF_ERROR(CheckJobId(request.job_id()));
+  MP_RETURN_IF_ERROR(AuthorizeJob(context, request.job_id()));
   MP_ASSIGN_OR_RETURN(v1::Job job, jobs_->Result(request.job_id()));
   response->mutable_latents()->Swap(job.mutable_latents());
   job.clear_latents();  // Once, in JobResult.latents.
@@ -253,6 +276,7 @@ absl::Status CompletionService::DoGetJobResult(grpc::ServerContext* context, con
 grpc::Status CompletionService::GetCompletionInfo(grpc::ServerContext* context, const v1::GetCompletionInfoRequest*,
                                                   v1::CompletionInfo* response) {
   RequestLog log(context, "GetCompletionInfo");
+  if (absl::Status s = auth_->Authorize(*context, Scope::kRead).status(); !s.ok()) return log.Finish(s);
   return log.Finish(DoGetCompletionInfo(response));
 }
 

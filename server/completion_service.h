@@ -19,6 +19,7 @@
 #include "motionprior/v1/motion_prior.grpc.pb.h"
 #include "server/job_manager.h"
 #include "server/server_config.h"
+#include "server/token_auth.h"
 #include "server/work_limiter.h"
 
 namespace motionprior::server {
@@ -27,9 +28,11 @@ inline constexpr char kCompletionServiceName[] = "motionprior.v1.MotionCompletio
 
 class CompletionService final : public v1::MotionCompletion::Service {
  public:
-  // `jobs` and `limiter` must outlive the service (not owned).
+  // `jobs`, `limiter` and `auth` must outlive the service (not owned).
+  // Submitting and every job RPC need the "submit" scope and see only the
+  // caller's own jobs unless it has "admin"; GetCompletionInfo needs "read".
   CompletionService(const CompletionConfig& config, const ServiceLimits& limits, JobManager* jobs,
-                    WorkLimiter* limiter);
+                    WorkLimiter* limiter, const TokenAuthenticator* auth);
 
   // Ready to serve: `init_encoder` is the loaded encoder's file ("" = none).
   void SetModel(std::shared_ptr<const model::MotionPriorRuntime> runtime, const std::string& init_encoder);
@@ -53,10 +56,14 @@ class CompletionService final : public v1::MotionCompletion::Service {
 
  private:
   absl::StatusOr<std::shared_ptr<const model::MotionPriorRuntime>> Runtime() const;
-  absl::Status DoComplete(v1::CompleteRequest request, v1::Job* response);
+  // OK when the caller holds "submit" and may see job `job_id` (NOT_FOUND for
+  // another principal's job, as for a missing one).
+  absl::Status AuthorizeJob(grpc::ServerContext* context, const std::string& job_id) const;
+  absl::Status DoComplete(v1::CompleteRequest request, const Principal& caller, v1::Job* response);
   absl::Status DoUpload(grpc::ServerContext* context, grpc::ServerReader<v1::UploadPointCloudsRequest>* reader,
-                        v1::Job* response);
-  absl::Status DoListJobs(const v1::ListJobsRequest& request, v1::ListJobsResponse* response);
+                        const Principal& caller, v1::Job* response);
+  absl::Status DoListJobs(const v1::ListJobsRequest& request, const Principal& caller,
+                          v1::ListJobsResponse* response);
   absl::Status DoWatchJob(grpc::ServerContext* context, const v1::WatchJobRequest& request,
                           grpc::ServerWriter<v1::Job>* writer);
   absl::Status DoGetJobResult(grpc::ServerContext* context, const v1::GetJobResultRequest& request,
@@ -67,6 +74,7 @@ class CompletionService final : public v1::MotionCompletion::Service {
   const ServiceLimits limits_;
   JobManager* const jobs_;
   WorkLimiter* const limiter_;
+  const TokenAuthenticator* const auth_;
   mutable std::mutex mutex_;
   std::shared_ptr<const model::MotionPriorRuntime> runtime_;  // Guarded by mutex_.
   std::string init_encoder_;                                  // Guarded by mutex_.

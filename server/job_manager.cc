@@ -175,13 +175,17 @@ std::string JobManager::NewJobId() {
   return absl::StrFormat("job-%016" PRIx64, random() ^ ++id_counter_);
 }
 
-absl::StatusOr<v1::Job> JobManager::Submit(const v1::CompleteRequest& request, const JobInputSummary& summary) {
+absl::StatusOr<v1::Job> JobManager::Submit(const v1::CompleteRequest& request, const JobInputSummary& summary,
+                                           const std::string& owner) {
   const std::string& request_id = request.request_id();
   {
     std::lock_guard<std::mutex> lock(mutex_);
     if (stopping_) return absl::UnavailableError("the server is shutting down; submit the job again after the restart");
+    // Request ids are each owner's own: another principal's id is no match.
     for (const auto& [id, entry] : active_) {
-      if (!request_id.empty() && entry->job.request_id() == request_id) return entry->job;
+      if (!request_id.empty() && entry->job.request_id() == request_id && entry->job.owner() == owner) {
+        return entry->job;
+      }
     }
     if (static_cast<int>(queue_.size()) + reserved_ >= options_.queue_capacity) {
       return absl::ResourceExhaustedError(absl::StrCat("the completion queue is full (", options_.queue_capacity,
@@ -196,7 +200,7 @@ absl::StatusOr<v1::Job> JobManager::Submit(const v1::CompleteRequest& request, c
     --reserved_;
   };
   if (!request_id.empty()) {
-    absl::StatusOr<std::optional<v1::Job>> known = store_->FindByRequestId(request_id);
+    absl::StatusOr<std::optional<v1::Job>> known = store_->FindByRequestId(owner, request_id);
     if (!known.ok() || known->has_value()) {
       release();
       if (!known.ok()) return known.status();
@@ -212,6 +216,7 @@ absl::StatusOr<v1::Job> JobManager::Submit(const v1::CompleteRequest& request, c
   job.set_state(v1::JOB_STATE_QUEUED);
   job.set_name(request.name());
   job.set_request_id(request_id);
+  job.set_owner(owner);
   job.set_create_time_s(Now());
   job.set_num_frames(summary.num_frames);
   job.set_num_points(summary.num_points);
@@ -221,7 +226,7 @@ absl::StatusOr<v1::Job> JobManager::Submit(const v1::CompleteRequest& request, c
   absl::Status stored = store_->Insert(job, request);
   if (absl::IsAlreadyExists(stored) && !request_id.empty()) {  // The same request_id raced us.
     release();
-    MP_ASSIGN_OR_RETURN(std::optional<v1::Job> known, store_->FindByRequestId(request_id));
+    MP_ASSIGN_OR_RETURN(std::optional<v1::Job> known, store_->FindByRequestId(owner, request_id));
     if (known.has_value()) return FromStore(known->job_id(), /*with_latents=*/true);
   }
   if (!stored.ok()) {
@@ -344,6 +349,7 @@ bool JobManager::StoreEnd(std::unique_lock<std::mutex>& lock, Entry* entry, cons
     if (stored.ok()) {
       entry->job = std::move(end);
       ++entry->version;
+      if (IsFinal(entry->job.state()) && options_.on_end) options_.on_end(entry->job);
       return true;
     }
     spdlog::error("job id={}: cannot store its end ({}): {}", job_id, StateName(end.state()), stored.ToString());
@@ -420,7 +426,8 @@ absl::StatusOr<v1::Job> JobManager::Get(const std::string& job_id) const {
 }
 
 absl::StatusOr<JobListPage> JobManager::List(const std::vector<v1::JobState>& states, int page_size,
-                                             const std::string& page_token) const {
+                                             const std::string& page_token,
+                                             const std::optional<std::string>& owner) const {
   std::optional<int64_t> position;
   if (!page_token.empty()) {
     int64_t value = 0;
@@ -430,7 +437,7 @@ absl::StatusOr<JobListPage> JobManager::List(const std::vector<v1::JobState>& st
     }
     position = value;
   }
-  MP_ASSIGN_OR_RETURN(JobPage page, store_->List(states, position, page_size));
+  MP_ASSIGN_OR_RETURN(JobPage page, store_->List(states, owner, position, page_size));
   JobListPage out;
   {
     std::lock_guard<std::mutex> lock(mutex_);
@@ -530,7 +537,10 @@ absl::StatusOr<v1::Job> JobManager::Cancel(const std::string& job_id) {
       }
       ++entry.version;
       v1::Job copy = job;
-      if (IsFinal(job.state())) active_.erase(it);
+      if (IsFinal(job.state())) {
+        if (options_.on_end) options_.on_end(job);
+        active_.erase(it);
+      }
       changed_.notify_all();
       spdlog::info("job id={} cancel requested ({})", job_id, StateName(copy.state()));
       AddExpiry(&copy);

@@ -38,6 +38,7 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <string>
 #include <thread>
 #include <vector>
@@ -63,6 +64,10 @@ struct JobManagerOptions {
   double store_retry_s = 600.0;
   // The first pause between tries of a refused write; doubles up to 5 s.
   double store_retry_pause_s = 0.1;
+  // Called with each job that reached a final state, once that is stored
+  // (the metrics count outcomes and durations). Runs under the manager's
+  // lock: it must be quick and must not call the manager.
+  std::function<void(const v1::Job&)> on_end;
 };
 
 // What the input holds, recorded on the job (the service computes it while
@@ -127,16 +132,20 @@ class JobManager {
   // the store) and joins the threads. Idempotent.
   void Stop(Deadline deadline);
 
-  // Queues a validated request (RESOURCE_EXHAUSTED when the queue is full,
-  // UNAVAILABLE while stopping). With a request_id the manager already holds,
-  // returns that job instead.
-  absl::StatusOr<v1::Job> Submit(const v1::CompleteRequest& request, const JobInputSummary& summary);
+  // Queues a validated request for `owner` (the submitting principal, "" =
+  // none) (RESOURCE_EXHAUSTED when the queue is full, UNAVAILABLE while
+  // stopping). With a request_id the manager already holds for the same
+  // owner, returns that job instead.
+  absl::StatusOr<v1::Job> Submit(const v1::CompleteRequest& request, const JobInputSummary& summary,
+                                 const std::string& owner = "");
 
   // The job now; a succeeded one with its latents.
   absl::StatusOr<v1::Job> Get(const std::string& job_id) const;
   // Newest first, without latents. `page_token`: a next_page_token or empty.
+  // `owner`: only that principal's jobs (nullopt: everyone's).
   absl::StatusOr<JobListPage> List(const std::vector<v1::JobState>& states, int page_size,
-                                   const std::string& page_token) const;
+                                   const std::string& page_token,
+                                   const std::optional<std::string>& owner = std::nullopt) const;
   // Until the job is final (returns it), `deadline` passes
   // (DEADLINE_EXCEEDED), `alive` fails (its status) or Stop (UNAVAILABLE).
   absl::StatusOr<v1::Job> Wait(const std::string& job_id, Deadline deadline,

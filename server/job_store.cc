@@ -2,6 +2,7 @@
 
 #include <sqlite3.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <limits>
 #include <utility>
@@ -13,8 +14,9 @@
 namespace motionprior::server {
 namespace {
 
-// Bumped when the tables change; a store from a newer server is refused.
-constexpr int kSchemaVersion = 1;
+// Bumped when the tables change; a store from a newer server is refused, an
+// older one is migrated when opened (kMigrations).
+constexpr int kSchemaVersion = 2;
 
 constexpr const char* kSchema = R"sql(
 CREATE TABLE IF NOT EXISTS jobs (
@@ -25,12 +27,26 @@ CREATE TABLE IF NOT EXISTS jobs (
   end_time_s REAL NOT NULL DEFAULT 0,            -- 0 while unfinished (retention)
   record     BLOB NOT NULL,                      -- motionprior.v1.Job, no latents
   input      BLOB NOT NULL,                      -- motionprior.v1.CompleteRequest
-  result     BLOB                                -- motionprior.v1.Latents
+  result     BLOB,                               -- motionprior.v1.Latents
+  owner      TEXT NOT NULL DEFAULT ''            -- the submitting principal (token_auth.h)
 );
-CREATE UNIQUE INDEX IF NOT EXISTS jobs_by_request_id ON jobs(request_id) WHERE request_id IS NOT NULL;
+CREATE UNIQUE INDEX IF NOT EXISTS jobs_by_owner_request_id ON jobs(owner, request_id) WHERE request_id IS NOT NULL;
 CREATE INDEX IF NOT EXISTS jobs_by_state ON jobs(state, seq);
+CREATE INDEX IF NOT EXISTS jobs_by_owner ON jobs(owner, seq);
 CREATE INDEX IF NOT EXISTS jobs_by_end_time ON jobs(end_time_s) WHERE end_time_s > 0;
 )sql";
+
+// kMigrations[v - 1] takes a version-v store to version v + 1; each runs in
+// one transaction with the version bump.
+constexpr const char* kMigrations[] = {
+    // 1 -> 2: job owners. Jobs from before token auth belong to "" (what a
+    // server without tokens serves), and request ids become each owner's own.
+    R"sql(
+ALTER TABLE jobs ADD COLUMN owner TEXT NOT NULL DEFAULT '';
+DROP INDEX IF EXISTS jobs_by_request_id;
+)sql",
+};
+static_assert(sizeof(kMigrations) / sizeof(kMigrations[0]) == kSchemaVersion - 1, "one migration per version step");
 
 bool IsFinal(v1::JobState state) {
   return state == v1::JOB_STATE_SUCCEEDED || state == v1::JOB_STATE_FAILED || state == v1::JOB_STATE_CANCELLED;
@@ -153,14 +169,23 @@ absl::StatusOr<std::unique_ptr<JobStore>> JobStore::Open(const std::string& path
   MP_RETURN_IF_ERROR(store->Exec("PRAGMA locking_mode=EXCLUSIVE; PRAGMA journal_mode=WAL; PRAGMA synchronous=FULL;"));
   // Take the lock now (a read does it), so a second server fails here.
   MP_RETURN_IF_ERROR(store->Exec("BEGIN EXCLUSIVE; COMMIT;"));
-  Statement version(db, "PRAGMA user_version");
-  MP_RETURN_IF_ERROR(version.status(path));
-  if (version.Step() != SQLITE_ROW) return SqliteError(db, SQLITE_ERROR, path, "cannot read the schema version");
-  const int64_t found = version.Int(0);
+  int64_t found = 0;
+  {  // Finalized before the migrations: an open statement would lock the tables they change.
+    Statement version(db, "PRAGMA user_version");
+    MP_RETURN_IF_ERROR(version.status(path));
+    if (version.Step() != SQLITE_ROW) return SqliteError(db, SQLITE_ERROR, path, "cannot read the schema version");
+    found = version.Int(0);
+  }
   if (found > kSchemaVersion) {
     return absl::FailedPreconditionError(absl::StrCat(path, ": job store schema version ", found,
                                                       " was written by a newer server (this one reads ",
                                                       kSchemaVersion, ")"));
+  }
+  // found == 0: a new file (the schema below creates everything).
+  for (int64_t from = std::max<int64_t>(found, 1); found > 0 && from < kSchemaVersion; ++from) {
+    MP_RETURN_IF_ERROR(store->Exec(absl::StrCat("BEGIN; ", kMigrations[from - 1], " PRAGMA user_version=", from + 1,
+                                                "; COMMIT;")
+                                       .c_str()));
   }
   MP_RETURN_IF_ERROR(store->Exec(kSchema));
   MP_RETURN_IF_ERROR(store->Exec(absl::StrCat("PRAGMA user_version=", kSchemaVersion).c_str()));
@@ -171,7 +196,8 @@ absl::Status JobStore::Insert(const v1::Job& record, const v1::CompleteRequest& 
   const std::string input_bytes = Serialized(input);  // Outside the lock: inputs reach tens of MB.
   const std::string record_bytes = SerializedRecord(record);
   std::lock_guard<std::mutex> lock(mutex_);
-  Statement insert(db_, "INSERT INTO jobs (id, state, request_id, end_time_s, record, input) VALUES (?, ?, ?, ?, ?, ?)");
+  Statement insert(
+      db_, "INSERT INTO jobs (id, state, request_id, end_time_s, record, input, owner) VALUES (?, ?, ?, ?, ?, ?, ?)");
   MP_RETURN_IF_ERROR(insert.status(path_));
   insert.Bind(1, record.job_id());
   insert.Bind(2, static_cast<int64_t>(record.state()));
@@ -183,6 +209,7 @@ absl::Status JobStore::Insert(const v1::Job& record, const v1::CompleteRequest& 
   insert.Bind(4, IsFinal(record.state()) ? record.end_time_s() : 0.0);
   insert.BindBlob(5, record_bytes);
   insert.BindBlob(6, input_bytes);
+  insert.Bind(7, record.owner());
   const int code = insert.Step();
   if (code == SQLITE_DONE) return absl::OkStatus();
   if (code == SQLITE_CONSTRAINT_UNIQUE) {
@@ -229,11 +256,13 @@ absl::StatusOr<v1::Job> JobStore::Get(const std::string& job_id) const {
   return Parse<v1::Job>(bytes, path_, job_id, "record");
 }
 
-absl::StatusOr<std::optional<v1::Job>> JobStore::FindByRequestId(const std::string& request_id) const {
+absl::StatusOr<std::optional<v1::Job>> JobStore::FindByRequestId(const std::string& owner,
+                                                                 const std::string& request_id) const {
   std::lock_guard<std::mutex> lock(mutex_);
-  Statement select(db_, "SELECT id, record FROM jobs WHERE request_id = ?");
+  Statement select(db_, "SELECT id, record FROM jobs WHERE owner = ? AND request_id = ?");
   MP_RETURN_IF_ERROR(select.status(path_));
-  select.Bind(1, request_id);
+  select.Bind(1, owner);
+  select.Bind(2, request_id);
   const int code = select.Step();
   if (code == SQLITE_DONE) return std::optional<v1::Job>();
   if (code != SQLITE_ROW) return SqliteError(db_, code, path_, "cannot look up a request id");
@@ -251,16 +280,20 @@ absl::StatusOr<v1::Latents> JobStore::GetResult(const std::string& job_id) const
   return Parse<v1::Latents>(bytes, path_, job_id, "result");
 }
 
-absl::StatusOr<JobPage> JobStore::List(const std::vector<v1::JobState>& states, std::optional<int64_t> position,
+absl::StatusOr<JobPage> JobStore::List(const std::vector<v1::JobState>& states,
+                                       const std::optional<std::string>& owner, std::optional<int64_t> position,
                                        int page_size) const {
   std::string sql = "SELECT seq, id, record FROM jobs WHERE seq < ?";
   if (!states.empty()) absl::StrAppend(&sql, " AND state IN (", absl::StrJoin(states, ","), ")");
+  if (owner.has_value()) absl::StrAppend(&sql, " AND owner = ?");
   absl::StrAppend(&sql, " ORDER BY seq DESC LIMIT ?");
   std::lock_guard<std::mutex> lock(mutex_);
   Statement select(db_, sql);
   MP_RETURN_IF_ERROR(select.status(path_));
-  select.Bind(1, position.value_or(std::numeric_limits<int64_t>::max()));
-  select.Bind(2, static_cast<int64_t>(page_size) + 1);  // One more tells whether a next page exists.
+  int index = 1;
+  select.Bind(index++, position.value_or(std::numeric_limits<int64_t>::max()));
+  if (owner.has_value()) select.Bind(index++, *owner);
+  select.Bind(index++, static_cast<int64_t>(page_size) + 1);  // One more tells whether a next page exists.
   JobPage page;
   int64_t last_seq = 0;
   int code;

@@ -48,21 +48,23 @@ class JobStore {
   const std::string& path() const { return path_; }
 
   // Adds a job with its input. ALREADY_EXISTS when `record.request_id` is not
-  // empty and another stored job has it.
+  // empty and another stored job of the same owner has it.
   absl::Status Insert(const v1::Job& record, const v1::CompleteRequest& input);
   // Replaces a job's record (state changes), and with `result` also stores
   // its result, in one transaction. NOT_FOUND when the job is gone.
   absl::Status Update(const v1::Job& record, const v1::Latents* result = nullptr);
 
   absl::StatusOr<v1::Job> Get(const std::string& job_id) const;
-  absl::StatusOr<std::optional<v1::Job>> FindByRequestId(const std::string& request_id) const;
+  absl::StatusOr<std::optional<v1::Job>> FindByRequestId(const std::string& owner,
+                                                         const std::string& request_id) const;
   absl::StatusOr<v1::CompleteRequest> GetInput(const std::string& job_id) const;
   absl::StatusOr<v1::Latents> GetResult(const std::string& job_id) const;
 
-  // Jobs in `states` (empty: all), newest first, starting after `position`
-  // (a next_position of an earlier page; absent: from the newest).
-  absl::StatusOr<JobPage> List(const std::vector<v1::JobState>& states, std::optional<int64_t> position,
-                               int page_size) const;
+  // Jobs in `states` (empty: all) of `owner` (absent: every owner), newest
+  // first, starting after `position` (a next_position of an earlier page;
+  // absent: from the newest).
+  absl::StatusOr<JobPage> List(const std::vector<v1::JobState>& states, const std::optional<std::string>& owner,
+                               std::optional<int64_t> position, int page_size) const;
   // QUEUED and RUNNING jobs, oldest first (what a restarted server resumes).
   absl::StatusOr<std::vector<v1::Job>> Unfinished() const;
 

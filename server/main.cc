@@ -39,6 +39,10 @@ int main(int argc, char** argv) {
                                        "mutual TLS: clients must present a certificate from this CA (PEM)");
   auto* insecure = app.add_flag("--allow-insecure", flags.allow_insecure,
                                 "serve plaintext on an address other machines can reach (refused without it)");
+  auto* tokens = app.add_option("--token-file", flags.token_file,
+                                "bearer tokens (lines \"sha256:<hex> <principal> <scopes>\"; re-read on SIGHUP)");
+  auto* metrics = app.add_option("--metrics-address", flags.metrics_address,
+                                 "host:port serving Prometheus metrics at HTTP GET /metrics (\"\" = none)");
   auto* checkpoint = app.add_option("--checkpoint", flags.checkpoint, "trained prior (.ckpt)");
   auto* body = app.add_option("--body-model", flags.body_model, "body model .npz the prior was trained with");
   auto* sequence = app.add_option("--sequence-prior", flags.sequence_prior,
@@ -79,6 +83,8 @@ int main(int argc, char** argv) {
   if (*tls_key) config.tls.key_file = flags.tls.key_file;
   if (*tls_client_ca) config.tls.client_ca_file = flags.tls.client_ca_file;
   if (*insecure) config.allow_insecure = flags.allow_insecure;
+  if (*tokens) config.token_file = flags.token_file;
+  if (*metrics) config.metrics_address = flags.metrics_address;
   if (*checkpoint) config.checkpoint = flags.checkpoint;
   if (*body) config.body_model = flags.body_model;
   if (*sequence) config.sequence_prior = flags.sequence_prior;

@@ -15,8 +15,9 @@
 
 namespace motionprior::server {
 
-MotionPriorService::MotionPriorService(const ServiceLimits& limits, WorkLimiter* limiter)
-    : limits_(limits), limiter_(limiter) {}
+MotionPriorService::MotionPriorService(const ServiceLimits& limits, WorkLimiter* limiter,
+                                       const TokenAuthenticator* auth)
+    : limits_(limits), limiter_(limiter), auth_(auth) {}
 
 void MotionPriorService::SetModel(std::shared_ptr<const model::MotionPriorRuntime> runtime) {
   std::lock_guard<std::mutex> lock(mutex_);
@@ -32,24 +33,28 @@ absl::StatusOr<std::shared_ptr<const model::MotionPriorRuntime>> MotionPriorServ
 grpc::Status MotionPriorService::Encode(grpc::ServerContext* context, const v1::EncodeRequest* request,
                                         v1::EncodeResponse* response) {
   RequestLog log(context, "Encode");
+  if (absl::Status s = auth_->Authorize(*context, Scope::kRead).status(); !s.ok()) return log.Finish(s);
   return log.Finish(DoEncode(context, *request, response));
 }
 
 grpc::Status MotionPriorService::Decode(grpc::ServerContext* context, const v1::DecodeRequest* request,
                                         v1::DecodeResponse* response) {
   RequestLog log(context, "Decode");
+  if (absl::Status s = auth_->Authorize(*context, Scope::kRead).status(); !s.ok()) return log.Finish(s);
   return log.Finish(DoDecode(context, *request, response));
 }
 
 grpc::Status MotionPriorService::Sample(grpc::ServerContext* context, const v1::SampleRequest* request,
                                         v1::SampleResponse* response) {
   RequestLog log(context, "Sample");
+  if (absl::Status s = auth_->Authorize(*context, Scope::kRead).status(); !s.ok()) return log.Finish(s);
   return log.Finish(DoSample(context, *request, response));
 }
 
 grpc::Status MotionPriorService::GetModelInfo(grpc::ServerContext* context, const v1::GetModelInfoRequest*,
                                               v1::ModelInfo* response) {
   RequestLog log(context, "GetModelInfo");
+  if (absl::Status s = auth_->Authorize(*context, Scope::kRead).status(); !s.ok()) return log.Finish(s);
   return log.Finish(DoGetModelInfo(response));
 }
 

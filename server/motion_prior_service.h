@@ -18,6 +18,7 @@
 #include "core/model/prior_runtime.h"
 #include "motionprior/v1/motion_prior.grpc.pb.h"
 #include "server/server_config.h"
+#include "server/token_auth.h"
 #include "server/work_limiter.h"
 
 namespace motionprior::server {
@@ -26,8 +27,9 @@ inline constexpr char kServerVersion[] = "motionprior-server 0.1.0";
 
 class MotionPriorService final : public v1::MotionPrior::Service {
  public:
-  // `limiter` must outlive the service (not owned).
-  MotionPriorService(const ServiceLimits& limits, WorkLimiter* limiter);
+  // `limiter` and `auth` must outlive the service (not owned); every RPC
+  // needs the "read" scope.
+  MotionPriorService(const ServiceLimits& limits, WorkLimiter* limiter, const TokenAuthenticator* auth);
 
   // Makes the service ready (thread-safe; may replace a model).
   void SetModel(std::shared_ptr<const model::MotionPriorRuntime> runtime);
@@ -54,6 +56,7 @@ class MotionPriorService final : public v1::MotionPrior::Service {
 
   const ServiceLimits limits_;
   WorkLimiter* const limiter_;
+  const TokenAuthenticator* const auth_;
   mutable std::mutex mutex_;
   std::shared_ptr<const model::MotionPriorRuntime> runtime_;  // Guarded by mutex_.
 };

@@ -10,6 +10,7 @@
 #include "grpc/health/v1/health.pb.h"
 #include "grpc/reflection/v1/reflection.grpc.pb.h"
 #include "grpc/reflection/v1alpha/reflection.grpc.pb.h"
+#include "server/grpc_status.h"
 #include "server/safe_text.h"
 
 namespace motionprior::server {
@@ -38,10 +39,12 @@ namespace {
 template <typename Service, typename Request, typename Response>
 class ReflectionVersion final : public Service {
  public:
-  explicit ReflectionVersion(const ReflectionService::Index* index) : index_(index) {}
+  ReflectionVersion(const ReflectionService::Index* index, const TokenAuthenticator* auth)
+      : index_(index), auth_(auth) {}
 
-  grpc::Status ServerReflectionInfo(grpc::ServerContext* /*context*/,
+  grpc::Status ServerReflectionInfo(grpc::ServerContext* context,
                                     grpc::ServerReaderWriter<Response, Request>* stream) override {
+    if (absl::Status s = auth_->Authorize(*context, Scope::kRead).status(); !s.ok()) return ToGrpcStatus(s);
     std::set<const pb::FileDescriptor*> sent;  // Imports go once per stream, as gRPC's own reflection does.
     Request request;
     while (stream->Read(&request)) {
@@ -133,6 +136,7 @@ class ReflectionVersion final : public Service {
   }
 
   const ReflectionService::Index* index_;
+  const TokenAuthenticator* auth_;
 };
 
 using V1 = ReflectionVersion<grpc::reflection::v1::ServerReflection::Service,
@@ -148,7 +152,7 @@ ReflectionService::ReflectionService() : index_(std::make_unique<Index>()) {}
 ReflectionService::~ReflectionService() = default;
 
 absl::StatusOr<std::unique_ptr<ReflectionService>> ReflectionService::Create(
-    const std::vector<std::string>& services) {
+    const std::vector<std::string>& services, const TokenAuthenticator* auth) {
   // gRPC's health service is built without the generated health messages and
   // the server never uses them, so nothing would link their descriptor into
   // the pool; naming it here does.
@@ -167,8 +171,8 @@ absl::StatusOr<std::unique_ptr<ReflectionService>> ReflectionService::Create(
     index.services.push_back(name);
   }
   std::sort(index.services.begin(), index.services.end());
-  reflection->v1_ = std::make_unique<V1>(reflection->index_.get());
-  reflection->v1alpha_ = std::make_unique<V1Alpha>(reflection->index_.get());
+  reflection->v1_ = std::make_unique<V1>(reflection->index_.get(), auth);
+  reflection->v1alpha_ = std::make_unique<V1Alpha>(reflection->index_.get(), auth);
   return reflection;
 }
 

@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "absl/status/statusor.h"
+#include "server/token_auth.h"
 
 namespace motionprior::server {
 
@@ -23,8 +24,10 @@ class ReflectionService {
  public:
   // `services`: the full names of the services the server offers; each must
   // be a service of the generated descriptor pool. The reflection services
-  // themselves are added.
-  static absl::StatusOr<std::unique_ptr<ReflectionService>> Create(const std::vector<std::string>& services);
+  // themselves are added. Callers need the "read" scope of `auth` (not owned;
+  // it must outlive the service).
+  static absl::StatusOr<std::unique_ptr<ReflectionService>> Create(const std::vector<std::string>& services,
+                                                                   const TokenAuthenticator* auth);
   ~ReflectionService();
 
   // Registers both reflection versions; this object must outlive the server.

@@ -18,6 +18,7 @@
 #include "core/util/status_macros.h"
 #include "server/completion_runner.h"
 #include "server/reflection_service.h"
+#include "server/rpc_metrics_interceptor.h"
 #include "server/unparsable_request_interceptor.h"
 
 namespace motionprior::server {
@@ -82,8 +83,8 @@ absl::StatusOr<std::shared_ptr<grpc::ServerCredentials>> Credentials(const Serve
   if (!tls.enabled()) {
     if (!IsLoopbackAddress(config.address)) {
       spdlog::warn("serving PLAINTEXT on {}, reachable from other machines (allow_insecure): anyone on the network "
-                   "can call it and read the traffic; give tls.cert_file and tls.key_file for TLS",
-                   config.address);
+                   "can call it and read the traffic{}; give tls.cert_file and tls.key_file for TLS",
+                   config.address, config.token_file.empty() ? "" : ", bearer tokens included");
     }
     return grpc::InsecureServerCredentials();
   }
@@ -107,23 +108,33 @@ absl::StatusOr<std::shared_ptr<grpc::ServerCredentials>> Credentials(const Serve
 
 }  // namespace
 
-MotionPriorServer::MotionPriorServer(const ServerConfig& config)
+MotionPriorServer::MotionPriorServer(const ServerConfig& config, std::unique_ptr<TokenAuthenticator> auth)
     : config_(config),
+      auth_(std::move(auth)),
       limiter_(config.ResolvedWorkers(Cores()), config.ResolvedTorchThreads(Cores()), config.large_workers),
-      service_(config.limits, &limiter_) {}
+      service_(config.limits, &limiter_, auth_.get()) {}
 
 MotionPriorServer::~MotionPriorServer() { Shutdown(0); }
 
 absl::StatusOr<std::unique_ptr<MotionPriorServer>> MotionPriorServer::Start(const ServerConfig& config) {
   MP_RETURN_IF_ERROR(config.Validate());
   spdlog::set_level(spdlog::level::from_str(config.log_level));
-  std::unique_ptr<MotionPriorServer> server(new MotionPriorServer(config));
+  std::unique_ptr<TokenAuthenticator> auth = std::make_unique<TokenAuthenticator>();
+  if (!config.token_file.empty()) {
+    MP_ASSIGN_OR_RETURN(auth, TokenAuthenticator::FromFile(config.token_file));
+  }
+  std::unique_ptr<MotionPriorServer> server(new MotionPriorServer(config, std::move(auth)));
   MP_ASSIGN_OR_RETURN(server->job_store_, JobStore::Open(config.completion.store));
-  MP_ASSIGN_OR_RETURN(server->jobs_, JobManager::Open(server->job_store_.get(), JobOptions(config.completion)));
+  JobManagerOptions job_options = JobOptions(config.completion);
+  job_options.on_end = [metrics = server->metrics_.get()](const v1::Job& job) { metrics->JobEnded(job); };
+  MP_ASSIGN_OR_RETURN(server->jobs_, JobManager::Open(server->job_store_.get(), job_options));
+  server->metrics_->Watch(&server->limiter_, server->jobs_.get());
   server->completion_service_ = std::make_unique<CompletionService>(config.completion, config.limits,
-                                                                    server->jobs_.get(), &server->limiter_);
+                                                                    server->jobs_.get(), &server->limiter_,
+                                                                    server->auth_.get());
   MP_ASSIGN_OR_RETURN(server->reflection_,
-                      ReflectionService::Create({kServiceName, kCompletionServiceName, "grpc.health.v1.Health"}));
+                      ReflectionService::Create({kServiceName, kCompletionServiceName, "grpc.health.v1.Health"},
+                                                server->auth_.get()));
   grpc::EnableDefaultHealthCheckService(true);
   grpc::ServerBuilder builder;
   MP_ASSIGN_OR_RETURN(std::shared_ptr<grpc::ServerCredentials> credentials, Credentials(config));
@@ -136,6 +147,7 @@ absl::StatusOr<std::unique_ptr<MotionPriorServer>> MotionPriorServer::Start(cons
   builder.SetMaxSendMessageSize(max_bytes);
   std::vector<std::unique_ptr<grpc::experimental::ServerInterceptorFactoryInterface>> interceptors;
   interceptors.push_back(std::make_unique<UnparsableRequestInterceptorFactory>());
+  interceptors.push_back(std::make_unique<RpcMetricsInterceptorFactory>(server->metrics_.get()));  // Sees the final status.
   builder.experimental().SetInterceptorCreators(std::move(interceptors));
   // Keepalive: ping idle connections every keepalive_time_ms (milliseconds),
   // drop them when a ping is not answered within keepalive_timeout_ms.
@@ -145,24 +157,33 @@ absl::StatusOr<std::unique_ptr<MotionPriorServer>> MotionPriorServer::Start(cons
   if (server->server_ == nullptr || server->port_ == 0) {
     return absl::UnavailableError(absl::StrCat("cannot listen on ", config.address, " (in use or not an address)"));
   }
+  if (!config.metrics_address.empty()) {
+    MP_ASSIGN_OR_RETURN(server->metrics_http_,
+                        MetricsHttpServer::Start({.address = config.metrics_address},
+                                                 [metrics = server->metrics_.get()] { return metrics->Render(); }));
+    spdlog::info("metrics on port {} (HTTP GET /metrics)", server->metrics_http_->port());
+  }
   grpc::HealthCheckServiceInterface* health = server->server_->GetHealthCheckService();
   health->SetServingStatus(false);  // Everything NOT_SERVING until SetModel.
   health->SetServingStatus(kServiceName, false);
   health->SetServingStatus(kCompletionServiceName, false);
   const CompletionConfig& c = config.completion;
-  spdlog::info("listening on port {} ({}; {} workers x {} torch threads, {} of them for large calls; completion: {} "
+  spdlog::info("listening on port {} ({}{}; {} workers x {} torch threads, {} of them for large calls; completion: {} "
                "workers x {} torch threads at nice {}, queue {}); health NOT_SERVING until the model is loaded",
                server->port_,
                !config.tls.enabled()               ? "plaintext"
                : config.tls.client_ca_file.empty() ? "TLS"
                                                    : "mutual TLS",
-               server->limiter_.workers(), server->limiter_.torch_threads(),
+               server->auth_->enabled() ? ", bearer tokens" : "", server->limiter_.workers(), server->limiter_.torch_threads(),
                server->limiter_.large_workers(), c.workers, c.torch_threads, c.nice, c.queue_capacity);
   return server;
 }
 
 void MotionPriorServer::SetModel(std::shared_ptr<const model::MotionPriorRuntime> runtime) {
   service_.SetModel(runtime);
+  metrics_->ModelLoaded(runtime->metadata().model_version,
+                        runtime->has_sequence_prior() ? runtime->sequence_prior_metadata().version : "",
+                        runtime->body_model().name());
   grpc::HealthCheckServiceInterface* health = server_->GetHealthCheckService();
   std::string init_encoder;
   absl::StatusOr<std::shared_ptr<const completion::MotionCompleter>> completer =
@@ -176,6 +197,19 @@ void MotionPriorServer::SetModel(std::shared_ptr<const model::MotionPriorRuntime
   }
   health->SetServingStatus(true);
   health->SetServingStatus(kServiceName, true);
+}
+
+void MotionPriorServer::ReloadTokens() {
+  if (!auth_->enabled()) {
+    spdlog::info("SIGHUP: no token file to re-read");
+    return;
+  }
+  absl::StatusOr<size_t> tokens = auth_->Reload();
+  if (tokens.ok()) {
+    spdlog::info("SIGHUP: token file {} re-read: {} tokens", config_.token_file, *tokens);
+  } else {
+    spdlog::error("SIGHUP: {}; the previous tokens stay in force", std::string(tokens.status().message()));
+  }
 }
 
 void MotionPriorServer::Shutdown(double grace_s) {
@@ -202,6 +236,7 @@ absl::Status RunServer(const ServerConfig& config) {
   sigemptyset(&signals);
   sigaddset(&signals, SIGTERM);
   sigaddset(&signals, SIGINT);
+  sigaddset(&signals, SIGHUP);   // Re-read the token file.
   sigaddset(&signals, SIGUSR2);  // RunServer's own wake-up call to the signal thread.
   pthread_sigmask(SIG_BLOCK, &signals, nullptr);
   for (const std::string& path : {config.checkpoint, config.body_model}) {
@@ -214,7 +249,7 @@ absl::Status RunServer(const ServerConfig& config) {
   MP_ASSIGN_OR_RETURN(std::unique_ptr<MotionPriorServer> server, MotionPriorServer::Start(config));
   std::thread signal_thread([&server, &signals, grace = config.shutdown_grace_s] {
     int signal = 0;
-    sigwait(&signals, &signal);
+    while (sigwait(&signals, &signal) == 0 && signal == SIGHUP) server->ReloadTokens();
     if (signal == SIGUSR2) return;  // Woken up by RunServer itself.
     spdlog::info("signal {}: shutting down (grace {} s)", signal, grace);
     server->Shutdown(grace);

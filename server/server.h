@@ -27,9 +27,12 @@
 #include "server/completion_service.h"
 #include "server/job_manager.h"
 #include "server/job_store.h"
+#include "server/metrics_http_server.h"
 #include "server/motion_prior_service.h"
 #include "server/reflection_service.h"
 #include "server/server_config.h"
+#include "server/server_metrics.h"
+#include "server/token_auth.h"
 #include "server/work_limiter.h"
 
 namespace motionprior::server {
@@ -43,15 +46,23 @@ class MotionPriorServer {
 
   // The port actually bound (useful with port 0).
   int port() const { return port_; }
+  // The metrics endpoint's port (0: none configured).
+  int metrics_port() const { return metrics_http_ != nullptr ? metrics_http_->port() : 0; }
+  const ServerMetrics& metrics() const { return *metrics_; }
   void SetModel(std::shared_ptr<const model::MotionPriorRuntime> runtime);
+  // Re-reads the token file (SIGHUP); a no-op without one.
+  void ReloadTokens();
   void Shutdown(double grace_s);
   // Blocks until Shutdown (from another thread) has finished.
   void Wait();
 
  private:
-  MotionPriorServer(const ServerConfig& config);
+  MotionPriorServer(const ServerConfig& config, std::unique_ptr<TokenAuthenticator> auth);
 
   ServerConfig config_;
+  // Counted into by the gRPC server and the jobs: outlives both.
+  std::unique_ptr<ServerMetrics> metrics_ = std::make_unique<ServerMetrics>();
+  std::unique_ptr<TokenAuthenticator> auth_;  // Before the services, which point to it.
   WorkLimiter limiter_;
   MotionPriorService service_;
   // Declared before server_: the grpc::Server goes first, then the services
@@ -61,6 +72,8 @@ class MotionPriorServer {
   std::unique_ptr<CompletionService> completion_service_;
   std::unique_ptr<ReflectionService> reflection_;
   std::unique_ptr<grpc::Server> server_;
+  // Last: it reads the limiter and the jobs at every scrape, so it goes first.
+  std::unique_ptr<MetricsHttpServer> metrics_http_;
   int port_ = 0;
   std::mutex shutdown_mutex_;
   bool shut_down_ = false;

@@ -153,6 +153,13 @@ absl::Status ServerConfig::Validate() const {
         "address ", address, " is reachable from other machines: give tls.cert_file and tls.key_file (--tls-cert, "
         "--tls-key), or allow_insecure (--allow-insecure) to serve plaintext there anyway"));
   }
+  if (!metrics_address.empty() && !allow_insecure && !IsLoopbackAddress(metrics_address)) {
+    // The metrics page is plain HTTP with no auth: it stays on this machine
+    // unless the operator says otherwise (a pod's scrape port, say).
+    return absl::InvalidArgumentError(absl::StrCat("metrics_address ", metrics_address,
+                                                   " is reachable from other machines and served as plain HTTP: use a "
+                                                   "loopback address, or allow_insecure (--allow-insecure)"));
+  }
   if (checkpoint.empty()) return absl::InvalidArgumentError("checkpoint: must name a .ckpt file");
   if (body_model.empty()) return absl::InvalidArgumentError("body_model: must name a body model .npz");
   if (workers < 0) return absl::InvalidArgumentError(absl::StrCat("workers: must be >= 0, got ", workers));
@@ -185,13 +192,15 @@ absl::Status ApplyServerConfigJson(const std::string& json_text, const std::stri
   }
   if (!root.is_object()) return absl::InvalidArgumentError(absl::StrCat(source, ": expected a JSON object"));
   MP_RETURN_IF_ERROR(RejectUnknown(root,
-                                   {"address", "tls", "allow_insecure", "checkpoint", "body_model", "sequence_prior",
-                                    "workers", "torch_threads",
-                                    "large_workers", "shutdown_grace_s", "keepalive_time_ms", "keepalive_timeout_ms", "log_level",
+                                   {"address", "tls", "allow_insecure", "token_file", "metrics_address", "checkpoint",
+                                    "body_model", "sequence_prior", "workers", "torch_threads", "large_workers",
+                                    "shutdown_grace_s", "keepalive_time_ms", "keepalive_timeout_ms", "log_level",
                                     "limits", "completion"},
                                    source));
   MP_RETURN_IF_ERROR(Read(root, "address", source, &config->address));
   MP_RETURN_IF_ERROR(Read(root, "allow_insecure", source, &config->allow_insecure));
+  MP_RETURN_IF_ERROR(Read(root, "token_file", source, &config->token_file));
+  MP_RETURN_IF_ERROR(Read(root, "metrics_address", source, &config->metrics_address));
   if (auto it = root.find("tls"); it != root.end()) {
     const std::string where = source + ": tls";
     if (!it->is_object()) return absl::InvalidArgumentError(absl::StrCat(where, ": expected an object"));

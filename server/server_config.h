@@ -124,6 +124,12 @@ struct ServerConfig {
   // Serve plaintext on an address other machines can reach (a warning is
   // logged); without it the server refuses to start there without TLS.
   bool allow_insecure = false;
+  // Bearer tokens (token_auth.h): every RPC but health needs one listed here.
+  // "" = no token auth (the default, for loopback use). Re-read on SIGHUP.
+  std::string token_file;
+  // host:port of the Prometheus metrics endpoint (HTTP GET /metrics,
+  // metrics_http.h); "" = none. Loopback unless allow_insecure, like address.
+  std::string metrics_address;
   // The trained prior and the body model it was trained with.
   std::string checkpoint = "models/prior.ckpt";
   std::string body_model = "models/open_body.npz";

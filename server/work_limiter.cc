@@ -53,25 +53,29 @@ absl::Status CheckCallAlive(grpc::ServerContext* context) {
   return absl::OkStatus();
 }
 
+WorkLoad WorkLimiter::Load() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return {in_use_ - large_in_use_, large_in_use_, small_waiting_, large_waiting_};
+}
+
 absl::Status WorkLimiter::Acquire(grpc::ServerContext* context, WorkSize size, std::unique_ptr<Permit>* permit) {
   if (absl::Status alive = CheckCallAlive(context); !alive.ok()) return alive;
   {
     std::unique_lock<std::mutex> lock(mutex_);
     const bool small = size == WorkSize::kSmall;
-    if (small) ++small_waiting_;
+    int& waiting = small ? small_waiting_ : large_waiting_;
+    ++waiting;
     // Wake up now and then to notice a cancelled call (IsCancelled has no wait handle).
     while (!CanStart(size)) {
       available_.wait_for(lock, std::chrono::milliseconds(20));
       if (CanStart(size)) break;
       if (absl::Status alive = CheckCallAlive(context); !alive.ok()) {
-        if (small) {
-          --small_waiting_;
-          available_.notify_all();  // A large call may go now.
-        }
+        --waiting;
+        if (small) available_.notify_all();  // A large call may go now.
         return alive;
       }
     }
-    if (small) --small_waiting_;
+    --waiting;
     ++in_use_;
     if (!small) ++large_in_use_;
   }

@@ -33,6 +33,14 @@ enum class WorkSize {
   kLarge,  // Up to seconds: refinement, continuation fits, large decodes (WorkSizeOf* in the service).
 };
 
+// What the limiter holds now (the metrics endpoint reads it).
+struct WorkLoad {
+  int small_running = 0;
+  int large_running = 0;
+  int small_waiting = 0;
+  int large_waiting = 0;
+};
+
 class WorkLimiter {
  public:
   // `large_workers` <= 0: workers - 1 (at least 1); at most `workers`.
@@ -60,6 +68,7 @@ class WorkLimiter {
   int workers() const { return workers_; }
   int large_workers() const { return large_workers_; }
   int torch_threads() const { return torch_threads_; }
+  WorkLoad Load() const;
 
  private:
   void Release(WorkSize size);
@@ -68,11 +77,12 @@ class WorkLimiter {
   const int workers_;
   const int large_workers_;
   const int torch_threads_;
-  std::mutex mutex_;
+  mutable std::mutex mutex_;
   std::condition_variable available_;
   int in_use_ = 0;
   int large_in_use_ = 0;
   int small_waiting_ = 0;
+  int large_waiting_ = 0;  // Only counted (small ones also steer admission).
 };
 
 // Decodes of more frames than this, or with mesh vertices, are large.

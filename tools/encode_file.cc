@@ -68,6 +68,7 @@ int main(int argc, char** argv) {
   app.add_option("--motion-out", motion_out, "also write the imported motion (BodyMotion .npz)");
   app.add_option("--target", options.target, "server host:port");
   cl::AddTlsFlags(app, &options.tls);
+  cl::AddTokenFlag(app, &options.bearer_token);
   app.add_option("--timeout-s", options.timeout_s, "deadline of the Encode call, seconds");
   int64_t refine = -1;
   double refine_ms = 0;

@@ -33,6 +33,7 @@ nlohmann::json JobToJson(const Job& job) {
       {"state", client::JobStateName(job.state)},
       {"name", job.name},
       {"request_id", job.request_id},
+      {"owner", job.owner},
       {"create_time_s", job.create_time_s},
       {"start_time_s", job.start_time_s},
       {"end_time_s", job.end_time_s},

@@ -65,6 +65,7 @@ int Fail(const absl::Status& s) { return program::Fail(kProgram, s); }
 struct Common {
   std::string target;
   cl::ClientTls tls;
+  std::string token;
   double timeout_s = 30.0;
   bool json = false;
 };
@@ -73,6 +74,7 @@ absl::StatusOr<std::unique_ptr<cl::MotionPriorClient>> Connect(const Common& com
   cl::ClientOptions options;
   options.target = common.target;
   options.tls = common.tls;
+  options.bearer_token = common.token;
   options.timeout_s = common.timeout_s;
   return cl::MotionPriorClient::Connect(options);
 }
@@ -157,6 +159,7 @@ int DelegateToImporter(const Common& common, const EncodeArgs& a) {
   }
   std::vector<std::string> args = {tool, "--target", common.target, "--timeout-s", std::to_string(common.timeout_s)};
   for (std::string& arg : cl::TlsArguments(common.tls)) args.push_back(std::move(arg));
+  if (!common.token.empty()) setenv(cl::kTokenVariable, common.token.c_str(), 1);
   if (!a.input.empty()) args.push_back(a.input);
   if (!a.output.empty()) args.insert(args.end(), {"-o", a.output});
   if (!a.rig.empty()) args.insert(args.end(), {"--rig", a.rig});
@@ -601,6 +604,7 @@ int main(int argc, char** argv) {
   app.add_option("--target", common.target, "server host:port (default $MOTIONPRIOR_TARGET or 127.0.0.1:50051)");
   app.add_option("--timeout-s", common.timeout_s, "deadline of each call, seconds (retries included)");
   cl::AddTlsFlags(app, &common.tls);
+  cl::AddTokenFlag(app, &common.token);
   app.add_flag("--json", common.json, "print the result as JSON on stdout");
 
   CLI::App* info = app.add_subcommand("info", "model version, m, D, joints, body model, limits");

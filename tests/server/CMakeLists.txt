@@ -80,3 +80,17 @@ add_dependencies(bad_input_corpus_test motionprior motionprior-encode-file)
 
 # TLS and mutual TLS over loopback with certificates made by openssl.
 motionprior_add_test(tls_test SOURCES tls_test.cc LIBS motionprior_server_lib motionprior_client)
+
+# Bearer tokens, scopes and job owners, over loopback with the tiny prior.
+motionprior_add_test(auth_test
+  SOURCES auth_test.cc
+  LIBS motionprior_server_lib motionprior_client motionprior_test_server motionprior_test_jobs
+       motionprior_reflection_proto)
+
+# The Prometheus endpoint: exposition format, the HTTP server, counters that
+# move with real calls.
+motionprior_add_test(metrics_test
+  SOURCES metrics_test.cc
+  LIBS motionprior_server_lib motionprior_client motionprior_test_server motionprior_test_jobs)
+target_link_libraries(metrics_test PRIVATE nlohmann_json::nlohmann_json)
+target_compile_definitions(metrics_test PRIVATE MOTIONPRIOR_SOURCE_DIR="${PROJECT_SOURCE_DIR}")  # the dashboard

@@ -92,24 +92,24 @@ TEST(JobStoreTest, ListsNewestFirstWithStateFiltersAndPages) {
   for (int i = 0; i < 7; ++i) {
     ASSERT_TRUE((*store)->Insert(MakeRecord(absl::StrCat("j", i), states[i]), MakeInput(1, 1)).ok());
   }
-  absl::StatusOr<server::JobPage> page = (*store)->List({}, std::nullopt, 3);
+  absl::StatusOr<server::JobPage> page = (*store)->List({}, std::nullopt, std::nullopt, 3);
   ASSERT_TRUE(page.ok()) << page.status();
   EXPECT_EQ(Ids(page->jobs), (std::vector<std::string>{"j6", "j5", "j4"}));
   ASSERT_TRUE(page->next_position.has_value());
-  page = (*store)->List({}, page->next_position, 3);
+  page = (*store)->List({}, std::nullopt, page->next_position, 3);
   EXPECT_EQ(Ids(page->jobs), (std::vector<std::string>{"j3", "j2", "j1"}));
-  page = (*store)->List({}, page->next_position, 3);
+  page = (*store)->List({}, std::nullopt, page->next_position, 3);
   EXPECT_EQ(Ids(page->jobs), (std::vector<std::string>{"j0"}));
   EXPECT_FALSE(page->next_position.has_value());
 
-  page = (*store)->List({v1::JOB_STATE_SUCCEEDED}, std::nullopt, 2);
+  page = (*store)->List({v1::JOB_STATE_SUCCEEDED}, std::nullopt, std::nullopt, 2);
   EXPECT_EQ(Ids(page->jobs), (std::vector<std::string>{"j6", "j3"}));
-  page = (*store)->List({v1::JOB_STATE_SUCCEEDED}, page->next_position, 2);
+  page = (*store)->List({v1::JOB_STATE_SUCCEEDED}, std::nullopt, page->next_position, 2);
   EXPECT_EQ(Ids(page->jobs), (std::vector<std::string>{"j1"}));
   EXPECT_FALSE(page->next_position.has_value());
-  page = (*store)->List({v1::JOB_STATE_QUEUED, v1::JOB_STATE_RUNNING}, std::nullopt, 10);
+  page = (*store)->List({v1::JOB_STATE_QUEUED, v1::JOB_STATE_RUNNING}, std::nullopt, std::nullopt, 10);
   EXPECT_EQ(Ids(page->jobs), (std::vector<std::string>{"j5", "j2", "j0"}));
-  page = (*store)->List({v1::JOB_STATE_CANCELLED}, std::nullopt, 10);
+  page = (*store)->List({v1::JOB_STATE_CANCELLED}, std::nullopt, std::nullopt, 10);
   EXPECT_TRUE(page->jobs.empty());
 
   absl::StatusOr<std::vector<v1::Job>> unfinished = (*store)->Unfinished();
@@ -126,10 +126,10 @@ TEST(JobStoreTest, RequestIdsAreUniqueAndExpiredJobsAreDeleted) {
   ASSERT_TRUE((*store)->Insert(MakeRecord("c", v1::JOB_STATE_QUEUED), MakeInput(1, 1)).ok());  // empty ids don't clash
   EXPECT_TRUE(absl::IsAlreadyExists((*store)->Insert(MakeRecord("d", v1::JOB_STATE_QUEUED, "req-1"), MakeInput(1, 1))));
   EXPECT_TRUE(absl::IsAlreadyExists((*store)->Insert(MakeRecord("a", v1::JOB_STATE_QUEUED), MakeInput(1, 1))));
-  absl::StatusOr<std::optional<v1::Job>> found = (*store)->FindByRequestId("req-1");
+  absl::StatusOr<std::optional<v1::Job>> found = (*store)->FindByRequestId("", "req-1");
   ASSERT_TRUE(found.ok() && found->has_value());
   EXPECT_EQ((*found)->job_id(), "a");
-  EXPECT_FALSE((*store)->FindByRequestId("req-2")->has_value());
+  EXPECT_FALSE((*store)->FindByRequestId("", "req-2")->has_value());
 
   v1::Job old_end = MakeRecord("a", v1::JOB_STATE_CANCELLED, "req-1");
   old_end.set_end_time_s(100);
@@ -145,6 +145,76 @@ TEST(JobStoreTest, RequestIdsAreUniqueAndExpiredJobsAreDeleted) {
   EXPECT_TRUE((*store)->Get("c").ok());
   EXPECT_EQ(*(*store)->Count(), 2);
   EXPECT_TRUE((*store)->Insert(MakeRecord("e", v1::JOB_STATE_QUEUED, "req-1"), MakeInput(1, 1)).ok());  // free again
+}
+
+TEST(JobStoreTest, RequestIdsAndListsAreEachOwnersOwn) {
+  testing::TempDir dir;
+  absl::StatusOr<std::unique_ptr<JobStore>> store = JobStore::Open(dir.File("jobs.sqlite"));
+  ASSERT_TRUE(store.ok()) << store.status();
+  v1::Job alices = MakeRecord("a", v1::JOB_STATE_QUEUED, "req-1");
+  alices.set_owner("alice");
+  v1::Job bobs = MakeRecord("b", v1::JOB_STATE_QUEUED, "req-1");
+  bobs.set_owner("bob");
+  ASSERT_TRUE((*store)->Insert(alices, MakeInput(1, 1)).ok());
+  ASSERT_TRUE((*store)->Insert(bobs, MakeInput(1, 1)).ok());  // The same id, another owner: no clash.
+  v1::Job again = MakeRecord("c", v1::JOB_STATE_QUEUED, "req-1");
+  again.set_owner("alice");
+  EXPECT_TRUE(absl::IsAlreadyExists((*store)->Insert(again, MakeInput(1, 1))));
+  EXPECT_EQ((*(*store)->FindByRequestId("bob", "req-1"))->job_id(), "b");
+  EXPECT_FALSE((*store)->FindByRequestId("", "req-1")->has_value());
+  absl::StatusOr<server::JobPage> page = (*store)->List({}, std::string("alice"), std::nullopt, 10);
+  ASSERT_TRUE(page.ok()) << page.status();
+  ASSERT_EQ(page->jobs.size(), 1u);
+  EXPECT_EQ(page->jobs[0].job_id(), "a");
+  EXPECT_EQ(page->jobs[0].owner(), "alice");
+  EXPECT_EQ((*store)->List({}, std::nullopt, std::nullopt, 10)->jobs.size(), 2u);
+}
+
+// A store written before job owners (schema 1) opens as schema 2: its jobs
+// are kept, belong to "" and its request ids still deduplicate.
+TEST(JobStoreTest, MigratesASchemaOneStore) {
+  testing::TempDir dir;
+  const std::string path = dir.File("jobs.sqlite");
+  v1::Job old = MakeRecord("old", v1::JOB_STATE_QUEUED, "req-old");
+  std::string record;
+  old.SerializeToString(&record);
+  {
+    sqlite3* db = nullptr;
+    ASSERT_EQ(sqlite3_open(path.c_str(), &db), SQLITE_OK);
+    const std::string schema_one = R"sql(
+      CREATE TABLE jobs (seq INTEGER PRIMARY KEY AUTOINCREMENT, id TEXT NOT NULL UNIQUE, state INTEGER NOT NULL,
+                         request_id TEXT, end_time_s REAL NOT NULL DEFAULT 0, record BLOB NOT NULL,
+                         input BLOB NOT NULL, result BLOB);
+      CREATE UNIQUE INDEX jobs_by_request_id ON jobs(request_id) WHERE request_id IS NOT NULL;
+      PRAGMA user_version=1;)sql";
+    ASSERT_EQ(sqlite3_exec(db, schema_one.c_str(), nullptr, nullptr, nullptr), SQLITE_OK) << sqlite3_errmsg(db);
+    sqlite3_stmt* insert = nullptr;
+    ASSERT_EQ(sqlite3_prepare_v2(db, "INSERT INTO jobs (id, state, request_id, record, input) VALUES "
+                                     "('old', 1, 'req-old', ?, x'')", -1, &insert, nullptr), SQLITE_OK);
+    sqlite3_bind_blob(insert, 1, record.data(), static_cast<int>(record.size()), SQLITE_TRANSIENT);
+    ASSERT_EQ(sqlite3_step(insert), SQLITE_DONE);
+    sqlite3_finalize(insert);
+    sqlite3_close(db);
+  }
+  {
+    absl::StatusOr<std::unique_ptr<JobStore>> store = JobStore::Open(path);
+    ASSERT_TRUE(store.ok()) << store.status();
+    EXPECT_EQ((*store)->Get("old")->job_id(), "old");
+    EXPECT_EQ((*(*store)->FindByRequestId("", "req-old"))->job_id(), "old");
+    EXPECT_TRUE(absl::IsAlreadyExists((*store)->Insert(MakeRecord("new", v1::JOB_STATE_QUEUED, "req-old"),
+                                                       MakeInput(1, 1))));
+    v1::Job alices = MakeRecord("new", v1::JOB_STATE_QUEUED, "req-old");
+    alices.set_owner("alice");
+    EXPECT_TRUE((*store)->Insert(alices, MakeInput(1, 1)).ok());
+  }
+  sqlite3* db = nullptr;
+  ASSERT_EQ(sqlite3_open(path.c_str(), &db), SQLITE_OK);
+  sqlite3_stmt* version = nullptr;
+  ASSERT_EQ(sqlite3_prepare_v2(db, "PRAGMA user_version", -1, &version, nullptr), SQLITE_OK);
+  ASSERT_EQ(sqlite3_step(version), SQLITE_ROW);
+  EXPECT_EQ(sqlite3_column_int(version, 0), 2);
+  sqlite3_finalize(version);
+  sqlite3_close(db);
 }
 
 TEST(JobStoreTest, RefusesASecondServerANewerSchemaAndCorruptFiles) {

@@ -26,6 +26,15 @@ pid_t StartServer(const std::vector<std::string>& args, const std::string& log) 
   return testing::StartProcess(MOTIONPRIOR_SERVER_BINARY, args, log);
 }
 
+// A token file line for `token`, hashed by the system's sha256sum.
+std::string TokenLine(const std::string& token) {
+  testing::TempDir scratch;
+  EXPECT_EQ(testing::RunShell("printf %s '" + token + "' | sha256sum | cut -c1-64 > " + scratch.File("digest")), 0);
+  std::string digest = ReadAll(scratch.File("digest"));
+  digest.resize(64);
+  return "sha256:" + digest + " ci read\n";
+}
+
 // The exit code of every program's table (docs/api.md): a missing file is 3.
 TEST(ServerProcessTest, MissingCheckpointExitsWithAClearMessage) {
   testing::TempDir dir;
@@ -79,6 +88,51 @@ TEST_P(ServesUntilSignal, ServesThenExitsCleanly) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Signals, ServesUntilSignal, ::testing::Values(SIGTERM, SIGINT));
+
+// SIGHUP re-reads the token file: a removed token is refused from then on,
+// a new one accepted, and the server keeps serving.
+TEST(ServerProcessTest, SighupReloadsTheTokenFile) {
+  testing::TempDir dir;
+  auto files = testing::WriteTinyPrior(dir.path(), 0);
+  ASSERT_TRUE(files.ok()) << files.status();
+  const int port = FreePort();
+  std::ofstream(dir.File("tokens")) << TokenLine("old-token");
+  const pid_t pid = StartServer({"--address", "127.0.0.1:" + std::to_string(port), "--workers", "1",
+                                 "--checkpoint", files->checkpoint, "--body-model", files->body_model,
+                                 "--job-store", dir.File("jobs.sqlite"), "--token-file", dir.File("tokens")},
+                                dir.File("log"));
+  auto connect = [port](const std::string& token) {
+    cl::ClientOptions options;
+    options.target = "127.0.0.1:" + std::to_string(port);
+    options.max_attempts = 1;
+    options.bearer_token = token;
+    return std::move(*cl::MotionPriorClient::Connect(options));
+  };
+  auto old_client = connect("old-token");
+  auto new_client = connect("new-token");
+  bool serving = false;
+  for (int i = 0; i < 300 && !serving; ++i) {
+    absl::StatusOr<cl::HealthStatus> h = old_client->Health();
+    serving = h.ok() && *h == cl::HealthStatus::kServing;
+    if (!serving) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  ASSERT_TRUE(serving) << ReadAll(dir.File("log"));
+  EXPECT_TRUE(old_client->GetModelInfo().ok());
+  EXPECT_EQ(new_client->GetModelInfo().status().code(), absl::StatusCode::kUnauthenticated);
+
+  std::ofstream(dir.File("tokens"), std::ios::trunc) << TokenLine("new-token");
+  ASSERT_EQ(kill(pid, SIGHUP), 0);
+  bool reloaded = false;
+  for (int i = 0; i < 100 && !reloaded; ++i) {
+    reloaded = ReadAll(dir.File("log")).find("token file") != std::string::npos;
+    if (!reloaded) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  ASSERT_TRUE(reloaded) << ReadAll(dir.File("log"));
+  EXPECT_EQ(old_client->GetModelInfo().status().code(), absl::StatusCode::kUnauthenticated);
+  EXPECT_TRUE(new_client->GetModelInfo().ok());
+  ASSERT_EQ(kill(pid, SIGTERM), 0);
+  EXPECT_EQ(WaitExit(pid, 30), 0) << ReadAll(dir.File("log"));
+}
 
 }  // namespace
 }  // namespace motionprior

@@ -129,7 +129,7 @@ def job_from_proto(message: pb.Job) -> t.Job:
         summary=t.CompletionSummary(s.termination, s.iterations, s.initial_chamfer_mm, s.final_chamfer_mm,
                                     s.init_s, s.run_s, s.used_init_encoder, s.best_iteration, s.starts_tried),
         latents=latents_from_proto(message.latents) if message.HasField("latents") else None,
-        queue_wait_s=message.queue_wait_s, expire_time_s=message.expire_time_s)
+        queue_wait_s=message.queue_wait_s, expire_time_s=message.expire_time_s, owner=message.owner)
 
 
 def completion_info_from_proto(message: pb.CompletionInfo) -> t.CompletionInfo:

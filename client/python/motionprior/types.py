@@ -307,6 +307,7 @@ class Job:
     latents: Latents | None  # SUCCEEDED, from get_job, wait_job and watch_job (not list_jobs)
     queue_wait_s: float
     expire_time_s: float  # when the server deletes the job (0: not finished)
+    owner: str  # the principal whose token submitted it ("" when the server has no token file)
 
 
 @dataclass(frozen=True, eq=False)

@@ -178,6 +178,7 @@ def test_bearer_tokens_against_a_server_with_a_token_file(tmp_path):
             assert denied.value.code == grpc.StatusCode.PERMISSION_DENIED
         with Client(server.target, token="submitter-51be02") as submitter:
             job = submitter.complete(clouds, times, options=CompletionOptions(max_iterations=1))
+            assert job.owner == "submitter"
             assert submitter.wait_job(job.job_id, timeout_s=60).state.is_final
     finally:
         stop_server(server.process)
