@@ -64,48 +64,26 @@ void MetricFamily::CheckArity(const LabelValues& values) const {
   }
 }
 
-void CounterFamily::Increment(const LabelValues& values, double by) {
+void ScalarFamily::Update(const LabelValues& values, const std::function<void(double*)>& update) {
   CheckArity(values);
   std::lock_guard<std::mutex> lock(mutex_);
-  values_[values] += by;
+  update(&values_[values]);
 }
 
-double CounterFamily::Value(const LabelValues& values) const {
+double ScalarFamily::Value(const LabelValues& values) const {
   std::lock_guard<std::mutex> lock(mutex_);
   auto it = values_.find(values);
   return it == values_.end() ? 0.0 : it->second;
 }
 
-void CounterFamily::Render(std::string* out) const {
-  Header("counter", out);
+void ScalarFamily::Render(std::string* out) const {
+  Header(type_, out);
   std::lock_guard<std::mutex> lock(mutex_);
+  // A family without labels always has its one sample, 0 before any update.
   if (values_.empty() && label_names_.empty()) absl::StrAppend(out, name_, " 0\n");
-  for (const auto& [labels, value] : values_) absl::StrAppend(out, Series(name_, labels), " ", FormatMetricValue(value), "\n");
-}
-
-void GaugeFamily::Add(const LabelValues& values, double delta) {
-  CheckArity(values);
-  std::lock_guard<std::mutex> lock(mutex_);
-  values_[values] += delta;
-}
-
-void GaugeFamily::Set(const LabelValues& values, double value) {
-  CheckArity(values);
-  std::lock_guard<std::mutex> lock(mutex_);
-  values_[values] = value;
-}
-
-double GaugeFamily::Value(const LabelValues& values) const {
-  std::lock_guard<std::mutex> lock(mutex_);
-  auto it = values_.find(values);
-  return it == values_.end() ? 0.0 : it->second;
-}
-
-void GaugeFamily::Render(std::string* out) const {
-  Header("gauge", out);
-  std::lock_guard<std::mutex> lock(mutex_);
-  if (values_.empty() && label_names_.empty()) absl::StrAppend(out, name_, " 0\n");
-  for (const auto& [labels, value] : values_) absl::StrAppend(out, Series(name_, labels), " ", FormatMetricValue(value), "\n");
+  for (const auto& [labels, value] : values_) {
+    absl::StrAppend(out, Series(name_, labels), " ", FormatMetricValue(value), "\n");
+  }
 }
 
 HistogramFamily::HistogramFamily(std::string name, std::string help, std::vector<std::string> label_names,

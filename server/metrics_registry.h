@@ -51,27 +51,41 @@ class MetricFamily {
   mutable std::mutex mutex_;
 };
 
-class CounterFamily final : public MetricFamily {
+// One number per label set: what counters and gauges share.
+class ScalarFamily : public MetricFamily {
  public:
-  using MetricFamily::MetricFamily;
-  void Increment(const LabelValues& values, double by = 1.0);
-  double Value(const LabelValues& values) const;  // 0 when never incremented
+  ScalarFamily(std::string name, std::string help, std::vector<std::string> label_names, const char* type)
+      : MetricFamily(std::move(name), std::move(help), std::move(label_names)), type_(type) {}
+  double Value(const LabelValues& values) const;  // 0 when never set
   void Render(std::string* out) const override;
 
+ protected:
+  void Update(const LabelValues& values, const std::function<void(double*)>& update);
+
  private:
+  const char* const type_;
   std::map<LabelValues, double> values_;  // Guarded by mutex_.
 };
 
-class GaugeFamily final : public MetricFamily {
+class CounterFamily final : public ScalarFamily {
  public:
-  using MetricFamily::MetricFamily;
-  void Add(const LabelValues& values, double delta);
-  void Set(const LabelValues& values, double value);
-  double Value(const LabelValues& values) const;
-  void Render(std::string* out) const override;
+  CounterFamily(std::string name, std::string help, std::vector<std::string> label_names)
+      : ScalarFamily(std::move(name), std::move(help), std::move(label_names), "counter") {}
+  void Increment(const LabelValues& values, double by = 1.0) {
+    Update(values, [by](double* v) { *v += by; });
+  }
+};
 
- private:
-  std::map<LabelValues, double> values_;  // Guarded by mutex_.
+class GaugeFamily final : public ScalarFamily {
+ public:
+  GaugeFamily(std::string name, std::string help, std::vector<std::string> label_names)
+      : ScalarFamily(std::move(name), std::move(help), std::move(label_names), "gauge") {}
+  void Add(const LabelValues& values, double delta) {
+    Update(values, [delta](double* v) { *v += delta; });
+  }
+  void Set(const LabelValues& values, double value) {
+    Update(values, [value](double* v) { *v = value; });
+  }
 };
 
 class HistogramFamily final : public MetricFamily {
