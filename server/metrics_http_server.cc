@@ -138,6 +138,10 @@ void MetricsHttpServer::Loop() {
       return;
     }
     if (fds[1].revents != 0) return;
+    if ((fds[0].revents & (POLLERR | POLLNVAL)) != 0) {  // Would wake poll at once forever.
+      spdlog::error("metrics: the listening socket failed; metrics are no longer served");
+      return;
+    }
     if ((fds[0].revents & POLLIN) == 0) continue;
     const int fd = accept4(listen_fd_, nullptr, nullptr, SOCK_CLOEXEC);
     if (fd < 0) continue;

@@ -91,6 +91,7 @@ motionprior_add_test(auth_test
 # move with real calls.
 motionprior_add_test(metrics_test
   SOURCES metrics_test.cc
-  LIBS motionprior_server_lib motionprior_client motionprior_test_server motionprior_test_jobs)
+  LIBS motionprior_server_lib motionprior_client motionprior_test_server motionprior_test_jobs
+       motionprior_test_raw_call)
 target_link_libraries(metrics_test PRIVATE nlohmann_json::nlohmann_json)
 target_compile_definitions(metrics_test PRIVATE MOTIONPRIOR_SOURCE_DIR="${PROJECT_SOURCE_DIR}")  # the dashboard

@@ -20,6 +20,7 @@
 #include "server/metrics_http_server.h"
 #include "server/metrics_registry.h"
 #include "tests/server/job_test_support.h"
+#include "tests/server/raw_call.h"
 #include "tests/server/tiny_prior_server.h"
 
 namespace motionprior {
@@ -177,6 +178,10 @@ TEST(ServerMetricsTest, CountersMoveWithRealCalls) {
   EXPECT_EQ(SampleValue(before, "motionprior_work_slots{size=\"all\"}"), 1);
 
   for (int i = 0; i < 3; ++i) ASSERT_TRUE((*client)->GetModelInfo().ok());
+  // Bytes that do not parse: counted with the status the client gets
+  // (INVALID_ARGUMENT from UnparsableRequestInterceptor, not gRPC's INTERNAL).
+  EXPECT_EQ(testing::RawCall(fixture.port(), "/motionprior.v1.MotionPrior/Encode", {"\xff\xff\xff\xff\x0f"}).error_code(),
+            grpc::StatusCode::INVALID_ARGUMENT);
   EXPECT_FALSE((*client)->Sample({.count = 0}).ok());
   auto clouds = testing::MakeTestClouds(fixture.runtime(), {.frames = 4, .points_per_frame = 50});
   ASSERT_TRUE(clouds.ok());
@@ -190,6 +195,9 @@ TEST(ServerMetricsTest, CountersMoveWithRealCalls) {
   EXPECT_EQ(SampleValue(after, info_ok), 3);
   EXPECT_EQ(SampleValue(after, info_latency), 3);
   EXPECT_EQ(SampleValue(after, sample_bad), 1);
+  EXPECT_EQ(SampleValue(after, "grpc_server_handled_total{grpc_service=\"motionprior.v1.MotionPrior\","
+                               "grpc_method=\"Encode\",grpc_code=\"INVALID_ARGUMENT\"}"),
+            1);
   EXPECT_EQ(SampleValue(after, succeeded), 1);
   EXPECT_EQ(SampleValue(after, "motionprior_completion_job_run_seconds_count{state=\"SUCCEEDED\"}"), 1);
   EXPECT_EQ(SampleValue(after, "motionprior_completion_jobs{state=\"QUEUED\"}"), 0);
