@@ -130,12 +130,8 @@ class AuthServerTest : public ::testing::Test {
   static void SetUpTestSuite() {
     tokens_dir_ = new testing::TempDir();
     WriteFile(tokens_dir_->File("tokens"), AllTokens());
-    testing::TinyPriorServerOptions options;
+    testing::TinyPriorServerOptions options = testing::JobServerOptions();
     options.config.token_file = tokens_dir_->File("tokens");
-    options.config.workers = 1;
-    options.config.torch_threads = 1;
-    options.config.completion.init_encoder = "";
-    options.job_store_file = "jobs.sqlite";
     auto started = testing::TinyPriorServer::Start(options);
     ASSERT_TRUE(started.ok()) << started.status();
     server_ = started->release();

@@ -142,12 +142,8 @@ TEST(MetricsHttpServerTest, ABadAddressIsAClearError) {
 }
 
 TEST(ServerMetricsTest, CountersMoveWithRealCalls) {
-  testing::TinyPriorServerOptions options;
+  testing::TinyPriorServerOptions options = testing::JobServerOptions();
   options.config.metrics_address = "127.0.0.1:0";
-  options.config.workers = 1;
-  options.config.torch_threads = 1;
-  options.config.completion.init_encoder = "";
-  options.job_store_file = "jobs.sqlite";
   auto started = testing::TinyPriorServer::Start(options);
   ASSERT_TRUE(started.ok()) << started.status();
   testing::TinyPriorServer& fixture = **started;

@@ -43,6 +43,18 @@ struct TinyPriorServerOptions {
   std::string job_store_file;
 };
 
+// What the job-running tests share: one worker and one libtorch thread,
+// completion without an initialization encoder (the tiny prior has none),
+// the job store a file in dir().
+inline TinyPriorServerOptions JobServerOptions() {
+  TinyPriorServerOptions options;
+  options.config.workers = 1;
+  options.config.torch_threads = 1;
+  options.config.completion.init_encoder = "";
+  options.job_store_file = "jobs.sqlite";
+  return options;
+}
+
 class TinyPriorServer {
  public:
   // Writes the checkpoint (and sequence prior) into a fresh folder, starts
