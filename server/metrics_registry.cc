@@ -135,15 +135,19 @@ void CallbackFamily::Render(std::string* out) const {
   }
 }
 
+void MetricsRegistry::AddFamily(std::unique_ptr<MetricFamily> family) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  for (const auto& existing : families_) {
+    if (existing->name() == family->name()) throw std::logic_error("metric " + family->name() + " registered twice");
+  }
+  families_.push_back(std::move(family));
+}
+
 template <typename Family, typename... Args>
 Family* MetricsRegistry::Add(Args&&... args) {
   auto family = std::make_unique<Family>(std::forward<Args>(args)...);
   Family* raw = family.get();
-  std::lock_guard<std::mutex> lock(mutex_);
-  for (const auto& existing : families_) {
-    if (existing->name() == raw->name()) throw std::logic_error("metric " + raw->name() + " registered twice");
-  }
-  families_.push_back(std::move(family));
+  AddFamily(std::move(family));
   return raw;
 }
 

@@ -129,6 +129,9 @@ class MetricsRegistry {
   // `type`: "gauge" or "counter".
   void AddCallback(std::string name, std::string help, std::vector<std::string> label_names, const char* type,
                    CallbackFamily::Read read);
+  // A family of the caller's own making (one Render may write several
+  // metrics from a single reading, as the process metrics do).
+  void AddFamily(std::unique_ptr<MetricFamily> family);
 
   // The text exposition format 0.0.4, families in the order they were added.
   std::string Render() const;

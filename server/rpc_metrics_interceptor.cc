@@ -1,7 +1,6 @@
 #include "server/rpc_metrics_interceptor.h"
 
 #include <chrono>
-#include <string>
 
 namespace motionprior::server {
 namespace {
@@ -11,8 +10,10 @@ using grpc::experimental::InterceptionHookPoints;
 class RpcMetricsInterceptor : public grpc::experimental::Interceptor {
  public:
   RpcMetricsInterceptor(ServerMetrics* metrics, const char* method)
-      : metrics_(metrics), method_(method != nullptr ? method : ""), start_(std::chrono::steady_clock::now()) {
-    metrics_->RpcStarted(method_);
+      : metrics_(metrics),
+        labels_(ServerMetrics::RpcLabels(method != nullptr ? method : "")),
+        start_(std::chrono::steady_clock::now()) {
+    metrics_->RpcStarted(labels_);
   }
 
   // gRPC destroys the interceptor when the call is over; a call that ended
@@ -31,12 +32,12 @@ class RpcMetricsInterceptor : public grpc::experimental::Interceptor {
  private:
   void Finish(int code) {
     finished_ = true;
-    metrics_->RpcFinished(method_, code,
+    metrics_->RpcFinished(labels_, code,
                           std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count());
   }
 
   ServerMetrics* metrics_;
-  const std::string method_;
+  const LabelValues labels_;  // Parsed once per call.
   const std::chrono::steady_clock::time_point start_;
   bool finished_ = false;
 };

@@ -48,7 +48,6 @@ class MotionPriorServer {
   int port() const { return port_; }
   // The metrics endpoint's port (0: none configured).
   int metrics_port() const { return metrics_http_ != nullptr ? metrics_http_->port() : 0; }
-  const ServerMetrics& metrics() const { return *metrics_; }
   void SetModel(std::shared_ptr<const model::MotionPriorRuntime> runtime);
   // Re-reads the token file (SIGHUP); a no-op without one.
   void ReloadTokens();

@@ -1,12 +1,16 @@
 #include "server/server_metrics.h"
 
-#include <grpcpp/support/status.h>
-
 #include <array>
+#include <memory>
+#include <optional>
+#include <string>
+#include <tuple>
 #include <utility>
 #include <vector>
 
+#include "absl/status/status.h"
 #include "absl/strings/match.h"
+#include "absl/strings/str_cat.h"
 #include "server/process_stats.h"
 
 namespace motionprior::server {
@@ -23,8 +27,39 @@ const std::vector<double> kJobBounds = {0.5, 1, 2, 5, 10, 20, 30, 60, 120, 300, 
 constexpr std::array<const char*, 4> kKnownServicePrefixes = {"motionprior.v1.", "grpc.health.v1.",
                                                               "grpc.reflection.v1.", "grpc.reflection.v1alpha."};
 
-// "/pkg.Service/Method" -> {"pkg.Service", "Method"}.
-LabelValues ServiceAndMethod(const std::string& full_method) {
+// The samples of a one-label family with two label values.
+std::vector<std::pair<LabelValues, double>> TwoSamples(const char* a, int a_value, const char* b, int b_value) {
+  return {{{a}, static_cast<double>(a_value)}, {{b}, static_cast<double>(b_value)}};
+}
+
+// The standard process_* metrics, all from one reading of /proc per scrape.
+class ProcessFamily final : public MetricFamily {
+ public:
+  ProcessFamily() : MetricFamily("process", "", {}) {}
+
+  void Render(std::string* out) const override {
+    const std::optional<ProcessStats> s = ReadProcessStats();
+    if (!s) return;  // No /proc: no process metrics, rather than zeros.
+    const std::tuple<const char*, const char*, const char*, double> metrics[] = {
+        {"process_cpu_seconds_total", "counter", "User and system CPU time, seconds.", s->cpu_seconds},
+        {"process_resident_memory_bytes", "gauge", "Resident memory, bytes.", s->resident_bytes},
+        {"process_virtual_memory_bytes", "gauge", "Virtual memory, bytes.", s->virtual_bytes},
+        {"process_start_time_seconds", "gauge", "Start time of the process, seconds since the Unix epoch.",
+         s->start_time_s},
+        {"process_open_fds", "gauge", "Open file descriptors.", static_cast<double>(s->open_fds)},
+        {"process_max_fds", "gauge", "The limit of open file descriptors.", static_cast<double>(s->max_fds)},
+        {"process_threads", "gauge", "OS threads.", static_cast<double>(s->threads)},
+    };
+    for (const auto& [name, type, help, value] : metrics) {
+      absl::StrAppend(out, "# HELP ", name, " ", help, "\n# TYPE ", name, " ", type, "\n", name, " ",
+                      FormatMetricValue(value), "\n");
+    }
+  }
+};
+
+}  // namespace
+
+LabelValues ServerMetrics::RpcLabels(const std::string& full_method) {
   const size_t slash = full_method.find('/', 1);
   if (full_method.size() < 3 || full_method[0] != '/' || slash == std::string::npos) return {"unknown", "unknown"};
   std::string service = full_method.substr(1, slash - 1);
@@ -33,16 +68,6 @@ LabelValues ServiceAndMethod(const std::string& full_method) {
   }
   return {"unknown", "unknown"};
 }
-
-const char* CodeName(int code) {
-  static constexpr std::array<const char*, 17> kNames = {
-      "OK",        "CANCELLED",         "UNKNOWN",          "INVALID_ARGUMENT", "DEADLINE_EXCEEDED", "NOT_FOUND",
-      "ALREADY_EXISTS", "PERMISSION_DENIED", "RESOURCE_EXHAUSTED", "FAILED_PRECONDITION", "ABORTED",
-      "OUT_OF_RANGE", "UNIMPLEMENTED", "INTERNAL", "UNAVAILABLE", "DATA_LOSS", "UNAUTHENTICATED"};
-  return code >= 0 && code < static_cast<int>(kNames.size()) ? kNames[code] : "UNKNOWN";
-}
-
-}  // namespace
 
 ServerMetrics::ServerMetrics() {
   started_ = registry_.AddCounter("grpc_server_started_total", "RPCs started on the server.",
@@ -64,73 +89,40 @@ ServerMetrics::ServerMetrics() {
   model_info_ = registry_.AddGauge("motionprior_model_info", "The loaded prior (1), labelled with its versions.",
                                    {"model_version", "sequence_prior_version", "body_model"});
   model_loaded_ = registry_.AddGauge("motionprior_model_loaded", "1 once the prior is loaded and served.");
-  registry_.AddCallback("process_cpu_seconds_total", "User and system CPU time, seconds.", {}, "counter", [] {
-    std::optional<ProcessStats> s = ReadProcessStats();
-    return s ? std::vector<std::pair<LabelValues, double>>{{{}, s->cpu_seconds}}
-             : std::vector<std::pair<LabelValues, double>>{};
-  });
-  struct ProcessGauge {
-    const char* name;
-    const char* help;
-    double (*read)(const ProcessStats&);
-  };
-  for (const ProcessGauge& g : std::initializer_list<ProcessGauge>{
-           {"process_resident_memory_bytes", "Resident memory, bytes.",
-            [](const ProcessStats& s) { return s.resident_bytes; }},
-           {"process_virtual_memory_bytes", "Virtual memory, bytes.",
-            [](const ProcessStats& s) { return s.virtual_bytes; }},
-           {"process_start_time_seconds", "Start time of the process, seconds since the Unix epoch.",
-            [](const ProcessStats& s) { return s.start_time_s; }},
-           {"process_open_fds", "Open file descriptors.",
-            [](const ProcessStats& s) { return static_cast<double>(s.open_fds); }},
-           {"process_max_fds", "The limit of open file descriptors.",
-            [](const ProcessStats& s) { return static_cast<double>(s.max_fds); }},
-           {"process_threads", "OS threads.", [](const ProcessStats& s) { return static_cast<double>(s.threads); }},
-       }) {
-    registry_.AddCallback(g.name, g.help, {}, "gauge", [read = g.read] {
-      std::optional<ProcessStats> s = ReadProcessStats();
-      return s ? std::vector<std::pair<LabelValues, double>>{{{}, read(*s)}}
-               : std::vector<std::pair<LabelValues, double>>{};
-    });
-  }
+  registry_.AddFamily(std::make_unique<ProcessFamily>());
 }
 
-void ServerMetrics::RpcStarted(const std::string& full_method) {
-  const LabelValues labels = ServiceAndMethod(full_method);
-  started_->Increment(labels);
-  in_flight_->Add(labels, 1);
+void ServerMetrics::RpcStarted(const LabelValues& rpc) {
+  started_->Increment(rpc);
+  in_flight_->Add(rpc, 1);
 }
 
-void ServerMetrics::RpcFinished(const std::string& full_method, int grpc_code, double seconds) {
-  const LabelValues labels = ServiceAndMethod(full_method);
-  in_flight_->Add(labels, -1);
-  handling_seconds_->Observe(labels, seconds);
-  handled_->Increment({labels[0], labels[1], CodeName(grpc_code)});
+void ServerMetrics::RpcFinished(const LabelValues& rpc, int grpc_code, double seconds) {
+  in_flight_->Add(rpc, -1);
+  handling_seconds_->Observe(rpc, seconds);
+  // gRPC's codes are absl's, number for number.
+  const std::string code = absl::StatusCodeToString(static_cast<absl::StatusCode>(grpc_code));
+  handled_->Increment({rpc[0], rpc[1], code.empty() ? "UNKNOWN" : code});
 }
 
 void ServerMetrics::Watch(const WorkLimiter* limiter, const JobManager* jobs) {
   registry_.AddCallback("motionprior_work_running", "Calls doing tensor work now, by size (work_limiter.h).",
                         {"size"}, "gauge", [limiter] {
                           const WorkLoad load = limiter->Load();
-                          return std::vector<std::pair<LabelValues, double>>{{{"small"}, load.small_running},
-                                                                             {{"large"}, load.large_running}};
+                          return TwoSamples("small", load.small_running, "large", load.large_running);
                         });
   registry_.AddCallback("motionprior_work_waiting", "Calls waiting for a work slot, by size.", {"size"}, "gauge",
                         [limiter] {
                           const WorkLoad load = limiter->Load();
-                          return std::vector<std::pair<LabelValues, double>>{{{"small"}, load.small_waiting},
-                                                                             {{"large"}, load.large_waiting}};
+                          return TwoSamples("small", load.small_waiting, "large", load.large_waiting);
                         });
   registry_.AddCallback("motionprior_work_slots", "Work slots: all workers, and those large calls may hold.",
-                        {"size"}, "gauge", [limiter] {
-                          return std::vector<std::pair<LabelValues, double>>{
-                              {{"all"}, limiter->workers()}, {{"large"}, limiter->large_workers()}};
-                        });
+                        {"size"}, "gauge",
+                        [limiter] { return TwoSamples("all", limiter->workers(), "large", limiter->large_workers()); });
   registry_.AddCallback("motionprior_completion_jobs", "Completion jobs queued and running now.", {"state"}, "gauge",
                         [jobs] {
                           const JobCounts counts = jobs->Counts();
-                          return std::vector<std::pair<LabelValues, double>>{{{"QUEUED"}, counts.queued},
-                                                                             {{"RUNNING"}, counts.running}};
+                          return TwoSamples("QUEUED", counts.queued, "RUNNING", counts.running);
                         });
 }
 

@@ -36,12 +36,14 @@ class ServerMetrics {
   MetricsRegistry& registry() { return registry_; }
   std::string Render() const { return registry_.Render(); }
 
-  // The RPC hooks (rpc_metrics_interceptor.h). `full_method` is gRPC's
+  // An RPC's {grpc_service, grpc_method} labels from gRPC's
   // "/package.Service/Method"; methods of services this server does not
-  // offer are counted as service "unknown", so a client cannot grow the
-  // label set without bound.
-  void RpcStarted(const std::string& full_method);
-  void RpcFinished(const std::string& full_method, int grpc_code, double seconds);
+  // offer are service "unknown", so a client cannot grow the label set
+  // without bound.
+  static LabelValues RpcLabels(const std::string& full_method);
+  // The RPC hooks (rpc_metrics_interceptor.h), with RpcLabels' labels.
+  void RpcStarted(const LabelValues& rpc);
+  void RpcFinished(const LabelValues& rpc, int grpc_code, double seconds);
 
   // Reads the limiter's and the manager's state at every scrape; both must
   // outlive every later Render.

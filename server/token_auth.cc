@@ -3,7 +3,9 @@
 #include <openssl/crypto.h>
 #include <openssl/sha.h>
 
+#include <algorithm>
 #include <fstream>
+#include <iterator>
 #include <sstream>
 #include <utility>
 
@@ -42,18 +44,18 @@ bool ParseDigest(absl::string_view hex, std::array<uint8_t, 32>* digest) {
   return true;
 }
 
+constexpr Scope kScopes[] = {Scope::kRead, Scope::kSubmit, Scope::kAdmin};
+
+// The names are ScopeName's: one spelling for the file and the messages.
 absl::StatusOr<uint32_t> ParseScopes(absl::string_view text) {
   uint32_t scopes = 0;
   for (absl::string_view name : absl::StrSplit(text, ',')) {
-    if (name == "read") {
-      scopes |= static_cast<uint32_t>(Scope::kRead);
-    } else if (name == "submit") {
-      scopes |= static_cast<uint32_t>(Scope::kSubmit);
-    } else if (name == "admin") {
-      scopes |= static_cast<uint32_t>(Scope::kAdmin);
-    } else {
+    const Scope* scope = std::find_if(std::begin(kScopes), std::end(kScopes),
+                                      [name](Scope s) { return name == ScopeName(s); });
+    if (scope == std::end(kScopes)) {
       return absl::InvalidArgumentError(absl::StrCat("unknown scope \"", name, "\" (read, submit, admin)"));
     }
+    scopes |= static_cast<uint32_t>(*scope);
   }
   return scopes;
 }
