@@ -14,6 +14,8 @@ packages=(
   libgrpc++-dev protobuf-compiler-grpc libprotobuf-dev protobuf-compiler grpc-proto
   libeigen3-dev libspdlog-dev libabsl-dev libcli11-dev nlohmann-json3-dev
   libzip-dev zlib1g-dev libnanoflann-dev libsqlite3-dev
+  libpq-dev                  # the PostgreSQL job store's client library (libpq)
+  postgresql                 # initdb and postgres for the tests' throwaway servers (tests/support/postgres_server.h)
   libssl-dev                 # SHA-256 and constant-time compare for bearer tokens (server/token_auth.cc)
   libgtest-dev libgmock-dev libbenchmark-dev
   clang libclang-rt-14-dev   # the fuzz preset (fuzz/run.sh): libFuzzer, ASan, UBSan

@@ -14,3 +14,13 @@ target_compile_definitions(motionprior_test_body PRIVATE MOTIONPRIOR_MODELS_DIR=
 add_library(motionprior_test_prior STATIC tiny_prior.cc)
 motionprior_target_defaults(motionprior_test_prior)
 target_link_libraries(motionprior_test_prior PUBLIC motionprior_model motionprior_test_body)
+
+# A throwaway PostgreSQL server (Debian's initdb and postgres) for the tests
+# that need one. FindPostgreSQL needs only libpq-dev (no server headers).
+find_package(PostgreSQL REQUIRED)
+add_library(motionprior_test_postgres STATIC postgres_server.cc)
+motionprior_target_defaults(motionprior_test_postgres)
+target_link_libraries(motionprior_test_postgres PUBLIC PostgreSQL::PostgreSQL absl::status absl::statusor
+                      PRIVATE absl::strings)
+
+motionprior_add_test(postgres_server_test SOURCES postgres_server_test.cc LIBS motionprior_test_postgres)
