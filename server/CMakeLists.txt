@@ -1,13 +1,16 @@
 # The gRPC service: conversion layer, service, health/reflection, server life
 # cycle (motionprior_server_lib) and the motionprior-server program.
-# Completion jobs: their store (SQLite, libsqlite3-dev in deploy/setup.sh)
-# and life cycle, independent of the work a job does (no libtorch).
+# Completion jobs: their store (SQLite for one server, PostgreSQL for
+# replicas: libsqlite3-dev and libpq-dev in deploy/setup.sh) and life cycle,
+# independent of the work a job does (no libtorch).
 find_package(SQLite3 REQUIRED)
-add_library(motionprior_jobs STATIC job_store.cc job_manager.cc completion_input.cc safe_text.cc)
+find_package(PostgreSQL REQUIRED)
+add_library(motionprior_jobs STATIC job_store.cc sqlite_job_store.cc postgres_job_store.cc job_manager.cc
+            completion_input.cc safe_text.cc)
 motionprior_target_defaults(motionprior_jobs)
 target_link_libraries(motionprior_jobs
   PUBLIC motionprior_proto absl::status absl::statusor
-  PRIVATE SQLite::SQLite3 spdlog::spdlog absl::strings absl::str_format)
+  PRIVATE SQLite::SQLite3 PostgreSQL::PostgreSQL spdlog::spdlog absl::strings absl::str_format)
 
 # Token digests (SHA-256) and their constant-time comparison: OpenSSL's
 # libcrypto, which gRPC's TLS already loads (libssl-dev in deploy/setup.sh).

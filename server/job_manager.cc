@@ -14,6 +14,7 @@
 #include "absl/strings/str_format.h"
 #include "absl/strings/strip.h"
 #include "core/util/status_macros.h"
+#include "server/job_records.h"
 #include "server/safe_text.h"
 
 namespace motionprior::server {
@@ -22,6 +23,9 @@ struct JobRun::Entry {
   v1::Job job;           // Guarded by the manager's mutex.
   uint64_t version = 0;  // Bumped on every change; guarded by the manager's mutex.
   std::atomic<bool> cancel{false};
+  // Shared stores: the lease was lost, the run's end is not this replica's
+  // to store. Guarded by the manager's mutex.
+  bool lost = false;
 };
 
 namespace {
@@ -30,9 +34,7 @@ double Now() {
   return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
 }
 
-bool IsFinal(v1::JobState state) {
-  return state == v1::JOB_STATE_SUCCEEDED || state == v1::JOB_STATE_FAILED || state == v1::JOB_STATE_CANCELLED;
-}
+bool IsFinal(v1::JobState state) { return IsFinalJobState(state); }
 
 // "QUEUED", "RUNNING", ... for logs and messages.
 std::string StateName(v1::JobState state) {
@@ -47,6 +49,16 @@ void Requeue(v1::Job* job, const std::string& stage) {
   progress->Clear();
   progress->set_max_iterations(max_iterations);
   progress->set_stage(stage);
+}
+
+// A queued job as a worker starts it.
+v1::Job Started(v1::Job job) {
+  job.set_state(v1::JOB_STATE_RUNNING);
+  job.set_attempts(job.attempts() + 1);
+  job.set_start_time_s(Now());
+  job.set_queue_wait_s(job.start_time_s() - job.create_time_s());
+  job.mutable_progress()->set_stage("initializing");
+  return job;
 }
 
 void End(v1::Job* job, v1::JobState state, const absl::Status& status) {
@@ -76,9 +88,17 @@ bool PauseBeforeRetry(std::condition_variable& cv, std::unique_lock<std::mutex>&
   return !cv.wait_for(lock, pause, stop);
 }
 
-// Refusals that may pass (a full disk, a busy file), as JobStore reports them.
+// Refusals that may pass (a full disk, a busy file, a database restarting),
+// as JobStore reports them.
 bool MayPass(const absl::Status& status) {
-  return absl::IsResourceExhausted(status) || absl::IsFailedPrecondition(status);
+  return absl::IsResourceExhausted(status) || absl::IsFailedPrecondition(status) || absl::IsUnavailable(status);
+}
+
+// Linux niceness is per thread, and threads this one starts inherit it.
+void SetNiceness(int nice) {
+  if (nice > 0 && setpriority(PRIO_PROCESS, static_cast<id_t>(syscall(SYS_gettid)), nice) != 0) {
+    spdlog::warn("completion worker: cannot set niceness {}", nice);
+  }
 }
 
 }  // namespace
@@ -94,8 +114,10 @@ JobManager::JobManager(JobStore* store, const JobManagerOptions& options) : stor
 JobManager::~JobManager() { Stop(std::chrono::system_clock::now()); }
 
 absl::StatusOr<std::unique_ptr<JobManager>> JobManager::Open(JobStore* store, const JobManagerOptions& options) {
-  if (options.workers < 1 || options.queue_capacity < 1 || options.max_attempts < 1 || !(options.retention_s > 0)) {
-    return absl::InvalidArgumentError("job manager: workers, queue_capacity, max_attempts and retention_s must be > 0");
+  if (options.workers < 1 || options.queue_capacity < 1 || options.max_attempts < 1 || !(options.retention_s > 0) ||
+      !(options.lease_s > 0) || !(options.poll_s > 0)) {
+    return absl::InvalidArgumentError(
+        "job manager: workers, queue_capacity, max_attempts, retention_s, lease_s and poll_s must be > 0");
   }
   std::unique_ptr<JobManager> manager(new JobManager(store, options));
   MP_RETURN_IF_ERROR(manager->Resume());
@@ -104,6 +126,15 @@ absl::StatusOr<std::unique_ptr<JobManager>> JobManager::Open(JobStore* store, co
 
 absl::Status JobManager::Resume() {
   MP_ASSIGN_OR_RETURN(int64_t expired, store_->DeleteFinishedBefore(Now() - options_.retention_s));
+  if (store_->shared()) {
+    // Nothing to resume here: the workers claim queued jobs, and those whose
+    // replica died once their lease expired.
+    MP_ASSIGN_OR_RETURN(int64_t total, store_->Count());
+    MP_ASSIGN_OR_RETURN(int64_t queued, store_->CountQueued());
+    spdlog::info("job store {} (shared by replicas, lease {} s): {} jobs, {} queued, {} expired jobs deleted",
+                 store_->path(), options_.lease_s, total, queued, expired);
+    return absl::OkStatus();
+  }
   MP_ASSIGN_OR_RETURN(std::vector<v1::Job> unfinished, store_->Unfinished());
   int requeued = 0, failed = 0, cancelled = 0;
   std::lock_guard<std::mutex> lock(mutex_);
@@ -142,7 +173,10 @@ void JobManager::Start(JobRunner runner) {
   if (started_ || stopping_) return;
   started_ = true;
   runner_ = std::move(runner);
-  for (int i = 0; i < options_.workers; ++i) threads_.emplace_back([this] { WorkerLoop(); });
+  for (int i = 0; i < options_.workers; ++i) {
+    threads_.emplace_back([this] { store_->shared() ? ClaimLoop() : WorkerLoop(); });
+  }
+  if (store_->shared()) threads_.emplace_back([this] { LeaseLoop(); });
   threads_.emplace_back([this] { JanitorLoop(); });
   work_.notify_all();
 }
@@ -178,6 +212,11 @@ std::string JobManager::NewJobId() {
 absl::StatusOr<v1::Job> JobManager::Submit(const v1::CompleteRequest& request, const JobInputSummary& summary,
                                            const std::string& owner) {
   const std::string& request_id = request.request_id();
+  // A shared store's queue is the cluster's (read outside the lock: a query).
+  int64_t queued_elsewhere = 0;
+  if (store_->shared()) {
+    MP_ASSIGN_OR_RETURN(queued_elsewhere, store_->CountQueued());
+  }
   {
     std::lock_guard<std::mutex> lock(mutex_);
     if (stopping_) return absl::UnavailableError("the server is shutting down; submit the job again after the restart");
@@ -187,7 +226,7 @@ absl::StatusOr<v1::Job> JobManager::Submit(const v1::CompleteRequest& request, c
         return entry->job;
       }
     }
-    if (static_cast<int>(queue_.size()) + reserved_ >= options_.queue_capacity) {
+    if (static_cast<int64_t>(queue_.size()) + queued_elsewhere + reserved_ >= options_.queue_capacity) {
       return absl::ResourceExhaustedError(absl::StrCat("the completion queue is full (", options_.queue_capacity,
                                                        " jobs waiting: completion.queue_capacity); retry later"));
     }
@@ -236,21 +275,21 @@ absl::StatusOr<v1::Job> JobManager::Submit(const v1::CompleteRequest& request, c
   std::lock_guard<std::mutex> lock(mutex_);
   --reserved_;
   const v1::Job copy = job;
-  queue_.push_back(job.job_id());
-  active_.emplace(job.job_id(), std::move(entry));
+  if (store_->shared()) {
+    ++submitted_;  // A worker here claims it unless another replica is first.
+  } else {
+    queue_.push_back(job.job_id());
+    active_.emplace(job.job_id(), std::move(entry));
+  }
   spdlog::info("job id={} queued: {} frames, {} points, {:.2f} s{}{}", copy.job_id(), copy.num_frames(),
                copy.num_points(), copy.duration_s(), copy.name().empty() ? "" : ", name=", SafeText(copy.name()));
-  work_.notify_one();
+  work_.notify_all();
   changed_.notify_all();
   return copy;
 }
 
 void JobManager::WorkerLoop() {
-  // Completion yields the cores to Encode / Decode request threads: Linux
-  // niceness is per thread, and threads this one starts inherit it.
-  if (options_.nice > 0 && setpriority(PRIO_PROCESS, static_cast<id_t>(syscall(SYS_gettid)), options_.nice) != 0) {
-    spdlog::warn("completion worker: cannot set niceness {}", options_.nice);
-  }
+  SetNiceness(options_.nice);  // Completion yields the cores to Encode / Decode request threads.
   double pause_s = options_.store_retry_pause_s;
   while (true) {
     std::string job_id;
@@ -261,12 +300,7 @@ void JobManager::WorkerLoop() {
       if (stopping_) return;
       job_id = queue_.front();
       entry = active_.at(job_id);
-      v1::Job started = entry->job;
-      started.set_state(v1::JOB_STATE_RUNNING);
-      started.set_attempts(started.attempts() + 1);
-      started.set_start_time_s(Now());
-      started.set_queue_wait_s(started.start_time_s() - started.create_time_s());
-      started.mutable_progress()->set_stage("initializing");
+      v1::Job started = Started(entry->job);
       if (absl::Status s = store_->Update(started); !s.ok()) {
         // Not started: it stays QUEUED, first in line, in memory as on disk.
         spdlog::error("job id={}: cannot store its start, it stays QUEUED: {}", job_id, s.ToString());
@@ -285,6 +319,120 @@ void JobManager::WorkerLoop() {
       changed_.notify_all();
     }
     RunOne(job_id, std::move(entry));
+  }
+}
+
+v1::Job JobManager::Decide(v1::Job job) const {
+  if (job.state() == v1::JOB_STATE_RUNNING) {  // Its replica stopped renewing the lease: it died or was cut off.
+    if (job.cancel_requested()) {
+      End(&job, v1::JOB_STATE_CANCELLED,
+          absl::CancelledError("cancelled; the replica running it stopped before the run ended"));
+      return job;
+    }
+    if (job.attempts() >= options_.max_attempts) {
+      End(&job, v1::JOB_STATE_FAILED,
+          absl::AbortedError(absl::StrCat("the replicas running it stopped during each of the job's ", job.attempts(),
+                                          " runs (completion.max_attempts = ", options_.max_attempts, ")")));
+      return job;
+    }
+    spdlog::info("job id={}: the lease of run {} expired (its replica stopped); running it again", job.job_id(),
+                 job.attempts());
+  } else if (job.cancel_requested()) {  // A cancel through another replica met this claim.
+    End(&job, v1::JOB_STATE_CANCELLED, absl::CancelledError("cancelled by CancelJob while queued"));
+    return job;
+  }
+  return Started(std::move(job));
+}
+
+void JobManager::ClaimLoop() {
+  SetNiceness(options_.nice);
+  double pause_s = options_.store_retry_pause_s;
+  uint64_t seen_submits = 0;
+  std::unique_lock<std::mutex> lock(mutex_);
+  while (!stopping_) {
+    seen_submits = submitted_;
+    lock.unlock();
+    std::vector<v1::Job> ended;  // Jobs the claim ended instead of running them.
+    absl::StatusOr<std::optional<v1::Job>> claimed = store_->Claim(options_.lease_s, [&](v1::Job found) {
+      v1::Job next = Decide(std::move(found));
+      if (IsFinal(next.state())) ended.push_back(next);
+      return next;
+    });
+    lock.lock();
+    if (!claimed.ok()) {
+      spdlog::error("job store: cannot claim a queued job, trying again: {}", claimed.status().ToString());
+      if (!PauseBeforeRetry(work_, lock, &pause_s, [this] { return stopping_; })) return;
+      continue;
+    }
+    pause_s = options_.store_retry_pause_s;
+    for (const v1::Job& job : ended) {
+      spdlog::info("job id={} ended {} when claimed: {}", job.job_id(), StateName(job.state()), job.error_message());
+      if (options_.on_end) options_.on_end(job);
+    }
+    if (!claimed->has_value()) {
+      work_.wait_for(lock, std::chrono::duration<double>(options_.poll_s),
+                     [&] { return stopping_ || submitted_ != seen_submits; });
+      continue;
+    }
+    v1::Job job = std::move(**claimed);
+    const std::string job_id = job.job_id();
+    if (stopping_) {  // Claimed as the server began to stop: hand it back.
+      job.set_attempts(job.attempts() - 1);
+      Requeue(&job, "queued (again: the replica that claimed it was stopping)");
+      lock.unlock();
+      if (absl::Status s = store_->Update(job); !s.ok()) {
+        spdlog::error("job id={}: cannot hand it back ({}); another replica runs it after its lease", job_id,
+                      s.ToString());
+      }
+      return;
+    }
+    auto entry = std::make_shared<Entry>();
+    entry->job = std::move(job);
+    active_.emplace(job_id, entry);
+    ++running_;
+    changed_.notify_all();
+    spdlog::info("job id={} claimed (attempt {}, queued {:.3f} s)", job_id, entry->job.attempts(),
+                 entry->job.queue_wait_s());
+    lock.unlock();
+    RunOne(job_id, std::move(entry));
+    lock.lock();
+  }
+}
+
+void JobManager::LeaseLoop() {
+  const auto period = std::chrono::duration<double>(options_.lease_s / 5);
+  std::unique_lock<std::mutex> lock(mutex_);
+  // Until the server stops and its last run ended (runs finish during Stop's grace).
+  while (!changed_.wait_for(lock, period, [this] { return stopping_ && running_ == 0; })) {
+    std::vector<v1::Job> running;
+    for (const auto& [id, entry] : active_) {
+      if (entry->job.state() == v1::JOB_STATE_RUNNING && !entry->lost) running.push_back(entry->job);
+    }
+    lock.unlock();
+    std::vector<std::pair<std::string, absl::StatusOr<JobLease>>> leases;
+    for (const v1::Job& job : running) leases.emplace_back(job.job_id(), store_->Renew(job, options_.lease_s));
+    lock.lock();
+    for (const auto& [job_id, lease] : leases) {
+      auto it = active_.find(job_id);
+      if (it == active_.end() || it->second->job.state() != v1::JOB_STATE_RUNNING) continue;  // Ended meanwhile.
+      Entry& entry = *it->second;
+      if (!lease.ok()) {
+        spdlog::warn("job id={}: cannot renew its lease ({} s), the run goes on: {}", job_id, options_.lease_s,
+                     lease.status().ToString());
+      } else if (!lease->held) {
+        spdlog::error("job id={}: this replica lost its lease (cut off from the job store longer than {} s, and "
+                      "another replica took the job); its run stops and stores nothing",
+                      job_id, options_.lease_s);
+        entry.lost = true;
+        entry.cancel = true;
+      } else if (lease->cancel_requested && !entry.job.cancel_requested()) {
+        spdlog::info("job id={} cancel requested through another replica", job_id);
+        entry.job.set_cancel_requested(true);
+        entry.cancel = true;
+        ++entry.version;
+        changed_.notify_all();
+      }
+    }
   }
 }
 
@@ -309,6 +457,10 @@ void JobManager::Finish(const std::string& job_id, Entry* entry, const absl::Sta
                  Now() - job.start_time_s(), interrupted ? job.progress().iteration() : summary.iterations(),
                  summary.initial_chamfer_mm(), summary.final_chamfer_mm(),
                  job.error_message().empty() ? "" : " error=", job.error_message());
+  } else if (store_->shared()) {
+    spdlog::error("job id={}: its end was not stored (the lease was lost, or the server stopped first); a replica "
+                  "runs it again once its lease expired, unless another one already holds it",
+                  job_id);
   } else {
     spdlog::error("job id={}: its end was not stored before the server stopped; it stays RUNNING in the store and "
                   "runs again after the restart",
@@ -322,6 +474,7 @@ void JobManager::Finish(const std::string& job_id, Entry* entry, const absl::Sta
 bool JobManager::StoreEnd(std::unique_lock<std::mutex>& lock, Entry* entry, const absl::StatusOr<JobOutput>& output,
                           bool interrupted) {
   const std::string job_id = entry->job.job_id();
+  if (entry->lost) return false;  // Another replica holds the job now.
   const auto first_try = std::chrono::steady_clock::now();
   double pause_s = options_.store_retry_pause_s;
   absl::Status result_refused;  // Set once the result is given up: the job then ends FAILED.
@@ -453,23 +606,31 @@ absl::StatusOr<JobListPage> JobManager::List(const std::vector<v1::JobState>& st
 
 absl::StatusOr<v1::Job> JobManager::Wait(const std::string& job_id, Deadline deadline,
                                          const std::function<absl::Status()>& alive) const {
-  {
-    std::unique_lock<std::mutex> lock(mutex_);
-    while (true) {
-      auto it = active_.find(job_id);
-      if (it == active_.end()) break;  // Final: read it from the store.
-      if (stopping_) return absl::UnavailableError("the server is shutting down; the job is kept and runs after the restart");
-      if (std::chrono::system_clock::now() >= deadline) {
-        const v1::Job& job = it->second->job;
-        return absl::DeadlineExceededError(absl::StrCat("job ", job_id, " is still ", StateName(job.state()),
-                                                        " (iteration ", job.progress().iteration(), " of ",
-                                                        job.progress().max_iterations(), ") at the deadline"));
-      }
-      if (absl::Status s = alive(); !s.ok()) return s;
-      WaitAWhile(changed_, lock, deadline);
+  std::unique_lock<std::mutex> lock(mutex_);
+  while (true) {
+    v1::Job job;
+    std::chrono::milliseconds poll(50);
+    if (auto it = active_.find(job_id); it != active_.end()) {
+      job = it->second->job;
+    } else {
+      lock.unlock();
+      if (!store_->shared()) return FinalFromStore(job_id);  // Not held here: final.
+      // Queued, or running on another replica: its record is read again every poll_s.
+      MP_ASSIGN_OR_RETURN(job, FromStore(job_id, /*with_latents=*/true));
+      if (IsFinal(job.state())) return job;
+      lock.lock();
+      if (active_.count(job_id) > 0) continue;  // Claimed here meanwhile.
+      poll = std::chrono::milliseconds(static_cast<int64_t>(options_.poll_s * 1000));
     }
+    if (stopping_) return absl::UnavailableError("the server is shutting down; the job is kept and runs after the restart");
+    if (std::chrono::system_clock::now() >= deadline) {
+      return absl::DeadlineExceededError(absl::StrCat("job ", job_id, " is still ", StateName(job.state()),
+                                                      " (iteration ", job.progress().iteration(), " of ",
+                                                      job.progress().max_iterations(), ") at the deadline"));
+    }
+    if (absl::Status s = alive(); !s.ok()) return s;
+    WaitAWhile(changed_, lock, deadline, poll);
   }
-  return FinalFromStore(job_id);
 }
 
 absl::Status JobManager::Watch(const std::string& job_id, double max_updates_per_s, Deadline deadline,
@@ -483,14 +644,35 @@ absl::Status JobManager::Watch(const std::string& job_id, double max_updates_per
       std::chrono::duration<double>(std::min(1.0 / max_updates_per_s, kMaxIntervalS)));
   uint64_t sent_version = 0;
   v1::JobState sent_state = v1::JOB_STATE_UNSPECIFIED;
+  std::string sent_progress;  // of a job another replica runs (no version to compare)
   auto last_send = std::chrono::system_clock::time_point::min();
+  const auto poll = std::chrono::milliseconds(static_cast<int64_t>(options_.poll_s * 1000));
   std::unique_lock<std::mutex> lock(mutex_);
   while (true) {
     auto it = active_.find(job_id);
     if (it == active_.end()) {
       lock.unlock();
-      MP_ASSIGN_OR_RETURN(v1::Job job, FinalFromStore(job_id));
-      return send(job) ? absl::OkStatus() : absl::CancelledError("the client closed the stream");
+      if (!store_->shared()) {  // Not held here: final.
+        MP_ASSIGN_OR_RETURN(v1::Job job, FinalFromStore(job_id));
+        return send(job) ? absl::OkStatus() : absl::CancelledError("the client closed the stream");
+      }
+      MP_ASSIGN_OR_RETURN(v1::Job job, FromStore(job_id, /*with_latents=*/true));
+      if (IsFinal(job.state())) return send(job) ? absl::OkStatus() : absl::CancelledError("the client closed the stream");
+      const std::string progress = SerializedMessage(job.progress());
+      const auto now = std::chrono::system_clock::now();
+      if (job.state() != sent_state || (progress != sent_progress && now - last_send >= min_interval)) {
+        sent_state = job.state();
+        sent_progress = progress;
+        last_send = now;
+        if (!send(job)) return absl::CancelledError("the client closed the stream");
+      }
+      lock.lock();
+      if (active_.count(job_id) > 0) continue;  // Claimed here meanwhile.
+      if (stopping_) return absl::UnavailableError("the server is shutting down; the job is kept and runs after the restart");
+      if (now >= deadline) return absl::DeadlineExceededError(absl::StrCat("job ", job_id, " is still running at the deadline"));
+      if (absl::Status s = alive(); !s.ok()) return s;
+      WaitAWhile(changed_, lock, deadline, poll);
+      continue;
     }
     const Entry& entry = *it->second;
     const auto now = std::chrono::system_clock::now();
@@ -547,7 +729,35 @@ absl::StatusOr<v1::Job> JobManager::Cancel(const std::string& job_id) {
       return copy;
     }
   }
+  if (store_->shared()) return CancelElsewhere(job_id);
   return FromStore(job_id, /*with_latents=*/true);  // Already final: unchanged.
+}
+
+absl::StatusOr<v1::Job> JobManager::CancelElsewhere(const std::string& job_id) {
+  bool changed = false;
+  absl::StatusOr<v1::Job> job = store_->Modify(job_id, [&](v1::Job current) -> std::optional<v1::Job> {
+    if (IsFinal(current.state()) || current.cancel_requested()) return std::nullopt;
+    current.set_cancel_requested(true);
+    if (current.state() == v1::JOB_STATE_QUEUED) {
+      End(&current, v1::JOB_STATE_CANCELLED, absl::CancelledError("cancelled by CancelJob while queued"));
+    }
+    changed = true;
+    return current;
+  });
+  if (absl::IsNotFound(job.status())) return FromStore(job_id, /*with_latents=*/true);  // Its NOT_FOUND message.
+  if (!job.ok()) {
+    return absl::Status(job.status().code(), absl::StrCat("job ", job_id, " is not cancelled: ", job.status().message()));
+  }
+  if (!changed) return FromStore(job_id, /*with_latents=*/true);  // Final (or asked before): unchanged.
+  spdlog::info("job id={} cancel requested ({}{})", job_id, StateName(job->state()),
+               job->state() == v1::JOB_STATE_RUNNING ? ", on another replica: it stops at that one's next renewal"
+                                                      : "");
+  if (IsFinal(job->state()) && options_.on_end) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    options_.on_end(*job);
+  }
+  AddExpiry(&*job);
+  return job;
 }
 
 absl::StatusOr<v1::Job> JobManager::Result(const std::string& job_id) const {
@@ -561,8 +771,14 @@ absl::StatusOr<v1::Job> JobManager::Result(const std::string& job_id) const {
 }
 
 JobCounts JobManager::Counts() const {
+  // A shared store's queue is the cluster's (read outside the lock: a query).
+  std::optional<int64_t> queued;
+  if (store_->shared()) {
+    absl::StatusOr<int64_t> counted = store_->CountQueued();
+    queued = counted.ok() ? *counted : 0;
+  }
   std::lock_guard<std::mutex> lock(mutex_);
-  return {static_cast<int>(queue_.size()), running_};
+  return {static_cast<int>(queued.value_or(static_cast<int64_t>(queue_.size()))), running_};
 }
 
 }  // namespace motionprior::server

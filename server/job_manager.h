@@ -26,6 +26,17 @@
 // why, without its result. Wait returns only final states.
 //
 // Retention: finished jobs are deleted retention_s after they ended.
+//
+// A shared store (PostgreSQL, several replicas): the store is the queue.
+// Submit only stores the job; idle workers Claim the oldest queued job (every
+// poll_s, and at once after a local Submit) with a lease of lease_s, renewed
+// every lease_s / 5 while it runs together with its progress; a replica that
+// loses the lease (it was cut off longer than lease_s and another replica took
+// the job) stops its run and stores nothing. A job whose replica died is
+// claimed again once its lease expired, with the same max_attempts rule as a
+// restart. Get, Wait and Watch of a job another replica runs read the store
+// every poll_s; CancelJob of one reaches its run at that replica's next renewal.
+// The queue capacity is the cluster's: QUEUED jobs in the store.
 #ifndef MOTIONPRIOR_SERVER_JOB_MANAGER_H_
 #define MOTIONPRIOR_SERVER_JOB_MANAGER_H_
 
@@ -64,6 +75,11 @@ struct JobManagerOptions {
   double store_retry_s = 600.0;
   // The first pause between tries of a refused write; doubles up to 5 s.
   double store_retry_pause_s = 0.1;
+  // Shared stores only: a claimed job's lease, renewed every lease_s / 5.
+  double lease_s = 10.0;
+  // Shared stores only: how often idle workers look for queued jobs and Wait /
+  // Watch read a job another replica runs.
+  double poll_s = 0.25;
   // Called with each job that reached a final state, once that is stored
   // (the metrics count outcomes and durations). Runs under the manager's
   // lock: it must be quick and must not call the manager.
@@ -170,7 +186,15 @@ class JobManager {
   JobManager(JobStore* store, const JobManagerOptions& options);
   absl::Status Resume();
   void WorkerLoop();
+  // A worker of a shared store: claims jobs from it.
+  void ClaimLoop();
+  // Shared stores: renews the leases of the jobs this replica runs.
+  void LeaseLoop();
   void JanitorLoop();
+  // What becomes of a job a shared store's Claim found (see ClaimDecision).
+  v1::Job Decide(v1::Job found) const;
+  // Cancel of a job that no worker here holds, in a shared store.
+  absl::StatusOr<v1::Job> CancelElsewhere(const std::string& job_id);
   void RunOne(const std::string& job_id, std::shared_ptr<Entry> entry);
   void Finish(const std::string& job_id, Entry* entry, const absl::StatusOr<JobOutput>& output);
   // Writes a run's end to the store and then to the entry, retrying while the
@@ -199,6 +223,7 @@ class JobManager {
   std::deque<std::string> queue_;
   int reserved_ = 0;  // queue slots held by Submit calls writing their input
   int running_ = 0;
+  uint64_t submitted_ = 0;  // local Submits (wakes the claim loops of a shared store)
   bool started_ = false;
   bool stopping_ = false;  // refuse new work, wake waiters
   std::atomic<bool> interrupting_{false};  // running jobs should stop now

@@ -62,12 +62,15 @@ int main(int argc, char** argv) {
                                 "refinement steps of an Encode request that asks for none (semi-amortized encoding)");
   ms::CompletionConfig& c = flags.completion;
   auto* store = app.add_option("--job-store", c.store,
-                               std::string("completion jobs' SQLite file (default ") + ms::kDefaultJobStore + ")");
+                               std::string("completion jobs: an SQLite file (default ") + ms::kDefaultJobStore +
+                                   ") or a PostgreSQL URL shared by replicas (postgresql://user@host/db)");
   auto* encoder = app.add_option("--init-encoder", c.init_encoder, "completion initialization encoder (.ckpt)");
   auto* job_workers = app.add_option("--completion-workers", c.workers, "completion jobs run at once");
   auto* job_threads = app.add_option("--completion-torch-threads", c.torch_threads, "libtorch threads per job");
   auto* queue = app.add_option("--completion-queue", c.queue_capacity, "completion jobs that may wait");
   auto* retention = app.add_option("--retention-s", c.retention_s, "seconds finished jobs are kept");
+  auto* lease = app.add_option("--lease-s", c.lease_s,
+                               "PostgreSQL job stores: seconds a replica's claim on a running job lasts unrenewed");
   if (std::optional<int> exit = program::ParseCommandLine(app, argc, argv)) return *exit;
 
   ms::ServerConfig config;
@@ -104,6 +107,7 @@ int main(int argc, char** argv) {
   if (*job_threads) config.completion.torch_threads = c.torch_threads;
   if (*queue) config.completion.queue_capacity = c.queue_capacity;
   if (*retention) config.completion.retention_s = c.retention_s;
+  if (*lease) config.completion.lease_s = c.lease_s;
   if (absl::Status s = config.Validate(); !s.ok()) return program::Fail(kProgram, s);
   // Logs go to stderr, as documented (spdlog's default logger writes to
   // stdout); stdout stays free for what a supervisor pipes elsewhere.

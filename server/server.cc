@@ -34,6 +34,7 @@ JobManagerOptions JobOptions(const CompletionConfig& c) {
   options.retention_s = c.retention_s;
   options.max_attempts = c.max_attempts;
   options.store_retry_s = c.store_retry_s;
+  options.lease_s = c.lease_s;
   return options;
 }
 

@@ -107,6 +107,7 @@ absl::Status CompletionConfig::Validate() const {
   MP_RETURN_IF_ERROR(Positive(retention_s, "completion.retention_s"));
   MP_RETURN_IF_ERROR(Positive(max_attempts, "completion.max_attempts"));
   MP_RETURN_IF_ERROR(Positive(store_retry_s, "completion.store_retry_s"));
+  MP_RETURN_IF_ERROR(Positive(lease_s, "completion.lease_s"));
   MP_RETURN_IF_ERROR(Positive(default_iterations, "completion.default_iterations"));
   MP_RETURN_IF_ERROR(Positive(max_frames, "completion.max_frames"));
   MP_RETURN_IF_ERROR(Positive(max_points_per_frame, "completion.max_points_per_frame"));
@@ -243,7 +244,7 @@ absl::Status ApplyServerConfigJson(const std::string& json_text, const std::stri
     if (!it->is_object()) return absl::InvalidArgumentError(absl::StrCat(where, ": expected an object"));
     MP_RETURN_IF_ERROR(RejectUnknown(*it,
                                      {"init_encoder", "store", "workers", "torch_threads", "nice", "queue_capacity",
-                                      "retention_s", "max_attempts", "store_retry_s", "default_iterations", "max_frames",
+                                      "retention_s", "max_attempts", "store_retry_s", "lease_s", "default_iterations", "max_frames",
                                       "max_points_per_frame", "max_total_points", "max_duration_s",
                                       "max_iterations"},
                                      where));
@@ -257,6 +258,7 @@ absl::Status ApplyServerConfigJson(const std::string& json_text, const std::stri
     MP_RETURN_IF_ERROR(Read(*it, "retention_s", where, &c.retention_s));
     MP_RETURN_IF_ERROR(Read(*it, "max_attempts", where, &c.max_attempts));
     MP_RETURN_IF_ERROR(Read(*it, "store_retry_s", where, &c.store_retry_s));
+    MP_RETURN_IF_ERROR(Read(*it, "lease_s", where, &c.lease_s));
     MP_RETURN_IF_ERROR(Read(*it, "default_iterations", where, &c.default_iterations));
     MP_RETURN_IF_ERROR(Read(*it, "max_frames", where, &c.max_frames));
     MP_RETURN_IF_ERROR(Read(*it, "max_points_per_frame", where, &c.max_points_per_frame));

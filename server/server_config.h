@@ -66,11 +66,17 @@ struct CompletionConfig {
   // The initialization encoder trained for the prior; when the file is
   // missing the server warns and completes with z_init = 0.
   std::string init_encoder = "models/completion_encoder.ckpt";
-  // SQLite file holding job records, inputs and results (its folder is
-  // created). One server per store: a second one is refused. Empty: in
-  // memory, nothing survives a restart (tests; motionprior-server's default
+  // Where job records, inputs and results live (server/job_store.h): an
+  // SQLite file ("out/jobs.sqlite" or "sqlite:out/jobs.sqlite"; its folder is
+  // created; one server per file, a second one is refused), or a PostgreSQL
+  // database that replicas share ("postgresql://user@host/db"). Empty: SQLite
+  // in memory, nothing survives a restart (tests; motionprior-server's default
   // is kDefaultJobStore).
   std::string store;
+  // PostgreSQL stores: seconds a replica's claim on a running job lasts
+  // without renewal (renewed every lease_s / 5). A job whose replica died runs
+  // again on another one this long after its last renewal.
+  double lease_s = 10.0;
   // Jobs run at once, each on its own thread with `torch_threads` libtorch
   // threads, at niceness `nice` so that Encode / Decode (niceness 0) win the
   // cores when both want them.

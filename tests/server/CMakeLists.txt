@@ -41,6 +41,10 @@ find_package(SQLite3 REQUIRED)
 motionprior_add_test(job_store_test
   SOURCES job_store_test.cc
   LIBS motionprior_jobs SQLite::SQLite3)
+# The same store on a real PostgreSQL server, and what replicas sharing it rely on.
+motionprior_add_test(postgres_job_store_test
+  SOURCES postgres_job_store_test.cc
+  LIBS motionprior_jobs motionprior_test_postgres)
 
 # Admission of tensor work by its size.
 motionprior_add_test(work_limiter_test
