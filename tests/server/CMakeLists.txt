@@ -70,6 +70,14 @@ motionprior_add_test(jobs_process_test
 target_compile_definitions(jobs_process_test PRIVATE MOTIONPRIOR_SERVER_BINARY="$<TARGET_FILE:motionprior-server>")
 add_dependencies(jobs_process_test motionprior-server)
 
+# Replicas: three server processes on one real PostgreSQL server.
+motionprior_add_test(replicas_process_test
+  SOURCES replicas_process_test.cc
+  LIBS motionprior_client motionprior_test_jobs motionprior_test_server_process motionprior_test_prior
+       motionprior_test_postgres)
+target_compile_definitions(replicas_process_test PRIVATE MOTIONPRIOR_SERVER_BINARY="$<TARGET_FILE:motionprior-server>")
+add_dependencies(replicas_process_test motionprior-server)
+
 # The bad-input corpus (bad_inputs/): wire requests and CLI files, each with
 # its expected code or exit status, against a real server and the real programs.
 motionprior_add_test(bad_input_corpus_test
