@@ -14,6 +14,6 @@ target_link_libraries(motionprior_cli_files PUBLIC motionprior_client motionprio
                       nlohmann_json::nlohmann_json PRIVATE absl::str_format)
 
 # The motionprior CLI.
-add_executable(motionprior cli/main.cc)
+add_executable(motionprior cli/main.cc cli/batch_complete.cc)
 motionprior_target_defaults(motionprior)
 target_link_libraries(motionprior PRIVATE motionprior_program motionprior_cli_files CLI11::CLI11)

@@ -5,6 +5,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "client/cli/motion_files.h"
+#include "core/io/plain_files.h"
 
 namespace motionprior::cli {
 namespace {
@@ -143,6 +144,52 @@ void DrawJobProgress(const Job& job, program::ProgressBar* bar) {
     detail = p.stage;
   }
   bar->Update(fraction, client::JobStateName(job.state), detail);
+}
+
+absl::StatusOr<std::vector<double>> TimestampsFromFlags(double fps, const std::string& timestamps,
+                                                        const std::string& timestamps_file, bool required) {
+  const int sources = (fps > 0) + !timestamps.empty() + !timestamps_file.empty();
+  if (sources > 1 || (required && sources == 0)) {
+    return absl::InvalidArgumentError("give exactly one of --fps, --timestamps, --timestamps-file");
+  }
+  if (timestamps.empty() && timestamps_file.empty()) return std::vector<double>();
+  absl::StatusOr<std::string> text =
+      timestamps_file.empty() ? absl::StatusOr<std::string>(timestamps) : io::ReadTextFile(timestamps_file);
+  if (!text.ok()) return text.status();
+  return ParseTimestamps(*text, timestamps_file.empty() ? "--timestamps" : timestamps_file);
+}
+
+client::DecodeOutputs OutputsFor(const std::string& output, bool joints, bool vertices,
+                                 client::RotationFormat format) {
+  client::DecodeOutputs o;
+  o.rotation_format = format;
+  o.joints = joints;
+  o.vertices = vertices;
+  o.bvh = io::Extension(output) == "bvh";
+  return o;
+}
+
+absl::StatusOr<client::JobResult> FetchJobResult(const client::MotionPriorClient& client, const std::string& job_id,
+                                                 const ResultArgs& a) {
+  absl::StatusOr<client::RotationFormat> format = client::ParseRotationFormat(a.rotation_format);
+  if (!format.ok()) return format.status();
+  absl::StatusOr<std::vector<double>> t = TimestampsFromFlags(a.fps, a.timestamps, a.timestamps_file, false);
+  if (!t.ok()) return t.status();
+  client::JobResultRequest request;
+  if (!a.output.empty()) {
+    request.timestamps_s = *t;
+    request.fps = t->empty() && a.fps <= 0 ? 30.0 : a.fps;
+    request.outputs = OutputsFor(a.output, a.joints, a.vertices, *format);
+  }
+  absl::StatusOr<client::JobResult> result = client.GetJobResult(job_id, request);
+  if (!result.ok()) return result.status();
+  if (!a.latents_output.empty()) {
+    if (absl::Status s = WriteLatentsFile(a.latents_output, result->latents); !s.ok()) return s;
+  }
+  if (result->decoded) {
+    if (absl::Status s = WriteDecodedFile(a.output, *result->decoded); !s.ok()) return s;
+  }
+  return result;
 }
 
 }  // namespace motionprior::cli

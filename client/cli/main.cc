@@ -9,6 +9,7 @@
 //   motionprior sample --count 2 --duration-s 4 --seed 7 -o sample.bvh
 //   motionprior complete clouds.npz --fps 30 --wait -o walk.bvh   # submit, progress bar, result
 //   motionprior complete scans/ --input-fps 10                    # folder of .ply/.xyz: prints the job id
+//   motionprior complete --batch takes/ --wait -o completed/      # one job per clip, resumable
 //   motionprior jobs list --state running,queued
 //   motionprior jobs get|wait|cancel JOB_ID
 //   motionprior jobs result JOB_ID --fps 30 -o walk.bvh --latents walk_latents.npz
@@ -25,7 +26,9 @@
 // invalid input (INVALID_ARGUMENT); 3 file not found; 4 server unreachable or
 // too slow (UNAVAILABLE, DEADLINE_EXCEEDED); 5 over a server limit
 // (RESOURCE_EXHAUSTED); 6 health: not serving; 7 the job FAILED; 8 the job
-// was CANCELLED (complete --wait, jobs wait / result).
+// was CANCELLED (complete --wait, jobs wait / result); complete --batch: 7
+// when a clip failed, 8 when none failed but one was cancelled, 4 when jobs
+// were still running at --wait-timeout-s.
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
@@ -40,6 +43,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_split.h"
+#include "client/cli/batch_complete.h"
 #include "client/cli/job_output.h"
 #include "client/cli/motion_files.h"
 #include "client/cli/tls_flags.h"
@@ -218,15 +222,6 @@ int RunEncode(const Common& common, const EncodeArgs& a) {
   return kExitOk;
 }
 
-cl::DecodeOutputs OutputsFor(const std::string& output, bool joints, bool vertices, cl::RotationFormat format) {
-  cl::DecodeOutputs o;
-  o.rotation_format = format;
-  o.joints = joints;
-  o.vertices = vertices;
-  o.bvh = io::Extension(output) == "bvh";
-  return o;
-}
-
 int WriteDecoded(const Common& common, const std::string& output, const cl::DecodedMotion& decoded) {
   if (!output.empty()) {
     if (absl::Status s = cli::WriteDecodedFile(output, decoded); !s.ok()) return Fail(s);
@@ -246,31 +241,16 @@ struct DecodeArgs {
   bool joints = false, vertices = false;
 };
 
-// The timestamps of --timestamps / --timestamps-file (empty with --fps).
-// `required`: exactly one of the three must be given, else at most one.
-absl::StatusOr<std::vector<double>> TimestampsFromFlags(double fps, const std::string& timestamps,
-                                                        const std::string& timestamps_file, bool required) {
-  const int sources = (fps > 0) + !timestamps.empty() + !timestamps_file.empty();
-  if (sources > 1 || (required && sources == 0)) {
-    return absl::InvalidArgumentError("give exactly one of --fps, --timestamps, --timestamps-file");
-  }
-  if (timestamps.empty() && timestamps_file.empty()) return std::vector<double>();
-  absl::StatusOr<std::string> text =
-      timestamps_file.empty() ? absl::StatusOr<std::string>(timestamps) : io::ReadTextFile(timestamps_file);
-  if (!text.ok()) return text.status();
-  return cli::ParseTimestamps(*text, timestamps_file.empty() ? "--timestamps" : timestamps_file);
-}
-
 int RunDecode(const Common& common, const DecodeArgs& a) {
   absl::StatusOr<cl::RotationFormat> format = cl::ParseRotationFormat(a.rotation_format);
   if (!format.ok()) return Fail(format.status());
   absl::StatusOr<cl::Latents> latents = cli::ReadLatentsFile(a.latents);
   if (!latents.ok()) return Fail(latents.status());
-  absl::StatusOr<std::vector<double>> t = TimestampsFromFlags(a.fps, a.timestamps, a.timestamps_file, true);
+  absl::StatusOr<std::vector<double>> t = cli::TimestampsFromFlags(a.fps, a.timestamps, a.timestamps_file, true);
   if (!t.ok()) return Fail(t.status());
   auto client = Connect(common);
   if (!client.ok()) return Fail(client.status());
-  const cl::DecodeOutputs outputs = OutputsFor(a.output, a.joints, a.vertices, *format);
+  const cl::DecodeOutputs outputs = cli::OutputsFor(a.output, a.joints, a.vertices, *format);
   absl::StatusOr<cl::DecodedMotion> decoded =
       a.fps > 0 ? (*client)->DecodeAtFps(*latents, a.fps, outputs) : (*client)->Decode(*latents, *t, outputs);
   if (!decoded.ok()) return Fail(decoded.status());
@@ -279,12 +259,7 @@ int RunDecode(const Common& common, const DecodeArgs& a) {
 
 // ---- Completion jobs ----
 
-// What to do with a succeeded job's result (complete --wait, jobs result).
-struct ResultArgs {
-  std::string output, latents_output, timestamps, timestamps_file, rotation_format = "6d";
-  double fps = 0;
-  bool joints = false, vertices = false;
-};
+using cli::ResultArgs;
 
 void AddResultFlags(CLI::App* command, ResultArgs* a) {
   command->add_option("-o,--output", a->output, "decoded motion (.bvh, .csv, .npz, .json)");
@@ -307,24 +282,8 @@ int FailJob(const cl::Job& job) {
 int WriteJobResult(const Common& common, const cl::MotionPriorClient& client, const cl::Job& job,
                    const ResultArgs& a) {
   if (job.state != cl::JobState::kSucceeded) return FailJob(job);
-  absl::StatusOr<cl::RotationFormat> format = cl::ParseRotationFormat(a.rotation_format);
-  if (!format.ok()) return Fail(format.status());
-  absl::StatusOr<std::vector<double>> t = TimestampsFromFlags(a.fps, a.timestamps, a.timestamps_file, false);
-  if (!t.ok()) return Fail(t.status());
-  cl::JobResultRequest request;
-  if (!a.output.empty()) {
-    request.timestamps_s = *t;
-    request.fps = t->empty() && a.fps <= 0 ? 30.0 : a.fps;
-    request.outputs = OutputsFor(a.output, a.joints, a.vertices, *format);
-  }
-  absl::StatusOr<cl::JobResult> result = client.GetJobResult(job.job_id, request);
+  absl::StatusOr<cl::JobResult> result = cli::FetchJobResult(client, job.job_id, a);
   if (!result.ok()) return Fail(result.status());
-  if (!a.latents_output.empty()) {
-    if (absl::Status s = cli::WriteLatentsFile(a.latents_output, result->latents); !s.ok()) return Fail(s);
-  }
-  if (result->decoded) {
-    if (absl::Status s = cli::WriteDecodedFile(a.output, *result->decoded); !s.ok()) return Fail(s);
-  }
   if (common.json) {
     nlohmann::json out = {{"job", cli::JobToJson(result->job)}, {"latents", cli::LatentsToJson(result->latents)}};
     if (result->decoded) out["decoded"] = cli::DecodedToJson(*result->decoded);
@@ -372,9 +331,54 @@ struct CompleteArgs {
   bool wait = false;
   double wait_timeout_s = 3600;
   ResultArgs result;
+  // --batch DIR (client/cli/batch_complete.h).
+  std::string batch, batch_manifest, output_format = "bvh";
+  bool retry_failed = false;
 };
 
+cl::CompletionOptions CompletionOptionsFrom(const CompleteArgs& a) {
+  cl::CompletionOptions options;
+  options.max_iterations = a.iterations;
+  options.learning_rate = a.learning_rate;
+  if (a.prior_weight >= 0) options.prior_weight = a.prior_weight;
+  options.patience = a.patience;
+  if (a.tolerance >= 0) options.function_tolerance = a.tolerance;
+  options.starts = a.starts;
+  if (a.chamfer_vertices >= 0) options.chamfer_vertices = a.chamfer_vertices;
+  options.per_frame_start = a.per_frame_start;
+  return options;
+}
+
+int RunBatchComplete(const Common& common, const CompleteArgs& a) {
+  if (!a.input.empty()) {
+    return Fail(absl::InvalidArgumentError(
+        absl::StrCat("give INPUT or --batch DIR, not both (", a.input, " and --batch ", a.batch, ")")));
+  }
+  if (!a.name.empty()) {
+    return Fail(absl::InvalidArgumentError("--name: with --batch each job is named after its clip"));
+  }
+  if (!a.wait && (!a.result.output.empty() || !a.result.latents_output.empty())) {
+    return Fail(absl::InvalidArgumentError("-o / --latents need --wait"));
+  }
+  cli::BatchCompleteOptions options;
+  options.dir = a.batch;
+  options.manifest = a.batch_manifest;
+  options.input_fps = a.input_fps;
+  options.completion = CompletionOptionsFrom(a);
+  options.wait = a.wait;
+  options.wait_timeout_s = a.wait_timeout_s;
+  options.result = a.result;
+  options.output_format = a.output_format;
+  options.retry_failed = a.retry_failed;
+  options.json = common.json;
+  auto client = Connect(common);
+  if (!client.ok()) return Fail(client.status());
+  return cli::RunBatchComplete(**client, options);
+}
+
 int RunComplete(const Common& common, CompleteArgs a) {
+  if (!a.batch.empty()) return RunBatchComplete(common, a);
+  if (a.input.empty()) return Fail(absl::InvalidArgumentError("give the point clouds INPUT (or --batch DIR)"));
   absl::StatusOr<std::vector<cl::PointCloudFrame>> frames = io::ReadPointClouds(a.input, {.input_fps = a.input_fps});
   if (!frames.ok()) return Fail(frames.status());
   if (!a.wait && (!a.result.output.empty() || !a.result.latents_output.empty())) {
@@ -392,14 +396,7 @@ int RunComplete(const Common& common, CompleteArgs a) {
   cl::CompleteRequest request;
   request.frames = std::move(*frames);
   request.name = a.name.empty() ? std::filesystem::path(a.input).filename().string() : a.name;
-  request.options.max_iterations = a.iterations;
-  request.options.learning_rate = a.learning_rate;
-  if (a.prior_weight >= 0) request.options.prior_weight = a.prior_weight;
-  request.options.patience = a.patience;
-  if (a.tolerance >= 0) request.options.function_tolerance = a.tolerance;
-  request.options.starts = a.starts;
-  if (a.chamfer_vertices >= 0) request.options.chamfer_vertices = a.chamfer_vertices;
-  request.options.per_frame_start = a.per_frame_start;
+  request.options = CompletionOptionsFrom(a);
   absl::StatusOr<cl::Job> job = (*client)->Complete(request);
   if (!job.ok()) return Fail(job.status());
   if (!a.wait) {
@@ -664,7 +661,20 @@ int main(int argc, char** argv) {
   CompleteArgs complete_args;
   CLI::App* complete = app.add_subcommand(
       "complete", "point clouds (.npz, or a folder of .ply / .xyz) -> a completion job; --wait: progress and result");
-  complete->add_option("input", complete_args.input, "point clouds: .npz or a folder of .ply / .xyz files")->required();
+  complete->add_option("input", complete_args.input, "point clouds: .npz or a folder of .ply / .xyz files");
+  complete->add_option("--batch", complete_args.batch,
+                       "instead of INPUT: a folder of clips (each *.npz, each subfolder of .ply / .xyz frames), one "
+                       "job each, named after the clip; rerunning it follows the same jobs (docs/completion.md). "
+                       "With --wait: -o and --latents are folders (default: DIR), results LABEL.completed.bvh; "
+                       "exit 0 when every job succeeded, 7 when a clip failed, 8 when one was cancelled, 4 when "
+                       "jobs were still running at --wait-timeout-s");
+  complete->add_option("--batch-manifest", complete_args.batch_manifest,
+                       "with --batch: the manifest of label -> job id, state, output (default "
+                       "DIR/.motionprior-batch.json)");
+  complete->add_option("--output-format", complete_args.output_format,
+                       "with --batch --wait: bvh (default), csv, npz or json");
+  complete->add_flag("--retry-failed", complete_args.retry_failed,
+                     "with --batch: a clip whose job failed or was cancelled gets a new job");
   complete->add_option("--input-fps", complete_args.input_fps,
                        "frame rate of an input without timestamps (timestamps.txt / \"timestamps\")");
   complete->add_option("--name", complete_args.name, "job name (default: the input's file name)");

@@ -24,3 +24,10 @@ motionprior_add_test(jobs_cli_test
   LIBS motionprior_test_server motionprior_test_jobs nlohmann_json::nlohmann_json)
 target_compile_definitions(jobs_cli_test PRIVATE MOTIONPRIOR_CLI_BINARY="$<TARGET_FILE:motionprior>")
 add_dependencies(jobs_cli_test motionprior)
+
+# `motionprior complete --batch DIR` against a real server (queue capacity 1).
+motionprior_add_test(batch_complete_test
+  SOURCES batch_complete_test.cc
+  LIBS motionprior_test_server motionprior_test_jobs nlohmann_json::nlohmann_json)
+target_compile_definitions(batch_complete_test PRIVATE MOTIONPRIOR_CLI_BINARY="$<TARGET_FILE:motionprior>")
+add_dependencies(batch_complete_test motionprior)
