@@ -33,3 +33,16 @@ target_link_libraries(jobs_load PRIVATE motionprior_program motionprior_client C
 add_executable(completion_bench completion_bench.cc)
 motionprior_target_defaults(completion_bench)
 target_link_libraries(completion_bench PRIVATE motionprior_program motionprior_completion_offline CLI11::CLI11)
+
+# Completion jobs per minute over 1-3 replicas on one PostgreSQL store vs one
+# server on SQLite, and GetJob's latency on each (issue 16). It runs the tests'
+# throwaway PostgreSQL server and server processes, so it needs the tests built.
+if(TARGET motionprior_test_postgres)
+  add_executable(replicas_load replicas_load.cc)
+  motionprior_target_defaults(replicas_load)
+  target_link_libraries(replicas_load PRIVATE motionprior_program motionprior_client motionprior_model
+                        motionprior_test_jobs motionprior_test_server_process motionprior_test_postgres
+                        motionprior_test_support CLI11::CLI11 absl::strings)
+  target_compile_definitions(replicas_load PRIVATE MOTIONPRIOR_SERVER_BINARY="$<TARGET_FILE:motionprior-server>")
+  add_dependencies(replicas_load motionprior-server)
+endif()

@@ -212,11 +212,6 @@ std::string JobManager::NewJobId() {
 absl::StatusOr<v1::Job> JobManager::Submit(const v1::CompleteRequest& request, const JobInputSummary& summary,
                                            const std::string& owner) {
   const std::string& request_id = request.request_id();
-  // A shared store's queue is the cluster's (read outside the lock: a query).
-  int64_t queued_elsewhere = 0;
-  if (store_->shared()) {
-    MP_ASSIGN_OR_RETURN(queued_elsewhere, store_->CountQueued());
-  }
   {
     std::lock_guard<std::mutex> lock(mutex_);
     if (stopping_) return absl::UnavailableError("the server is shutting down; submit the job again after the restart");
@@ -226,6 +221,20 @@ absl::StatusOr<v1::Job> JobManager::Submit(const v1::CompleteRequest& request, c
         return entry->job;
       }
     }
+  }
+  // A retried submission gets its job back even while the queue is full.
+  if (!request_id.empty()) {
+    MP_ASSIGN_OR_RETURN(std::optional<v1::Job> known, store_->FindByRequestId(owner, request_id));
+    if (known.has_value()) return FromStore(known->job_id(), /*with_latents=*/true);
+  }
+  // A shared store's queue is the cluster's (read outside the lock: a query).
+  int64_t queued_elsewhere = 0;
+  if (store_->shared()) {
+    MP_ASSIGN_OR_RETURN(queued_elsewhere, store_->CountQueued());
+  }
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (stopping_) return absl::UnavailableError("the server is shutting down; submit the job again after the restart");
     if (static_cast<int64_t>(queue_.size()) + queued_elsewhere + reserved_ >= options_.queue_capacity) {
       return absl::ResourceExhaustedError(absl::StrCat("the completion queue is full (", options_.queue_capacity,
                                                        " jobs waiting: completion.queue_capacity); retry later"));
@@ -238,14 +247,6 @@ absl::StatusOr<v1::Job> JobManager::Submit(const v1::CompleteRequest& request, c
     std::lock_guard<std::mutex> lock(mutex_);
     --reserved_;
   };
-  if (!request_id.empty()) {
-    absl::StatusOr<std::optional<v1::Job>> known = store_->FindByRequestId(owner, request_id);
-    if (!known.ok() || known->has_value()) {
-      release();
-      if (!known.ok()) return known.status();
-      return FromStore((*known)->job_id(), /*with_latents=*/true);
-    }
-  }
   auto entry = std::make_shared<Entry>();
   v1::Job& job = entry->job;
   {
