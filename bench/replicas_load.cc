@@ -194,6 +194,7 @@ int main(int argc, char** argv) {
               "%u cores\n\n", flags.jobs, flags.iterations, std::thread::hardware_concurrency());
   std::printf("| store      | replicas | jobs / min  | ran (each)     | Get p50 us | Get p99 us | failed |\n");
   std::printf("|------------|----------|-------------|----------------|-----------|-----------|--------|\n");
+  std::fflush(stdout);  // Before any fork: a child leaving through exit() would print it again.
   mt::TempDir sqlite_dir;
   absl::StatusOr<Row> sqlite = Measure(flags, **runtime, sqlite_dir.File("jobs.sqlite"), "SQLite", 1);
   if (!sqlite.ok()) return motionprior::program::Fail("replicas_load", sqlite.status());

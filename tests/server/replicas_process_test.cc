@@ -3,9 +3,9 @@
 // one replica are run by all; kill -9 of a replica in the middle of a job
 // loses nothing: another replica runs it again once its lease expired, the
 // client's Wait on a surviving replica returns the result, and no job runs to
-// completion twice. A cancel through one replica stops a run on another; a
-// restarted PostgreSQL is reconnected to and the work goes on; bad input is
-// refused as on one server.
+// completion twice. A Watch on one replica follows a run on another, and a
+// cancel through it stops that run; a restarted PostgreSQL is reconnected to
+// and the work goes on; bad input is refused as on one server.
 #include <gtest/gtest.h>
 #include <signal.h>
 
@@ -210,6 +210,18 @@ TEST_F(ReplicasProcessTest, ACancelThroughOneReplicaStopsTheRunOnAnother) {
   const int holder = Holder(job.job_id);
   ASSERT_GE(holder, 0);
   const cl::MotionPriorClient& other = *replicas_[1 - holder].client;
+  // The run's progress reaches a Watch on the other replica (through the database).
+  std::vector<int64_t> seen;
+  absl::StatusOr<cl::Job> watched = other.WatchJob(
+      job.job_id,
+      [&](const cl::Job& update) {
+        seen.push_back(update.progress.iteration);
+        return seen.size() < 3;
+      },
+      10.0, {.timeout_s = 30});
+  EXPECT_EQ(watched.status().code(), absl::StatusCode::kCancelled) << watched.status();  // We stopped watching.
+  ASSERT_EQ(seen.size(), 3u);
+  EXPECT_LT(seen.front(), seen.back());
   const auto asked = std::chrono::steady_clock::now();
   absl::StatusOr<cl::Job> cancelling = other.CancelJob(job.job_id);
   ASSERT_TRUE(cancelling.ok()) << cancelling.status();
