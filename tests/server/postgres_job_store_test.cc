@@ -19,6 +19,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_replace.h"
 #include "server/job_store.h"
+#include "tests/server/stored_jobs.h"
 #include "tests/support/postgres_server.h"
 
 namespace motionprior {
@@ -26,35 +27,9 @@ namespace {
 
 using server::JobStore;
 
-v1::Job MakeRecord(const std::string& id, v1::JobState state, const std::string& request_id = "") {
-  v1::Job job;
-  job.set_job_id(id);
-  job.set_state(state);
-  job.set_request_id(request_id);
-  job.set_create_time_s(1000);
-  if (state == v1::JOB_STATE_SUCCEEDED || state == v1::JOB_STATE_FAILED || state == v1::JOB_STATE_CANCELLED) {
-    job.set_end_time_s(2000);
-  }
-  return job;
-}
-
-v1::CompleteRequest MakeInput(int frames, int points) {
-  v1::CompleteRequest input;
-  for (int f = 0; f < frames; ++f) {
-    v1::PointCloudFrame* frame = input.add_frames();
-    frame->set_timestamp_s(0.1 * f);
-    frame->mutable_points_m()->add_shape(points);
-    frame->mutable_points_m()->add_shape(3);
-    for (int i = 0; i < 3 * points; ++i) frame->mutable_points_m()->add_values(0.001f * i + f);
-  }
-  return input;
-}
-
-std::vector<std::string> Ids(const std::vector<v1::Job>& jobs) {
-  std::vector<std::string> ids;
-  for (const v1::Job& j : jobs) ids.push_back(j.job_id());
-  return ids;
-}
+using testing::Ids;
+using testing::MakeInput;
+using testing::MakeRecord;
 
 // Claim as a worker would: RUNNING, one more attempt.
 v1::Job Start(v1::Job job) {
