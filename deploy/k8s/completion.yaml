@@ -1,11 +1,13 @@
-# The MotionCompletion service (completion jobs). A job lives in one server's
-# SQLite file, and the server refuses a second process on the same file, so
-# until a shared job store exists (a later issue) jobs have exactly one home:
-# this single replica with its own volume. A StatefulSet, not a Deployment:
-# it replaces the pod only after the old one is gone, so the file never has
-# two servers, and it keeps the volume across restarts (jobs resume).
-# Clients send every MotionCompletion call (Complete, GetJob, WaitJob, ...)
-# to motionprior-completion:50051; MotionPrior calls go to the Deployment.
+# The MotionCompletion service (completion jobs), by default. A job lives in
+# one server's SQLite file, and the server refuses a second process on the
+# same file, so jobs have exactly one home: this single replica with its own
+# volume. A StatefulSet, not a Deployment: it replaces the pod only after the
+# old one is gone, so the file never has two servers, and it keeps the volume
+# across restarts (jobs resume). The shared-jobs component replaces it with
+# a Deployment of several replicas on a PostgreSQL job store (the Service
+# stays). Clients send every MotionCompletion call (Complete, GetJob,
+# WaitJob, ...) to motionprior-completion:50051; MotionPrior calls go to the
+# Deployment motionprior.
 apiVersion: v1
 kind: Service
 metadata:
@@ -15,7 +17,8 @@ metadata:
     app.kubernetes.io/component: completion
 spec:
   # Headless: the StatefulSet's governing Service; its DNS name answers the
-  # one pod's address.
+  # one pod's address (with shared-jobs, every ready replica's: any of them
+  # serves any job, so pick_first clients may take whichever they get).
   clusterIP: None
   selector:
     app.kubernetes.io/name: motionprior

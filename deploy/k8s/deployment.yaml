@@ -1,7 +1,8 @@
 # The MotionPrior service (Encode, Decode, Sample, GetModelInfo) on stateless
 # replicas that hpa.yaml scales. These pods keep completion jobs in memory
 # (server.json: completion.store ""), so clients send MotionCompletion calls
-# to completion.yaml's single replica instead (docs/deploy.md).
+# to motionprior-completion instead (completion.yaml, or the shared-jobs
+# component's replicas; docs/deploy.md).
 apiVersion: apps/v1
 kind: Deployment
 metadata:

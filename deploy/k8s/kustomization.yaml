@@ -1,8 +1,12 @@
 # motionprior on Kubernetes (docs/deploy.md, "Kubernetes"):
 #   kubectl create secret generic motionprior-tokens --from-file=tokens=tokens.txt
 #   kubectl apply -k deploy/k8s
-# TLS at the server instead of plaintext inside the cluster: uncomment the
-# component below and create the motionprior-tls Secret (secrets.example.yaml).
+# Components (uncomment; this order when both are on):
+#  - shared-jobs: completion on several replicas sharing a PostgreSQL job
+#    store instead of one StatefulSet with an SQLite file; needs the
+#    motionprior-postgres Secret (secrets.example.yaml) and a database.
+#  - tls: TLS at the server instead of plaintext inside the cluster; needs
+#    the motionprior-tls Secret.
 apiVersion: kustomize.config.k8s.io/v1beta1
 kind: Kustomization
 labels:
@@ -24,4 +28,5 @@ images:
   - name: motionprior
     newTag: 0.1.0
 # components:
+#   - shared-jobs
 #   - tls

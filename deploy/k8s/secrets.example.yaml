@@ -3,6 +3,7 @@
 # the real ones from files (docs/deploy.md, "Secrets"):
 #   kubectl create secret generic motionprior-tokens --from-file=tokens=tokens.txt
 #   kubectl create secret generic motionprior-tls --from-file=tls.crt --from-file=tls.key --from-file=ca.crt
+#   kubectl create secret generic motionprior-postgres --from-literal=url='postgresql://...'
 # (cert-manager's Certificate writes motionprior-tls with these three keys.)
 apiVersion: v1
 kind: Secret
@@ -24,3 +25,14 @@ stringData:
   tls.crt: "<the server's certificate chain, PEM>"
   tls.key: "<its private key, PEM>"
   ca.crt: "<the CA that signed it, PEM: the probes' exec health check trusts it>"
+---
+# Only with the shared-jobs component: the job store of every completion
+# replica, a libpq URL (docs/deploy.md, "Completion jobs"). The role creates
+# and migrates the tables (docs/deploy.md says which privileges it needs).
+apiVersion: v1
+kind: Secret
+metadata:
+  name: motionprior-postgres
+type: Opaque
+stringData:
+  url: "postgresql://motionprior:<password>@<host>:5432/motionprior?sslmode=require"

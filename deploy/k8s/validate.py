@@ -15,9 +15,15 @@ limit is the cores the worker and thread flags keep busy; the grace period
 covers preStop and the server's drain; every file a flag names is in a mounted
 ConfigMap or Secret key; the config has only keys server/server_config.cc
 accepts; every flag is one `motionprior-server --help` lists (--server) or
-server/main.cc declares; a
-job store on disk only in a one-replica StatefulSet. The tls component's JSON
-patches are applied and the result checked the same way.
+server/main.cc declares, and every $(VAR) in the args an env var of the
+container, a secretKeyRef to a key secrets.example.yaml has; a job store on
+disk (SQLite) only in a one-replica StatefulSet, a PostgreSQL one (a URL, or
+$(VAR) of an env var from a Secret whose example value is a URL) anywhere but
+never with a password in the manifest; a PodDisruptionBudget for every
+workload of several replicas. The components (tls/, shared-jobs/) are applied
+as kustomize applies them (their resources added, JSON patches and
+`$patch: delete` patches applied) alone and together, in the order the
+kustomization must list them, and each result is checked the same way.
 
 --self-test breaks copies of the manifests in known ways and fails unless the
 checks catch each one. Needs python3-yaml (deploy/setup.sh).
@@ -48,7 +54,9 @@ PROBE = {"grpc": {"!port": int, "service": str}, "exec": EXEC, "initialDelaySeco
 RESOURCE_LIST = {"cpu": "quantity", "memory": "quantity", "ephemeral-storage": "quantity"}
 CONTAINER = {
     "!name": str, "!image": str, "imagePullPolicy": {"Always", "IfNotPresent", "Never"}, "command": [str],
-    "args": [str], "env": [{"!name": str, "value": str}],
+    "args": [str],
+    "env": [{"!name": str, "value": str,
+             "valueFrom": {"secretKeyRef": {"!name": str, "!key": str, "optional": bool}}}],
     "ports": [{"name": str, "!containerPort": int, "protocol": {"TCP", "UDP", "SCTP"}}],
     "resources": {"requests": RESOURCE_LIST, "limits": RESOURCE_LIST},
     "startupProbe": PROBE, "readinessProbe": PROBE, "livenessProbe": PROBE,
@@ -99,9 +107,18 @@ KUSTOMIZATION = {
     "labels": [{"!pairs": "strmap", "includeSelectors": bool}], "components": [str], "namespace": str,
     "configMapGenerator": [{"!name": str, "files": [str]}], "images": [{"!name": str, "newName": str, "newTag": str}],
 }
-COMPONENT = {"!apiVersion": {"kustomize.config.k8s.io/v1alpha1"}, "!kind": {"Component"},
-             "patches": [{"!path": str, "!target": {"!kind": str, "!name": str}}]}
+COMPONENT = {"!apiVersion": {"kustomize.config.k8s.io/v1alpha1"}, "!kind": {"Component"}, "resources": [str],
+             "patches": [{"!path": str, "target": {"group": str, "version": str, "kind": str, "name": str}}]}
 JSON_PATCH = [{"!op": {"add", "remove", "replace"}, "!path": str, "value": object}]
+# A strategic merge patch that removes the resource it names.
+DELETE_PATCH = {"!$patch": {"delete"}, "!apiVersion": str, "!kind": str, "!metadata": {"!name": str}}
+
+# The components (subfolders), in the order a kustomization must list them:
+# tls patches whichever workload is named motionprior-completion when it is
+# applied, so shared-jobs' Deployment must exist by then.
+COMPONENTS = ("shared-jobs", "tls")
+# The combinations checked besides the plain manifests.
+VARIANTS = (("tls",), ("shared-jobs",), ("shared-jobs", "tls"))
 
 QUANTITY = re.compile(r"^[0-9]+(\.[0-9]+)?(m|k|M|G|T|Ki|Mi|Gi|Ti)?$")
 
@@ -198,11 +215,24 @@ def load_yaml_documents(path):
     return [doc for doc in yaml.safe_load_all(path.read_text()) if doc is not None]
 
 
+def load_component(name):
+    folder = HERE / name
+    component = {"kustomization": yaml.safe_load((folder / "kustomization.yaml").read_text()), "resources": [],
+                 "patches": {}, "yaml_files": sorted(p.name for p in folder.glob("*.yaml"))}
+    for path in component["kustomization"].get("resources", []):
+        for doc in load_yaml_documents(folder / path):
+            component["resources"].append((f"{name}/{path}", doc))
+    for patch in component["kustomization"].get("patches", []):
+        component["patches"][patch["path"]] = yaml.safe_load((folder / patch["path"]).read_text())
+    return component
+
+
 def load_bundle():
     """Everything the checks read, as plain data (so the self-test can break copies)."""
     kustomization = yaml.safe_load((HERE / "kustomization.yaml").read_text())
     bundle = {"kustomization": kustomization, "resources": [], "files": {}, "secrets": [],
-              "component": yaml.safe_load((HERE / "tls" / "kustomization.yaml").read_text()), "patches": {},
+              "components": {name: load_component(name) for name in COMPONENTS},
+              "component_dirs": sorted(p.parent.name for p in HERE.glob("*/kustomization.yaml")),
               "image_config": json.loads((REPO / "docker" / "server.json").read_text())}
     for name in kustomization.get("resources", []):
         for doc in load_yaml_documents(HERE / name):
@@ -212,8 +242,6 @@ def load_bundle():
             key, _, path = entry.rpartition("=")
             bundle["files"][(generator["name"], key or path)] = (HERE / path).read_text()
     bundle["secrets"] = load_yaml_documents(HERE / "secrets.example.yaml")
-    for patch in bundle["component"].get("patches", []):
-        bundle["patches"][patch["path"]] = yaml.safe_load((HERE / "tls" / patch["path"]).read_text())
     bundle["yaml_files"] = sorted(p.name for p in HERE.glob("*.yaml"))
     return bundle
 
@@ -295,6 +323,22 @@ def check_workload(doc, where, ctx, errors):
             errors.append(f"{where}: argument {name!r} is not a --flag")
         elif name not in ctx["server_flags"]:
             errors.append(f"{where}: {name} is not a flag of motionprior-server")
+
+    # Env vars: Secret keys that exist; $(VAR) in args only of defined vars
+    # (Kubernetes passes an undefined reference on literally).
+    env = {}
+    for var in container.get("env", []):
+        env[var["name"]] = var
+        ref = var.get("valueFrom", {}).get("secretKeyRef")
+        if ref and ("Secret", ref["name"], ref["key"]) not in ctx["sources"]:
+            errors.append(f"{where}: env {var['name']} takes key {ref['key']!r} of Secret {ref['name']}, "
+                          f"which secrets.example.yaml does not have")
+        elif ("value" in var) == ("valueFrom" in var):
+            errors.append(f"{where}: env {var['name']} needs exactly one of value, valueFrom")
+    for arg in container.get("args", []):
+        for name in re.findall(r"(?<!\$)\$\(([A-Za-z_][A-Za-z0-9_]*)\)", arg):
+            if name not in env:
+                errors.append(f"{where}: {arg}: $({name}) is no env var of the container (it would stay literal)")
 
     # Files the flags name must come from a mounted ConfigMap or Secret key.
     config = {}
@@ -394,32 +438,55 @@ def check_workload(doc, where, ctx, errors):
     if not security.get("runAsNonRoot") or security.get("runAsUser") != 10001:
         errors.append(f"{where}: must run as the image's non-root user 10001 (runAsNonRoot, runAsUser)")
 
-    # Completion jobs: a file store has one home, a one-replica StatefulSet.
+    # Completion jobs: an SQLite file has one home, a one-replica StatefulSet;
+    # a PostgreSQL database is shared by any number of replicas.
     store = flags["--job-store"] if flags.get("--job-store") else completion.get("store", "out/jobs.sqlite")
-    if store:
+    shown, origin = store, None
+    reference = re.fullmatch(r"\$\(([A-Za-z_][A-Za-z0-9_]*)\)", store or "")
+    if reference and reference.group(1) in env:
+        var = env[reference.group(1)]
+        ref = var.get("valueFrom", {}).get("secretKeyRef")
+        if ref:
+            origin = f"Secret {ref['name']} key {ref['key']}"
+            store = ctx["secret_values"].get((ref["name"], ref["key"]))  # None: reported above
+        else:
+            store = var.get("value", store)
+        shown = f"{shown} ({origin or 'env ' + reference.group(1)}: {store})"
+    shared = bool(store) and store.startswith(("postgresql://", "postgres://"))
+    if shared:
+        literal = re.sub(r"\$\([A-Za-z_][A-Za-z0-9_]*\)", "", store)
+        if origin is None and (re.match(r"^postgres(ql)?://[^/@]*:[^/@]+@", literal)
+                               or re.search(r"[?&]password=[^&]", literal)):
+            errors.append(f"{where}: job store {store} has a password in the manifest; take the URL from a "
+                          f"Secret (env valueFrom.secretKeyRef and --job-store=$(VAR))")
+    elif store:
         claim_mounts = [m["mountPath"].rstrip("/") + "/" for m in container.get("volumeMounts", [])
                         if m["name"] in claims]
+        path = store.removeprefix("sqlite:")
         if kind != "StatefulSet" or spec.get("replicas", 1) != 1:
-            errors.append(f"{where}: job store {store} on disk needs a StatefulSet of 1 replica (one server per file)")
-        elif not any(store.startswith(prefix) for prefix in claim_mounts):
-            errors.append(f"{where}: job store {store} is not on a volumeClaimTemplate (jobs would not survive)")
-    return labels, set(ports.values()) | set(ports)
+            errors.append(f"{where}: job store {shown} on disk needs a StatefulSet of 1 replica (one server per "
+                          f"file; several replicas need a postgresql:// store)")
+        elif not any(path.startswith(prefix) for prefix in claim_mounts):
+            errors.append(f"{where}: job store {shown} is not on a volumeClaimTemplate (jobs would not survive)")
+    return labels, set(ports.values()) | set(ports), shared
 
 
 def check_set(resources, ctx, errors):
-    """Cross-checks one set of resources (the plain one or the tls variant)."""
-    workloads = {}
+    """Cross-checks one set of resources (the plain one or a variant); returns
+    its workloads: (kind, name) -> (doc, pod labels, container ports, shared store)."""
+    workloads, wheres = {}, {}
     for where, doc in resources:
         if doc["kind"] in ("Deployment", "StatefulSet"):
             result = check_workload(doc, where, ctx, errors)
             if result:
                 workloads[(doc["kind"], doc["metadata"]["name"])] = (doc, *result)
+                wheres[(doc["kind"], doc["metadata"]["name"])] = where
     by_kind = {}
     for where, doc in resources:
         by_kind.setdefault(doc["kind"], []).append((where, doc))
 
     def selected(selector, where, what):
-        hits = [key for key, (_, labels, _) in workloads.items() if matches(selector, labels)]
+        hits = [key for key, (_, labels, _, _) in workloads.items() if matches(selector, labels)]
         if len(hits) != 1:
             errors.append(f"{where}: {what} selects {len(hits)} workloads ({hits}); it must select exactly one")
             return None
@@ -434,7 +501,7 @@ def check_set(resources, ctx, errors):
                 target = port.get("targetPort", port["port"])
                 if target not in workloads[hit][2]:
                     errors.append(f"{where}: targetPort {target!r} is no port of {hit[1]}'s container")
-    for (kind, name), (doc, labels, _) in workloads.items():
+    for (kind, name), (doc, labels, _, _) in workloads.items():
         if kind == "StatefulSet":
             governing = services.get(doc["spec"]["serviceName"])
             if not governing or governing["spec"].get("clusterIP") != "None" or not matches(
@@ -453,14 +520,26 @@ def check_set(resources, ctx, errors):
         if not 1 <= low <= high:
             errors.append(f"{where}: minReplicas {low} and maxReplicas {high} are not 1 <= min <= max")
         min_replicas[(ref["kind"], ref["name"])] = low
+    budgeted = set()
     for where, doc in by_kind.get("PodDisruptionBudget", []):
         hit = selected(doc["spec"]["selector"]["matchLabels"], where, "the selector")
         if hit is None:
             continue
+        budgeted.add(hit)
         replicas = min_replicas.get(hit, workloads[hit][0]["spec"].get("replicas", 1))
-        available = doc["spec"].get("minAvailable")
+        available, unavailable = doc["spec"].get("minAvailable"), doc["spec"].get("maxUnavailable")
+        if (available is None) == (unavailable is None):
+            errors.append(f"{where}: needs exactly one of minAvailable, maxUnavailable")
         if isinstance(available, int) and available >= replicas:
             errors.append(f"{where}: minAvailable {available} with {replicas} replicas blocks every node drain")
+        if unavailable in (0, "0%"):
+            errors.append(f"{where}: maxUnavailable {unavailable} blocks every node drain")
+    for key, (doc, _, _, _) in workloads.items():
+        replicas = min_replicas.get(key, doc["spec"].get("replicas", 1))
+        if replicas > 1 and key not in budgeted:
+            errors.append(f"{wheres[key]}: {key[0]} {key[1]} has {replicas} replicas and no PodDisruptionBudget "
+                          f"(a drain may take them all at once)")
+    return workloads
 
 
 def apply_json_patch(doc, operations, where):
@@ -489,25 +568,90 @@ def apply_json_patch(doc, operations, where):
     return doc
 
 
+def target_matches(target, doc):
+    """A kustomize patch target (group, version, kind, name; exact values) against a resource."""
+    group, _, version = doc["apiVersion"].rpartition("/")
+    actual = {"group": group, "version": version, "kind": doc["kind"], "name": doc["metadata"]["name"]}
+    return bool(target) and all(actual[k] == v for k, v in target.items())
+
+
+def apply_component(resources, name, component, errors):
+    """The resources after kustomize applied the component: its resources added,
+    then each patch: a JSON patch on every resource its target selects, or a
+    strategic merge `$patch: delete` removing the resource it names."""
+    resources = list(resources) + list(component["resources"])
+    for entry in component["kustomization"].get("patches", []):
+        path, target = entry["path"], entry.get("target")
+        patch = component["patches"][path]
+        if isinstance(patch, list):
+            if not target:
+                errors.append(f"{name}/kustomization.yaml: the JSON patch {path} needs a target")
+                continue
+            hits = [i for i, (_, doc) in enumerate(resources) if target_matches(target, doc)]
+            if not hits:
+                errors.append(f"{name}/kustomization.yaml: patch target {target} is none of the resources")
+            for i in hits:
+                where, doc = resources[i]
+                try:
+                    resources[i] = (where, apply_json_patch(doc, patch, f"{name}/{path} on {doc['metadata']['name']}"))
+                except (ValueError, KeyError, IndexError) as e:
+                    errors.append(f"{name}/{path}: cannot be applied to {doc['metadata']['name']}: {e}")
+        elif isinstance(patch, dict) and patch.get("$patch") == "delete":
+            named = (patch["apiVersion"], patch["kind"], patch["metadata"]["name"])
+            hits = [i for i, (_, doc) in enumerate(resources)
+                    if (doc["apiVersion"], doc["kind"], doc["metadata"]["name"]) == named]
+            if target or len(hits) != 1:
+                errors.append(f"{name}/{path}: deletes {named[1]} {named[2]}, none of the resources"
+                              + (" (a delete patch names its resource itself, no target)" if target else ""))
+            for i in reversed(hits):
+                del resources[i]
+        else:
+            errors.append(f"{name}/{path}: validate.py applies JSON patches and $patch: delete patches only")
+    return resources
+
+
+def check_resource_schema(where, doc, errors):
+    schema = SCHEMAS.get((doc.get("apiVersion"), doc.get("kind")))
+    if schema is None:
+        errors.append(f"{where}: unknown apiVersion/kind {doc.get('apiVersion')}/{doc.get('kind')}")
+        return
+    check_schema(doc, {"!apiVersion": str, "!kind": str, "!metadata": META, "!spec": schema},
+                 f"{where}: {doc['kind']} {doc.get('metadata', {}).get('name')}", errors)
+
+
 def check_bundle(bundle, server_flag_set):
     errors = []
     keys = accepted_config_keys()
     kustomization = bundle["kustomization"]
     check_schema(kustomization, KUSTOMIZATION, "kustomization.yaml", errors)
-    check_schema(bundle["component"], COMPONENT, "tls/kustomization.yaml", errors)
-    for path, patch in bundle["patches"].items():
-        check_schema(patch, JSON_PATCH, f"tls/{path}", errors)
+    enabled = kustomization.get("components", [])
+    for name in enabled:
+        if name not in COMPONENTS:
+            errors.append(f"kustomization.yaml: component {name!r} is none of {list(COMPONENTS)}")
+    known = [name for name in enabled if name in COMPONENTS]
+    if known != sorted(known, key=COMPONENTS.index):
+        errors.append(f"kustomization.yaml: components {enabled}: shared-jobs must come before tls "
+                      f"(tls patches the completion workload that exists when it is applied)")
+    for name in bundle["component_dirs"]:
+        if name not in COMPONENTS:
+            errors.append(f"{name}/: a component validate.py does not check (add it to COMPONENTS)")
+    for name, component in bundle["components"].items():
+        check_schema(component["kustomization"], COMPONENT, f"{name}/kustomization.yaml", errors)
+        used = {p["path"] for p in component["kustomization"].get("patches", [])}
+        used |= set(component["kustomization"].get("resources", []))
+        for file in component["yaml_files"]:
+            if file not in used | {"kustomization.yaml"}:
+                errors.append(f"{name}/{file}: not listed in {name}/kustomization.yaml")
+        for path, patch in component["patches"].items():
+            check_schema(patch, DELETE_PATCH if isinstance(patch, dict) else JSON_PATCH, f"{name}/{path}", errors)
+        for where, doc in component["resources"]:
+            check_resource_schema(where, doc, errors)
     listed = set(kustomization.get("resources", []))
     for name in bundle["yaml_files"]:
         if name not in listed | {"kustomization.yaml", "secrets.example.yaml"}:
             errors.append(f"{name}: not listed in kustomization.yaml's resources")
     for where, doc in bundle["resources"]:
-        schema = SCHEMAS.get((doc.get("apiVersion"), doc.get("kind")))
-        if schema is None:
-            errors.append(f"{where}: unknown apiVersion/kind {doc.get('apiVersion')}/{doc.get('kind')}")
-            continue
-        check_schema(doc, {"!apiVersion": str, "!kind": str, "!metadata": META, "!spec": schema},
-                     f"{where}: {doc['kind']} {doc.get('metadata', {}).get('name')}", errors)
+        check_resource_schema(where, doc, errors)
     for doc in bundle["secrets"]:
         check_schema(doc, SECRET, f"secrets.example.yaml: {doc.get('metadata', {}).get('name')}", errors)
     if errors:
@@ -523,35 +667,38 @@ def check_bundle(bundle, server_flag_set):
             continue
         check_config(configs[(name, key)], f"ConfigMap {name} key {key}", keys, errors)
     check_config(bundle["image_config"], "docker/server.json", keys, errors)
-    secret_keys = {}
+    secret_values = {}
     for doc in bundle["secrets"]:
-        secret_keys[doc["metadata"]["name"]] = set(doc.get("stringData", {})) | set(doc.get("data", {}))
+        for key, value in {**doc.get("data", {}), **doc.get("stringData", {})}.items():
+            secret_values[(doc["metadata"]["name"], key)] = value
     if errors:
         return errors
-    base_sources = sources | {("Secret", "motionprior-tokens", k) for k in secret_keys.get("motionprior-tokens", ())}
-    ctx = {"server_flags": server_flag_set, "configs": configs, "sources": base_sources}
+    # The plain manifests read only the tokens Secret; a component may read the others.
+    base_sources = sources | {("Secret", s, k) for s, k in secret_values if s == "motionprior-tokens"}
+    ctx = {"server_flags": server_flag_set, "configs": configs, "sources": base_sources,
+           "secret_values": secret_values}
     check_set(bundle["resources"], ctx, errors)
 
-    # The tls variant: the component's patches applied, TLS keys mountable too.
-    tls_ctx = dict(ctx, sources=base_sources | {("Secret", s, k) for s, ks in secret_keys.items() for k in ks})
-    patched = []
-    targets = {(p["target"]["kind"], p["target"]["name"]): p["path"] for p in bundle["component"].get("patches", [])}
-    for where, doc in bundle["resources"]:
-        path = targets.pop((doc["kind"], doc["metadata"]["name"]), None)
-        if path is not None:
-            try:
-                doc = apply_json_patch(doc, bundle["patches"][path], f"tls/{path} on {doc['metadata']['name']}")
-            except (ValueError, KeyError, IndexError) as e:
-                errors.append(f"tls/{path}: cannot be applied to {doc['metadata']['name']}: {e}")
-                continue
-            args = doc["spec"]["template"]["spec"]["containers"][0].get("args", [])
-            if not any(a.startswith("--tls-cert=") for a in args):
-                errors.append(f"tls {where}: no --tls-cert after the patch")
-        patched.append((f"tls {where}", doc))
-    for kind, name in targets:
-        errors.append(f"tls/kustomization.yaml: patch target {kind} {name} is none of the resources")
-    check_set(patched, tls_ctx, errors)
-    return errors
+    variant_ctx = dict(ctx, sources=sources | {("Secret", s, k) for s, k in secret_values})
+    for variant in VARIANTS:
+        label = "+".join(variant)
+        resources = bundle["resources"]
+        for name in variant:
+            resources = apply_component(resources, name, bundle["components"][name], errors)
+        resources = [(f"{label} {where}", doc) for where, doc in resources]
+        workloads = check_set(resources, variant_ctx, errors)
+        if "tls" in variant:
+            for (kind, name), (doc, _, _, _) in workloads.items():
+                if not any(a.startswith("--tls-cert=") for a in doc["spec"]["template"]["spec"]["containers"][0].get(
+                        "args", [])):
+                    errors.append(f"{label}: {kind} {name} has no --tls-cert")
+        if "shared-jobs" in variant:
+            completion = [(key, w) for key, w in workloads.items()
+                          if w[1].get("app.kubernetes.io/component") == "completion"]
+            if len(completion) != 1 or completion[0][0][0] != "Deployment" or not completion[0][1][3]:
+                errors.append(f"{label}: the completion workloads are {[key for key, _ in completion]}; expected "
+                              f"one Deployment on a PostgreSQL job store (the StatefulSet deleted)")
+    return list(dict.fromkeys(errors))  # a component's own faults show once, not per variant
 
 
 # ---------------------------------------------------------------------------
@@ -564,6 +711,19 @@ def resource(bundle, kind, name=None):
 
 def container(bundle, kind="Deployment"):
     return resource(bundle, kind)["spec"]["template"]["spec"]["containers"][0]
+
+
+def shared(bundle, kind="Deployment"):
+    """A resource of the shared-jobs component."""
+    return next(doc for _, doc in bundle["components"]["shared-jobs"]["resources"] if doc["kind"] == kind)
+
+
+def shared_container(bundle):
+    return shared(bundle)["spec"]["template"]["spec"]["containers"][0]
+
+
+def replace_arg(args, prefix, new):
+    args[next(i for i, a in enumerate(args) if a.startswith(prefix))] = new
 
 
 def set_config(bundle, key, value):
@@ -625,12 +785,55 @@ SELF_TESTS = [
      lambda b: container(b, "StatefulSet")["args"].remove("--allow-insecure")),
     ("metrics not announced", "do not announce port 9090",
      lambda b: resource(b, "Deployment")["spec"]["template"]["metadata"]["annotations"].pop("prometheus.io/port")),
-    ("tls patch aimed at no resource", "patch target StatefulSet motionprior-x is none",
-     lambda b: b["component"]["patches"][1]["target"].update(name="motionprior-x")),
+    ("tls patch aimed at no resource", "'name': 'motionprior-x'} is none of the resources",
+     lambda b: b["components"]["tls"]["kustomization"]["patches"][1]["target"].update(name="motionprior-x")),
     ("gRPC probe left on the TLS server", "is a gRPC probe of a TLS server",
-     lambda b: b["patches"]["server-tls.yaml"].pop()),
+     lambda b: b["components"]["tls"]["patches"]["server-tls.yaml"].pop()),
     ("tls patch of a missing field", "cannot be applied",
      lambda b: container(b).pop("startupProbe")),
+    ("tls patch missing the shared Deployment", "shared-jobs+tls: Deployment motionprior-completion has no --tls-cert",
+     lambda b: b["components"]["tls"]["kustomization"]["patches"][1]["target"].update(kind="StatefulSet")),
+    ("components in the wrong order", "shared-jobs must come before tls",
+     lambda b: b["kustomization"].update(components=["tls", "shared-jobs"])),
+    ("component validate.py does not know", "a component validate.py does not check",
+     lambda b: b["component_dirs"].append("ha")),
+    ("shared-jobs file not listed", "shared-jobs/hpa.yaml: not listed",
+     lambda b: b["components"]["shared-jobs"]["yaml_files"].append("hpa.yaml")),
+    ("StatefulSet not deleted", "deletes StatefulSet motionprior-x, none of the resources",
+     lambda b: b["components"]["shared-jobs"]["patches"]["delete-statefulset.yaml"]["metadata"].update(
+         name="motionprior-x")),
+    ("delete patch dropped", "selects 2 workloads",
+     lambda b: (b["components"]["shared-jobs"]["kustomization"]["patches"].clear(),
+                b["components"]["shared-jobs"]["yaml_files"].remove("delete-statefulset.yaml"))),
+    ("job-store env var's Secret key missing", "takes key 'uri' of Secret motionprior-postgres",
+     lambda b: shared_container(b)["env"][0]["valueFrom"]["secretKeyRef"].update(key="uri")),
+    ("job-store env var missing", "$(MOTIONPRIOR_JOB_STORE) is no env var",
+     lambda b: shared_container(b).pop("env")),
+    ("SQLite file in the multi-replica Deployment", "needs a StatefulSet of 1 replica",
+     lambda b: replace_arg(shared_container(b)["args"], "--job-store=", "--job-store=/tmp/jobs.sqlite")),
+    ("Secret's url an SQLite file", "(Secret motionprior-postgres key url: sqlite:/tmp/jobs.sqlite) on disk",
+     lambda b: b["secrets"][-1]["stringData"].update(url="sqlite:/tmp/jobs.sqlite")),
+    ("job store env var with a literal SQLite path", "on disk needs a StatefulSet",
+     lambda b: shared_container(b)["env"].__setitem__(0, {"name": "MOTIONPRIOR_JOB_STORE", "value": "jobs.sqlite"})),
+    ("password in the manifest", "has a password in the manifest",
+     lambda b: replace_arg(shared_container(b)["args"], "--job-store=",
+                           "--job-store=postgresql://mp:hunter2@db/motionprior")),
+    ("shared Deployment without its PDB", "motionprior-completion has 3 replicas and no PodDisruptionBudget",
+     lambda b: b["components"]["shared-jobs"]["resources"].pop()),
+    ("shared PDB blocking drains", "maxUnavailable 0 blocks every node drain",
+     lambda b: shared(b, "PodDisruptionBudget")["spec"].update(maxUnavailable=0)),
+    ("shared Deployment's CPU limit off the flags", "is not the 4 cores the flags keep busy",
+     lambda b: replace_arg(shared_container(b)["args"], "--completion-torch-threads=",
+                           "--completion-torch-threads=3")),
+    ("shared Deployment's grace period", "shared-jobs shared-jobs/deployment.yaml: terminationGracePeriodSeconds",
+     lambda b: shared(b)["spec"]["template"]["spec"].update(terminationGracePeriodSeconds=25)),
+    ("shared Deployment's probe", "shared-jobs shared-jobs/deployment.yaml: readinessProbe asks port 50052",
+     lambda b: shared_container(b)["readinessProbe"]["grpc"].update(port=50052)),
+    ("shared Deployment's misspelt field", "unknown field 'valueFrm'",
+     lambda b: shared_container(b)["env"][0].update(valueFrm=shared_container(b)["env"][0].pop("valueFrom"))),
+    ("shared Deployment without --job-store", "expected one Deployment on a PostgreSQL job store",
+     lambda b: shared_container(b).update(args=[a for a in shared_container(b)["args"]
+                                                if not a.startswith("--job-store=")])),
 ]
 
 

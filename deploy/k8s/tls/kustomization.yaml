@@ -1,7 +1,10 @@
 # TLS at the server (docs/deploy.md, "TLS"): both workloads serve TLS with the
 # motionprior-tls Secret instead of plaintext, and their probes become exec
 # probes of the CLI, because the kubelet's native gRPC probe speaks plaintext
-# only. Enable it under "components:" in ../kustomization.yaml.
+# only. Enable it under "components:" in ../kustomization.yaml, after
+# shared-jobs when both are on: the second patch takes whichever apps/v1
+# workload is named motionprior-completion when this component is applied
+# (the StatefulSet, or the shared-jobs Deployment if that came first).
 apiVersion: kustomize.config.k8s.io/v1alpha1
 kind: Component
 patches:
@@ -11,5 +14,5 @@ patches:
       name: motionprior
   - path: server-tls.yaml
     target:
-      kind: StatefulSet
+      group: apps
       name: motionprior-completion
