@@ -250,9 +250,15 @@ absl::Status PostgresJobStore::Migrate() {
   MP_RETURN_IF_ERROR(
       Run("cannot take the migration lock", "SELECT pg_advisory_lock($1)", Params().Int(kMigrationLock)).status());
   absl::Status status = InTransaction([&]() -> absl::Status {
-    MP_RETURN_IF_ERROR(Run("cannot create the schema version table",
-                           "CREATE TABLE IF NOT EXISTS motionprior_schema (version INTEGER NOT NULL)")
-                           .status());
+    // Looked up first: CREATE TABLE IF NOT EXISTS needs the CREATE privilege even when the table exists, and a
+    // role that only reads and writes rows must be able to start a migrated database.
+    MP_ASSIGN_OR_RETURN(Result exists, Run("cannot look for the schema version table",
+                                           "SELECT to_regclass('motionprior_schema') IS NOT NULL"));
+    if (!exists.Bool(0, 0)) {
+      MP_RETURN_IF_ERROR(Run("cannot create the schema version table",
+                             "CREATE TABLE motionprior_schema (version INTEGER NOT NULL)")
+                             .status());
+    }
     MP_ASSIGN_OR_RETURN(Result version, Run("cannot read the schema version", "SELECT version FROM motionprior_schema"));
     int64_t found = 0;
     if (version.rows() == 0) {

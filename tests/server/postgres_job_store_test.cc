@@ -141,6 +141,21 @@ TEST_F(PostgresJobStoreTest, SchemaIsVersionedAndANewerOneIsRefused) {
   EXPECT_NE(newer.status().message().find("newer server"), absl::string_view::npos) << newer.status();
 }
 
+// After the first start (a role that may create tables), replicas may run
+// as a role that only reads and writes rows.
+TEST_F(PostgresJobStoreTest, AMigratedDatabaseOpensForARoleWithoutCreate) {
+  ASSERT_NE(Open(), nullptr);
+  Sql("CREATE ROLE worker LOGIN; REVOKE CREATE ON SCHEMA public FROM PUBLIC; "
+      "GRANT SELECT, INSERT, UPDATE, DELETE ON ALL TABLES IN SCHEMA public TO worker; "
+      "GRANT USAGE ON ALL SEQUENCES IN SCHEMA public TO worker");
+  url_ = absl::StrReplaceAll(url_, {{"user=motionprior", "user=worker"}});
+  std::unique_ptr<JobStore> store = Open();
+  ASSERT_NE(store, nullptr);
+  ASSERT_TRUE(store->Insert(MakeRecord("j", v1::JOB_STATE_QUEUED), MakeInput(1, 1)).ok());
+  absl::StatusOr<std::optional<v1::Job>> claimed = store->Claim(60, Start);
+  ASSERT_TRUE(claimed.ok() && claimed->has_value()) << claimed.status();
+}
+
 TEST_F(PostgresJobStoreTest, UnreachableDatabasesAnswerUnavailableWithoutThePassword) {
   absl::StatusOr<std::unique_ptr<JobStore>> store =
       JobStore::Open("postgresql://someone:secret@127.0.0.1:1/nothing?connect_timeout=2");
