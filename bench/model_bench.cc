@@ -10,6 +10,7 @@
 // bench/model_peer.py is the same training step in Python PyTorch eager
 // (Debian's python3-torch), for comparison in the same minutes.
 #include <benchmark/benchmark.h>
+#include <torch/csrc/autograd/profiler_legacy.h>
 #include <torch/torch.h>
 
 #include <cstdio>
@@ -89,6 +90,30 @@ void BM_TrainStep(benchmark::State& state) {
     adam.step();
   }
   state.SetLabel(ConfigName(state.range(0)) + ", batch 16 x 100 frames" + (negligible > 0 ? ", sparse pairs" : ", dense"));
+}
+
+// --profile-train-step=PATH: five training steps of the shipped size (sparse
+// pairs) under libtorch's autograd profiler, written as a Chrome trace (open
+// it in chrome://tracing or Perfetto; bench/profile_ops.py sums it per op).
+void ProfileTrainStep(const std::string& path) {
+  torch::manual_seed(0);
+  motionprior::model::MotionPrior prior(Config(1));
+  torch::optim::Adam adam(prior->parameters(), torch::optim::AdamOptions(1e-4));
+  const auto batch = RandomBatch(16, 100);
+  motionprior::model::LossWeights weights;
+  weights.joints_3d = 1.0;
+  auto step = [&] {
+    const auto enc = prior->Encode(batch);
+    const auto z = enc.mu + torch::randn_like(enc.mu) * enc.log_sigma.exp();
+    const auto dec = prior->Decode(z, batch.betas, batch.duration, batch.tau, 1e-4);
+    const auto terms = motionprior::model::ComputeLosses(*prior, batch, enc, dec, weights, &Body());
+    adam.zero_grad();
+    terms.total.backward();
+    adam.step();
+  };
+  step();  // Warm-up: first-touch allocations stay out of the trace.
+  torch::autograd::profiler::RecordProfile profile(path);
+  for (int i = 0; i < 5; ++i) step();
 }
 
 void BM_Encode(benchmark::State& state) {
@@ -193,14 +218,21 @@ int main(int argc, char** argv) {
   // other half of it).
   int threads = 2;
   bool keep_denormals = false;
+  std::string profile;
   for (int i = 1; i < argc; ++i) {
     if (std::strncmp(argv[i], "--threads=", 10) == 0) threads = std::max(1, std::atoi(argv[i] + 10));
     if (std::strcmp(argv[i], "--keep-denormals") == 0) keep_denormals = true;
+    if (std::strncmp(argv[i], "--profile-train-step=", 21) == 0) profile = argv[i] + 21;
   }
   motionprior::ConfigureProcess(argc, argv, threads, motionprior::WorkerWait::kActive);
   if (keep_denormals) at::globalContext().setFlushDenormal(false);
   fprintf(stderr, "model_bench: %d threads, OMP_WAIT_POLICY=%s, denormals %s\n", threads,
           std::getenv("OMP_WAIT_POLICY"), keep_denormals ? "kept" : "flushed to zero");
+  if (!profile.empty()) {
+    ProfileTrainStep(profile);
+    fprintf(stderr, "model_bench: five training steps profiled into %s\n", profile.c_str());
+    return 0;
+  }
   benchmark::Initialize(&argc, argv);
   benchmark::RunSpecifiedBenchmarks();
   benchmark::Shutdown();

@@ -34,8 +34,6 @@ double Now() {
   return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
 }
 
-bool IsFinal(v1::JobState state) { return IsFinalJobState(state); }
-
 // "QUEUED", "RUNNING", ... for logs and messages.
 std::string StateName(v1::JobState state) {
   return std::string(absl::StripPrefix(v1::JobState_Name(state), "JOB_STATE_"));
@@ -356,7 +354,7 @@ void JobManager::ClaimLoop() {
     std::vector<v1::Job> ended;  // Jobs the claim ended instead of running them.
     absl::StatusOr<std::optional<v1::Job>> claimed = store_->Claim(options_.lease_s, [&](v1::Job found) {
       v1::Job next = Decide(std::move(found));
-      if (IsFinal(next.state())) ended.push_back(next);
+      if (IsFinalJobState(next.state())) ended.push_back(next);
       return next;
     });
     lock.lock();
@@ -503,7 +501,7 @@ bool JobManager::StoreEnd(std::unique_lock<std::mutex>& lock, Entry* entry, cons
     if (stored.ok()) {
       entry->job = std::move(end);
       ++entry->version;
-      if (IsFinal(entry->job.state()) && options_.on_end) options_.on_end(entry->job);
+      if (IsFinalJobState(entry->job.state()) && options_.on_end) options_.on_end(entry->job);
       return true;
     }
     spdlog::error("job id={}: cannot store its end ({}): {}", job_id, StateName(end.state()), stored.ToString());
@@ -546,7 +544,7 @@ void JobManager::JanitorLoop() {
 }
 
 void JobManager::AddExpiry(v1::Job* job) const {
-  if (IsFinal(job->state())) job->set_expire_time_s(job->end_time_s() + options_.retention_s);
+  if (IsFinalJobState(job->state())) job->set_expire_time_s(job->end_time_s() + options_.retention_s);
 }
 
 absl::StatusOr<v1::Job> JobManager::FromStore(const std::string& job_id, bool with_latents) const {
@@ -565,7 +563,7 @@ absl::StatusOr<v1::Job> JobManager::FromStore(const std::string& job_id, bool wi
 
 absl::StatusOr<v1::Job> JobManager::FinalFromStore(const std::string& job_id) const {
   MP_ASSIGN_OR_RETURN(v1::Job job, FromStore(job_id, /*with_latents=*/true));
-  if (IsFinal(job.state())) return job;
+  if (IsFinalJobState(job.state())) return job;
   // Only while stopping: a run interrupted before its end was stored.
   return absl::UnavailableError(absl::StrCat("job ", job_id, " is ", StateName(job.state()),
                                              " and this server is stopping; wait again after the restart"));
@@ -618,7 +616,7 @@ absl::StatusOr<v1::Job> JobManager::Wait(const std::string& job_id, Deadline dea
       if (!store_->shared()) return FinalFromStore(job_id);  // Not held here: final.
       // Queued, or running on another replica: its record is read again every poll_s.
       MP_ASSIGN_OR_RETURN(job, FromStore(job_id, /*with_latents=*/true));
-      if (IsFinal(job.state())) return job;
+      if (IsFinalJobState(job.state())) return job;
       lock.lock();
       if (active_.count(job_id) > 0) continue;  // Claimed here meanwhile.
       poll = std::chrono::milliseconds(static_cast<int64_t>(options_.poll_s * 1000));
@@ -658,7 +656,7 @@ absl::Status JobManager::Watch(const std::string& job_id, double max_updates_per
         return send(job) ? absl::OkStatus() : absl::CancelledError("the client closed the stream");
       }
       MP_ASSIGN_OR_RETURN(v1::Job job, FromStore(job_id, /*with_latents=*/true));
-      if (IsFinal(job.state())) return send(job) ? absl::OkStatus() : absl::CancelledError("the client closed the stream");
+      if (IsFinalJobState(job.state())) return send(job) ? absl::OkStatus() : absl::CancelledError("the client closed the stream");
       const std::string progress = SerializedMessage(job.progress());
       const auto now = std::chrono::system_clock::now();
       if (job.state() != sent_state || (progress != sent_progress && now - last_send >= min_interval)) {
@@ -720,7 +718,7 @@ absl::StatusOr<v1::Job> JobManager::Cancel(const std::string& job_id) {
       }
       ++entry.version;
       v1::Job copy = job;
-      if (IsFinal(job.state())) {
+      if (IsFinalJobState(job.state())) {
         if (options_.on_end) options_.on_end(job);
         active_.erase(it);
       }
@@ -737,7 +735,7 @@ absl::StatusOr<v1::Job> JobManager::Cancel(const std::string& job_id) {
 absl::StatusOr<v1::Job> JobManager::CancelElsewhere(const std::string& job_id) {
   bool changed = false;
   absl::StatusOr<v1::Job> job = store_->Modify(job_id, [&](v1::Job current) -> std::optional<v1::Job> {
-    if (IsFinal(current.state()) || current.cancel_requested()) return std::nullopt;
+    if (IsFinalJobState(current.state()) || current.cancel_requested()) return std::nullopt;
     current.set_cancel_requested(true);
     if (current.state() == v1::JOB_STATE_QUEUED) {
       End(&current, v1::JOB_STATE_CANCELLED, absl::CancelledError("cancelled by CancelJob while queued"));
@@ -753,7 +751,7 @@ absl::StatusOr<v1::Job> JobManager::CancelElsewhere(const std::string& job_id) {
   spdlog::info("job id={} cancel requested ({}{})", job_id, StateName(job->state()),
                job->state() == v1::JOB_STATE_RUNNING ? ", on another replica: it stops at that one's next renewal"
                                                       : "");
-  if (IsFinal(job->state()) && options_.on_end) {
+  if (IsFinalJobState(job->state()) && options_.on_end) {
     std::lock_guard<std::mutex> lock(mutex_);
     options_.on_end(*job);
   }

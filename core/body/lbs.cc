@@ -21,9 +21,13 @@ Transforms SkinningTransforms(const at::Tensor& local_rotations, const at::Tenso
   const int64_t num_joints = static_cast<int64_t>(parents.size());
   const int64_t frames = local_rotations.size(1);
   std::vector<at::Tensor> rotations(num_joints), translations(num_joints);
+  // unbind, not select per joint: the backward of J selects zero-fills and
+  // adds J gradients the size of the whole input (9 % of a training step).
+  const std::vector<at::Tensor> local = local_rotations.unbind(2);  // J x [B, T, 3, 3]
+  const std::vector<at::Tensor> rest = rest_joints.unbind(1);       // J x [B, 3]
   for (int64_t j = 0; j < num_joints; ++j) {
-    const at::Tensor r = local_rotations.select(2, j);                                  // [B, T, 3, 3]
-    const at::Tensor joint = rest_joints.select(1, j).unsqueeze(1).expand({-1, frames, -1});  // [B, T, 3]
+    const at::Tensor& r = local[j];
+    const at::Tensor joint = rest[j].unsqueeze(1).expand({-1, frames, -1});  // [B, T, 3]
     const at::Tensor about_joint = joint - at::matmul(r, joint.unsqueeze(-1)).squeeze(-1);
     const int64_t p = parents[j];
     if (p < 0) {

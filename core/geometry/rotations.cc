@@ -11,7 +11,8 @@ namespace {
 constexpr double kSmallAngle = 1e-4;
 
 at::Tensor Skew(const at::Tensor& v) {
-  const at::Tensor x = v.select(-1, 0), y = v.select(-1, 1), z = v.select(-1, 2);
+  const std::vector<at::Tensor> c = v.unbind(-1);
+  const at::Tensor &x = c[0], &y = c[1], &z = c[2];
   const at::Tensor o = at::zeros_like(x);
   return at::stack({o, -z, y, z, o, -x, -y, x, o}, -1).unflatten(-1, {3, 3});
 }
@@ -46,7 +47,8 @@ at::Tensor AxisAngleToMatrix(const at::Tensor& axis_angle) {
 at::Tensor QuaternionToMatrix(const at::Tensor& quaternion) {
   TORCH_CHECK_VALUE(quaternion.size(-1) == 4, "quaternion must be [..., 4], got ", quaternion.sizes());
   const at::Tensor q = quaternion / quaternion.norm(2, -1, /*keepdim=*/true);
-  const at::Tensor w = q.select(-1, 0), x = q.select(-1, 1), y = q.select(-1, 2), z = q.select(-1, 3);
+  const std::vector<at::Tensor> c = q.unbind(-1);
+  const at::Tensor &w = c[0], &x = c[1], &y = c[2], &z = c[3];
   return at::stack({1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y),
                     2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x),
                     2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)},
@@ -57,10 +59,11 @@ at::Tensor QuaternionToMatrix(const at::Tensor& quaternion) {
 at::Tensor MatrixToQuaternion(const at::Tensor& matrix) {
   TORCH_CHECK_VALUE(matrix.dim() >= 2 && matrix.size(-1) == 3 && matrix.size(-2) == 3,
                     "rotation matrix must be [..., 3, 3], got ", matrix.sizes());
-  const at::Tensor m = matrix.flatten(-2);
-  const at::Tensor m00 = m.select(-1, 0), m01 = m.select(-1, 1), m02 = m.select(-1, 2);
-  const at::Tensor m10 = m.select(-1, 3), m11 = m.select(-1, 4), m12 = m.select(-1, 5);
-  const at::Tensor m20 = m.select(-1, 6), m21 = m.select(-1, 7), m22 = m.select(-1, 8);
+  // unbind: one gradient the input's size in the backward, not one per element taken.
+  const std::vector<at::Tensor> m = matrix.flatten(-2).unbind(-1);
+  const at::Tensor &m00 = m[0], &m01 = m[1], &m02 = m[2];
+  const at::Tensor &m10 = m[3], &m11 = m[4], &m12 = m[5];
+  const at::Tensor &m20 = m[6], &m21 = m[7], &m22 = m[8];
   // 4*w^2, 4*x^2, 4*y^2, 4*z^2 (up to rounding).
   const at::Tensor t = at::stack({1 + m00 + m11 + m22, 1 + m00 - m11 - m22, 1 - m00 + m11 - m22, 1 - m00 - m11 + m22}, -1);
   // Four candidate quaternions, each exact when its own component is largest.
@@ -111,8 +114,9 @@ at::Tensor MatrixToAxisAngle(const at::Tensor& matrix) {
 at::Tensor QuaternionMultiply(const at::Tensor& a, const at::Tensor& b) {
   TORCH_CHECK_VALUE(a.size(-1) == 4 && b.size(-1) == 4, "quaternions must be [..., 4], got ", a.sizes(), " and ",
                     b.sizes());
-  const at::Tensor aw = a.select(-1, 0), ax = a.select(-1, 1), ay = a.select(-1, 2), az = a.select(-1, 3);
-  const at::Tensor bw = b.select(-1, 0), bx = b.select(-1, 1), by = b.select(-1, 2), bz = b.select(-1, 3);
+  const std::vector<at::Tensor> ca = a.unbind(-1), cb = b.unbind(-1);
+  const at::Tensor &aw = ca[0], &ax = ca[1], &ay = ca[2], &az = ca[3];
+  const at::Tensor &bw = cb[0], &bx = cb[1], &by = cb[2], &bz = cb[3];
   return at::stack({aw * bw - ax * bx - ay * by - az * bz, aw * bx + ax * bw + ay * bz - az * by,
                     aw * by - ax * bz + ay * bw + az * bx, aw * bz + ax * by - ay * bx + az * bw},
                    -1);
@@ -121,13 +125,14 @@ at::Tensor QuaternionMultiply(const at::Tensor& a, const at::Tensor& b) {
 at::Tensor MatrixToSixD(const at::Tensor& matrix) {
   TORCH_CHECK_VALUE(matrix.dim() >= 2 && matrix.size(-1) == 3 && matrix.size(-2) == 3,
                     "rotation matrix must be [..., 3, 3], got ", matrix.sizes());
-  return at::cat({matrix.select(-1, 0), matrix.select(-1, 1)}, -1);
+  const std::vector<at::Tensor> columns = matrix.unbind(-1);
+  return at::cat({columns[0], columns[1]}, -1);
 }
 
 at::Tensor SixDToMatrix(const at::Tensor& six_d) {
   TORCH_CHECK_VALUE(six_d.size(-1) == 6, "6D rotation must be [..., 6], got ", six_d.sizes());
-  const at::Tensor a1 = six_d.narrow(-1, 0, 3);
-  const at::Tensor a2 = six_d.narrow(-1, 3, 3);
+  const std::vector<at::Tensor> halves = six_d.split(3, -1);  // Backward: one cat, not two zero-filled inputs.
+  const at::Tensor &a1 = halves[0], &a2 = halves[1];
   // Clamped norms keep degenerate inputs (zero vectors) finite.
   const at::Tensor b1 = a1 / a1.norm(2, -1, true).clamp_min(1e-12);
   const at::Tensor u2 = a2 - (b1 * a2).sum(-1, true) * b1;

@@ -99,8 +99,10 @@ DecoderOutput MotionDecoderImpl::forward(const torch::Tensor& z, const torch::Te
   }
 
   const torch::Tensor identity = torch::tensor({1.0, 0.0, 0.0, 0.0, 1.0, 0.0}, out.options());
-  const torch::Tensor raw_rotations = out.narrow(-1, 0, kJoints * 6).unflatten(-1, {kJoints, 6}) + identity;
-  const torch::Tensor raw_translation = translation_centre + translation_scale * out.narrow(-1, kJoints * 6, 3);
+  // split: its backward is one cat, where two narrows would each zero-fill a gradient the size of `out`.
+  const std::vector<torch::Tensor> parts = out.split_with_sizes({kJoints * 6, 3}, -1);
+  const torch::Tensor raw_rotations = parts[0].unflatten(-1, {kJoints, 6}) + identity;
+  const torch::Tensor raw_translation = translation_centre + translation_scale * parts[1];
   const torch::Tensor angle = rigid.select(-1, 0).unsqueeze(-1);   // [B, m, 1], broadcast over n.
   const torch::Tensor offset = translation_scale * rigid.narrow(-1, 1, 3).unsqueeze(2);  // [B, m, 1, 3]
   auto [rotations_i, turned_translation] = RotateRootAboutVertical(raw_rotations, raw_translation, angle);
