@@ -119,7 +119,9 @@ void ServerMetrics::Watch(const WorkLimiter* limiter, const JobManager* jobs) {
   registry_.AddCallback("motionprior_work_slots", "Work slots: all workers, and those large calls may hold.",
                         {"size"}, "gauge",
                         [limiter] { return TwoSamples("all", limiter->workers(), "large", limiter->large_workers()); });
-  registry_.AddCallback("motionprior_completion_jobs", "Completion jobs queued and running now.", {"state"}, "gauge",
+  registry_.AddCallback("motionprior_completion_jobs",
+                        "Completion jobs queued (over all replicas with a shared store) and running here now.",
+                        {"state"}, "gauge",
                         [jobs] {
                           const JobCounts counts = jobs->Counts();
                           return TwoSamples("QUEUED", counts.queued, "RUNNING", counts.running);
