@@ -543,6 +543,10 @@ void JobManager::JanitorLoop() {
   }
 }
 
+std::chrono::milliseconds JobManager::StorePollInterval() const {
+  return std::chrono::milliseconds(static_cast<int64_t>(options_.poll_s * 1000));
+}
+
 void JobManager::AddExpiry(v1::Job* job) const {
   if (IsFinalJobState(job->state())) job->set_expire_time_s(job->end_time_s() + options_.retention_s);
 }
@@ -606,26 +610,27 @@ absl::StatusOr<JobListPage> JobManager::List(const std::vector<v1::JobState>& st
 absl::StatusOr<v1::Job> JobManager::Wait(const std::string& job_id, Deadline deadline,
                                          const std::function<absl::Status()>& alive) const {
   std::unique_lock<std::mutex> lock(mutex_);
+  v1::Job elsewhere;  // The store's record of a job no worker here holds.
   while (true) {
-    v1::Job job;
+    const v1::Job* job = &elsewhere;  // Valid under the lock.
     std::chrono::milliseconds poll(50);
     if (auto it = active_.find(job_id); it != active_.end()) {
-      job = it->second->job;
+      job = &it->second->job;
     } else {
       lock.unlock();
       if (!store_->shared()) return FinalFromStore(job_id);  // Not held here: final.
       // Queued, or running on another replica: its record is read again every poll_s.
-      MP_ASSIGN_OR_RETURN(job, FromStore(job_id, /*with_latents=*/true));
-      if (IsFinalJobState(job.state())) return job;
+      MP_ASSIGN_OR_RETURN(elsewhere, FromStore(job_id, /*with_latents=*/true));
+      if (IsFinalJobState(elsewhere.state())) return elsewhere;
       lock.lock();
       if (active_.count(job_id) > 0) continue;  // Claimed here meanwhile.
-      poll = std::chrono::milliseconds(static_cast<int64_t>(options_.poll_s * 1000));
+      poll = StorePollInterval();
     }
     if (stopping_) return absl::UnavailableError("the server is shutting down; the job is kept and runs after the restart");
     if (std::chrono::system_clock::now() >= deadline) {
-      return absl::DeadlineExceededError(absl::StrCat("job ", job_id, " is still ", StateName(job.state()),
-                                                      " (iteration ", job.progress().iteration(), " of ",
-                                                      job.progress().max_iterations(), ") at the deadline"));
+      return absl::DeadlineExceededError(absl::StrCat("job ", job_id, " is still ", StateName(job->state()),
+                                                      " (iteration ", job->progress().iteration(), " of ",
+                                                      job->progress().max_iterations(), ") at the deadline"));
     }
     if (absl::Status s = alive(); !s.ok()) return s;
     WaitAWhile(changed_, lock, deadline, poll);
@@ -645,7 +650,7 @@ absl::Status JobManager::Watch(const std::string& job_id, double max_updates_per
   v1::JobState sent_state = v1::JOB_STATE_UNSPECIFIED;
   std::string sent_progress;  // of a job another replica runs (no version to compare)
   auto last_send = std::chrono::system_clock::time_point::min();
-  const auto poll = std::chrono::milliseconds(static_cast<int64_t>(options_.poll_s * 1000));
+  const std::chrono::milliseconds poll = StorePollInterval();
   std::unique_lock<std::mutex> lock(mutex_);
   while (true) {
     auto it = active_.find(job_id);

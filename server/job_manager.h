@@ -208,6 +208,8 @@ class JobManager {
   // A job no worker holds, which must be final (Wait and Watch end with it).
   absl::StatusOr<v1::Job> FinalFromStore(const std::string& job_id) const;
   void AddExpiry(v1::Job* job) const;
+  // How often Wait and Watch read a job that a shared store's other replicas hold.
+  std::chrono::milliseconds StorePollInterval() const;
   std::string NewJobId();
 
   JobStore* const store_;

@@ -172,6 +172,32 @@ class PostgresJobStore::Result {
   PGresult* result_;
 };
 
+namespace {
+
+// A job's row as Update, Claim and Modify write it: $1 id, $2 state, $3 end
+// time (0 while unfinished), $4 record; further parameters follow from $5.
+constexpr const char* kSetRecord = "UPDATE motionprior_jobs SET state = $2, end_time_s = $3, record = $4";
+
+PostgresJobStore::Params RecordParams(const std::string& job_id, const v1::Job& record) {
+  PostgresJobStore::Params params;
+  params.Text(job_id)
+      .Int(record.state())
+      .Double(IsFinalJobState(record.state()) ? record.end_time_s() : 0.0)
+      .Bytes(SerializedRecord(record));
+  return params;
+}
+
+// The lease stays with a job that stays RUNNING and ends with any other state.
+const std::string& KeepLeaseWhileRunning() {
+  static const std::string sql =
+      absl::StrCat(", lease_holder = CASE WHEN $2::integer = ", v1::JOB_STATE_RUNNING, " THEN lease_holder END",
+                   ", lease_expiry_s = CASE WHEN $2::integer = ", v1::JOB_STATE_RUNNING,
+                   " THEN lease_expiry_s ELSE 0 END");
+  return sql;
+}
+
+}  // namespace
+
 PostgresJobStore::PostgresJobStore(std::string url, std::string shown_url)
     : url_(std::move(url)), shown_url_(std::move(shown_url)), replica_(NewReplicaName()) {}
 
@@ -309,21 +335,14 @@ absl::Status PostgresJobStore::Insert(const v1::Job& record, const v1::CompleteR
 }
 
 absl::Status PostgresJobStore::Update(const v1::Job& record, const v1::Latents* result) {
-  Params params;
-  params.Text(record.job_id())
-      .Int(record.state())
-      .Double(IsFinalJobState(record.state()) ? record.end_time_s() : 0.0)
-      .Bytes(SerializedRecord(record))
-      .Text(replica_)
-      .Bool(record.cancel_requested());
+  Params params = RecordParams(record.job_id(), record);
+  params.Text(replica_).Bool(record.cancel_requested());
   if (result != nullptr) params.Bytes(SerializedMessage(*result));
   // Only the lease holder of a RUNNING job writes it; leaving RUNNING ends the lease.
-  const std::string sql = absl::StrCat(
-      "UPDATE motionprior_jobs SET state = $2, end_time_s = $3, record = $4, cancel_requested = cancel_requested OR $6",
-      result != nullptr ? ", result = $7" : "",
-      ", lease_holder = CASE WHEN $2::integer = ", v1::JOB_STATE_RUNNING, " THEN lease_holder END",
-      ", lease_expiry_s = CASE WHEN $2::integer = ", v1::JOB_STATE_RUNNING, " THEN lease_expiry_s ELSE 0 END",
-      " WHERE id = $1 AND state = ", v1::JOB_STATE_RUNNING, " AND lease_holder = $5");
+  const std::string sql =
+      absl::StrCat(kSetRecord, ", cancel_requested = cancel_requested OR $6", result != nullptr ? ", result = $7" : "",
+                   KeepLeaseWhileRunning(), " WHERE id = $1 AND state = ", v1::JOB_STATE_RUNNING,
+                   " AND lease_holder = $5");
   std::lock_guard<std::mutex> lock(mutex_);
   MP_ASSIGN_OR_RETURN(Result updated, Run("cannot update a job", sql, params));
   if (updated.changed() == 0) {
@@ -453,8 +472,7 @@ absl::StatusOr<std::optional<v1::Job>> PostgresJobStore::Claim(double lease_s, c
       " OR (state = ", v1::JOB_STATE_RUNNING, " AND lease_expiry_s < ", kNow,
       ") ORDER BY seq LIMIT 1 FOR UPDATE SKIP LOCKED");
   const std::string take = absl::StrCat(
-      "UPDATE motionprior_jobs SET state = $2, end_time_s = $3, record = $4",
-      ", lease_holder = CASE WHEN $2::integer = ", v1::JOB_STATE_RUNNING, " THEN $5::text END",
+      kSetRecord, ", lease_holder = CASE WHEN $2::integer = ", v1::JOB_STATE_RUNNING, " THEN $5::text END",
       ", lease_expiry_s = CASE WHEN $2::integer = ", v1::JOB_STATE_RUNNING, " THEN ", kNow,
       " + $6::double precision ELSE 0 END WHERE id = $1");
   std::lock_guard<std::mutex> lock(mutex_);
@@ -470,15 +488,8 @@ absl::StatusOr<std::optional<v1::Job>> PostgresJobStore::Claim(double lease_s, c
       MP_ASSIGN_OR_RETURN(v1::Job job, ParseStored<v1::Job>(row.Bytes(0, 1), shown_url_, job_id, "record"));
       if (row.Bool(0, 2)) job.set_cancel_requested(true);
       v1::Job next = decide(std::move(job));
-      MP_RETURN_IF_ERROR(Run("cannot claim a job", take,
-                             Params()
-                                 .Text(job_id)
-                                 .Int(next.state())
-                                 .Double(IsFinalJobState(next.state()) ? next.end_time_s() : 0.0)
-                                 .Bytes(SerializedRecord(next))
-                                 .Text(replica_)
-                                 .Double(lease_s))
-                             .status());
+      MP_RETURN_IF_ERROR(
+          Run("cannot claim a job", take, RecordParams(job_id, next).Text(replica_).Double(lease_s)).status());
       if (next.state() == v1::JOB_STATE_RUNNING) claimed = std::move(next);
       return absl::OkStatus();
     }));
@@ -515,20 +526,11 @@ absl::StatusOr<v1::Job> PostgresJobStore::Modify(const std::string& job_id, cons
     if (row.Bool(0, 1)) out.set_cancel_requested(true);
     std::optional<v1::Job> next = change(out);
     if (!next.has_value()) return absl::OkStatus();
-    MP_RETURN_IF_ERROR(
-        Run("cannot update a job",
-            absl::StrCat("UPDATE motionprior_jobs SET state = $2, end_time_s = $3, record = $4, "
-                         "cancel_requested = cancel_requested OR $5",
-                         ", lease_holder = CASE WHEN $2::integer = ", v1::JOB_STATE_RUNNING, " THEN lease_holder END",
-                         ", lease_expiry_s = CASE WHEN $2::integer = ", v1::JOB_STATE_RUNNING,
-                         " THEN lease_expiry_s ELSE 0 END WHERE id = $1"),
-            Params()
-                .Text(job_id)
-                .Int(next->state())
-                .Double(IsFinalJobState(next->state()) ? next->end_time_s() : 0.0)
-                .Bytes(SerializedRecord(*next))
-                .Bool(next->cancel_requested()))
-            .status());
+    MP_RETURN_IF_ERROR(Run("cannot update a job",
+                           absl::StrCat(kSetRecord, ", cancel_requested = cancel_requested OR $5",
+                                        KeepLeaseWhileRunning(), " WHERE id = $1"),
+                           RecordParams(job_id, *next).Bool(next->cancel_requested()))
+                           .status());
     out = std::move(*next);
     return absl::OkStatus();
   }));
