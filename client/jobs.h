@@ -37,7 +37,7 @@ struct CompletionOptions {
   std::optional<bool> optimize_betas{};
   int64_t starts = 0;                        // facings given a short fit first, 1..8
   std::optional<int64_t> chamfer_vertices{};  // 0: every mesh vertex
-  bool per_frame_start = false;              // a per-frame fit joins the starts
+  bool per_frame_start = false;              // a per-frame fit of every cloud is a second start
 };
 
 struct CompleteRequest {

@@ -113,8 +113,8 @@ int main(int argc, char** argv) {
   app.add_option("--learning-rate", latent.learning_rate, "latent optimization: Adam step")->capture_default_str();
   app.add_option("--prior-weight", latent.prior_weight, "lambda_prior on |z - z_init|^2")->capture_default_str();
   app.add_flag("--per-frame-start", per_frame_start,
-               "latent: a rough per-frame fit of a few clouds joins the starts (about 2 s slower; helps on some "
-               "motions, hurts on others: docs/completion.md)");
+               "latent: a rough per-frame fit of every cloud gets a full fit of its own beside the best facing's "
+               "(lower error where the motion turns, 2-4x the time: docs/completion.md)");
   app.add_option("--fit-iterations", per_frame.iterations, "per_frame: iterations")->capture_default_str();
   app.add_option("--pose-prior-corpus", pose_prior_corpus,
                  "per_frame: fit a Gaussian pose prior to this corpus's training split (e.g. build/corpus_v2.npz)");
@@ -157,7 +157,10 @@ int main(int argc, char** argv) {
     runtime = std::move(*loaded);
     auto completer = mc::MotionCompleter::Load(runtime.get(), init_path);
     if (!completer.ok()) return program::Fail(kProgram, completer.status());
-    if (per_frame_start) latent.per_frame_start = mc::PerFrameStartOptions();
+    if (per_frame_start) {
+      latent.per_frame_start = mc::PerFrameStartOptions();
+      latent.per_frame_finalist = true;
+    }
     if (!quiet) {
       latent.progress = [&](const mc::CompletionProgress& p) {
         bar.Update(p.max_iterations > 0 ? static_cast<double>(p.iteration) / p.max_iterations : 1.0, "optimize",

@@ -98,6 +98,8 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--fixed-segmentation-init-encoder", fixed_init, "its initialization encoder ('' = z_init 0)");
   app.add_option("--clips", options.num_clips, "4 s windows evaluated")->capture_default_str();
+  app.add_option("--only-clips", options.only_clips,
+                 "evaluate only these of the windows (0-based), each with the clouds it gets in the full run");
   app.add_option("--seed", options.seed, "window choice and point sampling")->capture_default_str();
   app.add_option("--points", options.points_per_frame, "points per frame (columns)");
   app.add_option("--fps", options.input_fps, "input frame rates (columns)");
@@ -115,10 +117,15 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--start-iterations", latent.start_iterations, "latent optimization: steps of each start's fit")
       ->capture_default_str();
+  app.add_option("--finalists", latent.finalists,
+                 "latent optimization: full fits from this many of the best starts, the best kept")
+      ->capture_default_str();
   app.add_option("--per-frame-start", per_frame_start_iterations,
                  "latent optimization: a per-frame fit of the start frames, this many iterations, joins the starts "
                  "(0: off)")
       ->capture_default_str();
+  app.add_flag("--per-frame-finalist", latent.per_frame_finalist,
+              "latent optimization: the per-frame start fits every cloud and gets a full fit of its own");
   app.add_option("--per-frame-start-search", per_frame_start_search,
                  "latent optimization: heading-search steps of that fit")
       ->capture_default_str();
@@ -233,7 +240,8 @@ int main(int argc, char** argv) {
   const size_t cells = options.Cells().size();
   std::fprintf(stderr, "%zu windows of %g s from %s (%zu clips), %zu cells x %zu methods = %zu runs; load %s\n",
                clips->size(), options.clip_seconds, split_name.c_str(), corpus.Clips(split).size(), cells,
-               methods.size(), clips->size() * cells * methods.size(), load_before.c_str());
+               methods.size(), (options.only_clips.empty() ? clips->size() : options.only_clips.size()) * cells * methods.size(),
+               load_before.c_str());
   const auto start = std::chrono::steady_clock::now();
   options.progress = [&](const mc::ObservationRun& run) {
     const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

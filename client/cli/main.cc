@@ -690,8 +690,8 @@ int main(int argc, char** argv) {
   complete->add_option("--chamfer-vertices", complete_args.chamfer_vertices,
                        "mesh vertices the Chamfer sees, an even subset (0: all; default: the server's)");
   complete->add_flag("--per-frame-start", complete_args.per_frame_start,
-                     "a rough per-frame fit of a few clouds joins the starts (about 2 s slower; helps on some motions, "
-                     "hurts on others: docs/completion.md)");
+                     "a rough per-frame fit of every cloud gets a full fit of its own beside the best facing's (lower "
+                     "error where the motion turns, 2-4x the time: docs/completion.md)");
   complete->add_flag("--wait", complete_args.wait, "follow the job (progress bar on stderr) and write its result");
   complete->add_option("--wait-timeout-s", complete_args.wait_timeout_s, "how long --wait follows the job, seconds");
   AddResultFlags(complete, &complete_args.result);

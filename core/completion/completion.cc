@@ -102,6 +102,13 @@ class CompletionFit {
   double t0() const { return t0_; }
   double duration() const { return duration_; }
 
+  // Where the next main fit lies in the progress the caller sees: after
+  // `done` iterations of `total` (several finalists are one progress bar).
+  void SetProgressSpan(int64_t done, int64_t total) {
+    progress_done_ = done;
+    progress_total_ = total;
+  }
+
   absl::StatusOr<std::unique_ptr<FitTargets>> MakeTargets(const PointCloudSequence& clouds,
                                                           const geometry::PointCloudChamfer& chamfer) {
     auto targets = std::make_unique<FitTargets>();
@@ -188,12 +195,12 @@ class CompletionFit {
       if (!main) continue;
       if (options_.progress) {
         CompletionProgress p;
-        p.iteration = it;
-        p.max_iterations = max_iterations;
+        p.iteration = progress_done_ + it;
+        p.max_iterations = std::max(progress_total_, p.iteration);
         p.loss = loss_value;
         p.chamfer_mm = chamfer_value;
         p.elapsed_seconds = SecondsSince(start_);
-        p.eta_seconds = SecondsSince(loop_start) / it * (max_iterations - it);
+        p.eta_seconds = SecondsSince(loop_start) / it * (p.max_iterations - p.iteration);
         options_.progress(p);
       }
       switch (schedule.After(run.best_loss)) {
@@ -260,6 +267,8 @@ class CompletionFit {
   const body::BodyModel& body_;
   const CompletionOptions& options_;
   const Clock::time_point start_;
+  int64_t progress_done_ = 0;
+  int64_t progress_total_ = 0;
   const double t0_, duration_;
   const torch::Tensor duration_tensor_;
   const int64_t shape_count_;
@@ -356,6 +365,10 @@ absl::Status CompletionOptions::Validate() const {
   if (start_vertices < 0) return absl::InvalidArgumentError("start_vertices: must be >= 0");
   if (starts < 1) return absl::InvalidArgumentError("starts: must be >= 1");
   if (start_iterations < 0) return absl::InvalidArgumentError("start_iterations: must be >= 0");
+  if (finalists < 1) return absl::InvalidArgumentError("finalists: must be >= 1");
+  if (per_frame_finalist && !per_frame_start) {
+    return absl::InvalidArgumentError("per_frame_finalist: needs per_frame_start");
+  }
   if (per_frame_start) {
     if (absl::Status s = per_frame_start->Validate(); !s.ok()) {
       return absl::Status(s.code(), absl::StrCat("per_frame_start: ", s.message()));
@@ -442,36 +455,67 @@ absl::StatusOr<CompletionResult> MotionCompleter::Complete(const PointCloudSeque
     // wrong way when the start was chosen by its Chamfer alone); a few steps
     // separate them.
     std::vector<int64_t> starts = DistinctFacingStarts(candidates, candidate_chamfer, options.starts);
+    std::optional<int64_t> per_frame_finalist;
     if (options.per_frame_start && !options.initial) {
       // The fitted poses' encoding: one more start, whatever its facing.
       PerFrameFitOptions fit_options = *options.per_frame_start;
       fit_options.cancelled = options.cancelled;
-      MP_ASSIGN_OR_RETURN(PerFrameFitResult fitted, FitPerFrame(body, targets->coarse_clouds, fit_options, limits));
+      MP_ASSIGN_OR_RETURN(PerFrameFitResult fitted,
+                          FitPerFrame(body, options.per_frame_finalist ? clouds : targets->coarse_clouds,
+                                      fit_options, limits));
       MP_ASSIGN_OR_RETURN(const model::Latents encoded, state_->runtime->Encode(fitted.motion));
       candidates.push_back(StartAt(encoded));
-      starts.push_back(static_cast<int64_t>(candidates.size()) - 1);
+      const int64_t k = static_cast<int64_t>(candidates.size()) - 1;
+      if (options.per_frame_finalist) {
+        per_frame_finalist = k;
+      } else {
+        starts.push_back(k);
+      }
     }
-    int64_t chosen = starts.front();
-    FitVariables from = candidates[chosen];
+    // Each start's short fit, ranked by its loss; with one start or no
+    // steps, the candidates' own ranking.
+    struct Finalist {
+      double loss;
+      int64_t candidate;
+      FitVariables from;
+    };
+    std::vector<Finalist> ranked;
     if (starts.size() > 1 && options.start_iterations > 0) {
-      double best_start_loss = std::numeric_limits<double>::infinity();
       for (int64_t k : starts) {
         MP_ASSIGN_OR_RETURN(FitRun run,
                             fit.RunAdam(candidates[k], candidates[k].z, options.start_iterations, false,
                                         targets->coarse));
-        if (run.best_loss < best_start_loss) {
-          best_start_loss = run.best_loss;
-          chosen = k;
-          from = run.best;
-        }
+        ranked.push_back({run.best_loss, k, run.best});
       }
+      std::stable_sort(ranked.begin(), ranked.end(),
+                       [](const Finalist& a, const Finalist& b) { return a.loss < b.loss; });
+    } else {
+      for (int64_t k : starts) ranked.push_back({0.0, k, candidates[k]});
     }
+    ranked.resize(std::min<size_t>(ranked.size(), static_cast<size_t>(options.finalists)));
+    if (per_frame_finalist) ranked.push_back({0.0, *per_frame_finalist, candidates[*per_frame_finalist]});
     CompletionResult result;
-    result.summary.starts_tried = static_cast<int64_t>(starts.size());
+    result.summary.starts_tried = static_cast<int64_t>(starts.size()) + (per_frame_finalist ? 1 : 0);
     result.summary.init_seconds = SecondsSince(start);
 
-    MP_ASSIGN_OR_RETURN(FitRun run,
-                        fit.RunAdam(from, candidates[chosen].z, options.max_iterations, true, targets->full));
+    std::optional<FitRun> best_run;
+    int64_t chosen = ranked.front().candidate;
+    int64_t iterations_done = 0;
+    for (size_t i = 0; i < ranked.size(); ++i) {
+      const Finalist& finalist = ranked[i];
+      // Finalists converge early or not: the bar's end moves to what is left.
+      fit.SetProgressSpan(iterations_done,
+                          iterations_done + options.max_iterations * static_cast<int64_t>(ranked.size() - i));
+      MP_ASSIGN_OR_RETURN(FitRun run, fit.RunAdam(finalist.from, candidates[finalist.candidate].z,
+                                                  options.max_iterations, true, targets->full));
+      iterations_done += run.iterations;
+      // By the fit to the clouds: each finalist's prior term pulls towards its own start.
+      if (!best_run || run.best_chamfer < best_run->best_chamfer) {
+        best_run = std::move(run);
+        chosen = finalist.candidate;
+      }
+    }
+    const FitRun& run = *best_run;
     result.summary.iterations = run.iterations;
     result.summary.best_iteration = run.best_iteration;
     result.summary.termination = run.converged ? TerminationType::kConverged : TerminationType::kMaxIterations;

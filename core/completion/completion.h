@@ -87,6 +87,11 @@ struct CompletionOptions {
   int64_t start_iterations = 10;
   int64_t start_frames = 12;
   int64_t start_vertices = 500;
+  // The full fit runs from the `finalists` starts that ended their short fits
+  // lowest, and the lowest full fit is the result (1: the best start only).
+  // A start can lose after 10 steps and win after the full fit; each
+  // finalist costs one more fit.
+  int64_t finalists = 1;
   bool optimize_betas = true;
   // Warm start: the fit begins at these latents' z, betas, heading and origin
   // (and the prior term pulls towards this z) instead of the initialization
@@ -102,6 +107,12 @@ struct CompletionOptions {
   // the cost of the per-frame fit (docs/completion.md). Unset: off;
   // PerFrameStartOptions() are the measured settings. Ignored with `initial`.
   std::optional<PerFrameFitOptions> per_frame_start;
+  // With per_frame_start: the per-frame fit sees every cloud, not only the
+  // start frames, and its encoding gets a full fit of its own beside the
+  // finalists instead of competing in the short fits; the best fit to the
+  // clouds wins. After 10 steps the per-frame start mostly loses, after a full
+  // fit it mostly wins where the motion turns (docs/completion.md).
+  bool per_frame_finalist = false;
   // Called after every iteration on the calling thread.
   std::function<void(const CompletionProgress&)> progress;
   // Polled every iteration; returning true ends Complete with CANCELLED.

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <random>
 
+#include "absl/algorithm/container.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_replace.h"
@@ -179,6 +180,12 @@ absl::Status CompletionEvaluationOptions::Validate() const {
   if (!(noise_std >= 0) || !std::isfinite(noise_std)) {
     return absl::InvalidArgumentError("CompletionEvaluationOptions.noise_std must be >= 0");
   }
+  for (int64_t c : only_clips) {
+    if (c < 0 || c >= num_clips) {
+      return absl::InvalidArgumentError(absl::StrCat("CompletionEvaluationOptions.only_clips: ", c,
+                                                     " is not one of the ", num_clips, " clips"));
+    }
+  }
   if (keep_cell && (keep_clip < 0 || keep_clip >= num_clips)) {
     return absl::InvalidArgumentError(absl::StrCat("CompletionEvaluationOptions.keep_clip ", keep_clip,
                                                    " is not one of the ", num_clips, " clips"));
@@ -270,10 +277,16 @@ absl::StatusOr<CompletionEvaluationSummary> EvaluateCompletion(const body::BodyM
   CompletionEvaluationSummary summary;
   summary.cells = options.Cells();
   for (const CompletionMethod& m : methods) summary.methods.push_back(m.label);
-  const int64_t runs_total = static_cast<int64_t>(truth_clips.size() * summary.cells.size() * methods.size());
+  auto evaluated = [&](size_t c) {
+    return options.only_clips.empty() || absl::c_linear_search(options.only_clips, static_cast<int64_t>(c));
+  };
+  int64_t clips_evaluated = 0;
+  for (size_t c = 0; c < truth_clips.size(); ++c) clips_evaluated += evaluated(c) ? 1 : 0;
+  const int64_t runs_total = clips_evaluated * static_cast<int64_t>(summary.cells.size() * methods.size());
   for (size_t c = 0; c < truth_clips.size(); ++c) {
     const motion::BodyMotion& truth = truth_clips[c];
     summary.clip_names.push_back(truth.name);
+    if (!evaluated(c)) continue;
     for (size_t k = 0; k < summary.cells.size(); ++k) {
       const ObservationCell& cell = summary.cells[k];
       MP_ASSIGN_OR_RETURN(PointCloudSequence clouds,

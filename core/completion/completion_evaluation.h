@@ -107,6 +107,9 @@ struct CompletionEvaluationOptions {
   // Windows evaluated; each from a different clip while clips last (clips
   // shorter than clip_seconds are skipped).
   int64_t num_clips = 6;
+  // Evaluate only these of the windows (indices into them), each with the
+  // clouds it gets in the full run; empty: all of them.
+  std::vector<int64_t> only_clips;
   // Chooses the windows and seeds the point sampling.
   uint64_t seed = 0;
   // Standard deviation of the isotropic Gaussian noise on every observed

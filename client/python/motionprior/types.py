@@ -242,7 +242,7 @@ class CompletionOptions:
     optimize_betas: bool | None = None
     starts: int = 0  # initial facings given a short fit first, 1 .. 8
     chamfer_vertices: int | None = None  # mesh vertices the Chamfer sees; 0: all
-    per_frame_start: bool = False  # a rough per-frame fit joins the starts
+    per_frame_start: bool = False  # a rough per-frame fit of every cloud gets a full fit of its own too
 
 
 @dataclass(frozen=True)

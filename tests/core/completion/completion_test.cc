@@ -120,6 +120,8 @@ TEST_F(CompletionTest, BadOptionsAreRefusedNamingTheOption) {
       {"learning_rate_decays", [](CompletionOptions* o) { o->learning_rate_decays = -1; }},
       {"chamfer_vertices", [](CompletionOptions* o) { o->chamfer_vertices = -1; }},
       {"starts", [](CompletionOptions* o) { o->starts = 0; }},
+      {"finalists", [](CompletionOptions* o) { o->finalists = 0; }},
+      {"per_frame_finalist", [](CompletionOptions* o) { o->per_frame_finalist = true; }},
       {"start_frames", [](CompletionOptions* o) { o->start_frames = -2; }},
       {"initial.z",
        [](CompletionOptions* o) {
@@ -188,11 +190,55 @@ TEST_F(CompletionTest, APerFrameStartJoinsTheStarts) {
   ASSERT_TRUE(result.ok()) << result.status();
   EXPECT_EQ(result->summary.starts_tried, 5);  // 4 facings + the per-frame fit's encoding
   EXPECT_LT(result->summary.final_chamfer_mm, result->summary.initial_chamfer_mm) << result->summary.BriefReport();
+  // As a finalist, the per-frame start fits every cloud and gets a full fit
+  // of its own: the result is the closer of two full fits, so it is at most
+  // as far from the clouds as the best facing's fit alone.
+  CompletionOptions alone = options;
+  alone.per_frame_start.reset();
+  auto facing_only = (*completer)->Complete(clouds, alone);
+  ASSERT_TRUE(facing_only.ok()) << facing_only.status();
+  options.per_frame_finalist = true;
+  std::vector<CompletionProgress> seen;
+  options.progress = [&](const CompletionProgress& p) { seen.push_back(p); };
+  result = (*completer)->Complete(clouds, options);
+  ASSERT_TRUE(result.ok()) << result.status();
+  EXPECT_EQ(result->summary.starts_tried, 5);
+  EXPECT_LE(result->summary.final_chamfer_mm, facing_only->summary.final_chamfer_mm + 1e-6)
+      << result->summary.BriefReport() << " vs " << facing_only->summary.BriefReport();
+  ASSERT_FALSE(seen.empty());
+  EXPECT_EQ(seen.front().max_iterations, 2 * options.max_iterations);  // two full fits, one bar
+  options.progress = nullptr;
   // A warm start is taken as given: no per-frame start beside it.
   options.initial = TruthLatents(2.0, 6);
   result = (*completer)->Complete(clouds, options);
   ASSERT_TRUE(result.ok()) << result.status();
   EXPECT_EQ(result->summary.starts_tried, 1);
+}
+
+TEST_F(CompletionTest, MoreFinalistsNeverFitWorseAndShowOneProgress) {
+  const PointCloudSequence clouds = Clouds(GroundTruth(5, 2.0, 9), 200, 5);
+  auto completer = MotionCompleter::Load(runtime_, "");
+  ASSERT_TRUE(completer.ok());
+  CompletionOptions options;
+  options.max_iterations = 15;
+  auto one = (*completer)->Complete(clouds, options);
+  ASSERT_TRUE(one.ok()) << one.status();
+  std::vector<CompletionProgress> seen;
+  options.finalists = 3;
+  options.progress = [&](const CompletionProgress& p) { seen.push_back(p); };
+  auto three = (*completer)->Complete(clouds, options);
+  ASSERT_TRUE(three.ok()) << three.status();
+  // The first finalist is the single fit's start: the best of three fits is
+  // at most as far from the clouds as it.
+  EXPECT_LE(three->summary.final_chamfer_mm, one->summary.final_chamfer_mm + 1e-6) << three->summary.BriefReport();
+  // The three fits are one bar: the iteration only rises, within the sum of
+  // the fits' budgets.
+  ASSERT_GT(seen.size(), static_cast<size_t>(options.max_iterations));
+  for (size_t i = 1; i < seen.size(); ++i) {
+    EXPECT_GT(seen[i].iteration, seen[i - 1].iteration) << i;
+    EXPECT_LE(seen[i].iteration, seen[i].max_iterations) << i;
+  }
+  EXPECT_EQ(seen.front().max_iterations, 3 * options.max_iterations);
 }
 
 TEST_F(CompletionTest, CancellationEndsWithCancelled) {
