@@ -12,6 +12,9 @@ FPS = 10
 OFFSET_M = np.array([1.5, 0.0, -2.0], dtype=np.float32)
 # A small job, done in about a second: 30 iterations (the default is 200) on a 500-vertex subset of the mesh.
 SMALL = CompletionOptions(max_iterations=30, chamfer_vertices=500)
+# The same with the per-frame start (a second start from a pose fit of every cloud), which keeps this 1 s motion
+# facing the right way: from the default start alone it comes out facing backwards (214 mm MPJPE with mp-prior-3.1).
+SMALL_PER_FRAME = CompletionOptions(max_iterations=30, chamfer_vertices=500, per_frame_start=True)
 
 
 @pytest.fixture(scope="module")
@@ -26,27 +29,25 @@ def truth(client):
 
 def test_a_completion_job_is_submitted_waited_and_its_result_fetched(client, truth):
     joints, clouds, times = truth
-    job = client.complete(clouds, times, options=SMALL, name="python-client-test")
+    job = client.complete(clouds, times, options=SMALL_PER_FRAME, name="python-client-test")
     assert job.job_id.startswith("job-") and job.name == "python-client-test"
     assert (job.num_frames, job.num_points) == (11, 11 * 300)
 
     done = client.wait_job(job.job_id, timeout_s=90)
     assert done.state == JobState.SUCCEEDED, done.error
     assert done.state.is_final and done.error is None
-    assert 1 <= done.summary.iterations <= SMALL.max_iterations
+    assert 1 <= done.summary.iterations <= SMALL_PER_FRAME.max_iterations
     assert done.latents is not None and done.latents.z.shape == (8, 256)
 
     result = client.job_result(job.job_id, fps=FPS, outputs=DecodeOutputs(joints=True))
     assert result.decoded.joints_m.shape == (11, 22, 3)
     np.testing.assert_allclose(result.decoded.motion.timestamps_s, times, atol=1e-6)
-    # The completed body is the one in the clouds, not the prior's at the origin 2.5 m away: its pelvis follows the
-    # clouds' (joint 0). Whether 30 iterations also get the facing of a 1 s motion right is the start's luck (this
-    # one came out facing backwards, 214 mm MPJPE, with mp-prior-3.1; 37-63 mm for seeds 6-8), which
-    # motionprior-evaluate-completion measures; here the joints only have to be near the body's.
+    # The completed body is the one in the clouds (87 mm measured with the per-frame start), not the prior's at the
+    # origin 2.5 m away: its pelvis follows the clouds' (joint 0) and so do its joints.
     pelvis = np.linalg.norm(result.decoded.joints_m[:, 0] - joints[:, 0], axis=-1).mean()
     assert pelvis < 0.12, f"completion pelvis {pelvis * 1000:.0f} mm from the truth's"
     error = np.linalg.norm(result.decoded.joints_m - joints, axis=-1).mean()
-    assert error < 0.3, f"completion MPJPE {error * 1000:.0f} mm"
+    assert error < 0.12, f"completion MPJPE {error * 1000:.0f} mm"
     assert done.summary.final_chamfer_mm < done.summary.initial_chamfer_mm
     assert result.job.state == JobState.SUCCEEDED
     assert client.job_result(job.job_id).decoded is None  # neither timestamps nor fps: latents only
