@@ -37,7 +37,9 @@ struct CompletionOptions {
   std::optional<bool> optimize_betas{};
   int64_t starts = 0;                        // facings given a short fit first, 1..8
   std::optional<int64_t> chamfer_vertices{};  // 0: every mesh vertex
-  bool per_frame_start = false;              // a per-frame fit of every cloud is a second start
+  // A per-frame fit of every cloud is a second start (unset: the server's
+  // default, on unless its config says otherwise).
+  std::optional<bool> per_frame_start{};
 };
 
 struct CompleteRequest {
@@ -140,6 +142,7 @@ struct CompletionInfo {
   std::string init_encoder;  // empty: none loaded
   double retention_s = 0.0;
   int64_t default_iterations = 0;
+  bool default_per_frame_start = false;  // what an unset CompletionOptions::per_frame_start means
 };
 
 struct UploadOptions {

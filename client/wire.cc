@@ -141,7 +141,7 @@ void ToProto(const CompletionOptions& in, v1::CompletionOptions* out) {
   if (in.optimize_betas) out->set_optimize_betas(*in.optimize_betas);
   out->set_starts(in.starts);
   if (in.chamfer_vertices) out->set_chamfer_vertices(*in.chamfer_vertices);
-  out->set_per_frame_start(in.per_frame_start);
+  if (in.per_frame_start) out->set_per_frame_start(*in.per_frame_start);
 }
 
 v1::JobState ToProto(JobState state) {
@@ -220,6 +220,7 @@ CompletionInfo FromProto(const v1::CompletionInfo& in) {
   out.init_encoder = in.init_encoder();
   out.retention_s = in.retention_s();
   out.default_iterations = in.default_iterations();
+  out.default_per_frame_start = in.default_per_frame_start();
   return out;
 }
 

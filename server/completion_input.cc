@@ -102,6 +102,7 @@ absl::Status ResolveCompletionOptions(const CompletionConfig& config, v1::Comple
   if (options->has_chamfer_vertices() && options->chamfer_vertices() < 0) {
     return error("chamfer_vertices", "must be >= 0 (0: every vertex)");
   }
+  if (!options->has_per_frame_start()) options->set_per_frame_start(config.default_per_frame_start);
   return absl::OkStatus();
 }
 
@@ -112,7 +113,8 @@ absl::StatusOr<JobInputSummary> CheckCompleteRequest(const CompletionConfig& con
   }
   MP_ASSIGN_OR_RETURN(JobInputSummary summary, checker.Finish("frames"));
   MP_RETURN_IF_ERROR(ResolveCompletionOptions(config, request->mutable_options(), "options"));
-  summary.max_iterations = request->options().max_iterations();
+  // The progress bar's length: the per-frame start's fit runs after the facings'.
+  summary.max_iterations = request->options().max_iterations() * (request->options().per_frame_start() ? 2 : 1);
   return summary;
 }
 

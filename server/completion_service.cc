@@ -300,6 +300,7 @@ absl::Status CompletionService::DoGetCompletionInfo(v1::CompletionInfo* response
   }
   response->set_retention_s(config_.retention_s);
   response->set_default_iterations(config_.default_iterations);
+  response->set_default_per_frame_start(config_.default_per_frame_start);
   return absl::OkStatus();
 }
 

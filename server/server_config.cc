@@ -244,9 +244,9 @@ absl::Status ApplyServerConfigJson(const std::string& json_text, const std::stri
     if (!it->is_object()) return absl::InvalidArgumentError(absl::StrCat(where, ": expected an object"));
     MP_RETURN_IF_ERROR(RejectUnknown(*it,
                                      {"init_encoder", "store", "workers", "torch_threads", "nice", "queue_capacity",
-                                      "retention_s", "max_attempts", "store_retry_s", "lease_s", "default_iterations", "max_frames",
-                                      "max_points_per_frame", "max_total_points", "max_duration_s",
-                                      "max_iterations"},
+                                      "retention_s", "max_attempts", "store_retry_s", "lease_s", "default_iterations",
+                                      "default_per_frame_start", "max_frames", "max_points_per_frame",
+                                      "max_total_points", "max_duration_s", "max_iterations"},
                                      where));
     CompletionConfig& c = config->completion;
     MP_RETURN_IF_ERROR(Read(*it, "init_encoder", where, &c.init_encoder));
@@ -260,6 +260,7 @@ absl::Status ApplyServerConfigJson(const std::string& json_text, const std::stri
     MP_RETURN_IF_ERROR(Read(*it, "store_retry_s", where, &c.store_retry_s));
     MP_RETURN_IF_ERROR(Read(*it, "lease_s", where, &c.lease_s));
     MP_RETURN_IF_ERROR(Read(*it, "default_iterations", where, &c.default_iterations));
+    MP_RETURN_IF_ERROR(Read(*it, "default_per_frame_start", where, &c.default_per_frame_start));
     MP_RETURN_IF_ERROR(Read(*it, "max_frames", where, &c.max_frames));
     MP_RETURN_IF_ERROR(Read(*it, "max_points_per_frame", where, &c.max_points_per_frame));
     MP_RETURN_IF_ERROR(Read(*it, "max_total_points", where, &c.max_total_points));

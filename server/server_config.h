@@ -95,6 +95,10 @@ struct CompletionConfig {
   double store_retry_s = 600.0;
   // Iterations of a job whose options do not say.
   int64_t default_iterations = 200;
+  // Whether a job whose options do not say also fits from the per-frame
+  // start (CompletionOptions.per_frame_start): lower error in every measured
+  // cell for about twice the job's time (docs/completion.md).
+  bool default_per_frame_start = true;
   // Per-job limits (RESOURCE_EXHAUSTED naming the field beyond them).
   int64_t max_frames = 600;
   int64_t max_points_per_frame = 20000;

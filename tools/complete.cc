@@ -89,7 +89,7 @@ int main(int argc, char** argv) {
   std::vector<double> timestamps;
   double fps = 30.0;
   int threads = 2, every_nth = 1;
-  bool quiet = false, per_frame_start = false;
+  bool quiet = false, per_frame_start = true;
   motionprior::io::PointCloudReadOptions read;
   mc::CompletionOptions latent;
   mc::PerFrameFitOptions per_frame;
@@ -112,9 +112,9 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--learning-rate", latent.learning_rate, "latent optimization: Adam step")->capture_default_str();
   app.add_option("--prior-weight", latent.prior_weight, "lambda_prior on |z - z_init|^2")->capture_default_str();
-  app.add_flag("--per-frame-start", per_frame_start,
+  app.add_flag("--per-frame-start,!--no-per-frame-start", per_frame_start,
                "latent: a rough per-frame fit of every cloud gets a full fit of its own beside the best facing's "
-               "(lower error where the motion turns, 2-4x the time: docs/completion.md)");
+               "(lower error in every measured cell, about 2x the time: docs/completion.md; default: on)");
   app.add_option("--fit-iterations", per_frame.iterations, "per_frame: iterations")->capture_default_str();
   app.add_option("--pose-prior-corpus", pose_prior_corpus,
                  "per_frame: fit a Gaussian pose prior to this corpus's training split (e.g. build/corpus_v2.npz)");

@@ -253,13 +253,23 @@ int main(int argc, char** argv) {
   absl::StatusOr<mc::CompletionEvaluationSummary> summary = mc::EvaluateCompletion(body, *clips, methods, options);
   if (!summary.ok()) return program::Fail(kProgram, summary.status());
 
+  // The header says how every method ran: the table is read without the command line.
+  std::string latent_text =
+      absl::StrFormat("latent optimization %d iterations from the best of %d facings (%d finalists)",
+                      latent.max_iterations, latent.starts, latent.finalists);
+  if (latent.per_frame_start) {
+    absl::StrAppendFormat(&latent_text,
+                          " and the per-frame start (%d iterations, %d-step heading search, pose prior weight %g, %s)",
+                          latent.per_frame_start->iterations, latent.per_frame_start->search_iterations,
+                          latent.per_frame_start->pose_prior_weight,
+                          latent.per_frame_finalist ? "every cloud, a full fit of its own" : "the start frames");
+  }
   std::string markdown = absl::StrFormat(
       "Completion on the %s split: %d windows of %g s (seed %d), points with %g mm Gaussian noise, reconstruction "
-      "at %g fps; latent optimization %d iterations, per-frame fit %d iterations with %d headings and a Gaussian "
-      "pose prior (weight %g, %d training frames); %d threads; load average %s at the start, %s at the end; %.0f s "
-      "in all.\n\nWindows: %s\n\n",
+      "at %g fps; %s; per-frame fit %d iterations with %d headings and a Gaussian pose prior (weight %g, %d "
+      "training frames); %d threads; load average %s at the start, %s at the end; %.0f s in all.\n\nWindows: %s\n\n",
       split_name, clips->size(), options.clip_seconds, options.seed, options.noise_std * 1000, options.output_fps,
-      latent.max_iterations, per_frame.iterations, per_frame.heading_candidates, per_frame.pose_prior_weight,
+      latent_text, per_frame.iterations, per_frame.heading_candidates, per_frame.pose_prior_weight,
       per_frame.pose_prior.frames, threads, load_before, program::LoadAverage(), summary->seconds,
       absl::StrJoin(summary->clip_names, ", "));
   markdown += summary->MarkdownTables(per_frame_label);

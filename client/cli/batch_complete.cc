@@ -60,7 +60,8 @@ std::string OptionsText(const client::CompletionOptions& o) {
   return absl::StrCat("it=", o.max_iterations, " lr=", o.learning_rate, " prior=", opt(o.prior_weight),
                       " tol=", opt(o.function_tolerance), " patience=", o.patience,
                       " betas=", o.optimize_betas ? (*o.optimize_betas ? "1" : "0") : "-", " starts=", o.starts,
-                      " chamfer=", opt(o.chamfer_vertices), " pfs=", o.per_frame_start ? 1 : 0);
+                      " chamfer=", opt(o.chamfer_vertices),
+                      " pfs=", o.per_frame_start ? (*o.per_frame_start ? "1" : "0") : "-");
 }
 
 bool IsFrameFile(const fs::path& p) {

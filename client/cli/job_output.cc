@@ -83,7 +83,8 @@ nlohmann::json CompletionInfoToJson(const client::CompletionInfo& info) {
           {"running", info.running},
           {"init_encoder", info.init_encoder},
           {"retention_s", info.retention_s},
-          {"default_iterations", info.default_iterations}};
+          {"default_iterations", info.default_iterations},
+          {"default_per_frame_start", info.default_per_frame_start}};
 }
 
 std::string JobLine(const Job& job) {

@@ -327,7 +327,7 @@ struct CompleteArgs {
   int64_t iterations = 0, patience = 0;
   double learning_rate = 0, prior_weight = -1, tolerance = -1;
   int64_t starts = 0, chamfer_vertices = -1;
-  bool per_frame_start = false;
+  std::optional<bool> per_frame_start;  // unset: the server's default
   bool wait = false;
   double wait_timeout_s = 3600;
   ResultArgs result;
@@ -476,11 +476,12 @@ int RunJobs(const Common& common, CLI::App* jobs, const JobsArgs& a) {
       return kExitOk;
     }
     const cl::CompletionLimits& l = info->limits;
-    std::printf("completion: %d workers x %d torch threads, queue %d (%d queued, %d running), default %lld iterations\n"
-                "  init encoder: %s\n  limits: %lld frames, %lld points per frame, %lld points, %.0f s, %lld iterations\n"
+    std::printf("completion: %d workers x %d torch threads, queue %d (%d queued, %d running), default %lld iterations"
+                "%s\n  init encoder: %s\n  limits: %lld frames, %lld points per frame, %lld points, %.0f s, %lld iterations\n"
                 "  finished jobs kept %.0f s\n",
                 info->workers, info->torch_threads, info->queue_capacity, info->queued, info->running,
-                (long long)info->default_iterations, info->init_encoder.empty() ? "none (z_init = 0)" : info->init_encoder.c_str(),
+                (long long)info->default_iterations, info->default_per_frame_start ? " with the per-frame start" : "",
+                info->init_encoder.empty() ? "none (z_init = 0)" : info->init_encoder.c_str(),
                 (long long)l.max_frames, (long long)l.max_points_per_frame, (long long)l.max_total_points,
                 l.max_duration_s, (long long)l.max_iterations, info->retention_s);
     return kExitOk;
@@ -689,9 +690,11 @@ int main(int argc, char** argv) {
                        "initial facings given a short fit before the main one, 1..8 (0: default)");
   complete->add_option("--chamfer-vertices", complete_args.chamfer_vertices,
                        "mesh vertices the Chamfer sees, an even subset (0: all; default: the server's)");
-  complete->add_flag("--per-frame-start", complete_args.per_frame_start,
-                     "a rough per-frame fit of every cloud gets a full fit of its own beside the best facing's (lower "
-                     "error where the motion turns, 2-4x the time: docs/completion.md)");
+  complete->add_flag_function(
+      "--per-frame-start,!--no-per-frame-start",
+      [&complete_args](int64_t count) { complete_args.per_frame_start = count > 0; },
+      "whether a rough per-frame fit of every cloud gets a full fit of its own beside the best facing's (lower "
+      "error in every measured cell, about 2x the time: docs/completion.md; default: the server's, on)");
   complete->add_flag("--wait", complete_args.wait, "follow the job (progress bar on stderr) and write its result");
   complete->add_option("--wait-timeout-s", complete_args.wait_timeout_s, "how long --wait follows the job, seconds");
   AddResultFlags(complete, &complete_args.result);

@@ -156,7 +156,8 @@ void RecordClip(const ManifestRow& row, Split split, const BodyMotion& motion, c
     sum->quality_clips[row.rig] += 1;
   }
   sum->clip_quality.push_back({row.path, row.rig, retargeted.frames, retargeted.MeanDegrees(),
-                               retargeted.MaxDegrees(), retargeted.translation_scale, retargeted.bone_length_rms});
+                               retargeted.MaxDegrees(), retargeted.translation_scale, retargeted.bone_length_rms,
+                               std::nullopt});
   for (const std::string& warning : retargeted.warnings) sum->warnings.emplace_back(row.path, warning);
 }
 

@@ -117,6 +117,15 @@ TEST_F(JobsCliTest, SubmitThenListGetWaitResult) {
   EXPECT_NE(out.find("3 frames -> poses.csv"), std::string::npos) << out;
   ASSERT_EQ(Run("jobs info", &out), 0) << out;
   EXPECT_NE(out.find("init encoder: none"), std::string::npos) << out;
+  EXPECT_NE(out.find("iterations with the per-frame start"), std::string::npos) << out;
+
+  // The server's default start is on; --no-per-frame-start turns it off for one job.
+  std::string off;
+  ASSERT_EQ(Run("complete clouds.npz --iterations 10 --starts 2 --no-per-frame-start", &off), 0) << off;
+  off = Trim(off);
+  ASSERT_EQ(Run("jobs wait " + off + " --wait_timeout_s 60", &out), 0) << out;
+  ASSERT_EQ(Run("--json jobs get " + off, &out), 0) << out;
+  EXPECT_EQ(nlohmann::json::parse(out)["summary"]["starts_tried"], 2) << out;
 }
 
 TEST_F(JobsCliTest, ExitCodesForRunningCancelledMissingAndBadInput) {

@@ -135,7 +135,9 @@ TEST_F(CompletionJobsTest, SubmitWatchProgressThenResult) {
   EXPECT_EQ(job->num_frames, 8);
   EXPECT_EQ(job->num_points, 800);
   EXPECT_NEAR(job->duration_s, 0.7, 1e-9);
-  EXPECT_EQ(job->progress.max_iterations, 40);
+  // The service's default adds the per-frame start: its full fit follows the
+  // facings' on the same progress bar.
+  EXPECT_EQ(job->progress.max_iterations, 80);
 
   std::vector<cl::Job> updates;
   absl::StatusOr<cl::Job> final_job = client_->WatchJob(
@@ -153,22 +155,23 @@ TEST_F(CompletionJobsTest, SubmitWatchProgressThenResult) {
     if (u.state != cl::JobState::kRunning || u.progress.iteration == 0) continue;
     ++running_updates;
     EXPECT_GT(u.progress.iteration, last_iteration);
-    EXPECT_LE(u.progress.iteration, 40);
+    EXPECT_LE(u.progress.iteration, 80);
     EXPECT_GT(u.progress.loss, 0);
     EXPECT_GT(u.progress.chamfer_mm, 0);
     EXPECT_GE(u.progress.eta_s, 0);
-    EXPECT_NEAR(u.progress.fraction, u.progress.iteration / 40.0, 1e-9);
+    EXPECT_EQ(u.progress.max_iterations, 80);
+    EXPECT_NEAR(u.progress.fraction, u.progress.iteration / 80.0, 1e-9);
     last_iteration = u.progress.iteration;
   }
   EXPECT_GE(running_updates, 2);
   EXPECT_TRUE(cl::IsFinal(updates.back().state));
 
   const cl::CompletionSummary& s = final_job->summary;
-  EXPECT_EQ(s.iterations, 40);
+  EXPECT_EQ(s.iterations, 40);  // the chosen fit's
   EXPECT_EQ(s.termination, "max_iterations");
   EXPECT_FALSE(s.used_init_encoder);
   EXPECT_LT(s.final_chamfer_mm, s.initial_chamfer_mm);  // The optimization fitted something.
-  EXPECT_EQ(s.starts_tried, 4);  // core's default multi-start
+  EXPECT_EQ(s.starts_tried, 5);  // core's default multi-start (4 facings) and the per-frame start
   EXPECT_GE(s.best_iteration, 0);
   EXPECT_LE(s.best_iteration, 40);
   EXPECT_EQ(final_job->attempts, 1);
@@ -205,6 +208,7 @@ TEST_F(CompletionJobsTest, SubmitWatchProgressThenResult) {
   EXPECT_EQ(info->workers, 1);
   EXPECT_EQ(info->init_encoder, "");
   EXPECT_EQ(info->queued + info->running, 0);
+  EXPECT_TRUE(info->default_per_frame_start);
 }
 
 TEST_F(CompletionJobsTest, StartAndChamferOptionsReachTheCompleter) {
@@ -212,6 +216,7 @@ TEST_F(CompletionJobsTest, StartAndChamferOptionsReachTheCompleter) {
   cl::CompleteRequest request = Request({.frames = 6, .fps = 10}, 10, true);
   request.options.starts = 1;
   request.options.chamfer_vertices = 0;  // every vertex
+  request.options.per_frame_start = false;  // the facings' start alone
   absl::StatusOr<cl::Job> job = client_->Complete(request);
   ASSERT_TRUE(job.ok()) << job.status();
   absl::StatusOr<cl::Job> done = client_->WaitJob(job->job_id, {.timeout_s = 120});
@@ -230,6 +235,32 @@ TEST_F(CompletionJobsTest, StartAndChamferOptionsReachTheCompleter) {
   request.options.per_frame_start = true;  // one more start: the per-frame fit's encoding
   job = client_->Complete(request);
   ASSERT_TRUE(job.ok()) << job.status();
+  done = client_->WaitJob(job->job_id, {.timeout_s = 120});
+  ASSERT_TRUE(done.ok()) << done.status();
+  ASSERT_EQ(done->state, cl::JobState::kSucceeded) << done->error;
+  EXPECT_EQ(done->summary.starts_tried, 3);
+}
+
+TEST_F(CompletionJobsTest, TheConfigDecidesWhatAnUnsetPerFrameStartMeans) {
+  server::CompletionConfig config;
+  config.default_per_frame_start = false;
+  StartServer(config);
+  absl::StatusOr<cl::CompletionInfo> info = client_->GetCompletionInfo();
+  ASSERT_TRUE(info.ok()) << info.status();
+  EXPECT_FALSE(info->default_per_frame_start);
+  cl::CompleteRequest request = Request({.frames = 6, .fps = 10}, 10, true);
+  request.options.starts = 2;
+  absl::StatusOr<cl::Job> job = client_->Complete(request);
+  ASSERT_TRUE(job.ok()) << job.status();
+  EXPECT_EQ(job->progress.max_iterations, 10);  // one full fit
+  absl::StatusOr<cl::Job> done = client_->WaitJob(job->job_id, {.timeout_s = 120});
+  ASSERT_TRUE(done.ok()) << done.status();
+  ASSERT_EQ(done->state, cl::JobState::kSucceeded) << done->error;
+  EXPECT_EQ(done->summary.starts_tried, 2);
+  request.options.per_frame_start = true;  // the request's word wins over the default
+  job = client_->Complete(request);
+  ASSERT_TRUE(job.ok()) << job.status();
+  EXPECT_EQ(job->progress.max_iterations, 20);
   done = client_->WaitJob(job->job_id, {.timeout_s = 120});
   ASSERT_TRUE(done.ok()) << done.status();
   ASSERT_EQ(done->state, cl::JobState::kSucceeded) << done->error;

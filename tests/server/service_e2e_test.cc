@@ -980,13 +980,17 @@ TEST(ServerDefaultRefinementTest, AnEncodeThatNamesNoBudgetGetsTheServersDefault
 TEST(ServerConfigTest, JsonOverlaysDefaultsAndRejectsUnknownKeys) {
   server::ServerConfig config;
   ASSERT_TRUE(server::ApplyServerConfigJson(
-                  R"({"address": "0.0.0.0:6000", "allow_insecure": true, "limits": {"max_frames": 7}})", "test",
+                  R"({"address": "0.0.0.0:6000", "allow_insecure": true, "limits": {"max_frames": 7},
+                      "completion": {"default_per_frame_start": false}})",
+                  "test",
                   &config)
                   .ok());
   EXPECT_EQ(config.address, "0.0.0.0:6000");
   EXPECT_TRUE(config.allow_insecure);
   EXPECT_TRUE(config.Validate().ok()) << config.Validate();
   EXPECT_EQ(config.limits.max_frames, 7);
+  EXPECT_FALSE(config.completion.default_per_frame_start);
+  EXPECT_TRUE(server::ServerConfig().completion.default_per_frame_start) << "the documented default";
   EXPECT_EQ(config.checkpoint, "models/prior.ckpt");
   const absl::Status typo = server::ApplyServerConfigJson(R"({"adress": "x"})", "test", &config);
   EXPECT_NE(std::string(typo.message()).find("adress"), std::string::npos) << typo;

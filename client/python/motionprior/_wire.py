@@ -106,10 +106,9 @@ def frames_to_proto(clouds: Sequence[npt.ArrayLike], timestamps_s: Sequence[floa
 
 def completion_options_to_proto(options: t.CompletionOptions) -> pb.CompletionOptions:
     message = pb.CompletionOptions(max_iterations=options.max_iterations, learning_rate=options.learning_rate,
-                                   patience=options.patience, starts=options.starts,
-                                   per_frame_start=options.per_frame_start)
+                                   patience=options.patience, starts=options.starts)
     # proto3 optional fields: unset (None) is the server's default, distinct from an explicit 0 / false.
-    for name in ("prior_weight", "function_tolerance", "optimize_betas", "chamfer_vertices"):
+    for name in ("prior_weight", "function_tolerance", "optimize_betas", "chamfer_vertices", "per_frame_start"):
         value = getattr(options, name)
         if value is not None:
             setattr(message, name, value)
@@ -139,4 +138,5 @@ def completion_info_from_proto(message: pb.CompletionInfo) -> t.CompletionInfo:
                                   l.max_iterations),
         queue_capacity=message.queue_capacity, workers=message.workers, torch_threads=message.torch_threads,
         queued=message.queued, running=message.running, init_encoder=message.init_encoder,
-        retention_s=message.retention_s, default_iterations=message.default_iterations)
+        retention_s=message.retention_s, default_iterations=message.default_iterations,
+        default_per_frame_start=message.default_per_frame_start)

@@ -242,7 +242,8 @@ class CompletionOptions:
     optimize_betas: bool | None = None
     starts: int = 0  # initial facings given a short fit first, 1 .. 8
     chamfer_vertices: int | None = None  # mesh vertices the Chamfer sees; 0: all
-    per_frame_start: bool = False  # a rough per-frame fit of every cloud gets a full fit of its own too
+    # A rough per-frame fit of every cloud gets a full fit of its own too; None: the server's default (on).
+    per_frame_start: bool | None = None
 
 
 @dataclass(frozen=True)
@@ -343,3 +344,4 @@ class CompletionInfo:
     init_encoder: str  # "" when none is loaded
     retention_s: float
     default_iterations: int
+    default_per_frame_start: bool

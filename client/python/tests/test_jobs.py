@@ -10,11 +10,12 @@ from motionprior import CompletionOptions, DecodeOutputs, JobState, MotionPriorE
 FPS = 10
 # Where the clouds are put: the completion has to find the body there, far from the origin the prior starts at.
 OFFSET_M = np.array([1.5, 0.0, -2.0], dtype=np.float32)
-# A small job, done in about a second: 30 iterations (the default is 200) on a 500-vertex subset of the mesh.
-SMALL = CompletionOptions(max_iterations=30, chamfer_vertices=500)
-# The same with the per-frame start (a second start from a pose fit of every cloud), which keeps this 1 s motion
-# facing the right way: from the default start alone it comes out facing backwards (214 mm MPJPE with mp-prior-3.1).
-SMALL_PER_FRAME = CompletionOptions(max_iterations=30, chamfer_vertices=500, per_frame_start=True)
+# A small job, done in about a second: 30 iterations (the default is 200) on a 500-vertex subset of the mesh,
+# from the facings' start alone (these tests check the jobs, not the fit).
+SMALL = CompletionOptions(max_iterations=30, chamfer_vertices=500, per_frame_start=False)
+# The same with the server's default start, which adds the per-frame start (a pose fit of every cloud) and keeps
+# this 1 s motion facing the right way: from the facings alone it comes out backwards (214 mm MPJPE, mp-prior-3.1).
+SMALL_PER_FRAME = CompletionOptions(max_iterations=30, chamfer_vertices=500)
 
 
 @pytest.fixture(scope="module")
@@ -37,6 +38,7 @@ def test_a_completion_job_is_submitted_waited_and_its_result_fetched(client, tru
     assert done.state == JobState.SUCCEEDED, done.error
     assert done.state.is_final and done.error is None
     assert 1 <= done.summary.iterations <= SMALL_PER_FRAME.max_iterations
+    assert done.summary.starts_tried == 5  # the default: four facings and the per-frame start
     assert done.latents is not None and done.latents.z.shape == (8, 256)
 
     result = client.job_result(job.job_id, fps=FPS, outputs=DecodeOutputs(joints=True))
@@ -108,3 +110,4 @@ def test_completion_info(client):
     assert info.workers == 1 and info.torch_threads == 1
     assert info.init_encoder.endswith("completion_encoder.ckpt")
     assert info.limits.max_frames > 0 and info.default_iterations > 0
+    assert info.default_per_frame_start  # the service's default

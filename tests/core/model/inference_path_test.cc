@@ -40,6 +40,10 @@ double MaxAbsDiff(const torch::Tensor& a, const torch::Tensor& b) {
   return (a.to(torch::kDouble) - b.to(torch::kDouble)).abs().max().item<double>();
 }
 
+double RmsDiff(const torch::Tensor& a, const torch::Tensor& b) {
+  return (a.to(torch::kDouble) - b.to(torch::kDouble)).square().mean().sqrt().item<double>();
+}
+
 struct Case {
   torch::Tensor z, betas, duration, tau;
 };
@@ -120,7 +124,11 @@ TEST(SparseDecodeTest, EvaluatesOnlyThePrimitivesAroundEachTimestamp) {
 // IsAsAccurateAsTheFloat32Forward, against the float64 forward: on these wild
 // z the float32 paths differ from each other by up to 8e-5 with mp-prior-2.3
 // (summation order; 2.2 stayed under 1e-5), so a fixed bound between the two
-// measured the weights, not the sparse path.
+// measured the weights, not the sparse path. The worst of 480,000 rounding
+// errors is one draw, and noisy: with mp-prior-3.2 the sparse path's worst is
+// 2.1x the forward's (1.3e-5 vs 6.1e-6) while their RMS errors are 1.01x
+// (1.52e-7 vs 1.50e-7), so the RMS is compared. A pass that dropped or
+// misplaced a primitive would be off by far more than either bound.
 TEST(SparseDecodeTest, LongDecodesMatchTheTrainingForwardToo) {
   torch::NoGradGuard no_grad;
   MotionPrior prior = ShippedPrior();
@@ -132,12 +140,14 @@ TEST(SparseDecodeTest, LongDecodesMatchTheTrainingForwardToo) {
   EXPECT_GT(sparse.evaluated_pairs, 8192);
   const DecoderOutput full = Forward(prior, c);
   const DecoderOutput reference = Forward(exact, c, torch::kDouble);
-  const double forward_rotation = MaxAbsDiff(full.rotations[0], reference.rotations[0]);
-  const double forward_translation = MaxAbsDiff(full.translation[0], reference.translation[0]);
-  EXPECT_LT(MaxAbsDiff(sparse.rotations, reference.rotations[0]), 1.5 * forward_rotation + 1e-6)
-      << "forward() is off by " << forward_rotation;
-  EXPECT_LT(MaxAbsDiff(sparse.translation, reference.translation[0]), 1.5 * forward_translation + 1e-6)
-      << "forward() is off by " << forward_translation;
+  const double forward_rotation = RmsDiff(full.rotations[0], reference.rotations[0]);
+  const double forward_translation = RmsDiff(full.translation[0], reference.translation[0]);
+  EXPECT_LT(RmsDiff(sparse.rotations, reference.rotations[0]), 1.5 * forward_rotation + 1e-8)
+      << "forward()'s RMS error is " << forward_rotation;
+  EXPECT_LT(RmsDiff(sparse.translation, reference.translation[0]), 1.5 * forward_translation + 1e-8)
+      << "forward()'s RMS error is " << forward_translation;
+  EXPECT_LT(MaxAbsDiff(sparse.rotations, reference.rotations[0]), 3e-5);  // float32 rounding, as above
+  EXPECT_LT(MaxAbsDiff(sparse.translation, reference.translation[0]), 3e-5);
   EXPECT_LT(MaxAbsDiff(sparse.rotations, full.rotations[0]), 2e-4);  // and both near each other
 }
 
