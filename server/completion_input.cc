@@ -113,8 +113,6 @@ absl::StatusOr<JobInputSummary> CheckCompleteRequest(const CompletionConfig& con
   }
   MP_ASSIGN_OR_RETURN(JobInputSummary summary, checker.Finish("frames"));
   MP_RETURN_IF_ERROR(ResolveCompletionOptions(config, request->mutable_options(), "options"));
-  // The progress bar's length: the per-frame start's fit runs after the facings'.
-  summary.max_iterations = request->options().max_iterations() * (request->options().per_frame_start() ? 2 : 1);
   return summary;
 }
 

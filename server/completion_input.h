@@ -41,13 +41,16 @@ class CompletionInputChecker {
 };
 
 
-// Checks `options` (named `field`) and sets max_iterations to the server's
-// default when it is 0. Unset optional fields stay unset: the run function
-// gives them core's defaults.
+// Checks `options` (named `field`), sets max_iterations to the server's
+// default when it is 0 and an unset per_frame_start to the config's
+// default_per_frame_start. Other unset optional fields stay unset: the run
+// function gives them core's defaults.
 absl::Status ResolveCompletionOptions(const CompletionConfig& config, v1::CompletionOptions* options,
                                       absl::string_view field);
 
-// A whole CompleteRequest: frames, options (resolved in place), the summary.
+// A whole CompleteRequest: frames, options (resolved in place), the summary
+// (its max_iterations left to the caller, which knows how the completer
+// counts them).
 absl::StatusOr<JobInputSummary> CheckCompleteRequest(const CompletionConfig& config, v1::CompleteRequest* request);
 
 }  // namespace motionprior::server

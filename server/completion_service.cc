@@ -9,6 +9,7 @@
 #include "core/util/status_macros.h"
 #include "server/safe_text.h"
 #include "server/completion_input.h"
+#include "server/completion_runner.h"
 #include "server/convert.h"
 #include "server/request_log.h"
 
@@ -20,6 +21,12 @@ constexpr int kMaxPageSize = 1000;
 constexpr double kDefaultUpdatesPerSecond = 10.0;
 constexpr double kMaxUpdatesPerSecond = 100.0;
 constexpr size_t kMaxJobIdBytes = 128;
+
+// A job's progress.max_iterations, as the completer will count them (the
+// per-frame start's full fit follows the facings').
+int64_t PlannedIterations(const v1::CompleteRequest& resolved) {
+  return CompletionOptionsFromProto(resolved.options()).PlannedIterations();
+}
 
 absl::Status CheckJobId(const std::string& job_id) {
   if (job_id.empty()) return absl::InvalidArgumentError("job_id: empty");
@@ -81,6 +88,7 @@ grpc::Status CompletionService::Complete(grpc::ServerContext* context, const v1:
 absl::Status CompletionService::DoComplete(v1::CompleteRequest request, const Principal& caller, v1::Job* response) {
   MP_RETURN_IF_ERROR(Runtime().status());
   MP_ASSIGN_OR_RETURN(JobInputSummary summary, CheckCompleteRequest(config_, &request));
+  summary.max_iterations = PlannedIterations(request);
   MP_ASSIGN_OR_RETURN(*response, jobs_->Submit(request, summary, caller.name));
   return absl::OkStatus();
 }
@@ -145,7 +153,7 @@ absl::Status CompletionService::DoUpload(grpc::ServerContext* context,
   }
   MP_ASSIGN_OR_RETURN(JobInputSummary summary, checker.Finish("frames"));
   MP_RETURN_IF_ERROR(ResolveCompletionOptions(config_, request.mutable_options(), "request.options"));
-  summary.max_iterations = request.options().max_iterations();
+  summary.max_iterations = PlannedIterations(request);
   MP_ASSIGN_OR_RETURN(*response, jobs_->Submit(request, summary, caller.name));
   return absl::OkStatus();
 }

@@ -157,10 +157,7 @@ int main(int argc, char** argv) {
     runtime = std::move(*loaded);
     auto completer = mc::MotionCompleter::Load(runtime.get(), init_path);
     if (!completer.ok()) return program::Fail(kProgram, completer.status());
-    if (per_frame_start) {
-      latent.per_frame_start = mc::PerFrameStartOptions();
-      latent.per_frame_finalist = true;
-    }
+    if (per_frame_start) mc::UsePerFrameStart(&latent);
     if (!quiet) {
       latent.progress = [&](const mc::CompletionProgress& p) {
         bar.Update(p.max_iterations > 0 ? static_cast<double>(p.iteration) / p.max_iterations : 1.0, "optimize",

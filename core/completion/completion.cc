@@ -389,6 +389,17 @@ PerFrameFitOptions PerFrameStartOptions() {
   return options;
 }
 
+void UsePerFrameStart(CompletionOptions* options) {
+  options->per_frame_start = PerFrameStartOptions();
+  options->per_frame_finalist = true;
+}
+
+int64_t CompletionOptions::PlannedIterations() const {
+  if (initial) return max_iterations;
+  const int64_t full_fits = std::min(finalists, starts) + (per_frame_start && per_frame_finalist ? 1 : 0);
+  return max_iterations * full_fits;
+}
+
 std::string CompletionSummary::BriefReport() const {
   return absl::StrFormat(
       "completion: %s after %d iterations, Chamfer %.2f mm -> %.2f mm (iterate %d), %.2f s (init %.2f s)",

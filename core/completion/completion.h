@@ -121,12 +121,21 @@ struct CompletionOptions {
   // OK when every field is in range; otherwise INVALID_ARGUMENT naming the
   // field (`initial` is checked against the prior by Complete).
   absl::Status Validate() const;
+
+  // The progress bar's length when every full fit runs to max_iterations:
+  // one full fit per finalist (at most `starts`; one with `initial`), one
+  // more for the per-frame finalist.
+  int64_t PlannedIterations() const;
 };
 
 // The per-frame fit for CompletionOptions::per_frame_start: a rough pose per
 // start frame is all a start needs (30 iterations after 15 heading-search
 // steps, no pose prior; measured in docs/completion.md).
 PerFrameFitOptions PerFrameStartOptions();
+
+// The per-frame start as the service and motionprior-complete run it:
+// PerFrameStartOptions() on every cloud, with a full fit of its own.
+void UsePerFrameStart(CompletionOptions* options);
 
 enum class TerminationType { kConverged, kMaxIterations };
 

@@ -529,6 +529,7 @@ TEST_F(CompletionJobsTest, FramesStreamInChunksAndRequestIdsDeduplicate) {
   EXPECT_EQ(streamed->num_frames, 20);
   EXPECT_EQ(streamed->num_points, 4000);
   EXPECT_EQ(streamed->name, "live");
+  EXPECT_EQ(streamed->progress.max_iterations, 10);  // as for Complete: the per-frame start's fit too
   // The same request id again (a retry) returns the same job.
   cl::CompleteRequest retry = request;
   retry.request_id = "capture-1";

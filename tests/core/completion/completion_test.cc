@@ -207,12 +207,14 @@ TEST_F(CompletionTest, APerFrameStartJoinsTheStarts) {
       << result->summary.BriefReport() << " vs " << facing_only->summary.BriefReport();
   ASSERT_FALSE(seen.empty());
   EXPECT_EQ(seen.front().max_iterations, 2 * options.max_iterations);  // two full fits, one bar
+  EXPECT_EQ(options.PlannedIterations(), seen.front().max_iterations);  // what the service shows queued jobs
   options.progress = nullptr;
   // A warm start is taken as given: no per-frame start beside it.
   options.initial = TruthLatents(2.0, 6);
   result = (*completer)->Complete(clouds, options);
   ASSERT_TRUE(result.ok()) << result.status();
   EXPECT_EQ(result->summary.starts_tried, 1);
+  EXPECT_EQ(options.PlannedIterations(), options.max_iterations);
 }
 
 TEST_F(CompletionTest, MoreFinalistsNeverFitWorseAndShowOneProgress) {
@@ -239,6 +241,7 @@ TEST_F(CompletionTest, MoreFinalistsNeverFitWorseAndShowOneProgress) {
     EXPECT_LE(seen[i].iteration, seen[i].max_iterations) << i;
   }
   EXPECT_EQ(seen.front().max_iterations, 3 * options.max_iterations);
+  EXPECT_EQ(options.PlannedIterations(), seen.front().max_iterations);
 }
 
 TEST_F(CompletionTest, CancellationEndsWithCancelled) {
