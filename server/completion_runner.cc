@@ -5,6 +5,8 @@
 
 #include <cstring>
 
+#include "absl/strings/str_format.h"
+
 #include "core/util/status_macros.h"
 #include "core/util/torch_boundary.h"
 #include "server/convert.h"
@@ -91,6 +93,21 @@ JobRunner MakeCompletionRunner(std::shared_ptr<const model::MotionPriorRuntime> 
       progress.set_eta_s(p.eta_seconds);
       run->ReportProgress(progress);
     };
+    if (options.per_frame_start) {
+      // The per-frame start runs before the first full fit, for seconds on
+      // dense clouds: its stage and step say what the job is doing meanwhile
+      // (iteration 0, fraction 0: the bar counts the full fits only).
+      options.per_frame_start->progress = [run](const completion::PerFrameFitProgress& p) {
+        v1::JobProgress progress;
+        progress.set_stage(absl::StrFormat(
+            "per-frame start: %s %d/%d",
+            p.stage == completion::PerFrameFitProgress::Stage::kHeadingSearch ? "heading search" : "fit",
+            p.iteration, p.max_iterations));
+        progress.set_chamfer_mm(p.chamfer_mm);
+        progress.set_elapsed_s(p.elapsed_seconds);
+        run->ReportProgress(progress);
+      };
+    }
     options.cancelled = [run] { return run->cancelled(); };
     MP_ASSIGN_OR_RETURN(completion::CompletionResult result, completer->Complete(clouds, options, limits));
     JobOutput output;

@@ -126,6 +126,10 @@ TEST_F(JobsCliTest, SubmitThenListGetWaitResult) {
   ASSERT_EQ(Run("jobs wait " + off + " --wait_timeout_s 60", &out), 0) << out;
   ASSERT_EQ(Run("--json jobs get " + off, &out), 0) << out;
   EXPECT_EQ(nlohmann::json::parse(out)["summary"]["starts_tried"], 2) << out;
+  // Both at once is refused before anything is sent.
+  std::string err;
+  EXPECT_NE(Run("complete clouds.npz --per-frame-start --no-per-frame-start", &out, &err), 0) << out;
+  EXPECT_NE((out + err).find("excludes"), std::string::npos) << out << err;
 }
 
 TEST_F(JobsCliTest, ExitCodesForRunningCancelledMissingAndBadInput) {

@@ -9,6 +9,7 @@
 #include <cmath>
 #include <thread>
 
+#include "absl/strings/match.h"
 #include "client/motionprior_client.h"
 #include "core/model/prior_runtime.h"
 #include "server/server.h"
@@ -150,8 +151,18 @@ TEST_F(CompletionJobsTest, SubmitWatchProgressThenResult) {
   ASSERT_TRUE(final_job.ok()) << final_job.status();
   EXPECT_EQ(final_job->state, cl::JobState::kSucceeded) << final_job->error;
   // Progress came while it ran: increasing iterations with a loss and an ETA.
-  int64_t last_iteration = 0, running_updates = 0;
+  // Before the full fits the per-frame start says which of its stages runs.
+  int64_t last_iteration = 0, running_updates = 0, per_frame_updates = 0;
   for (const cl::Job& u : updates) {
+    if (u.state == cl::JobState::kRunning && u.progress.stage.rfind("per-frame start: ", 0) == 0) {
+      ++per_frame_updates;
+      EXPECT_EQ(u.progress.iteration, 0) << u.progress.stage;
+      EXPECT_EQ(u.progress.fraction, 0.0) << u.progress.stage;
+      EXPECT_TRUE(absl::StrContains(u.progress.stage, "heading search ") ||
+                  absl::StrContains(u.progress.stage, "fit "))
+          << u.progress.stage;
+      EXPECT_EQ(last_iteration, 0) << "the per-frame start runs before the full fits";
+    }
     if (u.state != cl::JobState::kRunning || u.progress.iteration == 0) continue;
     ++running_updates;
     EXPECT_GT(u.progress.iteration, last_iteration);
@@ -164,6 +175,7 @@ TEST_F(CompletionJobsTest, SubmitWatchProgressThenResult) {
     last_iteration = u.progress.iteration;
   }
   EXPECT_GE(running_updates, 2);
+  EXPECT_GE(per_frame_updates, 1);
   EXPECT_TRUE(cl::IsFinal(updates.back().state));
 
   const cl::CompletionSummary& s = final_job->summary;

@@ -258,7 +258,7 @@ class UploadOptions:
 @dataclass(frozen=True)
 class JobProgress:
     fraction: float  # 0 .. 1
-    stage: str  # queued, initializing, optimizing, finished
+    stage: str  # queued, initializing, per-frame start: heading search|fit K/N, optimizing, finished
     iteration: int
     max_iterations: int
     loss: float
