@@ -80,7 +80,8 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--starts", options.starts, "Complete: facings given a short fit first")->capture_default_str();
   app.add_flag("--skip-baseline", skip_baseline, "do not time the per-frame fit");
-  app.add_flag("--per-frame-start", per_frame_start, "Complete: with the service's per-frame start (UsePerFrameStart: every cloud, a full fit of its own)");
+  app.add_flag("--per-frame-start", per_frame_start,
+               "Complete: with the service's per-frame start (UsePerFrameStart: every cloud, a full fit of its own)");
   if (std::optional<int> exit = program::ParseCommandLine(app, argc, argv)) return *exit;
   if (per_frame_start) mc::UsePerFrameStart(&options);
   motionprior::ConfigureProcess(argc, argv, threads);
