@@ -112,15 +112,11 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--learning-rate", latent.learning_rate, "latent optimization: Adam step")->capture_default_str();
   app.add_option("--prior-weight", latent.prior_weight, "lambda_prior on |z - z_init|^2")->capture_default_str();
-  // Two flags rather than CLI11's "--x,!--no-x", whose help shows "{false}"
-  // for a default that is on.
-  CLI::Option* per_frame_on = app.add_flag_callback(
-      "--per-frame-start", [&per_frame_start] { per_frame_start = true; },
+  program::AddOnOffFlag(
+      app, "per-frame-start", [&per_frame_start](bool on) { per_frame_start = on; },
       "latent: a rough per-frame fit of every cloud gets a full fit of its own beside the best facing's (lower "
-      "error in every measured cell, about 2x the time: docs/completion.md; default: on)");
-  app.add_flag_callback("--no-per-frame-start", [&per_frame_start] { per_frame_start = false; },
-                        "latent: the facings' start alone (faster)")
-      ->excludes(per_frame_on);
+      "error in every measured cell, about 2x the time: docs/completion.md; default: on)",
+      "latent: the facings' start alone (faster)");
   app.add_option("--fit-iterations", per_frame.iterations, "per_frame: iterations")->capture_default_str();
   app.add_option("--pose-prior-corpus", pose_prior_corpus,
                  "per_frame: fit a Gaussian pose prior to this corpus's training split (e.g. build/corpus_v2.npz)");

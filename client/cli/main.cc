@@ -690,16 +690,11 @@ int main(int argc, char** argv) {
                        "initial facings given a short fit before the main one, 1..8 (0: default)");
   complete->add_option("--chamfer-vertices", complete_args.chamfer_vertices,
                        "mesh vertices the Chamfer sees, an even subset (0: all; default: the server's)");
-  // Two flags rather than CLI11's "--x,!--no-x", whose help shows a
-  // misleading "{false}" default: unset defers to the server.
-  CLI::Option* per_frame_on = complete->add_flag_callback(
-      "--per-frame-start", [&complete_args] { complete_args.per_frame_start = true; },
+  program::AddOnOffFlag(
+      *complete, "per-frame-start", [&complete_args](bool on) { complete_args.per_frame_start = on; },
       "a rough per-frame fit of every cloud gets a full fit of its own beside the best facing's (lower error in "
-      "every measured cell, about 2x the time: docs/completion.md; default: the server's, on)");
-  complete
-      ->add_flag_callback("--no-per-frame-start", [&complete_args] { complete_args.per_frame_start = false; },
-                          "the facings' start alone (faster)")
-      ->excludes(per_frame_on);
+      "every measured cell, about 2x the time: docs/completion.md; default: the server's, on)",
+      "the facings' start alone (faster)");
   complete->add_flag("--wait", complete_args.wait, "follow the job (progress bar on stderr) and write its result");
   complete->add_option("--wait-timeout-s", complete_args.wait_timeout_s, "how long --wait follows the job, seconds");
   AddResultFlags(complete, &complete_args.result);

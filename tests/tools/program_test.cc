@@ -6,7 +6,9 @@
 
 #include <CLI/CLI.hpp>
 #include <cstdio>
+#include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "absl/status/status.h"
@@ -63,6 +65,31 @@ TEST(ProgramTest, ParsesBothSpellingsAndRefusesUnknownFlagsWithCodeTwo) {
   EXPECT_EQ(Parse(app, {"--no-such-flag"}), std::optional<int>(kExitInvalid));
   EXPECT_EQ(Parse(app, {"--threads", "many"}), std::optional<int>(kExitInvalid));
   EXPECT_EQ(Parse(app, {"--help"}), std::optional<int>(kExitOk));
+}
+
+TEST(ProgramTest, OnOffFlagSetsEitherWayOrNotAtAllAndRefusesBoth) {
+  std::optional<bool> value;
+  auto make = [&value](CLI::App& app) {
+    AddOnOffFlag(app, "per-frame-start", [&value](bool on) { value = on; }, "on", "off");
+  };
+  {
+    CLI::App app{"test"};
+    make(app);
+    EXPECT_FALSE(Parse(app, {}).has_value());
+    EXPECT_FALSE(value.has_value());  // neither given: the caller's default stands
+    EXPECT_EQ(app.help().find("{false}"), std::string::npos) << app.help();
+  }
+  for (auto [flag, expected] : {std::pair{"--per-frame-start", true}, std::pair{"--no-per-frame-start", false},
+                                std::pair{"--per_frame_start", true}}) {
+    CLI::App app{"test"};
+    make(app);
+    value.reset();
+    EXPECT_FALSE(Parse(app, {flag}).has_value()) << flag;
+    EXPECT_EQ(value, std::optional<bool>(expected)) << flag;
+  }
+  CLI::App app{"test"};
+  make(app);
+  EXPECT_EQ(Parse(app, {"--per-frame-start", "--no-per-frame-start"}), std::optional<int>(kExitInvalid));
 }
 
 TEST(ProgramTest, ProgressLineInALogPrintsEachTenthOnceAndEachNewLabel) {

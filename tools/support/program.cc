@@ -49,6 +49,12 @@ std::string CanonicalFlagSpelling(absl::string_view argument) {
   return out;
 }
 
+void AddOnOffFlag(CLI::App& app, const std::string& name, std::function<void(bool)> set,
+                  const std::string& on_help, const std::string& off_help) {
+  CLI::Option* on = app.add_flag_callback("--" + name, [set] { set(true); }, on_help);
+  app.add_flag_callback("--no-" + name, [set] { set(false); }, off_help)->excludes(on);
+}
+
 std::optional<int> ParseCommandLine(CLI::App& app, int argc, char** argv) {
   // CLI11 takes the arguments in reverse order, without the program name.
   std::vector<std::string> arguments;

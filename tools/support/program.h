@@ -16,6 +16,7 @@
 #define MOTIONPRIOR_TOOLS_SUPPORT_PROGRAM_H_
 
 #include <cstdio>
+#include <functional>
 #include <optional>
 #include <string>
 
@@ -58,6 +59,14 @@ std::string CanonicalFlagSpelling(absl::string_view argument);
 // code to exit with: 0 after --help, kExitInvalid after a parse error (its
 // message printed on stderr).
 std::optional<int> ParseCommandLine(CLI::App& app, int argc, char** argv);
+
+// A switch with both spellings, --NAME and --no-NAME, that exclude each
+// other; `set` is called with true or false for whichever is given and not at
+// all when neither is (so the caller's default, or a server's, stands).
+// CLI11's own "--NAME,!--no-NAME" prints a "{false}" default in the help
+// whatever the default is.
+void AddOnOffFlag(CLI::App& app, const std::string& name, std::function<void(bool)> set,
+                  const std::string& on_help, const std::string& off_help);
 
 // "1.23 0.98 0.75" from /proc/loadavg ("unknown" where there is none): the
 // machine's load, printed beside timings.
