@@ -135,7 +135,9 @@ absl::StatusOr<Row> Measure(const Flags& flags, const motionprior::model::Motion
     MP_ASSIGN_OR_RETURN(cl::Job job, front.Complete(request));
     ids.push_back(job.job_id);
   }
-  Row row{.store = label, .replicas = replicas};
+  Row row;
+  row.store = label;
+  row.replicas = replicas;
   for (const std::string& id : ids) {
     MP_ASSIGN_OR_RETURN(cl::Job job, front.WaitJob(id, {.timeout_s = 3600}));
     row.failed += job.state != cl::JobState::kSucceeded;
