@@ -40,6 +40,7 @@ struct CompletionOptions {
   // A per-frame fit of every cloud is a second start (unset: the server's
   // default, on unless its config says otherwise).
   std::optional<bool> per_frame_start{};
+  int64_t finalists = 0;  // facings' starts given a full fit each, 1..8 (0: the default, 1)
 };
 
 struct CompleteRequest {

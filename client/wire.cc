@@ -142,6 +142,7 @@ void ToProto(const CompletionOptions& in, v1::CompletionOptions* out) {
   out->set_starts(in.starts);
   if (in.chamfer_vertices) out->set_chamfer_vertices(*in.chamfer_vertices);
   if (in.per_frame_start) out->set_per_frame_start(*in.per_frame_start);
+  out->set_finalists(in.finalists);
 }
 
 v1::JobState ToProto(JobState state) {

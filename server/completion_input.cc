@@ -99,6 +99,9 @@ absl::Status ResolveCompletionOptions(const CompletionConfig& config, v1::Comple
   if (options->starts() < 0 || options->starts() > completion::kHeadingCandidates) {
     return error("starts", absl::StrCat("must be in 1..", completion::kHeadingCandidates, " (0: the default)"));
   }
+  if (options->finalists() < 0 || options->finalists() > completion::kHeadingCandidates) {
+    return error("finalists", absl::StrCat("must be in 1..", completion::kHeadingCandidates, " (0: the default)"));
+  }
   if (options->has_chamfer_vertices() && options->chamfer_vertices() < 0) {
     return error("chamfer_vertices", "must be >= 0 (0: every vertex)");
   }

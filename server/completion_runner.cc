@@ -53,6 +53,7 @@ completion::CompletionOptions CompletionOptionsFromProto(const v1::CompletionOpt
   if (options.patience() > 0) out.patience = options.patience();
   if (options.has_optimize_betas()) out.optimize_betas = options.optimize_betas();
   if (options.starts() > 0) out.starts = options.starts();
+  if (options.finalists() > 0) out.finalists = options.finalists();
   if (options.has_chamfer_vertices()) out.chamfer_vertices = options.chamfer_vertices();
   if (options.per_frame_start()) completion::UsePerFrameStart(&out);
   return out;

@@ -112,6 +112,10 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--learning-rate", latent.learning_rate, "latent optimization: Adam step")->capture_default_str();
   app.add_option("--prior-weight", latent.prior_weight, "lambda_prior on |z - z_init|^2")->capture_default_str();
+  app.add_option("--finalists", latent.finalists,
+                 "latent: the facings' starts given a full fit each, the closest to the clouds kept (4: lower error "
+                 "in 5 of 6 measured cells for about 2.5x the time, docs/completion.md)")
+      ->capture_default_str();
   program::AddOnOffFlag(
       app, "per-frame-start", [&per_frame_start](bool on) { per_frame_start = on; },
       "latent: a rough per-frame fit of every cloud gets a full fit of its own beside the best facing's (lower "

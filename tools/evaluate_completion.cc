@@ -47,12 +47,15 @@ struct LoadedPrior {
 };
 
 absl::StatusOr<LoadedPrior> LoadPrior(const std::string& checkpoint, const std::string& body_model,
-                                      const std::string& init_encoder) {
+                                      const std::string& init_encoder, const std::string& sequence_prior) {
   LoadedPrior loaded;
   absl::StatusOr<std::unique_ptr<mm::MotionPriorRuntime>> runtime =
       mm::MotionPriorRuntime::Load({.checkpoint = checkpoint, .body_model = body_model});
   if (!runtime.ok()) return runtime.status();
   loaded.runtime = std::move(*runtime);
+  if (!sequence_prior.empty()) {
+    if (absl::Status s = loaded.runtime->LoadSequencePrior(sequence_prior); !s.ok()) return s;
+  }
   absl::StatusOr<std::unique_ptr<mc::MotionCompleter>> completer =
       mc::MotionCompleter::Load(loaded.runtime.get(), init_encoder);
   if (!completer.ok()) return completer.status();
@@ -71,6 +74,7 @@ int main(int argc, char** argv) {
   CLI::App app{"Evaluates motion completion from sparse point clouds (the paper's Table 1)."};
   std::string corpus_path = "build/corpus_v2.npz", body_path = "models/open_body.npz", split_name = "validation";
   std::string prior_path = "models/prior.ckpt", init_path = "models/completion_encoder.ckpt";
+  std::string sequence_prior_path = "models/sequence_prior.ckpt";
   std::string single_path = "runs/ablation_m1_d1024/best.ckpt", single_init;
   std::string fixed_path = "runs/ablation_m4_d256_fixed/best.ckpt", fixed_init;
   std::string methods_text = "ours,per_frame,single_latent,fixed_segmentation";
@@ -119,6 +123,12 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--finalists", latent.finalists,
                  "latent optimization: full fits from this many of the best starts, the best kept")
+      ->capture_default_str();
+  app.add_option("--plausibility-weight", latent.plausibility_weight,
+                 "latent optimization: the full fits compared by Chamfer (mm) + this x the sequence prior's -log p(z) "
+                 "per latent dimension (0: by Chamfer alone)")
+      ->capture_default_str();
+  app.add_option("--sequence-prior", sequence_prior_path, "with --plausibility-weight: our prior's sequence prior")
       ->capture_default_str();
   app.add_option("--per-frame-start", per_frame_start_iterations,
                  "latent optimization: a per-frame fit of the start frames, this many iterations, joins the starts "
@@ -216,7 +226,8 @@ int main(int argc, char** argv) {
                            absl::InvalidArgumentError(absl::StrCat("--methods: unknown method '", name, "'")));
     auto [entry, inserted] = priors.try_emplace({*path, *init});
     if (inserted) {
-      absl::StatusOr<LoadedPrior> prior = LoadPrior(*path, body_path, *init);
+      const bool judged = latent.plausibility_weight > 0 && path == &prior_path;
+      absl::StatusOr<LoadedPrior> prior = LoadPrior(*path, body_path, *init, judged ? sequence_prior_path : "");
       if (!prior.ok()) return program::Fail(kProgram, prior.status());
       entry->second = std::move(*prior);
     }
@@ -263,6 +274,10 @@ int main(int argc, char** argv) {
                           latent.per_frame_start->iterations, latent.per_frame_start->search_iterations,
                           latent.per_frame_start->pose_prior_weight,
                           latent.per_frame_finalist ? "every cloud, a full fit of its own" : "the start frames");
+  }
+  if (latent.plausibility_weight > 0) {
+    absl::StrAppendFormat(&latent_text, ", the fits compared by Chamfer + %g x the sequence prior's -log p(z) per "
+                          "dimension", latent.plausibility_weight);
   }
   std::string markdown = absl::StrFormat(
       "Completion on the %s split: %d windows of %g s (seed %d), points with %g mm Gaussian noise, reconstruction "

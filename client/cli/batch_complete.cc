@@ -61,7 +61,8 @@ std::string OptionsText(const client::CompletionOptions& o) {
                       " tol=", opt(o.function_tolerance), " patience=", o.patience,
                       " betas=", o.optimize_betas ? (*o.optimize_betas ? "1" : "0") : "-", " starts=", o.starts,
                       " chamfer=", opt(o.chamfer_vertices),
-                      " pfs=", o.per_frame_start ? (*o.per_frame_start ? "1" : "0") : "-");
+                      " pfs=", o.per_frame_start ? (*o.per_frame_start ? "1" : "0") : "-",
+                      o.finalists > 0 ? absl::StrCat(" finalists=", o.finalists) : std::string());
 }
 
 bool IsFrameFile(const fs::path& p) {

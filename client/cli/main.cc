@@ -326,7 +326,7 @@ struct CompleteArgs {
   double input_fps = 0;
   int64_t iterations = 0, patience = 0;
   double learning_rate = 0, prior_weight = -1, tolerance = -1;
-  int64_t starts = 0, chamfer_vertices = -1;
+  int64_t starts = 0, chamfer_vertices = -1, finalists = 0;
   std::optional<bool> per_frame_start;  // unset: the server's default
   bool wait = false;
   double wait_timeout_s = 3600;
@@ -346,6 +346,7 @@ cl::CompletionOptions CompletionOptionsFrom(const CompleteArgs& a) {
   options.starts = a.starts;
   if (a.chamfer_vertices >= 0) options.chamfer_vertices = a.chamfer_vertices;
   options.per_frame_start = a.per_frame_start;
+  options.finalists = a.finalists;
   return options;
 }
 
@@ -688,6 +689,9 @@ int main(int argc, char** argv) {
   complete->add_option("--patience", complete_args.patience, "iterations a plateau lasts (0: default)");
   complete->add_option("--starts", complete_args.starts,
                        "initial facings given a short fit before the main one, 1..8 (0: default)");
+  complete->add_option("--finalists", complete_args.finalists,
+                       "of those, how many get a full fit each, the closest to the clouds kept, 1..8 (0: default, 1; "
+                       "4: lower error in 5 of 6 measured cells for about 2.5x the time, docs/completion.md)");
   complete->add_option("--chamfer-vertices", complete_args.chamfer_vertices,
                        "mesh vertices the Chamfer sees, an even subset (0: all; default: the server's)");
   program::AddOnOffFlag(

@@ -366,6 +366,9 @@ absl::Status CompletionOptions::Validate() const {
   if (starts < 1) return absl::InvalidArgumentError("starts: must be >= 1");
   if (start_iterations < 0) return absl::InvalidArgumentError("start_iterations: must be >= 0");
   if (finalists < 1) return absl::InvalidArgumentError("finalists: must be >= 1");
+  if (!(plausibility_weight >= 0) || !std::isfinite(plausibility_weight)) {
+    return absl::InvalidArgumentError("plausibility_weight: must be >= 0");
+  }
   if (per_frame_finalist && !per_frame_start) {
     return absl::InvalidArgumentError("per_frame_finalist: needs per_frame_start");
   }
@@ -441,6 +444,10 @@ absl::StatusOr<CompletionResult> MotionCompleter::Complete(const PointCloudSeque
       return absl::Status(s.code(), absl::StrCat("initial.", s.message()));
     }
   }
+  if (options.plausibility_weight > 0 && !state_->runtime->has_sequence_prior()) {
+    return absl::FailedPreconditionError(
+        "plausibility_weight: comparing the fits by their likelihood needs the learned sequence prior; none is loaded");
+  }
   MP_ASSIGN_OR_RETURN(geometry::PointCloudChamfer chamfer, geometry::PointCloudChamfer::Create(clouds.points));
 
   return CatchTorchErrors("Complete", [&]() -> absl::StatusOr<CompletionResult> {
@@ -510,6 +517,7 @@ absl::StatusOr<CompletionResult> MotionCompleter::Complete(const PointCloudSeque
     result.summary.init_seconds = SecondsSince(start);
 
     std::optional<FitRun> best_run;
+    double best_score = 0.0, best_nll = 0.0;
     int64_t chosen = ranked.front().candidate;
     int64_t iterations_done = 0;
     for (size_t i = 0; i < ranked.size(); ++i) {
@@ -520,9 +528,19 @@ absl::StatusOr<CompletionResult> MotionCompleter::Complete(const PointCloudSeque
       MP_ASSIGN_OR_RETURN(FitRun run, fit.RunAdam(finalist.from, candidates[finalist.candidate].z,
                                                   options.max_iterations, true, targets->full));
       iterations_done += run.iterations;
-      // By the fit to the clouds: each finalist's prior term pulls towards its own start.
-      if (!best_run || run.best_chamfer < best_run->best_chamfer) {
+      // By the fit to the clouds (each finalist's prior term pulls towards its
+      // own start, so the losses do not compare), and by how plausible the
+      // fitted codes are when asked.
+      double nll = 0.0;
+      if (options.plausibility_weight > 0) {
+        MP_ASSIGN_OR_RETURN(nll, state_->runtime->LatentNegativeLogLikelihood(
+                                     LatentsOf(run.best, fit.t0(), fit.duration())));
+      }
+      const double score = run.best_chamfer + options.plausibility_weight * nll;
+      if (!best_run || score < best_score) {
         best_run = std::move(run);
+        best_score = score;
+        best_nll = nll;
         chosen = finalist.candidate;
       }
     }
@@ -535,6 +553,7 @@ absl::StatusOr<CompletionResult> MotionCompleter::Complete(const PointCloudSeque
       result.summary.initial_chamfer_mm = fit.ChamferMm(candidates[chosen], targets->full).mean().item<double>();
     }
     result.summary.final_chamfer_mm = run.best_chamfer;
+    result.summary.latent_nll = best_nll;
     result.latents = LatentsOf(run.best, fit.t0(), fit.duration());
     result.summary.total_seconds = SecondsSince(start);
     return result;

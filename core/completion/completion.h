@@ -113,6 +113,15 @@ struct CompletionOptions {
   // clouds wins. After 10 steps the per-frame start mostly loses, after a full
   // fit it mostly wins where the motion turns (docs/completion.md).
   bool per_frame_finalist = false;
+  // How the full fits are compared: by their Chamfer to the clouds (mm) plus
+  // `plausibility_weight` mm per nat of the learned sequence prior's
+  // -log p(z | T, beta) per latent dimension
+  // (MotionPriorRuntime::LatentNegativeLogLikelihood). Facing front or back,
+  // a dancer fits sparse clouds within 0.01 mm as well, but the fit facing
+  // the wrong way bends its codes far from the motions the prior knows
+  // (1.7 against 0.5 nats per dimension; docs/completion.md). 0: by the
+  // Chamfer alone; otherwise the runtime needs a sequence prior.
+  double plausibility_weight = 0.0;
   // Called after every iteration on the calling thread.
   std::function<void(const CompletionProgress&)> progress;
   // Polled every iteration; returning true ends Complete with CANCELLED.
@@ -146,6 +155,9 @@ struct CompletionSummary {
   double final_chamfer_mm = 0.0;    // of the result: the iterate with the lowest loss
   int64_t best_iteration = 0;       // which iterate that was (0: the start)
   int64_t starts_tried = 0;         // starts given start_iterations steps: facings + per-frame start (1: none)
+  // The result's -log p(z | T, beta) per latent dimension under the sequence
+  // prior, when plausibility_weight > 0 compared the fits with it (else 0).
+  double latent_nll = 0.0;
   double init_seconds = 0.0;        // initialization encoder and multi-start
   double total_seconds = 0.0;
   std::string BriefReport() const;  // one line for logs

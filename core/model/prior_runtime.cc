@@ -94,6 +94,21 @@ absl::Status MotionPriorRuntime::LoadSequencePrior(const std::string& path) {
 bool MotionPriorRuntime::has_sequence_prior() const { return !state_->sequence.prior.is_empty(); }
 const SequencePriorMetadata& MotionPriorRuntime::sequence_prior_metadata() const { return state_->sequence.metadata; }
 
+absl::StatusOr<double> MotionPriorRuntime::LatentNegativeLogLikelihood(const Latents& latents) const {
+  if (!has_sequence_prior()) {
+    return absl::FailedPreconditionError("the latents' likelihood needs the learned sequence prior; none is loaded");
+  }
+  MP_RETURN_IF_ERROR(ValidateLatents(latents));
+  return CatchTorchErrors("LatentNegativeLogLikelihood", [&]() -> absl::StatusOr<double> {
+    torch::NoGradGuard no_grad;
+    const at::Tensor z = latents.z.to(torch::kFloat).unsqueeze(0);
+    const at::Tensor nll = state_->sequence.prior->NegativeLogLikelihood(
+        z, latents.betas.to(torch::kFloat).unsqueeze(0),
+        torch::full({1}, std::log(latents.duration), torch::kFloat));
+    return nll.item<double>() / static_cast<double>(latents.z.numel());
+  });
+}
+
 absl::StatusOr<std::unique_ptr<MotionPriorRuntime>> MotionPriorRuntime::Create(LoadedCheckpoint checkpoint,
                                                                                body::BodyModel body) {
   if (checkpoint.model.is_empty()) return absl::InvalidArgumentError("MotionPriorRuntime: no network");

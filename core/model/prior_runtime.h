@@ -202,6 +202,12 @@ class MotionPriorRuntime {
   bool has_sequence_prior() const;
   // Its metadata; only when has_sequence_prior().
   const SequencePriorMetadata& sequence_prior_metadata() const;
+  // -log p(z | T, beta) of `latents` under the sequence prior, in nats per
+  // latent dimension (m x D of them): how far the codes are from the motions
+  // the prior was trained on (the validation windows average about -0.6).
+  // Checked as Decode checks latents; FAILED_PRECONDITION without a
+  // sequence prior.
+  absl::StatusOr<double> LatentNegativeLogLikelihood(const Latents& latents) const;
 
   // Checks a Latents against this model (shapes, finiteness, duration > 0).
   absl::Status ValidateLatents(const Latents& latents) const;

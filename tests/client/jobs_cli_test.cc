@@ -92,7 +92,8 @@ TEST_F(JobsCliTest, CompleteWaitShowsProgressAndWritesTheResult) {
 
 TEST_F(JobsCliTest, SubmitThenListGetWaitResult) {
   std::string id;
-  ASSERT_EQ(Run("complete clouds.npz --iterations 10 --name cli-job --starts 2 --chamfer_vertices 500 --per_frame_start", &id),
+  ASSERT_EQ(Run("complete clouds.npz --iterations 10 --name cli-job --starts 2 --finalists 2 --chamfer_vertices 500 --per_frame_start",
+                &id),
             0)
       << id;
   id = Trim(id);
@@ -107,6 +108,8 @@ TEST_F(JobsCliTest, SubmitThenListGetWaitResult) {
   EXPECT_EQ(job["num_frames"], 6);
   EXPECT_EQ(job["summary"]["iterations"], 10);
   EXPECT_EQ(job["summary"]["starts_tried"], 3);  // --starts 2 and --per_frame_start went with the job
+  // --finalists 2 gave three full fits of at most 10 iterations each, where one ran 10.
+  EXPECT_GT(job["progress"]["max_iterations"].get<int64_t>(), 10);
   ASSERT_EQ(Run("--json jobs list --state succeeded --all", &out), 0) << out;
   bool listed = false;
   for (const nlohmann::json& j : nlohmann::json::parse(out)) listed |= j["job_id"] == id;

@@ -251,6 +251,14 @@ TEST_F(CompletionJobsTest, StartAndChamferOptionsReachTheCompleter) {
   ASSERT_TRUE(done.ok()) << done.status();
   ASSERT_EQ(done->state, cl::JobState::kSucceeded) << done->error;
   EXPECT_EQ(done->summary.starts_tried, 3);
+  request.options.finalists = 2;  // both facings' starts get a full fit, beside the per-frame start's
+  job = client_->Complete(request);
+  ASSERT_TRUE(job.ok()) << job.status();
+  EXPECT_EQ(job->progress.max_iterations, 30);
+  done = client_->WaitJob(job->job_id, {.timeout_s = 120});
+  ASSERT_TRUE(done.ok()) << done.status();
+  ASSERT_EQ(done->state, cl::JobState::kSucceeded) << done->error;
+  EXPECT_EQ(done->summary.starts_tried, 3);
 }
 
 TEST_F(CompletionJobsTest, TheConfigDecidesWhatAnUnsetPerFrameStartMeans) {
@@ -482,6 +490,9 @@ TEST_F(CompletionJobsTest, BadInputIsInvalidArgumentNamingTheField) {
   r = good;
   r.options.chamfer_vertices = -1;
   expect(r, absl::StatusCode::kInvalidArgument, "options.chamfer_vertices: must be >= 0");
+  r = good;
+  r.options.finalists = 9;
+  expect(r, absl::StatusCode::kInvalidArgument, "options.finalists: must be in 1..8");
 
   // The same checks on the stream, naming the frame's index in the whole upload.
   auto uploader = client_->StartUpload({}, {.chunk_frames = 2});

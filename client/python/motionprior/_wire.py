@@ -106,7 +106,8 @@ def frames_to_proto(clouds: Sequence[npt.ArrayLike], timestamps_s: Sequence[floa
 
 def completion_options_to_proto(options: t.CompletionOptions) -> pb.CompletionOptions:
     message = pb.CompletionOptions(max_iterations=options.max_iterations, learning_rate=options.learning_rate,
-                                   patience=options.patience, starts=options.starts)
+                                   patience=options.patience, starts=options.starts,
+                                   finalists=options.finalists)
     # proto3 optional fields: unset (None) is the server's default, distinct from an explicit 0 / false.
     for name in ("prior_weight", "function_tolerance", "optimize_betas", "chamfer_vertices", "per_frame_start"):
         value = getattr(options, name)

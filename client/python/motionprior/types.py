@@ -244,6 +244,7 @@ class CompletionOptions:
     chamfer_vertices: int | None = None  # mesh vertices the Chamfer sees; 0: all
     # A rough per-frame fit of every cloud gets a full fit of its own too; None: the server's default (on).
     per_frame_start: bool | None = None
+    finalists: int = 0  # facings' starts given a full fit each, 1 .. 8; 0: the default (1)
 
 
 @dataclass(frozen=True)

@@ -123,6 +123,7 @@ TEST_F(CompletionTest, BadOptionsAreRefusedNamingTheOption) {
       {"finalists", [](CompletionOptions* o) { o->finalists = 0; }},
       {"per_frame_finalist", [](CompletionOptions* o) { o->per_frame_finalist = true; }},
       {"start_frames", [](CompletionOptions* o) { o->start_frames = -2; }},
+      {"plausibility_weight", [](CompletionOptions* o) { o->plausibility_weight = -1; }},
       {"initial.z",
        [](CompletionOptions* o) {
          o->initial = TruthLatents(1.0, 5);
@@ -242,6 +243,44 @@ TEST_F(CompletionTest, MoreFinalistsNeverFitWorseAndShowOneProgress) {
   }
   EXPECT_EQ(seen.front().max_iterations, 3 * options.max_iterations);
   EXPECT_EQ(options.PlannedIterations(), seen.front().max_iterations);
+}
+
+// With the shipped sequence prior, a heavy plausibility weight keeps the
+// finalist whose codes the prior finds likeliest: never less likely than the
+// one the Chamfer alone keeps, and the summary reports its likelihood.
+TEST_F(CompletionTest, PlausibilityWeightComparesTheFitsByTheirLikelihood) {
+  const PointCloudSequence clouds = Clouds(GroundTruth(5, 2.0, 9), 200, 5);
+  auto completer = MotionCompleter::Load(runtime_, "");
+  ASSERT_TRUE(completer.ok());
+  CompletionOptions options;
+  options.max_iterations = 15;
+  options.finalists = 3;
+  options.plausibility_weight = 1e6;
+  const absl::Status refused = (*completer)->Complete(clouds, options).status();
+  EXPECT_EQ(refused.code(), absl::StatusCode::kFailedPrecondition) << "no sequence prior in this runtime";
+  EXPECT_EQ(refused.message().rfind("plausibility_weight:", 0), 0u) << refused;
+
+  auto with_sequence = model::MotionPriorRuntime::Load(
+      {.checkpoint = kRoot + "/models/prior.ckpt", .body_model = kRoot + "/models/open_body.npz"});
+  ASSERT_TRUE(with_sequence.ok()) << with_sequence.status();
+  ASSERT_TRUE((*with_sequence)->LoadSequencePrior(kRoot + "/models/sequence_prior.ckpt").ok());
+  auto judged = MotionCompleter::Load(with_sequence->get(), "");
+  ASSERT_TRUE(judged.ok());
+  auto likeliest = (*judged)->Complete(clouds, options);
+  ASSERT_TRUE(likeliest.ok()) << likeliest.status();
+  options.plausibility_weight = 0;
+  auto closest = (*judged)->Complete(clouds, options);
+  ASSERT_TRUE(closest.ok()) << closest.status();
+  EXPECT_EQ(closest->summary.latent_nll, 0.0) << "not compared, not reported";
+
+  auto nll_of = [&](const CompletionResult& r) {
+    auto nll = (*with_sequence)->LatentNegativeLogLikelihood(r.latents);
+    EXPECT_TRUE(nll.ok()) << nll.status();
+    return nll.value_or(0.0);
+  };
+  EXPECT_NEAR(likeliest->summary.latent_nll, nll_of(*likeliest), 1e-5);
+  EXPECT_LE(nll_of(*likeliest), nll_of(*closest) + 1e-5);
+  EXPECT_GE(likeliest->summary.final_chamfer_mm, closest->summary.final_chamfer_mm - 1e-6);
 }
 
 TEST_F(CompletionTest, CancellationEndsWithCancelled) {

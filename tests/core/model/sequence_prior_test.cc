@@ -251,6 +251,40 @@ TEST_F(SequenceRuntimeTest, SampleUsesTheLearnedPriorOnceLoadedAndValidatesItsOp
   fails_on(bad, "duration");
 }
 
+// Completion compares its fits with this: nats per latent dimension, low for
+// codes like the ones the prior learned, high for codes far from them.
+TEST_F(SequenceRuntimeTest, LatentLikelihoodIsPerDimensionAndNeedsTheLearnedPrior) {
+  Latents chain;
+  chain.z = ChainLatents(torch::full({1}, std::log(2.5)))[0];
+  chain.mu = chain.z;
+  chain.sigma = torch::ones_like(chain.z);
+  chain.betas = torch::zeros({4});
+  chain.duration = 2.5;
+  chain.origin = torch::zeros({3});
+  EXPECT_EQ(runtime_->LatentNegativeLogLikelihood(chain).status().code(), absl::StatusCode::kFailedPrecondition);
+
+  ASSERT_TRUE(runtime_->LoadSequencePrior(path_).ok());
+  auto nll = runtime_->LatentNegativeLogLikelihood(chain);
+  ASSERT_TRUE(nll.ok()) << nll.status();
+  auto loaded = LoadSequencePrior(path_);
+  ASSERT_TRUE(loaded.ok()) << loaded.status();
+  const double total = loaded->prior
+                           ->NegativeLogLikelihood(chain.z.unsqueeze(0), chain.betas.unsqueeze(0),
+                                                   torch::full({1}, std::log(2.5)))
+                           .item<double>();
+  EXPECT_NEAR(*nll, total / chain.z.numel(), 1e-5);
+
+  Latents far = chain;
+  far.z = chain.z.flip(0) * 3.0;  // the chain run backwards, and louder
+  auto far_nll = runtime_->LatentNegativeLogLikelihood(far);
+  ASSERT_TRUE(far_nll.ok()) << far_nll.status();
+  EXPECT_GT(*far_nll, *nll + 1.0);
+
+  Latents bad = chain;
+  bad.z = torch::zeros({3, 16});
+  EXPECT_EQ(runtime_->LatentNegativeLogLikelihood(bad).status().code(), absl::StatusCode::kInvalidArgument);
+}
+
 // The options' own check needs no runtime: only the model's shape.
 TEST(SampleOptionsTest, ValidateChecksEveryFieldAgainstTheModelShape) {
   EXPECT_TRUE(SampleOptions{}.Validate(/*num_primitives=*/4, /*latent_dim=*/16, /*num_betas=*/4).ok());
