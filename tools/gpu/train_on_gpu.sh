@@ -7,7 +7,7 @@
 # run on the development machine first). Only core and the training tools are
 # built (MOTIONPRIOR_TRAINING_ONLY): no gRPC, protobuf or server.
 #
-#   tools/gpu/train_on_gpu.sh --minutes 6 --from training/prior_v17 --out "$OUT" [-- TRAINER FLAGS]
+#   tools/gpu/train_on_gpu.sh --minutes 6 --from training/prior_v18 --out "$OUT" [-- TRAINER FLAGS]
 #
 # --from   folder with last.ckpt (and metrics.csv, best.ckpt) to resume; a run
 #          already in build/gpu-run on this machine (an earlier call) is resumed
