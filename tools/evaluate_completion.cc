@@ -233,17 +233,21 @@ int main(int argc, char** argv) {
     }
     const LoadedPrior& loaded = entry->second;
     const mm::MotionPriorRuntime* runtime = loaded.runtime.get();
+    // Only our prior comes with a sequence prior: the baselines' fits are
+    // compared by their Chamfer alone.
+    mc::CompletionOptions options = latent;
+    if (!runtime->has_sequence_prior()) options.plausibility_weight = 0;
     if (name == "reconstruction_bound") {
       methods.push_back(mc::PriorReconstructionBound("bound: our prior's Encode(truth) -> Decode", runtime));
     } else if (name == "ours_from_per_frame") {
       methods.push_back(mc::LatentOptimizationFromPerFrameFitMethod(
-          "ours started at Encode(per-frame fit)", &body, per_frame, loaded.completer.get(), runtime, latent));
+          "ours started at Encode(per-frame fit)", &body, per_frame, loaded.completer.get(), runtime, options));
     } else if (name == "ours_from_truth") {
       methods.push_back(mc::LatentOptimizationFromTruthBound("bound: ours started at Encode(truth)",
-                                                             loaded.completer.get(), runtime, latent));
+                                                             loaded.completer.get(), runtime, options));
     } else {
       methods.push_back(
-          mc::LatentOptimizationMethod(PriorLabel(label, loaded, *init), loaded.completer.get(), runtime, latent));
+          mc::LatentOptimizationMethod(PriorLabel(label, loaded, *init), loaded.completer.get(), runtime, options));
     }
   }
   if (methods.empty()) return program::Fail(kProgram, absl::InvalidArgumentError("--methods: none given"));
@@ -276,7 +280,7 @@ int main(int argc, char** argv) {
                           latent.per_frame_finalist ? "every cloud, a full fit of its own" : "the start frames");
   }
   if (latent.plausibility_weight > 0) {
-    absl::StrAppendFormat(&latent_text, ", the fits compared by Chamfer + %g x the sequence prior's -log p(z) per "
+    absl::StrAppendFormat(&latent_text, ", our fits compared by Chamfer + %g x the sequence prior's -log p(z) per "
                           "dimension", latent.plausibility_weight);
   }
   std::string markdown = absl::StrFormat(
