@@ -22,6 +22,14 @@ namespace motionprior::model {
 
 namespace {
 
+// The runtime only runs its networks: the fits that differentiate through
+// them (refinement, completion) want gradients of their own variables, and
+// leaving the weights' requires_grad on made every such backward also
+// compute, and accumulate into shared .grad tensors, gradients nobody reads.
+void FreezeWeights(torch::nn::Module& module) {
+  for (at::Tensor& parameter : module.parameters()) parameter.requires_grad_(false);
+}
+
 // A loop for float and double (what the service passes), tensor operations
 // for other types: at these sizes the three operations of
 // isfinite().all().item() cost more than the check.
@@ -87,6 +95,7 @@ absl::StatusOr<std::unique_ptr<MotionPriorRuntime>> MotionPriorRuntime::Load(con
 
 absl::Status MotionPriorRuntime::LoadSequencePrior(const std::string& path) {
   MP_ASSIGN_OR_RETURN(LoadedSequencePrior loaded, model::LoadSequencePrior(path, &metadata()));
+  FreezeWeights(*loaded.prior);
   state_->sequence = std::move(loaded);
   return absl::OkStatus();
 }
@@ -117,6 +126,7 @@ absl::StatusOr<std::unique_ptr<MotionPriorRuntime>> MotionPriorRuntime::Create(L
                                                    body.num_joints()));
   }
   checkpoint.model->eval();
+  FreezeWeights(*checkpoint.model);
   JointRig joints = JointRig::FromBodyModel(body);
   auto state = std::make_unique<State>(State{std::move(checkpoint), std::move(body), std::move(joints), {}});
   return std::unique_ptr<MotionPriorRuntime>(new MotionPriorRuntime(std::move(state)));

@@ -446,5 +446,30 @@ TEST(RuntimeTest, EncodeDecodeValidatesAndSamplesDeterministically) {
   EXPECT_FALSE((*runtime)->Sample({.count = 0}).ok());
 }
 
+// The runtime only runs its network: its weights take no gradients (each
+// backward of a fit through it would otherwise compute and accumulate them),
+// and the fits that differentiate through it still move their own variables.
+TEST(RuntimeTest, FreezesTheNetworksWeightsAndRefinementStillLowersTheLoss) {
+  auto body = body::BodyModel::Create(testing::MakeBoxBodyModelData(), "box");
+  ASSERT_TRUE(body.ok());
+  torch::manual_seed(4);
+  LoadedCheckpoint checkpoint;
+  checkpoint.model = MotionPrior(TinyOptions());
+  checkpoint.metadata.options = TinyOptions();
+  MotionPrior network = checkpoint.model;
+  auto runtime = MotionPriorRuntime::Create(std::move(checkpoint), *body);
+  ASSERT_TRUE(runtime.ok()) << runtime.status();
+  for (const torch::Tensor& parameter : network->parameters()) EXPECT_FALSE(parameter.requires_grad());
+
+  EncodeOptions options;
+  options.refine_iterations = 10;
+  EncodeReport report;
+  auto latents = (*runtime)->Encode(testing::SyntheticMotion(45, 30.0, 12), options, &report);
+  ASSERT_TRUE(latents.ok()) << latents.status();
+  EXPECT_EQ(report.refine_iterations, 10);
+  EXPECT_LT(report.loss_after, report.loss_before);
+  for (const torch::Tensor& parameter : network->parameters()) EXPECT_FALSE(parameter.grad().defined());
+}
+
 }  // namespace
 }  // namespace motionprior::model
