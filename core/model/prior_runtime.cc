@@ -7,6 +7,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "core/body/smpl_skeleton.h"
+#include "core/model/foot_height.h"
 #include "core/model/joint_rig.h"
 #include "core/model/latent_refinement.h"
 #include "core/model/value_ranges.h"
@@ -386,10 +387,23 @@ absl::StatusOr<std::vector<Latents>> MotionPriorRuntime::Sample(const SampleOpti
       l.duration = options.duration;
       l.start_time = 0.0;
       l.origin = at::zeros({3}, at::kFloat);
+      if (options.ground && has_sequence_prior() && sequence_prior_metadata().foot_height != 0.0) {
+        MP_ASSIGN_OR_RETURN(const double feet, DecodedFootHeight(l));
+        l.origin[1] = sequence_prior_metadata().foot_height - feet;
+      }
       out.push_back(std::move(l));
     }
     return out;
   });
+}
+
+absl::StatusOr<double> MotionPriorRuntime::DecodedFootHeight(const Latents& latents) const {
+  // At the corpus's 30 fps: the median needs the whole motion, not its ends.
+  const int64_t frames = std::max<int64_t>(2, static_cast<int64_t>(std::lround(latents.duration * 30.0)) + 1);
+  const at::Tensor timestamps =
+      at::linspace(latents.start_time, latents.start_time + latents.duration, frames, at::kDouble);
+  MP_ASSIGN_OR_RETURN(const DecodedMotion decoded, Decode(latents, timestamps, {.joints = true}));
+  return MedianFootHeight(decoded.joints);
 }
 
 absl::StatusOr<std::vector<Latents>> MotionPriorRuntime::Continue(const motion::BodyMotion& motion,

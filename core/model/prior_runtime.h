@@ -130,6 +130,12 @@ struct SampleOptions {
   // [k, D] with 1 <= k < m: the first k primitives are given and kept, the
   // rest are drawn after them (learned prior only).
   at::Tensor given{};
+  // Stand each draw on the floor the training motions stood on: a vertical
+  // shift of the whole motion (origin.y) that puts its median lowest-foot-
+  // joint height at the sequence prior's foot_height (foot_height.h). Only
+  // with a sequence prior that knows it (mp-seq-2.4 on); otherwise, or
+  // false, origin.y stays 0 and the draw stands where it decodes.
+  bool ground = true;
 
   // Checks every field against a model of `num_primitives` primitives of
   // `latent_dim` dimensions and `num_betas` shape coefficients; the error
@@ -215,6 +221,8 @@ class MotionPriorRuntime {
  private:
   struct State;
   explicit MotionPriorRuntime(std::unique_ptr<State> state);
+  // The median lowest-foot-joint height of `latents` decoded at 30 fps.
+  absl::StatusOr<double> DecodedFootHeight(const Latents& latents) const;
   std::unique_ptr<State> state_;
 };
 

@@ -3,6 +3,7 @@
 // the identity of the motion prior it was trained for.
 #include <torch/torch.h>
 
+#include <cmath>
 #include <filesystem>
 #include <nlohmann/json.hpp>
 
@@ -27,6 +28,7 @@ std::string MetadataJson(const SequencePriorMetadata& m) {
                             {"step", m.step},
                             {"training_seconds", m.training_seconds},
                             {"validation_nll", m.validation_nll},
+                            {"foot_height", m.foot_height},
                             {"notes", m.notes}};
   return j.dump();
 }
@@ -46,6 +48,8 @@ absl::StatusOr<SequencePriorMetadata> ParseMetadata(const std::string& text, con
     m.step = j.at("step").get<int64_t>();
     m.training_seconds = j.value("training_seconds", 0.0);
     m.validation_nll = j.value("validation_nll", 0.0);
+    m.foot_height = j.value("foot_height", 0.0);
+    if (!std::isfinite(m.foot_height)) return absl::DataLossError(absl::StrCat(path, ": foot_height is not finite"));
     m.notes = j.value("notes", "");
   } catch (const nlohmann::json::exception& e) {
     return absl::DataLossError(absl::StrCat(path, ": metadata: ", e.what()));

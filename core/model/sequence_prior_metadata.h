@@ -45,6 +45,11 @@ struct SequencePriorMetadata {
   // Mean negative log-likelihood per latent dimension (nats, normalized
   // space) of held-out subjects' latents (0 = unknown).
   double validation_nll = 0.0;
+  // Where the training motions' feet are: the median over the training
+  // clips of each clip's median lowest-foot-joint height (metres,
+  // foot_height.h). Sample shifts each draw vertically to it. 0 = unknown
+  // (checkpoints before mp-seq-2.4): draws are left where they decode.
+  double foot_height = 0.0;
   std::string notes;
 };
 

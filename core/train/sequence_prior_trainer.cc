@@ -10,6 +10,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "core/model/foot_height.h"
 #include "core/model/motion_batch.h"
 #include "core/model/motion_prior.h"
 #include "core/model/sequence_prior.h"
@@ -262,12 +263,16 @@ absl::StatusOr<SequencePriorTrainSummary> TrainSequencePrior(const SequencePrior
   const std::string best_path = options.output_dir + "/best.ckpt";
   const std::string csv_path = options.output_dir + "/metrics.csv";
   MP_ASSIGN_OR_RETURN(const LatentSets sets, EncodeLatentSets(options, motion_prior, corpus, body));
+  // Where the training motions' feet are, for Sample's grounding.
+  MP_ASSIGN_OR_RETURN(const double foot_height, model::TypicalFootHeight(model::JointRig::FromBodyModel(body),
+                                                                         corpus.Clips(motion::Split::kTrain)));
 
   return CatchTorchErrors("TrainSequencePrior", [&]() -> absl::StatusOr<SequencePriorTrainSummary> {
     torch::manual_seed(options.seed);
     MP_ASSIGN_OR_RETURN(SequencePriorRun run,
                         StartOrResume(options, model_options, motion_prior, sets.train, last_path, best_path, csv_path));
     model::SequencePriorImpl& prior = *run.prior;
+    run.metadata.foot_height = foot_height;
     SequencePriorTrainSummary summary;
     summary.gaussian_validation_nll = DiagonalGaussianNll(sets.validation, torch::zeros({}), torch::ones({}));
     summary.fitted_gaussian_validation_nll =

@@ -7,6 +7,7 @@
 #include "core/geometry/rotations.h"
 #include "core/model/checkpoint.h"
 #include "core/model/device.h"
+#include "core/model/foot_height.h"
 #include "core/model/losses.h"
 #include "core/model/motion_batch.h"
 #include "core/model/motion_prior.h"
@@ -469,6 +470,23 @@ TEST(RuntimeTest, FreezesTheNetworksWeightsAndRefinementStillLowersTheLoss) {
   EXPECT_EQ(report.refine_iterations, 10);
   EXPECT_LT(report.loss_after, report.loss_before);
   for (const torch::Tensor& parameter : network->parameters()) EXPECT_FALSE(parameter.grad().defined());
+}
+
+TEST(FootHeightTest, IsTheMedianOverFramesOfTheLowestFootJoint) {
+  at::Tensor joints = torch::ones({3, 22, 3});
+  // Frame by frame the lowest of ankles (7, 8) and toes (10, 11): 0.2, 0.05, 0.1.
+  joints[0][10][1] = 0.2;
+  joints[1][8][1] = 0.05;
+  joints[2][11][1] = 0.1;
+  joints[2][3][1] = -5.0;  // not a foot joint
+  EXPECT_TRUE(torch::allclose(LowestFootJointHeights(joints), torch::tensor({0.2f, 0.05f, 0.1f})));
+  auto median = MedianFootHeight(joints);
+  ASSERT_TRUE(median.ok()) << median.status();
+  EXPECT_NEAR(*median, 0.1, 1e-6);
+  EXPECT_EQ(MedianFootHeight(torch::ones({3, 12, 3})).status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(MedianFootHeight(torch::ones({0, 22, 3})).status().code(), absl::StatusCode::kInvalidArgument);
+  joints[1][7][1] = std::nanf("");
+  EXPECT_EQ(MedianFootHeight(joints).status().code(), absl::StatusCode::kInvalidArgument);
 }
 
 }  // namespace

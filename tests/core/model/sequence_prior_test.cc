@@ -1,6 +1,7 @@
 // The learned sequence prior (sequence_prior.h): it learns a distribution it
 // is shown, samples reproducibly, keeps given primitives, round-trips through
 // its checkpoint and refuses another prior's; MotionPriorRuntime serves it.
+#include "core/model/foot_height.h"
 #include "core/model/sequence_prior.h"
 
 #include <gtest/gtest.h>
@@ -283,6 +284,42 @@ TEST_F(SequenceRuntimeTest, LatentLikelihoodIsPerDimensionAndNeedsTheLearnedPrio
   Latents bad = chain;
   bad.z = torch::zeros({3, 16});
   EXPECT_EQ(runtime_->LatentNegativeLogLikelihood(bad).status().code(), absl::StatusCode::kInvalidArgument);
+}
+
+// Sample stands its draws where the sequence prior says the training
+// motions' feet were: the decoded draw's median lowest foot joint is there,
+// by a vertical shift alone (the same codes; ground = false keeps origin 0).
+TEST_F(SequenceRuntimeTest, SampleStandsItsDrawsWhereTheTrainingMotionsFeetWere) {
+  SampleOptions options;
+  options.count = 2;
+  options.duration = 2.5;
+  options.seed = 3;
+  ASSERT_TRUE(runtime_->LoadSequencePrior(path_).ok());
+  auto unknown = runtime_->Sample(options);
+  ASSERT_TRUE(unknown.ok()) << unknown.status();
+  EXPECT_EQ((*unknown)[0].origin[1].item<double>(), 0.0) << "a sequence prior without foot_height grounds nothing";
+
+  SequencePriorMetadata metadata = SequenceIdentity();
+  metadata.foot_height = 0.05;
+  SequencePrior prior = TrainOnChain(20);
+  const std::string grounded_path = dir_.File("grounded.ckpt");
+  ASSERT_TRUE(SaveSequencePrior(grounded_path, prior, metadata).ok());
+  ASSERT_TRUE(runtime_->LoadSequencePrior(grounded_path).ok());
+  auto grounded = runtime_->Sample(options);
+  ASSERT_TRUE(grounded.ok()) << grounded.status();
+  options.ground = false;
+  auto raw = runtime_->Sample(options);
+  ASSERT_TRUE(raw.ok()) << raw.status();
+  for (size_t i = 0; i < grounded->size(); ++i) {
+    const Latents& l = (*grounded)[i];
+    EXPECT_TRUE(torch::equal(l.z, (*raw)[i].z));
+    EXPECT_EQ((*raw)[i].origin[1].item<double>(), 0.0);
+    auto decoded = runtime_->Decode(l, torch::linspace(0, 2.5, 76, torch::kDouble), {.joints = true});
+    ASSERT_TRUE(decoded.ok()) << decoded.status();
+    auto feet = MedianFootHeight(decoded->joints);
+    ASSERT_TRUE(feet.ok()) << feet.status();
+    EXPECT_NEAR(*feet, 0.05, 1e-4) << "draw " << i;
+  }
 }
 
 // The options' own check needs no runtime: only the model's shape.

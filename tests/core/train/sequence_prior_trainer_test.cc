@@ -6,6 +6,8 @@
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
+#include "core/model/foot_height.h"
+#include "core/model/joint_rig.h"
 #include "core/model/motion_prior.h"
 #include "core/model/sequence_prior.h"
 #include "tests/core/model/synthetic_motion.h"
@@ -86,6 +88,11 @@ TEST(SequencePriorTrainerTest, LearnsRecordsItsPriorAndResumesExactly) {
   EXPECT_EQ(best->metadata.prior_step, 9);
   EXPECT_EQ(best->metadata.options.latent_dim, 16);
   EXPECT_DOUBLE_EQ(best->metadata.validation_nll, straight->best_validation_nll);
+  // Where the training clips' feet are, for Sample's grounding.
+  auto feet = model::TypicalFootHeight(model::JointRig::FromBodyModel(*body), corpus.Clips(motion::Split::kTrain));
+  ASSERT_TRUE(feet.ok()) << feet.status();
+  EXPECT_NE(*feet, 0.0);
+  EXPECT_DOUBLE_EQ(best->metadata.foot_height, *feet);
 
   SequencePriorTrainOptions interrupted = TinyTraining(resumed_dir.path());
   int polls = 0;
