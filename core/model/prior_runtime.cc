@@ -398,8 +398,10 @@ absl::StatusOr<std::vector<Latents>> MotionPriorRuntime::Sample(const SampleOpti
 }
 
 absl::StatusOr<double> MotionPriorRuntime::DecodedFootHeight(const Latents& latents) const {
-  // At the corpus's 30 fps: the median needs the whole motion, not its ends.
-  const int64_t frames = std::max<int64_t>(2, static_cast<int64_t>(std::lround(latents.duration * 30.0)) + 1);
+  // The median needs the whole motion, not its ends: the corpus's 30 fps, but
+  // at most 301 evenly spaced times, so a 600 s draw costs what a 10 s one does.
+  const int64_t frames =
+      std::clamp<int64_t>(static_cast<int64_t>(std::lround(latents.duration * 30.0)) + 1, 2, 301);
   const at::Tensor timestamps =
       at::linspace(latents.start_time, latents.start_time + latents.duration, frames, at::kDouble);
   MP_ASSIGN_OR_RETURN(const DecodedMotion decoded, Decode(latents, timestamps, {.joints = true}));

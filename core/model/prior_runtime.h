@@ -221,7 +221,8 @@ class MotionPriorRuntime {
  private:
   struct State;
   explicit MotionPriorRuntime(std::unique_ptr<State> state);
-  // The median lowest-foot-joint height of `latents` decoded at 30 fps.
+  // The median lowest-foot-joint height of `latents` decoded at 30 fps (at
+  // most 301 times).
   absl::StatusOr<double> DecodedFootHeight(const Latents& latents) const;
   std::unique_ptr<State> state_;
 };
