@@ -1,7 +1,6 @@
 // The learned sequence prior (sequence_prior.h): it learns a distribution it
 // is shown, samples reproducibly, keeps given primitives, round-trips through
 // its checkpoint and refuses another prior's; MotionPriorRuntime serves it.
-#include "core/model/foot_height.h"
 #include "core/model/sequence_prior.h"
 
 #include <gtest/gtest.h>
@@ -9,6 +8,7 @@
 
 #include <fstream>
 
+#include "core/model/foot_height.h"
 #include "core/model/prior_runtime.h"
 #include "tests/core/model/synthetic_motion.h"
 #include "tests/core/model/tiny_options.h"
