@@ -87,6 +87,19 @@ class CompletionJobsTest : public ::testing::Test {
     return request;
   }
 
+  // Submits `request` and waits for it to succeed: the job as accepted (its
+  // planned progress) in `*submitted`, as it ended in `*done`. Call it inside
+  // ASSERT_NO_FATAL_FAILURE.
+  void CompleteAndWait(const cl::CompleteRequest& request, cl::Job* submitted, cl::Job* done) {
+    absl::StatusOr<cl::Job> job = client_->Complete(request);
+    ASSERT_TRUE(job.ok()) << job.status();
+    *submitted = *job;
+    absl::StatusOr<cl::Job> ended = client_->WaitJob(job->job_id, {.timeout_s = 120});
+    ASSERT_TRUE(ended.ok()) << ended.status();
+    ASSERT_EQ(ended->state, cl::JobState::kSucceeded) << ended->error;
+    *done = *ended;
+  }
+
   // Blocks until the job reports `state` (and, when running, an iteration).
   cl::Job AwaitState(const std::string& job_id, cl::JobState state, double timeout_s = 60) {
     const Clock::time_point start = Clock::now();
@@ -229,36 +242,21 @@ TEST_F(CompletionJobsTest, StartAndChamferOptionsReachTheCompleter) {
   request.options.starts = 1;
   request.options.chamfer_vertices = 0;  // every vertex
   request.options.per_frame_start = false;  // the facings' start alone
-  absl::StatusOr<cl::Job> job = client_->Complete(request);
-  ASSERT_TRUE(job.ok()) << job.status();
-  absl::StatusOr<cl::Job> done = client_->WaitJob(job->job_id, {.timeout_s = 120});
-  ASSERT_TRUE(done.ok()) << done.status();
-  ASSERT_EQ(done->state, cl::JobState::kSucceeded) << done->error;
-  EXPECT_EQ(done->summary.starts_tried, 1);  // no multi-start
-  EXPECT_EQ(done->summary.iterations, 10);
+  cl::Job job, done;
+  ASSERT_NO_FATAL_FAILURE(CompleteAndWait(request, &job, &done));
+  EXPECT_EQ(done.summary.starts_tried, 1);  // no multi-start
+  EXPECT_EQ(done.summary.iterations, 10);
   request.options.starts = 2;
   request.options.chamfer_vertices.reset();
-  job = client_->Complete(request);
-  ASSERT_TRUE(job.ok()) << job.status();
-  done = client_->WaitJob(job->job_id, {.timeout_s = 120});
-  ASSERT_TRUE(done.ok()) << done.status();
-  ASSERT_EQ(done->state, cl::JobState::kSucceeded) << done->error;
-  EXPECT_EQ(done->summary.starts_tried, 2);
+  ASSERT_NO_FATAL_FAILURE(CompleteAndWait(request, &job, &done));
+  EXPECT_EQ(done.summary.starts_tried, 2);
   request.options.per_frame_start = true;  // one more start: the per-frame fit's encoding
-  job = client_->Complete(request);
-  ASSERT_TRUE(job.ok()) << job.status();
-  done = client_->WaitJob(job->job_id, {.timeout_s = 120});
-  ASSERT_TRUE(done.ok()) << done.status();
-  ASSERT_EQ(done->state, cl::JobState::kSucceeded) << done->error;
-  EXPECT_EQ(done->summary.starts_tried, 3);
+  ASSERT_NO_FATAL_FAILURE(CompleteAndWait(request, &job, &done));
+  EXPECT_EQ(done.summary.starts_tried, 3);
   request.options.finalists = 2;  // both facings' starts get a full fit, beside the per-frame start's
-  job = client_->Complete(request);
-  ASSERT_TRUE(job.ok()) << job.status();
-  EXPECT_EQ(job->progress.max_iterations, 30);
-  done = client_->WaitJob(job->job_id, {.timeout_s = 120});
-  ASSERT_TRUE(done.ok()) << done.status();
-  ASSERT_EQ(done->state, cl::JobState::kSucceeded) << done->error;
-  EXPECT_EQ(done->summary.starts_tried, 3);
+  ASSERT_NO_FATAL_FAILURE(CompleteAndWait(request, &job, &done));
+  EXPECT_EQ(job.progress.max_iterations, 30);
+  EXPECT_EQ(done.summary.starts_tried, 3);
 }
 
 TEST_F(CompletionJobsTest, TheConfigDecidesWhatAnUnsetPerFrameStartMeans) {
@@ -270,21 +268,14 @@ TEST_F(CompletionJobsTest, TheConfigDecidesWhatAnUnsetPerFrameStartMeans) {
   EXPECT_FALSE(info->default_per_frame_start);
   cl::CompleteRequest request = Request({.frames = 6, .fps = 10}, 10, true);
   request.options.starts = 2;
-  absl::StatusOr<cl::Job> job = client_->Complete(request);
-  ASSERT_TRUE(job.ok()) << job.status();
-  EXPECT_EQ(job->progress.max_iterations, 10);  // one full fit
-  absl::StatusOr<cl::Job> done = client_->WaitJob(job->job_id, {.timeout_s = 120});
-  ASSERT_TRUE(done.ok()) << done.status();
-  ASSERT_EQ(done->state, cl::JobState::kSucceeded) << done->error;
-  EXPECT_EQ(done->summary.starts_tried, 2);
+  cl::Job job, done;
+  ASSERT_NO_FATAL_FAILURE(CompleteAndWait(request, &job, &done));
+  EXPECT_EQ(job.progress.max_iterations, 10);  // one full fit
+  EXPECT_EQ(done.summary.starts_tried, 2);
   request.options.per_frame_start = true;  // the request's word wins over the default
-  job = client_->Complete(request);
-  ASSERT_TRUE(job.ok()) << job.status();
-  EXPECT_EQ(job->progress.max_iterations, 20);
-  done = client_->WaitJob(job->job_id, {.timeout_s = 120});
-  ASSERT_TRUE(done.ok()) << done.status();
-  ASSERT_EQ(done->state, cl::JobState::kSucceeded) << done->error;
-  EXPECT_EQ(done->summary.starts_tried, 3);
+  ASSERT_NO_FATAL_FAILURE(CompleteAndWait(request, &job, &done));
+  EXPECT_EQ(job.progress.max_iterations, 20);
+  EXPECT_EQ(done.summary.starts_tried, 3);
 }
 
 TEST_F(CompletionJobsTest, CancelARunningJobEndsItWithinTwoSeconds) {
