@@ -41,6 +41,8 @@ struct CompletionOptions {
   // default, on unless its config says otherwise).
   std::optional<bool> per_frame_start{};
   int64_t finalists = 0;  // facings' starts given a full fit each, 1..8 (0: the default, 1)
+  // Segment repairs, 0..3 (unset: the server's default, CompletionInfo::default_repair_passes).
+  std::optional<int64_t> repair_passes{};
 };
 
 struct CompleteRequest {
@@ -73,6 +75,8 @@ struct CompletionSummary {
   bool used_init_encoder = false;
   int64_t best_iteration = 0;  // the iterate returned (0: the start)
   int64_t starts_tried = 0;    // starts given a short fit first (1: none)
+  int64_t repairs_tried = 0;   // segment repairs run
+  int64_t repairs_kept = 0;    // of those, the ones that won
 };
 
 struct Job {
@@ -144,6 +148,7 @@ struct CompletionInfo {
   double retention_s = 0.0;
   int64_t default_iterations = 0;
   bool default_per_frame_start = false;  // what an unset CompletionOptions::per_frame_start means
+  int64_t default_repair_passes = 0;     // what an unset CompletionOptions::repair_passes means
 };
 
 struct UploadOptions {

@@ -234,6 +234,7 @@ absl::StatusOr<SampleResult> MotionPriorClient::Sample(const SampleRequest& in, 
   if (in.given_z) ToProto(*in.given_z, request.mutable_given_z());
   if (in.continue_from) ToProto(*in.continue_from, request.mutable_continue_from());
   if (in.continue_fit_iterations) request.set_continue_fit_iterations(*in.continue_fit_iterations);
+  if (!in.ground) request.set_ground(false);
   v1::SampleResponse response;
   absl::Status s = impl_->Call(call, true, [&](grpc::ClientContext* c) { return impl_->stub->Sample(c, request, &response); });
   if (!s.ok()) return s;

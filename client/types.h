@@ -112,6 +112,9 @@ struct SampleRequest {
   // the rest drawn for duration_s seconds more.
   std::optional<PoseSequence> continue_from{};
   std::optional<int> continue_fit_iterations{};  // unset: 100
+  // Stand each draw on the training motions' floor (latents.origin.y);
+  // false: origin.y 0. Ignored with continue_from.
+  bool ground = true;
 };
 
 struct SampleResult {

@@ -143,6 +143,7 @@ void ToProto(const CompletionOptions& in, v1::CompletionOptions* out) {
   if (in.chamfer_vertices) out->set_chamfer_vertices(*in.chamfer_vertices);
   if (in.per_frame_start) out->set_per_frame_start(*in.per_frame_start);
   out->set_finalists(in.finalists);
+  if (in.repair_passes) out->set_repair_passes(*in.repair_passes);
 }
 
 v1::JobState ToProto(JobState state) {
@@ -201,7 +202,7 @@ Job FromProto(const v1::Job& in) {
   const v1::CompletionSummary& s = in.summary();
   out.summary = {s.termination(), s.iterations(),        s.initial_chamfer_mm(), s.final_chamfer_mm(),
                  s.init_s(),      s.run_s(),             s.used_init_encoder(),  s.best_iteration(),
-                 s.starts_tried()};
+                 s.starts_tried(), s.repairs_tried(),      s.repairs_kept()};
   if (in.has_latents()) out.latents = FromProto(in.latents());
   out.queue_wait_s = in.queue_wait_s();
   out.expire_time_s = in.expire_time_s();
@@ -222,6 +223,7 @@ CompletionInfo FromProto(const v1::CompletionInfo& in) {
   out.retention_s = in.retention_s();
   out.default_iterations = in.default_iterations();
   out.default_per_frame_start = in.default_per_frame_start();
+  out.default_repair_passes = in.default_repair_passes();
   return out;
 }
 

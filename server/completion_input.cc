@@ -105,7 +105,12 @@ absl::Status ResolveCompletionOptions(const CompletionConfig& config, v1::Comple
   if (options->has_chamfer_vertices() && options->chamfer_vertices() < 0) {
     return error("chamfer_vertices", "must be >= 0 (0: every vertex)");
   }
+  if (options->has_repair_passes() &&
+      (options->repair_passes() < 0 || options->repair_passes() > kMaxRepairPasses)) {
+    return error("repair_passes", absl::StrCat("must be in 0..", kMaxRepairPasses));
+  }
   if (!options->has_per_frame_start()) options->set_per_frame_start(config.default_per_frame_start);
+  if (!options->has_repair_passes()) options->set_repair_passes(config.default_repair_passes);
   return absl::OkStatus();
 }
 

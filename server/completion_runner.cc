@@ -40,6 +40,8 @@ void SummaryToProto(const completion::CompletionSummary& summary, bool used_init
   out->set_used_init_encoder(used_init_encoder);
   out->set_best_iteration(summary.best_iteration);
   out->set_starts_tried(summary.starts_tried);
+  out->set_repairs_tried(summary.repairs_tried);
+  out->set_repairs_kept(summary.repairs_kept);
 }
 
 }  // namespace
@@ -56,6 +58,7 @@ completion::CompletionOptions CompletionOptionsFromProto(const v1::CompletionOpt
   if (options.finalists() > 0) out.finalists = options.finalists();
   if (options.has_chamfer_vertices()) out.chamfer_vertices = options.chamfer_vertices();
   if (options.per_frame_start()) completion::UsePerFrameStart(&out);
+  if (options.has_repair_passes()) out.repair_passes = options.repair_passes();
   return out;
 }
 

@@ -23,9 +23,9 @@ constexpr double kMaxUpdatesPerSecond = 100.0;
 constexpr size_t kMaxJobIdBytes = 128;
 
 // A job's progress.max_iterations, as the completer will count them (the
-// per-frame start's full fit follows the facings').
-int64_t PlannedIterations(const v1::CompleteRequest& resolved) {
-  return CompletionOptionsFromProto(resolved.options()).PlannedIterations();
+// per-frame start's full fit follows the facings', the repairs follow).
+int64_t PlannedIterations(const v1::CompleteRequest& resolved, const JobInputSummary& input) {
+  return CompletionOptionsFromProto(resolved.options()).PlannedIterations(input.duration_s);
 }
 
 absl::Status CheckJobId(const std::string& job_id) {
@@ -88,7 +88,7 @@ grpc::Status CompletionService::Complete(grpc::ServerContext* context, const v1:
 absl::Status CompletionService::DoComplete(v1::CompleteRequest request, const Principal& caller, v1::Job* response) {
   MP_RETURN_IF_ERROR(Runtime().status());
   MP_ASSIGN_OR_RETURN(JobInputSummary summary, CheckCompleteRequest(config_, &request));
-  summary.max_iterations = PlannedIterations(request);
+  summary.max_iterations = PlannedIterations(request, summary);
   MP_ASSIGN_OR_RETURN(*response, jobs_->Submit(request, summary, caller.name));
   return absl::OkStatus();
 }
@@ -153,7 +153,7 @@ absl::Status CompletionService::DoUpload(grpc::ServerContext* context,
   }
   MP_ASSIGN_OR_RETURN(JobInputSummary summary, checker.Finish("frames"));
   MP_RETURN_IF_ERROR(ResolveCompletionOptions(config_, request.mutable_options(), "request.options"));
-  summary.max_iterations = PlannedIterations(request);
+  summary.max_iterations = PlannedIterations(request, summary);
   MP_ASSIGN_OR_RETURN(*response, jobs_->Submit(request, summary, caller.name));
   return absl::OkStatus();
 }
@@ -309,6 +309,7 @@ absl::Status CompletionService::DoGetCompletionInfo(v1::CompletionInfo* response
   response->set_retention_s(config_.retention_s);
   response->set_default_iterations(config_.default_iterations);
   response->set_default_per_frame_start(config_.default_per_frame_start);
+  response->set_default_repair_passes(config_.default_repair_passes);
   return absl::OkStatus();
 }
 

@@ -505,6 +505,7 @@ absl::StatusOr<model::SampleOptions> SampleOptionsFromProto(const v1::SampleRequ
     MP_RETURN_IF_ERROR(CheckArray(given, {k, shape.latent_dim}, "given_z", kMaxAbsLatent));
     options.given = ToTensor(given.values().data(), {k, shape.latent_dim});
   }
+  options.ground = !request.has_ground() || request.ground();
   if (request.decode_fps() != 0) {
     // Checked here so a bad rate fails before any sampling.
     MP_RETURN_IF_ERROR(UniformTimestamps(0.0, options.duration, request.decode_fps(), limits, "decode_fps").status());

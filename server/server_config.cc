@@ -114,6 +114,10 @@ absl::Status CompletionConfig::Validate() const {
   MP_RETURN_IF_ERROR(Positive(max_total_points, "completion.max_total_points"));
   MP_RETURN_IF_ERROR(Positive(max_duration_s, "completion.max_duration_s"));
   MP_RETURN_IF_ERROR(Positive(max_iterations, "completion.max_iterations"));
+  if (default_repair_passes < 0 || default_repair_passes > kMaxRepairPasses) {
+    return absl::InvalidArgumentError(absl::StrCat("completion.default_repair_passes: must be in [0, ",
+                                                   kMaxRepairPasses, "], got ", default_repair_passes));
+  }
   if (default_iterations > max_iterations) {
     return absl::InvalidArgumentError(absl::StrCat("completion.default_iterations: ", default_iterations,
                                                    " exceeds completion.max_iterations ", max_iterations));
@@ -245,7 +249,7 @@ absl::Status ApplyServerConfigJson(const std::string& json_text, const std::stri
     MP_RETURN_IF_ERROR(RejectUnknown(*it,
                                      {"init_encoder", "store", "workers", "torch_threads", "nice", "queue_capacity",
                                       "retention_s", "max_attempts", "store_retry_s", "lease_s", "default_iterations",
-                                      "default_per_frame_start", "max_frames", "max_points_per_frame",
+                                      "default_per_frame_start", "default_repair_passes", "max_frames", "max_points_per_frame",
                                       "max_total_points", "max_duration_s", "max_iterations"},
                                      where));
     CompletionConfig& c = config->completion;
@@ -261,6 +265,7 @@ absl::Status ApplyServerConfigJson(const std::string& json_text, const std::stri
     MP_RETURN_IF_ERROR(Read(*it, "lease_s", where, &c.lease_s));
     MP_RETURN_IF_ERROR(Read(*it, "default_iterations", where, &c.default_iterations));
     MP_RETURN_IF_ERROR(Read(*it, "default_per_frame_start", where, &c.default_per_frame_start));
+    MP_RETURN_IF_ERROR(Read(*it, "default_repair_passes", where, &c.default_repair_passes));
     MP_RETURN_IF_ERROR(Read(*it, "max_frames", where, &c.max_frames));
     MP_RETURN_IF_ERROR(Read(*it, "max_points_per_frame", where, &c.max_points_per_frame));
     MP_RETURN_IF_ERROR(Read(*it, "max_total_points", where, &c.max_total_points));

@@ -60,6 +60,10 @@ struct ServiceLimits {
 // names one (relative to the working directory; out/ is not versioned).
 inline constexpr char kDefaultJobStore[] = "out/jobs.sqlite";
 
+// The most segment repairs a job may ask for: each costs about one more full
+// fit (CompletionOptions.repair_passes).
+inline constexpr int64_t kMaxRepairPasses = 3;
+
 // Completion jobs (the MotionCompletion service): per-job limits, the queue,
 // the workers and the job store.
 struct CompletionConfig {
@@ -99,6 +103,9 @@ struct CompletionConfig {
   // start (CompletionOptions.per_frame_start): lower error in every measured
   // cell for about twice the job's time (docs/completion.md).
   bool default_per_frame_start = true;
+  // Segment repairs of a job whose options do not say (0..kMaxRepairPasses;
+  // CompletionOptions.repair_passes): docs/completion.md, "Segment repair".
+  int64_t default_repair_passes = 1;
   // Per-job limits (RESOURCE_EXHAUSTED naming the field beyond them).
   int64_t max_frames = 600;
   int64_t max_points_per_frame = 20000;

@@ -116,6 +116,11 @@ int main(int argc, char** argv) {
                  "latent: the facings' starts given a full fit each, the closest to the clouds kept (4: lower error "
                  "in 5 of 6 measured cells for about 2.5x the time, docs/completion.md)")
       ->capture_default_str();
+  latent.repair_passes = 1;  // the service's default (completion.default_repair_passes)
+  app.add_option("--repair-passes", latent.repair_passes,
+                 "latent: segment repairs, each completing the second the fit is worst at on its own and fitting "
+                 "the whole again from it, the better kept (docs/completion.md)")
+      ->capture_default_str();
   program::AddOnOffFlag(
       app, "per-frame-start", [&per_frame_start](bool on) { per_frame_start = on; },
       "latent: a rough per-frame fit of every cloud gets a full fit of its own beside the best facing's (lower "

@@ -128,6 +128,15 @@ int main(int argc, char** argv) {
                  "latent optimization: the full fits compared by Chamfer (mm) + this x the sequence prior's -log p(z) "
                  "per latent dimension (0: by Chamfer alone)")
       ->capture_default_str();
+  app.add_option("--repair-passes", latent.repair_passes,
+                 "latent optimization: segment repairs, each completing the worst-fitted stretch on its own and "
+                 "fitting again from the spliced motion (0: none)")
+      ->capture_default_str();
+  app.add_option("--repair-window", latent.repair_window_seconds, "segment repair: the stretch's length, seconds")
+      ->capture_default_str();
+  app.add_option("--repair-margin", latent.repair_margin_seconds,
+                 "segment repair: clouds either side of the stretch its completion also sees, seconds")
+      ->capture_default_str();
   app.add_option("--sequence-prior", sequence_prior_path, "with --plausibility-weight: our prior's sequence prior")
       ->capture_default_str();
   app.add_option("--per-frame-start", per_frame_start_iterations,
@@ -278,6 +287,10 @@ int main(int argc, char** argv) {
                           latent.per_frame_start->iterations, latent.per_frame_start->search_iterations,
                           latent.per_frame_start->pose_prior_weight,
                           latent.per_frame_finalist ? "every cloud, a full fit of its own" : "the start frames");
+  }
+  if (latent.repair_passes > 0) {
+    absl::StrAppendFormat(&latent_text, ", up to %d segment repairs (%g s stretches, %g s margins)",
+                          latent.repair_passes, latent.repair_window_seconds, latent.repair_margin_seconds);
   }
   if (latent.plausibility_weight > 0) {
     absl::StrAppendFormat(&latent_text, ", our fits compared by Chamfer + %g x the sequence prior's -log p(z) per "

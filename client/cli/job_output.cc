@@ -59,7 +59,9 @@ nlohmann::json JobToJson(const Job& job) {
                       {"run_s", s.run_s},
                       {"used_init_encoder", s.used_init_encoder},
                       {"best_iteration", s.best_iteration},
-                      {"starts_tried", s.starts_tried}};
+                      {"starts_tried", s.starts_tried},
+                      {"repairs_tried", s.repairs_tried},
+                      {"repairs_kept", s.repairs_kept}};
   }
   if (!job.error.ok()) {
     out["error"] = {{"code", absl::StatusCodeToString(job.error.code())}, {"message", std::string(job.error.message())}};
@@ -84,7 +86,8 @@ nlohmann::json CompletionInfoToJson(const client::CompletionInfo& info) {
           {"init_encoder", info.init_encoder},
           {"retention_s", info.retention_s},
           {"default_iterations", info.default_iterations},
-          {"default_per_frame_start", info.default_per_frame_start}};
+          {"default_per_frame_start", info.default_per_frame_start},
+          {"default_repair_passes", info.default_repair_passes}};
 }
 
 std::string JobLine(const Job& job) {

@@ -326,7 +326,7 @@ struct CompleteArgs {
   double input_fps = 0;
   int64_t iterations = 0, patience = 0;
   double learning_rate = 0, prior_weight = -1, tolerance = -1;
-  int64_t starts = 0, chamfer_vertices = -1, finalists = 0;
+  int64_t starts = 0, chamfer_vertices = -1, finalists = 0, repair_passes = -1;  // -1: the server's
   std::optional<bool> per_frame_start;  // unset: the server's default
   bool wait = false;
   double wait_timeout_s = 3600;
@@ -347,6 +347,7 @@ cl::CompletionOptions CompletionOptionsFrom(const CompleteArgs& a) {
   if (a.chamfer_vertices >= 0) options.chamfer_vertices = a.chamfer_vertices;
   options.per_frame_start = a.per_frame_start;
   options.finalists = a.finalists;
+  if (a.repair_passes >= 0) options.repair_passes = a.repair_passes;
   return options;
 }
 
@@ -478,10 +479,11 @@ int RunJobs(const Common& common, CLI::App* jobs, const JobsArgs& a) {
     }
     const cl::CompletionLimits& l = info->limits;
     std::printf("completion: %d workers x %d torch threads, queue %d (%d queued, %d running), default %lld iterations"
-                "%s\n  init encoder: %s\n  limits: %lld frames, %lld points per frame, %lld points, %.0f s, %lld iterations\n"
+                "%s, up to %lld segment repair%s\n  init encoder: %s\n  limits: %lld frames, %lld points per frame, %lld points, %.0f s, %lld iterations\n"
                 "  finished jobs kept %.0f s\n",
                 info->workers, info->torch_threads, info->queue_capacity, info->queued, info->running,
                 (long long)info->default_iterations, info->default_per_frame_start ? " with the per-frame start" : "",
+                (long long)info->default_repair_passes, info->default_repair_passes == 1 ? "" : "s",
                 info->init_encoder.empty() ? "none (z_init = 0)" : info->init_encoder.c_str(),
                 (long long)l.max_frames, (long long)l.max_points_per_frame, (long long)l.max_total_points,
                 l.max_duration_s, (long long)l.max_iterations, info->retention_s);
@@ -520,6 +522,8 @@ struct SampleArgs {
   // `continue`: the motion file to continue, and the fit's steps (-1: the server's).
   std::string continue_from;
   int fit_iterations = -1;
+  // `sample --no-ground`: leave the draws where they decode (origin y 0).
+  bool no_ground = false;
 };
 
 // "out.bvh" -> "out_1.bvh" for the second of several samples.
@@ -542,6 +546,7 @@ int RunSample(const Common& common, const SampleArgs& a) {
   if (!prior.ok()) return Fail(prior.status());
   request.prior = *prior;
   request.betas = a.betas;
+  request.ground = !a.no_ground;
   if (!a.given.empty()) {
     absl::StatusOr<cl::Latents> given = cli::ReadLatentsFile(a.given);
     if (!given.ok()) return Fail(given.status());
@@ -646,6 +651,8 @@ int main(int argc, char** argv) {
       ->delimiter(',');
   sample->add_option("--given", sample_args.given, "latents file whose first --given-primitives are kept");
   sample->add_option("--given-primitives", sample_args.given_primitives, "k: primitives of --given to keep");
+  sample->add_flag("--no-ground", sample_args.no_ground,
+                   "leave each draw where it decodes (by default it stands on the training motions' floor)");
   SampleArgs continue_args;
   CLI::App* continue_motion = app.add_subcommand(
       "continue", "a motion file -> the same motion going on for --duration-s more (learned prior), .bvh / .npz");
@@ -692,6 +699,9 @@ int main(int argc, char** argv) {
   complete->add_option("--finalists", complete_args.finalists,
                        "of those, how many get a full fit each, the closest to the clouds kept, 1..8 (0: default, 1; "
                        "4: lower error in 5 of 6 measured cells for about 2.5x the time, docs/completion.md)");
+  complete->add_option("--repair-passes", complete_args.repair_passes,
+                       "segment repairs, 0..3: the second the fit is worst at is completed on its own and the whole "
+                       "fitted again from it, the better kept (docs/completion.md; default: the server's)");
   complete->add_option("--chamfer-vertices", complete_args.chamfer_vertices,
                        "mesh vertices the Chamfer sees, an even subset (0: all; default: the server's)");
   program::AddOnOffFlag(

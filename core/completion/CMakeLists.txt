@@ -2,7 +2,7 @@
 # sequence, the initialization encoder, the per-frame start and its pose
 # prior, and the latent optimization.
 add_library(motionprior_completion STATIC point_cloud_sequence.cc completion.cc init_encoder.cc per_frame_fit.cc
-            pose_prior.cc)
+            pose_prior.cc segment_repair.cc)
 motionprior_target_defaults(motionprior_completion)
 target_link_libraries(motionprior_completion PUBLIC motionprior_model motionprior_geometry motionprior_body
                       motionprior_motion absl::status absl::statusor absl::strings absl::str_format

@@ -8,10 +8,12 @@
 #include <limits>
 #include <numeric>
 #include <optional>
+#include <utility>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "core/completion/init_encoder.h"
+#include "core/completion/segment_repair.h"
 #include "core/geometry/chamfer.h"
 #include "core/geometry/farthest_point_sampling.h"
 #include "core/model/motion_batch.h"
@@ -30,6 +32,9 @@ double SecondsSince(Clock::time_point start) {
 
 // Starts whose headings are closer than this are one facing.
 constexpr double kDistinctFacing = M_PI / 3;
+
+// A segment repair splices and encodes the fit's motion at this rate.
+constexpr double kRepairFps = 30.0;
 
 // The free variables of the fit.
 struct FitVariables {
@@ -369,6 +374,13 @@ absl::Status CompletionOptions::Validate() const {
   if (!(plausibility_weight >= 0) || !std::isfinite(plausibility_weight)) {
     return absl::InvalidArgumentError("plausibility_weight: must be >= 0");
   }
+  if (repair_passes < 0) return absl::InvalidArgumentError("repair_passes: must be >= 0");
+  if (!(repair_window_seconds > 0) || !std::isfinite(repair_window_seconds)) {
+    return absl::InvalidArgumentError("repair_window_seconds: must be positive");
+  }
+  if (!(repair_margin_seconds >= 0) || !std::isfinite(repair_margin_seconds)) {
+    return absl::InvalidArgumentError("repair_margin_seconds: must be >= 0");
+  }
   if (per_frame_finalist && !per_frame_start) {
     return absl::InvalidArgumentError("per_frame_finalist: needs per_frame_start");
   }
@@ -397,17 +409,24 @@ void UsePerFrameStart(CompletionOptions* options) {
   options->per_frame_finalist = true;
 }
 
-int64_t CompletionOptions::PlannedIterations() const {
-  if (initial) return max_iterations;
-  const int64_t full_fits = std::min(finalists, starts) + (per_frame_start && per_frame_finalist ? 1 : 0);
-  return max_iterations * full_fits;
+int64_t CompletionOptions::PlannedIterations(double duration_seconds) const {
+  const int64_t from_starts =
+      max_iterations * (std::min(finalists, starts) + (per_frame_start && per_frame_finalist ? 1 : 0));
+  const int64_t repairs = CanRepair(duration_seconds) ? repair_passes : 0;
+  return (initial ? max_iterations : from_starts) + repairs * (from_starts + max_iterations);
+}
+
+bool CompletionOptions::CanRepair(double duration_seconds) const {
+  return duration_seconds > repair_window_seconds + 2 * repair_margin_seconds;
 }
 
 std::string CompletionSummary::BriefReport() const {
-  return absl::StrFormat(
+  std::string report = absl::StrFormat(
       "completion: %s after %d iterations, Chamfer %.2f mm -> %.2f mm (iterate %d), %.2f s (init %.2f s)",
       termination == TerminationType::kConverged ? "converged" : "max iterations", iterations, initial_chamfer_mm,
       final_chamfer_mm, best_iteration, total_seconds, init_seconds);
+  if (repairs_tried > 0) absl::StrAppendFormat(&report, ", %d of %d repairs kept", repairs_kept, repairs_tried);
+  return report;
 }
 
 struct MotionCompleter::State {
@@ -448,6 +467,111 @@ absl::StatusOr<CompletionResult> MotionCompleter::Complete(const PointCloudSeque
     return absl::FailedPreconditionError(
         "plausibility_weight: comparing the fits by their likelihood needs the learned sequence prior; none is loaded");
   }
+  const double duration = clouds.timestamps.back() - clouds.timestamps.front();
+  if (options.repair_passes == 0 || !options.CanRepair(duration)) return FitOnce(clouds, options, limits);
+
+  // The fit and its repairs are one progress bar. Each fit counts its own
+  // iterations from 1; a count that starts again is the next stage (the
+  // first fit, then per pass the stretch's completion and the refit), whose
+  // iterations continue the bar, which ends where the stages still planned do.
+  const Clock::time_point start = Clock::now();
+  CompletionOptions stage = options;
+  stage.repair_passes = 0;
+  CompletionOptions stretch_plan = stage;
+  stretch_plan.initial.reset();
+  const int64_t per_pass = stretch_plan.PlannedIterations(duration) + options.max_iterations;
+  int64_t done = 0, stage_done = 0, stage_index = 0;
+  if (options.progress) {
+    stage.progress = [&](const CompletionProgress& p) {
+      if (p.iteration <= stage_done) done += std::exchange(stage_done, 0), ++stage_index;
+      stage_done = p.iteration;
+      // Stage 0: the first fit; 2k + 1 and 2k + 2: pass k's stretch and refit.
+      const int64_t pass = (stage_index - 1) / 2, passes_after = options.repair_passes - pass - 1;
+      const int64_t planned_after = stage_index == 0       ? options.repair_passes * per_pass
+                                    : stage_index % 2 == 1 ? options.max_iterations + passes_after * per_pass
+                                                           : passes_after * per_pass;
+      CompletionProgress q = p;
+      q.iteration = done + p.iteration;
+      q.max_iterations = done + p.max_iterations + planned_after;
+      q.elapsed_seconds = SecondsSince(start);
+      q.eta_seconds = q.elapsed_seconds / q.iteration * (q.max_iterations - q.iteration);
+      options.progress(q);
+    };
+  }
+  MP_ASSIGN_OR_RETURN(CompletionResult result, FitOnce(clouds, stage, limits));
+  const auto score = [&](const CompletionSummary& s) {
+    return s.final_chamfer_mm + options.plausibility_weight * s.latent_nll;
+  };
+  for (int64_t pass = 0; pass < options.repair_passes; ++pass) {
+    MP_ASSIGN_OR_RETURN(std::optional<CompletionResult> repaired,
+                        RepairWorstStretch(clouds, stage, limits, result));
+    if (!repaired) break;
+    ++result.summary.repairs_tried;
+    if (!(score(repaired->summary) < score(result.summary))) break;
+    // The repaired fit, reported from the first fit's start.
+    repaired->summary.initial_chamfer_mm = result.summary.initial_chamfer_mm;
+    repaired->summary.starts_tried = result.summary.starts_tried;
+    repaired->summary.init_seconds = result.summary.init_seconds;
+    repaired->summary.repairs_tried = result.summary.repairs_tried;
+    repaired->summary.repairs_kept = result.summary.repairs_kept + 1;
+    result = *std::move(repaired);
+  }
+  result.summary.total_seconds = SecondsSince(start);
+  return result;
+}
+
+absl::StatusOr<std::optional<CompletionResult>> MotionCompleter::RepairWorstStretch(
+    const PointCloudSequence& clouds, const CompletionOptions& options, const CompletionLimits& limits,
+    const CompletionResult& fitted) const {
+  return CatchTorchErrors("Complete (segment repair)", [&]() -> absl::StatusOr<std::optional<CompletionResult>> {
+    const model::MotionPriorRuntime& runtime = *state_->runtime;
+    // Where the fit is worst: its Chamfer to each cloud, the mesh subset the fit sees.
+    MP_ASSIGN_OR_RETURN(geometry::PointCloudChamfer chamfer, geometry::PointCloudChamfer::Create(clouds.points));
+    const at::Tensor cloud_times = torch::tensor(clouds.timestamps, torch::kDouble);
+    MP_ASSIGN_OR_RETURN(model::DecodedMotion at_clouds,
+                        runtime.Decode(fitted.latents, cloud_times, {.vertices = true}));
+    MP_ASSIGN_OR_RETURN(const at::Tensor subset, ChamferVertexSubset(runtime.body_model(), options.chamfer_vertices));
+    torch::Tensor vertices = at_clouds.vertices.to(torch::kFloat);
+    if (subset.defined()) vertices = vertices.index_select(1, subset);
+    const at::Tensor per_cloud = chamfer.Distance(vertices);
+    MP_ASSIGN_OR_RETURN(const TimeSpan worst,
+                        WorstWindow(clouds.timestamps, per_cloud, options.repair_window_seconds));
+
+    // That stretch's clouds with their margins, completed on their own.
+    PointCloudSequence stretch;
+    for (size_t f = 0; f < clouds.timestamps.size(); ++f) {
+      const double t = clouds.timestamps[f];
+      if (t >= worst.begin - options.repair_margin_seconds && t <= worst.end + options.repair_margin_seconds) {
+        stretch.points.push_back(clouds.points[f]);
+        stretch.timestamps.push_back(t);
+      }
+    }
+    if (stretch.timestamps.size() < 2 || stretch.timestamps.size() == clouds.timestamps.size()) {
+      return std::optional<CompletionResult>();
+    }
+    CompletionOptions stretch_options = options;
+    stretch_options.initial.reset();
+    MP_ASSIGN_OR_RETURN(const CompletionResult local, FitOnce(stretch, stretch_options, limits));
+
+    // The fit's motion with the stretch replaced, encoded: the next start.
+    const at::Tensor dense = DenseTimestamps(clouds.timestamps.front(), clouds.timestamps.back(), kRepairFps);
+    const at::Tensor inside = IndicesInside(dense, worst);
+    if (inside.numel() == 0) return std::optional<CompletionResult>();  // a stretch between two dense frames
+    const int64_t first = inside[0].item<int64_t>();
+    MP_ASSIGN_OR_RETURN(const model::DecodedMotion base, runtime.Decode(fitted.latents, dense));
+    MP_ASSIGN_OR_RETURN(const model::DecodedMotion patch,
+                        runtime.Decode(local.latents, dense.narrow(0, first, inside.numel())));
+    MP_ASSIGN_OR_RETURN(const motion::BodyMotion spliced, SpliceFrames(base.motion, patch.motion, first));
+    CompletionOptions refit = options;
+    MP_ASSIGN_OR_RETURN(refit.initial, runtime.Encode(spliced));
+    MP_ASSIGN_OR_RETURN(CompletionResult repaired, FitOnce(clouds, refit, limits));
+    return std::optional<CompletionResult>(std::move(repaired));
+  });
+}
+
+absl::StatusOr<CompletionResult> MotionCompleter::FitOnce(const PointCloudSequence& clouds,
+                                                          const CompletionOptions& options,
+                                                          const CompletionLimits& limits) const {
   MP_ASSIGN_OR_RETURN(geometry::PointCloudChamfer chamfer, geometry::PointCloudChamfer::Create(clouds.points));
 
   return CatchTorchErrors("Complete", [&]() -> absl::StatusOr<CompletionResult> {

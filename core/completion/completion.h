@@ -31,6 +31,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <limits>
 #include <memory>
 #include <optional>
 #include <string>
@@ -122,6 +123,21 @@ struct CompletionOptions {
   // (1.7 against 0.5 nats per dimension; docs/completion.md). 0: by the
   // Chamfer alone; otherwise the runtime needs a sequence prior.
   double plausibility_weight = 0.0;
+  // Segment repair, up to `repair_passes` times after the fit: the stretch of
+  // at most `repair_window_seconds` whose clouds the result fits worst is
+  // completed on its own (its clouds and `repair_margin_seconds` either side,
+  // these options without `initial`), spliced into the result's motion, the
+  // spliced motion encoded, and the whole sequence fitted again from there;
+  // the better fit to the clouds (scored as the finalists are) is kept, and
+  // the first pass that does not gain ends the repairs. A fit in a wrong
+  // minimum is mostly wrong in one stretch of about a second, where a dancer
+  // turns (docs/completion.md, "Segment repair"). Each pass costs a completion
+  // of the stretch and one more full fit; none runs where the stretch with
+  // its margins would span the whole sequence (CanRepair) or hold fewer than
+  // two clouds.
+  int64_t repair_passes = 0;
+  double repair_window_seconds = 1.0;
+  double repair_margin_seconds = 0.3;
   // Called after every iteration on the calling thread.
   std::function<void(const CompletionProgress&)> progress;
   // Polled every iteration; returning true ends Complete with CANCELLED.
@@ -133,8 +149,14 @@ struct CompletionOptions {
 
   // The progress bar's length when every full fit runs to max_iterations:
   // one full fit per finalist (at most `starts`; one with `initial`), one
-  // more for the per-frame finalist.
-  int64_t PlannedIterations() const;
+  // more for the per-frame finalist, and, for clouds spanning
+  // `duration_seconds` (default: long enough), per repair pass the
+  // stretch's completion (the same fits) and one more full fit.
+  int64_t PlannedIterations(double duration_seconds = std::numeric_limits<double>::infinity()) const;
+
+  // Whether clouds spanning `duration_seconds` leave room for a segment
+  // repair: longer than the stretch and its two margins.
+  bool CanRepair(double duration_seconds) const;
 };
 
 // The per-frame fit for CompletionOptions::per_frame_start: a rough pose per
@@ -158,7 +180,9 @@ struct CompletionSummary {
   // The result's -log p(z | T, beta) per latent dimension under the sequence
   // prior, when plausibility_weight > 0 compared the fits with it (else 0).
   double latent_nll = 0.0;
-  double init_seconds = 0.0;        // initialization encoder and multi-start
+  int64_t repairs_tried = 0;        // segment repair passes run (CompletionOptions::repair_passes)
+  int64_t repairs_kept = 0;         // of those, the ones whose fit won
+  double init_seconds = 0.0;        // initialization encoder and multi-start (of the first fit)
   double total_seconds = 0.0;
   std::string BriefReport() const;  // one line for logs
 };
@@ -193,6 +217,16 @@ class MotionCompleter {
  private:
   struct State;
   explicit MotionCompleter(std::unique_ptr<State> state);
+  // One fit from the starts (or `initial`), without segment repair; `clouds`
+  // and `options` already validated.
+  absl::StatusOr<CompletionResult> FitOnce(const PointCloudSequence& clouds, const CompletionOptions& options,
+                                           const CompletionLimits& limits) const;
+  // One repair pass on `fitted` (see CompletionOptions::repair_passes): the
+  // refitted result, or nullopt where no stretch can be repaired.
+  absl::StatusOr<std::optional<CompletionResult>> RepairWorstStretch(const PointCloudSequence& clouds,
+                                                                     const CompletionOptions& options,
+                                                                     const CompletionLimits& limits,
+                                                                     const CompletionResult& fitted) const;
   std::unique_ptr<State> state_;
 };
 

@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <fstream>
 
 #include "core/io/npz.h"
@@ -117,6 +118,29 @@ TEST_F(CliTest, EncodeThenDecodeToEveryFormat) {
   EXPECT_NE(out.find("learned prior test-seq-1"), std::string::npos) << out;
   EXPECT_EQ(Run("sample --prior gaussian --seed 3 --fps 0 -o " + server_->dir().File("g.npz"), &out), 0) << out;
   EXPECT_NE(out.find("gaussian prior"), std::string::npos) << out;
+  // Grounded by default (the test sequence prior knows a floor); --no-ground
+  // leaves the draw where it decodes: origin y 0, the same codes.
+  ASSERT_EQ(Run("sample --seed 3 --fps 0 -o " + server_->dir().File("up.npz"), &out), 0) << out;
+  ASSERT_EQ(Run("sample --seed 3 --fps 0 --no-ground -o " + server_->dir().File("down.npz"), &out), 0) << out;
+  auto grounded = io::ReadNpz(server_->dir().File("up.npz"));
+  auto ungrounded = io::ReadNpz(server_->dir().File("down.npz"));
+  ASSERT_TRUE(grounded.ok() && ungrounded.ok());
+  auto origin_y = [](const io::NpzArchive& file) {
+    const auto* origin = file.Find("origin_m");
+    EXPECT_NE(origin, nullptr);
+    if (origin == nullptr || origin->data.size() < 2 * origin->item_size) return std::nan("");
+    if (origin->item_size == sizeof(double)) {
+      double y;
+      std::memcpy(&y, origin->data.data() + sizeof(double), sizeof(double));
+      return y;
+    }
+    float y;
+    std::memcpy(&y, origin->data.data() + sizeof(float), sizeof(float));
+    return static_cast<double>(y);
+  };
+  EXPECT_NE(origin_y(*grounded), 0.0);
+  EXPECT_EQ(origin_y(*ungrounded), 0.0);
+  EXPECT_EQ(grounded->Find("z")->data, ungrounded->Find("z")->data);
   // Keep the first 3 primitives of a latents file, draw the rest.
   ASSERT_EQ(Run("sample --given " + server_->dir().File("l.npz") + " --given_primitives 3 --fps 0 -o " + server_->dir().File("k.npz"),
                 &out),

@@ -121,6 +121,7 @@ TEST_F(JobsCliTest, SubmitThenListGetWaitResult) {
   ASSERT_EQ(Run("jobs info", &out), 0) << out;
   EXPECT_NE(out.find("init encoder: none"), std::string::npos) << out;
   EXPECT_NE(out.find("iterations with the per-frame start"), std::string::npos) << out;
+  EXPECT_NE(out.find("up to 1 segment repair\n"), std::string::npos) << out;
 
   // The server's default start is on; --no-per-frame-start turns it off for one job.
   std::string off;

@@ -278,6 +278,29 @@ TEST_F(CompletionJobsTest, TheConfigDecidesWhatAnUnsetPerFrameStartMeans) {
   EXPECT_EQ(done.summary.starts_tried, 3);
 }
 
+// Segment repair over the wire: the server's default unless the job says,
+// counted in the job's progress, reported in its summary.
+TEST_F(CompletionJobsTest, SegmentRepairsFollowTheRequestOrTheServersDefault) {
+  StartServer({});
+  absl::StatusOr<cl::CompletionInfo> info = client_->GetCompletionInfo();
+  ASSERT_TRUE(info.ok()) << info.status();
+  EXPECT_EQ(info->default_repair_passes, 1);
+  // 3 s at 5 fps: room for a 1 s stretch and its margins.
+  cl::CompleteRequest request = Request({.frames = 16, .fps = 5, .points_per_frame = 100}, 10, true);
+  request.options.starts = 1;
+  request.options.per_frame_start = false;
+  cl::Job job, done;
+  ASSERT_NO_FATAL_FAILURE(CompleteAndWait(request, &job, &done));
+  EXPECT_EQ(job.progress.max_iterations, 10 + (10 + 10));  // the fit, then the stretch's fit and a refit
+  EXPECT_EQ(done.summary.repairs_tried, 1);
+  EXPECT_LE(done.summary.repairs_kept, 1);
+  EXPECT_EQ(done.summary.starts_tried, 1);
+  request.options.repair_passes = 0;  // the request's word wins over the default
+  ASSERT_NO_FATAL_FAILURE(CompleteAndWait(request, &job, &done));
+  EXPECT_EQ(job.progress.max_iterations, 10);
+  EXPECT_EQ(done.summary.repairs_tried, 0);
+}
+
 TEST_F(CompletionJobsTest, CancelARunningJobEndsItWithinTwoSeconds) {
   StartServer(LongJobsConfig());
   absl::StatusOr<cl::Job> job = client_->Complete(Request({.frames = 10, .points_per_frame = 300}, 1000000, true));
@@ -467,6 +490,9 @@ TEST_F(CompletionJobsTest, BadInputIsInvalidArgumentNamingTheField) {
   r.frames[3].timestamp_s = 100;  // completion.max_duration_s = 60
   expect(r, absl::StatusCode::kResourceExhausted, "frames[3].timestamp_s: the frames span 100 s");
   r = good;
+  r.options.repair_passes = 4;
+  expect(r, absl::StatusCode::kInvalidArgument, "options.repair_passes: must be in 0..3");
+  r = good;
   r.options.max_iterations = 5000;  // completion.max_iterations = 2000
   expect(r, absl::StatusCode::kResourceExhausted, "options.max_iterations: 5000 exceeds the limit of 2000");
   r = good;
@@ -543,7 +569,9 @@ TEST_F(CompletionJobsTest, FramesStreamInChunksAndRequestIdsDeduplicate) {
   EXPECT_EQ(streamed->num_frames, 20);
   EXPECT_EQ(streamed->num_points, 4000);
   EXPECT_EQ(streamed->name, "live");
-  EXPECT_EQ(streamed->progress.max_iterations, 10);  // as for Complete: the per-frame start's fit too
+  // As for Complete: the facing's and the per-frame start's fits, then the
+  // default segment repair (the 1.9 s allow one): its stretch's two fits and a refit.
+  EXPECT_EQ(streamed->progress.max_iterations, 10 + 15);
   // The same request id again (a retry) returns the same job.
   cl::CompleteRequest retry = request;
   retry.request_id = "capture-1";

@@ -835,6 +835,16 @@ TEST(ServerSampleTest, TheLearnedPriorSamplesContinuesAndValidatesOverTheWire) {
   ASSERT_TRUE(again.ok());
   EXPECT_EQ(again->latents[1].z.values, a->latents[1].z.values) << "same request, same latents";
   for (float v : a->latents[0].z.values) ASSERT_TRUE(std::isfinite(v));
+  // Grounded by default (the sequence prior knows its floor): a vertical shift
+  // of the whole draw; ground = false leaves it where it decodes, same codes.
+  ASSERT_EQ(a->latents[0].origin_m.size(), 3u);
+  EXPECT_NE(a->latents[0].origin_m[1], 0.0f);
+  request.ground = false;
+  absl::StatusOr<cl::SampleResult> ungrounded = client->Sample(request);
+  ASSERT_TRUE(ungrounded.ok()) << ungrounded.status();
+  EXPECT_EQ(ungrounded->latents[0].origin_m[1], 0.0f);
+  EXPECT_EQ(ungrounded->latents[0].z.values, a->latents[0].z.values);
+  request.ground = true;
 
   request.prior = cl::SamplePrior::kGaussian;
   absl::StatusOr<cl::SampleResult> gaussian = client->Sample(request);

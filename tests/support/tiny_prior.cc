@@ -115,6 +115,7 @@ absl::StatusOr<std::string> WriteTinySequencePrior(const std::string& dir, const
     metadata.prior_step = motion_prior.metadata.step;
     metadata.body_model_fingerprint = motion_prior.metadata.body_model_fingerprint;
     metadata.step = adam_steps;
+    metadata.foot_height = 0.05;  // a floor, so Sample grounds its draws (SampleOptions::ground)
     model::SequencePrior sequence(metadata.options);
     // Each primitive a noisy copy of the one before.
     std::vector<torch::Tensor> chain = {torch::randn({512, o.latent_dim})};

@@ -109,7 +109,8 @@ def completion_options_to_proto(options: t.CompletionOptions) -> pb.CompletionOp
                                    patience=options.patience, starts=options.starts,
                                    finalists=options.finalists)
     # proto3 optional fields: unset (None) is the server's default, distinct from an explicit 0 / false.
-    for name in ("prior_weight", "function_tolerance", "optimize_betas", "chamfer_vertices", "per_frame_start"):
+    for name in ("prior_weight", "function_tolerance", "optimize_betas", "chamfer_vertices", "per_frame_start",
+                 "repair_passes"):
         value = getattr(options, name)
         if value is not None:
             setattr(message, name, value)
@@ -127,7 +128,8 @@ def job_from_proto(message: pb.Job) -> t.Job:
         cancel_requested=message.cancel_requested, attempts=message.attempts,
         error=(t.JobError(status_code(message.error_code), message.error_message) if message.error_code else None),
         summary=t.CompletionSummary(s.termination, s.iterations, s.initial_chamfer_mm, s.final_chamfer_mm,
-                                    s.init_s, s.run_s, s.used_init_encoder, s.best_iteration, s.starts_tried),
+                                    s.init_s, s.run_s, s.used_init_encoder, s.best_iteration, s.starts_tried,
+                                    s.repairs_tried, s.repairs_kept),
         latents=latents_from_proto(message.latents) if message.HasField("latents") else None,
         queue_wait_s=message.queue_wait_s, expire_time_s=message.expire_time_s, owner=message.owner)
 
@@ -140,4 +142,5 @@ def completion_info_from_proto(message: pb.CompletionInfo) -> t.CompletionInfo:
         queue_capacity=message.queue_capacity, workers=message.workers, torch_threads=message.torch_threads,
         queued=message.queued, running=message.running, init_encoder=message.init_encoder,
         retention_s=message.retention_s, default_iterations=message.default_iterations,
-        default_per_frame_start=message.default_per_frame_start)
+        default_per_frame_start=message.default_per_frame_start,
+        default_repair_passes=message.default_repair_passes)

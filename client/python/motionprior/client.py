@@ -183,11 +183,12 @@ class Client:
                decode_fps: float = 0.0, outputs: t.DecodeOutputs = t.DecodeOutputs(),
                prior: t.SamplePrior = t.SamplePrior.DEFAULT, betas: npt.ArrayLike = (),
                given_z: npt.ArrayLike | None = None, continue_from: t.Motion | None = None,
-               continue_fit_iterations: int | None = None, timeout_s: float | None = None,
+               continue_fit_iterations: int | None = None, ground: bool = True, timeout_s: float | None = None,
                request_id: str = "") -> t.SampleResult:
         """count motions of duration_s drawn from the prior (the same request and seed: the same latents, bit for
         bit), decoded at decode_fps when > 0. temperature None: 1. given_z [k, D]: the first k primitives, kept.
-        continue_from: a motion to go on from, duration_s seconds more (docs/api.md, Sample)."""
+        continue_from: a motion to go on from, duration_s seconds more (docs/api.md, Sample). ground False: the
+        draws are not stood on the training motions' floor (origin y stays 0)."""
         request = pb.SampleRequest(count=count, duration_s=duration_s, seed=seed, decode_fps=decode_fps,
                                    decode_outputs=w.outputs_to_proto(outputs), prior=prior.value,
                                    betas=np.asarray(betas, np.float32).tolist())
@@ -199,6 +200,8 @@ class Client:
             request.continue_from.CopyFrom(w.motion_to_proto(continue_from))
         if continue_fit_iterations is not None:
             request.continue_fit_iterations = continue_fit_iterations
+        if not ground:
+            request.ground = False
         response = self._call("Sample", partial(self._prior.Sample, request), timeout_s, request_id)
         return t.SampleResult(latents=[w.latents_from_proto(l) for l in response.latents],
                               decoded=[w.decoded_from_proto(d, outputs) for d in response.decoded],

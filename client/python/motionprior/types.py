@@ -245,6 +245,8 @@ class CompletionOptions:
     # A rough per-frame fit of every cloud gets a full fit of its own too; None: the server's default (on).
     per_frame_start: bool | None = None
     finalists: int = 0  # facings' starts given a full fit each, 1 .. 8; 0: the default (1)
+    # Segment repairs, 0 .. 3 (docs/completion.md, "Segment repair"); None: the server's default.
+    repair_passes: int | None = None
 
 
 @dataclass(frozen=True)
@@ -279,6 +281,8 @@ class CompletionSummary:
     used_init_encoder: bool
     best_iteration: int  # the iterate returned (0: the start)
     starts_tried: int
+    repairs_tried: int = 0  # segment repairs run
+    repairs_kept: int = 0  # of those, the ones that won
 
 
 @dataclass(frozen=True)
@@ -346,3 +350,4 @@ class CompletionInfo:
     retention_s: float
     default_iterations: int
     default_per_frame_start: bool
+    default_repair_passes: int = 0

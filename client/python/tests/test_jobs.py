@@ -111,3 +111,4 @@ def test_completion_info(client):
     assert info.init_encoder.endswith("completion_encoder.ckpt")
     assert info.limits.max_frames > 0 and info.default_iterations > 0
     assert info.default_per_frame_start  # the service's default
+    assert info.default_repair_passes == 1  # the service's default

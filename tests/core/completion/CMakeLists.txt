@@ -6,3 +6,4 @@ target_compile_definitions(completion_evaluation_test PRIVATE MOTIONPRIOR_SOURCE
 motionprior_add_test(completion_test SOURCES completion_test.cc
                      LIBS motionprior_completion_offline motionprior_test_body)
 target_compile_definitions(completion_test PRIVATE MOTIONPRIOR_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+motionprior_add_test(segment_repair_test SOURCES segment_repair_test.cc LIBS motionprior_completion)

@@ -124,6 +124,9 @@ TEST_F(CompletionTest, BadOptionsAreRefusedNamingTheOption) {
       {"per_frame_finalist", [](CompletionOptions* o) { o->per_frame_finalist = true; }},
       {"start_frames", [](CompletionOptions* o) { o->start_frames = -2; }},
       {"plausibility_weight", [](CompletionOptions* o) { o->plausibility_weight = -1; }},
+      {"repair_passes", [](CompletionOptions* o) { o->repair_passes = -1; }},
+      {"repair_window_seconds", [](CompletionOptions* o) { o->repair_window_seconds = 0; }},
+      {"repair_margin_seconds", [](CompletionOptions* o) { o->repair_margin_seconds = std::nan(""); }},
       {"initial.z",
        [](CompletionOptions* o) {
          o->initial = TruthLatents(1.0, 5);
@@ -281,6 +284,54 @@ TEST_F(CompletionTest, PlausibilityWeightComparesTheFitsByTheirLikelihood) {
   EXPECT_NEAR(likeliest->summary.latent_nll, nll_of(*likeliest), 1e-5);
   EXPECT_LE(nll_of(*likeliest), nll_of(*closest) + 1e-5);
   EXPECT_GE(likeliest->summary.final_chamfer_mm, closest->summary.final_chamfer_mm - 1e-6);
+}
+
+// A segment repair completes the worst-fitted stretch on its own and fits
+// the whole again from the spliced motion; the better fit is kept, so the
+// result is never further from the clouds than the fit without repair, and
+// the stages are one progress bar.
+TEST_F(CompletionTest, SegmentRepairNeverFitsWorseAndShowsOneProgress) {
+  const PointCloudSequence clouds = Clouds(GroundTruth(5, 3.0, 12), 200, 6);
+  auto completer = MotionCompleter::Load(runtime_, "");
+  ASSERT_TRUE(completer.ok());
+  CompletionOptions options;
+  options.max_iterations = 15;
+  auto plain = (*completer)->Complete(clouds, options);
+  ASSERT_TRUE(plain.ok()) << plain.status();
+  EXPECT_EQ(plain->summary.repairs_tried, 0);
+
+  options.repair_passes = 2;
+  std::vector<CompletionProgress> seen;
+  options.progress = [&](const CompletionProgress& p) { seen.push_back(p); };
+  auto repaired = (*completer)->Complete(clouds, options);
+  ASSERT_TRUE(repaired.ok()) << repaired.status();
+  const CompletionSummary& s = repaired->summary;
+  EXPECT_GE(s.repairs_tried, 1) << s.BriefReport();
+  EXPECT_LE(s.repairs_kept, s.repairs_tried);
+  EXPECT_LE(s.final_chamfer_mm, plain->summary.final_chamfer_mm + 1e-6) << s.BriefReport();
+  EXPECT_DOUBLE_EQ(s.initial_chamfer_mm, plain->summary.initial_chamfer_mm) << "reported from the first fit's start";
+  EXPECT_NE(s.BriefReport().find("repairs kept"), std::string::npos) << s.BriefReport();
+  EXPECT_DOUBLE_EQ(repaired->latents.start_time, 0.0);
+  EXPECT_NEAR(repaired->latents.duration, 3.0, 1e-9);
+
+  // One bar over the first fit, each pass's stretch and refit: the iteration
+  // only rises, never past the planned end, which starts at PlannedIterations.
+  ASSERT_GT(seen.size(), static_cast<size_t>(2 * options.max_iterations));
+  EXPECT_EQ(seen.front().max_iterations, options.PlannedIterations());
+  EXPECT_EQ(options.PlannedIterations(), 15 + 2 * (15 + 15));
+  for (size_t i = 1; i < seen.size(); ++i) {
+    EXPECT_GT(seen[i].iteration, seen[i - 1].iteration) << i;
+    EXPECT_LE(seen[i].iteration, seen[i].max_iterations) << i;
+    EXPECT_LE(seen[i].max_iterations, options.PlannedIterations()) << i;
+  }
+
+  // A stretch that would hold every cloud cannot be repaired: nothing runs.
+  options.repair_window_seconds = 10.0;
+  options.progress = nullptr;
+  auto whole = (*completer)->Complete(clouds, options);
+  ASSERT_TRUE(whole.ok()) << whole.status();
+  EXPECT_EQ(whole->summary.repairs_tried, 0);
+  EXPECT_DOUBLE_EQ(whole->summary.final_chamfer_mm, plain->summary.final_chamfer_mm);
 }
 
 TEST_F(CompletionTest, CancellationEndsWithCancelled) {
