@@ -63,6 +63,18 @@ class CompletionTest : public ::testing::Test {
 };
 model::MotionPriorRuntime* CompletionTest::runtime_ = nullptr;
 
+// Several fits shown as one progress bar: the iteration only rises, never
+// past the bar's end, which starts at `planned` and never grows beyond it.
+void ExpectOneProgressBar(const std::vector<CompletionProgress>& seen, int64_t planned) {
+  ASSERT_FALSE(seen.empty());
+  EXPECT_EQ(seen.front().max_iterations, planned);
+  for (size_t i = 1; i < seen.size(); ++i) {
+    EXPECT_GT(seen[i].iteration, seen[i - 1].iteration) << i;
+    EXPECT_LE(seen[i].iteration, seen[i].max_iterations) << i;
+    EXPECT_LE(seen[i].max_iterations, planned) << i;
+  }
+}
+
 TEST_F(CompletionTest, RecoversSampledMotionFromSparseClouds) {
   const motion::BodyMotion truth = GroundTruth(/*fps=*/10, /*seconds=*/2.0, /*seed=*/3);
   const PointCloudSequence clouds = Clouds(truth, 400, 1);
@@ -237,15 +249,10 @@ TEST_F(CompletionTest, MoreFinalistsNeverFitWorseAndShowOneProgress) {
   // The first finalist is the single fit's start: the best of three fits is
   // at most as far from the clouds as it.
   EXPECT_LE(three->summary.final_chamfer_mm, one->summary.final_chamfer_mm + 1e-6) << three->summary.BriefReport();
-  // The three fits are one bar: the iteration only rises, within the sum of
-  // the fits' budgets.
+  // The three fits are one bar, within the sum of the fits' budgets.
   ASSERT_GT(seen.size(), static_cast<size_t>(options.max_iterations));
-  for (size_t i = 1; i < seen.size(); ++i) {
-    EXPECT_GT(seen[i].iteration, seen[i - 1].iteration) << i;
-    EXPECT_LE(seen[i].iteration, seen[i].max_iterations) << i;
-  }
-  EXPECT_EQ(seen.front().max_iterations, 3 * options.max_iterations);
-  EXPECT_EQ(options.PlannedIterations(), seen.front().max_iterations);
+  EXPECT_EQ(options.PlannedIterations(), 3 * options.max_iterations);
+  ExpectOneProgressBar(seen, options.PlannedIterations());
 }
 
 // With the shipped sequence prior, a heavy plausibility weight keeps the
@@ -314,16 +321,12 @@ TEST_F(CompletionTest, SegmentRepairNeverFitsWorseAndShowsOneProgress) {
   EXPECT_DOUBLE_EQ(repaired->latents.start_time, 0.0);
   EXPECT_NEAR(repaired->latents.duration, 3.0, 1e-9);
 
-  // One bar over the first fit, each pass's stretch and refit: the iteration
-  // only rises, never past the planned end, which starts at PlannedIterations.
+  // One bar over the first fit and each pass's stretch and refit; clouds
+  // too short for a repair plan none.
   ASSERT_GT(seen.size(), static_cast<size_t>(2 * options.max_iterations));
-  EXPECT_EQ(seen.front().max_iterations, options.PlannedIterations());
   EXPECT_EQ(options.PlannedIterations(), 15 + 2 * (15 + 15));
-  for (size_t i = 1; i < seen.size(); ++i) {
-    EXPECT_GT(seen[i].iteration, seen[i - 1].iteration) << i;
-    EXPECT_LE(seen[i].iteration, seen[i].max_iterations) << i;
-    EXPECT_LE(seen[i].max_iterations, options.PlannedIterations()) << i;
-  }
+  EXPECT_EQ(options.PlannedIterations(/*duration_seconds=*/1.6), 15);
+  ExpectOneProgressBar(seen, options.PlannedIterations());
 
   // A stretch that would hold every cloud cannot be repaired: nothing runs.
   options.repair_window_seconds = 10.0;
