@@ -200,9 +200,9 @@ Job FromProto(const v1::Job& in) {
   out.attempts = in.attempts();
   if (in.error_code() != 0) out.error = absl::Status(static_cast<absl::StatusCode>(in.error_code()), in.error_message());
   const v1::CompletionSummary& s = in.summary();
-  out.summary = {s.termination(), s.iterations(),        s.initial_chamfer_mm(), s.final_chamfer_mm(),
-                 s.init_s(),      s.run_s(),             s.used_init_encoder(),  s.best_iteration(),
-                 s.starts_tried(), s.repairs_tried(),      s.repairs_kept()};
+  out.summary = {s.termination(),  s.iterations(),    s.initial_chamfer_mm(), s.final_chamfer_mm(),
+                 s.init_s(),       s.run_s(),         s.used_init_encoder(),  s.best_iteration(),
+                 s.starts_tried(), s.repairs_tried(), s.repairs_kept()};
   if (in.has_latents()) out.latents = FromProto(in.latents());
   out.queue_wait_s = in.queue_wait_s();
   out.expire_time_s = in.expire_time_s();
