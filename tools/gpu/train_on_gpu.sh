@@ -43,7 +43,7 @@ done
 mkdir -p "$out"
 recipe=(--batch 256 --lr 2e-3 --warmup 100 --min-lr 1e-5 --schedule cosine --joints-3d-weight 10
         --joints-3d-start 0.05 --betas-noise 0.3 --encoder-rotation-noise 0.02 --pose-offset-degrees 5 --dataset-weight ReActIdle=0.25
-        --width 128 --layers 3 --ff 512 --decoder-width 256 --model-version mp-prior-3.7-gpu --steps 310000)
+        --width 128 --layers 3 --ff 512 --decoder-width 256 --model-version mp-prior-3.8-gpu --steps 330000)
 [[ $# -gt 0 ]] && recipe=("$@")
 
 phase_start=$(date +%s)
