@@ -105,7 +105,8 @@ int main(int argc, char** argv) {
   app.add_option("--only-clips", options.only_clips,
                  "evaluate only these of the windows (0-based), each with the clouds it gets in the full run");
   app.add_option("--seed", options.seed, "window choice and point sampling")->capture_default_str();
-  app.add_option("--points", options.points_per_frame, "points per frame (columns)");
+  app.add_option("--points", options.points_per_frame,
+                 "points per frame (columns; each default column gets the full table's clouds)");
   app.add_option("--fps", options.input_fps, "input frame rates (columns)");
   app.add_option("--noise", options.noise_std, "Gaussian noise on the points, metres")->capture_default_str();
   app.add_option("--clip-seconds", options.clip_seconds, "window length")->capture_default_str();

@@ -80,6 +80,7 @@ struct FitRun {
   FitVariables best;
   double best_loss = std::numeric_limits<double>::infinity();
   double best_chamfer = 0.0;
+  torch::Tensor best_per_cloud;  // [frames seen] mm, at `best`
   int64_t best_iteration = 0;
   int64_t iterations = 0;
   bool converged = false;
@@ -170,8 +171,10 @@ class CompletionFit {
     std::vector<torch::Tensor> parameters = {v.z, v.heading, v.origin};
     if (options_.optimize_betas) parameters.push_back(v.betas);
     torch::optim::Adam optimizer(parameters, torch::optim::AdamOptions(options_.learning_rate));
+    torch::Tensor per_cloud;  // of the iterate loss_of saw last
     auto loss_of = [&](const FitVariables& x, torch::Tensor* chamfer_mean) {
-      *chamfer_mean = ChamferMm(x, target).mean();
+      per_cloud = ChamferMm(x, target);
+      *chamfer_mean = per_cloud.mean();
       return *chamfer_mean + options_.prior_weight * (x.z - z_anchor).square().sum();
     };
 
@@ -181,7 +184,7 @@ class CompletionFit {
     const Clock::time_point loop_start = Clock::now();
     for (int64_t it = 1; it <= max_iterations; ++it) {
       if (options_.cancelled && options_.cancelled()) {
-        return absl::CancelledError(main ? absl::StrCat("completion cancelled at iteration ", it)
+        return absl::CancelledError(main ? absl::StrCat("completion cancelled at iteration ", progress_done_ + it)
                                          : std::string("completion cancelled while choosing its start"));
       }
       optimizer.zero_grad();
@@ -191,6 +194,7 @@ class CompletionFit {
       if (loss_value < run.best_loss) {
         run.best_loss = loss_value;
         run.best_chamfer = chamfer_value;
+        run.best_per_cloud = per_cloud.detach();
         run.best = Snapshot(v);
         run.best_iteration = it - 1;
       }
@@ -228,6 +232,7 @@ class CompletionFit {
     if (last_loss < run.best_loss) {
       run.best_loss = last_loss;
       run.best_chamfer = chamfer_mean.item<double>();
+      run.best_per_cloud = per_cloud.detach();
       run.best = Snapshot(v);
       run.best_iteration = run.iterations;
     }
@@ -481,30 +486,37 @@ absl::StatusOr<CompletionResult> MotionCompleter::Complete(const PointCloudSeque
   stretch_plan.initial.reset();
   const int64_t per_pass = stretch_plan.PlannedIterations(duration) + options.max_iterations;
   int64_t done = 0, stage_done = 0, stage_index = 0;
-  if (options.progress) {
-    stage.progress = [&](const CompletionProgress& p) {
-      if (p.iteration <= stage_done) done += std::exchange(stage_done, 0), ++stage_index;
-      stage_done = p.iteration;
+  int64_t bar = 0;  // the bar's last iteration: where a cancelled repair says it stopped
+  stage.progress = [&](const CompletionProgress& p) {
+    if (p.iteration <= stage_done) done += std::exchange(stage_done, 0), ++stage_index;
+    stage_done = p.iteration;
+    bar = done + p.iteration;
+    if (options.progress) {
       // Stage 0: the first fit; 2k + 1 and 2k + 2: pass k's stretch and refit.
       const int64_t pass = (stage_index - 1) / 2, passes_after = options.repair_passes - pass - 1;
       const int64_t planned_after = stage_index == 0       ? options.repair_passes * per_pass
                                     : stage_index % 2 == 1 ? options.max_iterations + passes_after * per_pass
                                                            : passes_after * per_pass;
       CompletionProgress q = p;
-      q.iteration = done + p.iteration;
+      q.iteration = bar;
       q.max_iterations = done + p.max_iterations + planned_after;
       q.elapsed_seconds = SecondsSince(start);
       q.eta_seconds = q.elapsed_seconds / q.iteration * (q.max_iterations - q.iteration);
       options.progress(q);
-    };
-  }
+    }
+  };
   MP_ASSIGN_OR_RETURN(CompletionResult result, FitOnce(clouds, stage, limits));
   const auto score = [&](const CompletionSummary& s) {
     return s.final_chamfer_mm + options.plausibility_weight * s.latent_nll;
   };
   for (int64_t pass = 0; pass < options.repair_passes; ++pass) {
-    MP_ASSIGN_OR_RETURN(std::optional<CompletionResult> repaired,
-                        RepairWorstStretch(clouds, stage, limits, result));
+    absl::StatusOr<std::optional<CompletionResult>> attempt = RepairWorstStretch(clouds, stage, limits, result);
+    if (absl::IsCancelled(attempt.status())) {  // its stages count from 1: say where on the bar it stopped
+      return absl::CancelledError(absl::StrCat("completion cancelled at iteration ", bar + 1, " (segment repair ",
+                                               pass + 1, " of ", options.repair_passes, ")"));
+    }
+    MP_RETURN_IF_ERROR(attempt.status());
+    std::optional<CompletionResult>& repaired = *attempt;
     if (!repaired) break;
     ++result.summary.repairs_tried;
     if (!(score(repaired->summary) < score(result.summary))) break;
@@ -525,17 +537,14 @@ absl::StatusOr<std::optional<CompletionResult>> MotionCompleter::RepairWorstStre
     const CompletionResult& fitted) const {
   return CatchTorchErrors("Complete (segment repair)", [&]() -> absl::StatusOr<std::optional<CompletionResult>> {
     const model::MotionPriorRuntime& runtime = *state_->runtime;
-    // Where the fit is worst: its Chamfer to each cloud, the mesh subset the fit sees.
-    MP_ASSIGN_OR_RETURN(geometry::PointCloudChamfer chamfer, geometry::PointCloudChamfer::Create(clouds.points));
-    const at::Tensor cloud_times = torch::tensor(clouds.timestamps, torch::kDouble);
-    MP_ASSIGN_OR_RETURN(model::DecodedMotion at_clouds,
-                        runtime.Decode(fitted.latents, cloud_times, {.vertices = true}));
-    MP_ASSIGN_OR_RETURN(const at::Tensor subset, ChamferVertexSubset(runtime.body_model(), options.chamfer_vertices));
-    torch::Tensor vertices = at_clouds.vertices.to(torch::kFloat);
-    if (subset.defined()) vertices = vertices.index_select(1, subset);
-    const at::Tensor per_cloud = chamfer.Distance(vertices);
-    MP_ASSIGN_OR_RETURN(const TimeSpan worst,
-                        WorstWindow(clouds.timestamps, per_cloud, options.repair_window_seconds));
+    // Where the fit is worst: its Chamfer to each cloud.
+    const std::vector<double>& per_cloud = fitted.summary.per_cloud_chamfer_mm;
+    if (per_cloud.size() != clouds.timestamps.size()) {
+      return absl::InternalError(absl::StrCat("segment repair: ", per_cloud.size(), " per-cloud Chamfer values for ",
+                                              clouds.timestamps.size(), " clouds"));
+    }
+    MP_ASSIGN_OR_RETURN(const TimeSpan worst, WorstWindow(clouds.timestamps, torch::tensor(per_cloud, torch::kDouble),
+                                                          options.repair_window_seconds));
 
     // That stretch's clouds with their margins, completed on their own.
     PointCloudSequence stretch;
@@ -677,6 +686,9 @@ absl::StatusOr<CompletionResult> MotionCompleter::FitOnce(const PointCloudSequen
       result.summary.initial_chamfer_mm = fit.ChamferMm(candidates[chosen], targets->full).mean().item<double>();
     }
     result.summary.final_chamfer_mm = run.best_chamfer;
+    const torch::Tensor per_cloud = run.best_per_cloud.to(torch::kDouble).contiguous();
+    result.summary.per_cloud_chamfer_mm.assign(per_cloud.data_ptr<double>(),
+                                               per_cloud.data_ptr<double>() + per_cloud.numel());
     result.summary.latent_nll = best_nll;
     result.latents = LatentsOf(run.best, fit.t0(), fit.duration());
     result.summary.total_seconds = SecondsSince(start);

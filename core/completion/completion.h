@@ -175,6 +175,9 @@ struct CompletionSummary {
   int64_t iterations = 0;
   double initial_chamfer_mm = 0.0;  // at z_init, before any step
   double final_chamfer_mm = 0.0;    // of the result: the iterate with the lowest loss
+  // The result's Chamfer to each cloud (mm, in the clouds' order; final_chamfer_mm is their mean):
+  // where a fit is worst (the segment repair's stretch).
+  std::vector<double> per_cloud_chamfer_mm;
   int64_t best_iteration = 0;       // which iterate that was (0: the start)
   int64_t starts_tried = 0;         // starts given start_iterations steps: facings + per-frame start (1: none)
   // The result's -log p(z | T, beta) per latent dimension under the sequence

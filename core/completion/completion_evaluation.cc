@@ -152,6 +152,18 @@ std::vector<ObservationCell> CompletionEvaluationOptions::Cells() const {
   return cells;
 }
 
+int64_t CompletionEvaluationOptions::SamplingIndex(const ObservationCell& cell) const {
+  const std::vector<ObservationCell> defaults = CompletionEvaluationOptions().Cells();
+  for (size_t k = 0; k < defaults.size(); ++k) {
+    if (SameCell(defaults[k], cell)) return static_cast<int64_t>(k);
+  }
+  const std::vector<ObservationCell> cells = Cells();
+  for (size_t k = 0; k < cells.size(); ++k) {
+    if (SameCell(cells[k], cell)) return static_cast<int64_t>(defaults.size() + k);
+  }
+  return static_cast<int64_t>(defaults.size() + cells.size());
+}
+
 absl::Status CompletionEvaluationOptions::Validate() const {
   if (points_per_frame.empty() || input_fps.empty()) {
     return absl::InvalidArgumentError("CompletionEvaluationOptions: points_per_frame and input_fps must not be empty");
@@ -290,7 +302,8 @@ absl::StatusOr<CompletionEvaluationSummary> EvaluateCompletion(const body::BodyM
     for (size_t k = 0; k < summary.cells.size(); ++k) {
       const ObservationCell& cell = summary.cells[k];
       MP_ASSIGN_OR_RETURN(PointCloudSequence clouds,
-                          SampleObservations(body, truth, cell, options.noise_std, MixSeed(options.seed, c + 1, k + 1)));
+                          SampleObservations(body, truth, cell, options.noise_std,
+                                             MixSeed(options.seed, c + 1, options.SamplingIndex(cell) + 1)));
       const bool keep = options.keep_cell && SameCell(*options.keep_cell, cell) &&
                         static_cast<int64_t>(c) == options.keep_clip;
       if (keep) summary.kept = KeptSequence{truth, clouds, {}, {}};

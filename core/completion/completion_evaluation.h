@@ -97,7 +97,9 @@ CompletionMethod LatentOptimizationFromPerFrameFitMethod(std::string label, cons
 struct ObservationRun;
 
 struct CompletionEvaluationOptions {
-  // The table's columns: every points_per_frame with every input_fps.
+  // The table's columns: every points_per_frame with every input_fps. A
+  // cell's clouds depend on the cell, not on the other columns asked for:
+  // a subset of the default columns gets the clouds of the full table.
   std::vector<int64_t> points_per_frame = {100, 1000, 10000};
   std::vector<double> input_fps = {5.0, 10.0};
   // Frame rate of the reconstruction and of the ground truth (Hz).
@@ -123,6 +125,10 @@ struct CompletionEvaluationOptions {
   int64_t keep_clip = 0;
 
   std::vector<ObservationCell> Cells() const;
+  // What seeds `cell`'s point sampling (with the window and `seed`): its index
+  // among the default columns (100, 1,000, 10,000 points x 5, 10 fps), or
+  // for another cell 6 + its index among Cells().
+  int64_t SamplingIndex(const ObservationCell& cell) const;
   absl::Status Validate() const;
 };
 

@@ -1,14 +1,18 @@
 // The completion evaluation (core/completion/completion_evaluation.h): window
 // choice, observations, the mesh Chamfer error, a whole (small) evaluation
-// with the per-frame baseline, the tables and the picture.
+// with the per-frame baseline, the tables and the picture, and which clouds a
+// column gets.
 #include "core/completion/completion_evaluation.h"
 
 #include <torch/torch.h>
 
 #include <cmath>
+#include <map>
 #include <memory>
 #include <sstream>
+#include <string>
 
+#include "absl/strings/str_format.h"
 #include "core/completion/synthetic_clouds.h"
 #include "core/geometry/chamfer.h"
 #include "gtest/gtest.h"
@@ -287,6 +291,48 @@ TEST_F(PriorMethodsTest, APerFrameFitCanStartTheLatentOptimization) {
   // synthetic swinging motion (no real one is at hand in this test), 10 latent
   // steps from a 20-step per-frame fit gave 143 mm with mp-prior-1.1, 160 with 2.0.
   EXPECT_LT(error->mean().item<double>(), 200.0);
+}
+
+// A method that keeps the clouds it is given and answers with the truth.
+CompletionMethod RecordingMethod(std::map<std::string, PointCloudSequence>* seen) {
+  return {"recording", [seen](const PointCloudSequence& clouds, const at::Tensor&, const motion::BodyMotion& truth)
+                           -> absl::StatusOr<MethodOutput> {
+            const int64_t points = clouds.points.front().size(0);
+            const double fps = 1.0 / (clouds.timestamps[1] - clouds.timestamps[0]);
+            (*seen)[absl::StrFormat("%d@%.0f", points, fps)] = clouds;
+            return MethodOutput{truth, "truth"};
+          }};
+}
+
+TEST(CompletionEvaluationTest, AColumnGetsTheSameCloudsWhateverOtherColumnsAreAsked) {
+  CompletionEvaluationOptions full;
+  full.num_clips = 1;
+  full.clip_seconds = 1.0;
+  absl::StatusOr<std::vector<motion::BodyMotion>> clips = SelectEvaluationClips(SomeClips(), full);
+  ASSERT_TRUE(clips.ok()) << clips.status();
+  std::map<std::string, PointCloudSequence> in_full, in_subset, in_other;
+  ASSERT_TRUE(EvaluateCompletion(testing::OpenBodyModel(), *clips, {RecordingMethod(&in_full)}, full).ok());
+  ASSERT_EQ(in_full.size(), 6u);
+
+  CompletionEvaluationOptions subset = full;
+  subset.points_per_frame = {1000};
+  subset.input_fps = {10.0};
+  ASSERT_TRUE(EvaluateCompletion(testing::OpenBodyModel(), *clips, {RecordingMethod(&in_subset)}, subset).ok());
+  ASSERT_EQ(in_subset.size(), 1u);
+  const PointCloudSequence& a = in_full.at("1000@10");
+  const PointCloudSequence& b = in_subset.at("1000@10");
+  ASSERT_EQ(a.points.size(), b.points.size());
+  for (size_t f = 0; f < a.points.size(); ++f) EXPECT_TRUE(torch::equal(a.points[f], b.points[f])) << "cloud " << f;
+
+  // A column outside the defaults is seeded apart from them.
+  CompletionEvaluationOptions other = full;
+  other.points_per_frame = {100, 1000};
+  other.input_fps = {3.0};
+  EXPECT_EQ(other.SamplingIndex({100, 5.0}), 0);
+  EXPECT_EQ(other.SamplingIndex({10000, 10.0}), 5);
+  EXPECT_EQ(other.SamplingIndex({1000, 3.0}), 7);
+  ASSERT_TRUE(EvaluateCompletion(testing::OpenBodyModel(), *clips, {RecordingMethod(&in_other)}, other).ok());
+  EXPECT_FALSE(torch::equal(in_other.at("1000@3").points[0], in_full.at("1000@5").points[0]));
 }
 
 TEST(CompletionEvaluationTest, BadOptionsAreRefused) {

@@ -13,8 +13,10 @@
 #include <utility>
 #include <vector>
 
+#include "absl/strings/str_cat.h"
 #include "core/completion/init_encoder.h"
 #include "core/completion/synthetic_clouds.h"
+#include "core/geometry/chamfer.h"
 #include "tests/support/test_support.h"
 
 namespace motionprior::completion {
@@ -99,6 +101,30 @@ TEST_F(CompletionTest, RecoversSampledMotionFromSparseClouds) {
   EXPECT_LE(s.best_iteration, s.iterations);
   EXPECT_LT(s.final_chamfer_mm, 0.5 * s.initial_chamfer_mm) << s.BriefReport();
   EXPECT_LT(s.final_chamfer_mm, 35.0) << s.BriefReport();
+  // Per cloud, in the clouds' order; their mean is the reported fit.
+  ASSERT_EQ(s.per_cloud_chamfer_mm.size(), clouds.timestamps.size());
+  double sum = 0.0;
+  for (double c : s.per_cloud_chamfer_mm) {
+    EXPECT_GT(c, 0.0);
+    sum += c;
+  }
+  EXPECT_NEAR(sum / s.per_cloud_chamfer_mm.size(), s.final_chamfer_mm, 1e-3 * s.final_chamfer_mm);
+  // ... and they are each cloud's own: the clouds' Chamfer to the decoded mesh.
+  {
+    auto at_clouds = runtime_->Decode(result->latents, torch::tensor(clouds.timestamps, torch::kDouble),
+                                      {.vertices = true});
+    ASSERT_TRUE(at_clouds.ok()) << at_clouds.status();
+    auto chamfer = geometry::PointCloudChamfer::Create(clouds.points);
+    ASSERT_TRUE(chamfer.ok()) << chamfer.status();
+    auto subset = ChamferVertexSubset(runtime_->body_model(), options.chamfer_vertices);
+    ASSERT_TRUE(subset.ok()) << subset.status();
+    at::Tensor vertices = at_clouds->vertices.to(torch::kFloat);
+    if (subset->defined()) vertices = vertices.index_select(1, *subset);
+    const at::Tensor direct = chamfer->Distance(vertices).to(torch::kDouble) * 1000.0;
+    for (int64_t f = 0; f < direct.size(0); ++f) {
+      EXPECT_NEAR(direct[f].item<double>(), s.per_cloud_chamfer_mm[f], 0.05) << "cloud " << f;
+    }
+  }
   EXPECT_DOUBLE_EQ(result->latents.start_time, 0.0);
   EXPECT_NEAR(result->latents.duration, 2.0, 1e-9);
 
@@ -349,6 +375,25 @@ TEST_F(CompletionTest, CancellationEndsWithCancelled) {
   auto result = (*completer)->Complete(clouds, options);
   EXPECT_EQ(result.status().code(), absl::StatusCode::kCancelled) << result.status();
   EXPECT_EQ(seen, 3);
+}
+
+// Cancelled inside a repair, the message names the progress bar's iteration
+// (each stage counts from 1 on its own) and the pass.
+TEST_F(CompletionTest, CancellationDuringARepairSaysWhereOnTheBar) {
+  const PointCloudSequence clouds = Clouds(GroundTruth(5, 2.0, 4), 100, 2);
+  auto completer = MotionCompleter::Load(runtime_, "");
+  ASSERT_TRUE(completer.ok());
+  CompletionOptions options;
+  options.max_iterations = 20;
+  options.repair_passes = 1;
+  int64_t seen = 0;
+  options.progress = [&](const CompletionProgress& p) { seen = p.iteration; };
+  // The first fit (one finalist) ends within 20 iterations: stop 5 or more into the repair.
+  options.cancelled = [&] { return seen >= 20 + 5; };
+  auto result = (*completer)->Complete(clouds, options);
+  ASSERT_EQ(result.status().code(), absl::StatusCode::kCancelled) << result.status();
+  EXPECT_EQ(result.status().message(), absl::StrCat("completion cancelled at iteration ", seen + 1,
+                                                    " (segment repair 1 of 1)"));
 }
 
 TEST(ValidatePointCloudsTest, NamesTheFrameAndProblem) {
