@@ -13,7 +13,9 @@
 #include <fstream>
 #include <map>
 #include <memory>
+#include <string>
 #include <utility>
+#include <vector>
 
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
@@ -305,6 +307,16 @@ int main(int argc, char** argv) {
       latent_text, per_frame.iterations, per_frame.heading_candidates, per_frame.pose_prior_weight,
       per_frame.pose_prior.frames, threads, load_before, program::LoadAverage(), summary->seconds,
       absl::StrJoin(summary->clip_names, ", "));
+  if (!priors.empty()) {
+    // Which weights made the numbers: tables of different ships sit side by side in docs/eval.
+    std::vector<std::string> used;
+    for (const auto& [paths, loaded] : priors) {
+      const auto& metadata = loaded.runtime->metadata();
+      used.push_back(absl::StrFormat("%s (%s, step %d) with %s", paths.first, metadata.model_version, metadata.step,
+                                     paths.second.empty() ? "no initialization encoder" : paths.second));
+    }
+    markdown += absl::StrCat("Priors: ", absl::StrJoin(used, "; "), "\n\n");
+  }
   markdown += summary->MarkdownTables(per_frame_label);
   std::printf("%s", markdown.c_str());
   if (!markdown_path.empty()) std::ofstream(markdown_path) << markdown;

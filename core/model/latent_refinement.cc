@@ -2,6 +2,7 @@
 
 #include <torch/torch.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 
@@ -94,8 +95,13 @@ absl::StatusOr<at::Tensor> RefineLatents(MotionPriorImpl& prior, const MotionBat
     } else {
       torch::optim::Adam adam({z}, torch::optim::AdamOptions(options.learning_rate));
       s.stop_reason = "iterations";
+      // A step that would end past the time budget is not begun: the longest
+      // step so far is the guess of the next one's length (a loaded machine's
+      // steps are long, and a deadline-derived budget must still be met).
+      double longest_step_ms = 0.0;
       while (s.iterations < options.max_iterations) {
-        if (options.max_milliseconds > 0 && elapsed_ms() >= options.max_milliseconds) {
+        const double step_start_ms = elapsed_ms();
+        if (options.max_milliseconds > 0 && step_start_ms + longest_step_ms >= options.max_milliseconds) {
           s.stop_reason = "time";
           break;
         }
@@ -115,6 +121,7 @@ absl::StatusOr<at::Tensor> RefineLatents(MotionPriorImpl& prior, const MotionBat
         z.mutable_grad() = torch::autograd::grad({loss}, {z})[0];
         adam.step();
         ++s.iterations;
+        longest_step_ms = std::max(longest_step_ms, elapsed_ms() - step_start_ms);
       }
       if (s.stop_reason != "converged") {
         // The last step's result has not been scored yet.

@@ -35,7 +35,9 @@ class MotionPriorImpl;
 struct RefinementOptions {
   // Budget: stop after this many Adam steps (0 = refine nothing) ...
   int64_t max_iterations = 0;
-  // ... or once this much wall time is spent (0 = no time limit).
+  // ... or before a step that would end past this much wall time, judged by
+  // the longest step so far (0 = no time limit); the last step's scoring
+  // (one forward pass) comes after.
   double max_milliseconds = 0.0;
   // ... or when `patience` steps in a row lowered the loss by less than
   // `tolerance` (relative) — the decoder's bound is reached (0 = never).

@@ -55,4 +55,12 @@ int WaitExit(pid_t pid, double timeout_s) {
   return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
 }
 
+KillAtScopeExit::~KillAtScopeExit() {
+  int status = 0;
+  if (pid_ > 0 && waitpid(pid_, &status, WNOHANG) == 0) {  // still running (a reaped child is not ours)
+    kill(pid_, SIGKILL);
+    waitpid(pid_, &status, 0);
+  }
+}
+
 }  // namespace motionprior::testing

@@ -16,6 +16,11 @@
 namespace motionprior {
 namespace {
 
+// Health is polled every 50 ms for up to a minute: a server process on a
+// loaded 2-core machine took ~15 s to start (libtorch loads cold), more than
+// the 15 s this once allowed.
+constexpr int kServingPolls = 1200;
+
 namespace cl = ::motionprior::client;
 
 using testing::FreePort;
@@ -61,15 +66,16 @@ TEST_P(ServesUntilSignal, ServesThenExitsCleanly) {
   const int port = FreePort();
   std::ofstream(dir.File("server.json")) << "{\"address\": \"127.0.0.1:" << port << "\", \"workers\": 1, \"shutdown_grace_s\": 1}";
   const pid_t pid = StartServer({"--config", dir.File("server.json"), "--checkpoint", files->checkpoint,
-                                 "--body_model", files->body_model},
+                                 "--body_model", files->body_model, "--job-store", dir.File("jobs.sqlite")},
                                 dir.File("log"));
+  testing::KillAtScopeExit cleanup(pid);
   cl::ClientOptions options;
   options.target = "127.0.0.1:" + std::to_string(port);
   options.max_attempts = 1;
   auto client = cl::MotionPriorClient::Connect(options);
   ASSERT_TRUE(client.ok());
   bool serving = false;
-  for (int i = 0; i < 300 && !serving; ++i) {
+  for (int i = 0; i < kServingPolls && !serving; ++i) {
     absl::StatusOr<cl::HealthStatus> h = (*client)->Health();
     serving = h.ok() && *h == cl::HealthStatus::kServing;
     if (!serving) std::this_thread::sleep_for(std::chrono::milliseconds(50));
@@ -101,6 +107,7 @@ TEST(ServerProcessTest, SighupReloadsTheTokenFile) {
                                  "--checkpoint", files->checkpoint, "--body-model", files->body_model,
                                  "--job-store", dir.File("jobs.sqlite"), "--token-file", dir.File("tokens")},
                                 dir.File("log"));
+  testing::KillAtScopeExit cleanup(pid);
   auto connect = [port](const std::string& token) {
     cl::ClientOptions options;
     options.target = "127.0.0.1:" + std::to_string(port);
@@ -111,7 +118,7 @@ TEST(ServerProcessTest, SighupReloadsTheTokenFile) {
   auto old_client = connect("old-token");
   auto new_client = connect("new-token");
   bool serving = false;
-  for (int i = 0; i < 300 && !serving; ++i) {
+  for (int i = 0; i < kServingPolls && !serving; ++i) {
     absl::StatusOr<cl::HealthStatus> h = old_client->Health();
     serving = h.ok() && *h == cl::HealthStatus::kServing;
     if (!serving) std::this_thread::sleep_for(std::chrono::milliseconds(50));

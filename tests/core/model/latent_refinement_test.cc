@@ -74,7 +74,7 @@ TEST(LatentRefinementTest, HonoursTimeAndConvergenceBudgets) {
   ASSERT_TRUE(RefineLatents(*f.prior, f.batch, f.mu, options, nullptr, &summary).ok());
   EXPECT_EQ(summary.stop_reason, "time");
   EXPECT_LT(summary.iterations, 100000);
-  EXPECT_LT(summary.milliseconds, 30 + 1000) << "one step past the budget at most";
+  EXPECT_LT(summary.milliseconds, 30 + 1000) << "no step begun that would end past the budget";
 
   options.max_milliseconds = 0;
   options.max_iterations = 5000;
