@@ -7,7 +7,7 @@
 # run on the development machine first). Only core and the training tools are
 # built (MOTIONPRIOR_TRAINING_ONLY): no gRPC, protobuf or server.
 #
-#   tools/gpu/train_on_gpu.sh --minutes 6 --from training/prior_v21 --out "$OUT" [-- TRAINER FLAGS]
+#   tools/gpu/train_on_gpu.sh --minutes 6 --from training/prior_v22 --out "$OUT" [-- TRAINER FLAGS]
 #
 # --from   folder with last.ckpt (and metrics.csv, best.ckpt) to resume; a run
 #          already in build/gpu-run on this machine (an earlier call) is resumed
@@ -43,7 +43,7 @@ done
 mkdir -p "$out"
 recipe=(--batch 256 --lr 2e-3 --warmup 100 --min-lr 1e-5 --schedule cosine --joints-3d-weight 10
         --joints-3d-start 0.05 --betas-noise 0.3 --encoder-rotation-noise 0.02 --pose-offset-degrees 5 --dataset-weight ReActIdle=0.25
-        --width 128 --layers 3 --ff 512 --decoder-width 256 --model-version mp-prior-3.9-gpu --steps 350000)
+        --width 128 --layers 3 --ff 512 --decoder-width 256 --model-version mp-prior-4.0-gpu --steps 370000)
 [[ $# -gt 0 ]] && recipe=("$@")
 
 phase_start=$(date +%s)
